@@ -1,0 +1,3 @@
+from femdem_cli.cli import main
+
+main()

@@ -1,0 +1,35 @@
+"""``femdem fem-biaxial CONFIG``: one finite-element biaxial test (verification law or FEM×DEM)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from femdem_cli.commands.common import (OutOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
+                                        WorkersOpt, app, guarded, is_tty, overrides)
+from femdem_cli.config.base import load_config
+from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+from femdem_cli.progress import Reporter
+
+
+@app.command("fem-biaxial")
+@guarded
+def fem_biaxial(
+    config: Path = typer.Argument(..., help="fem-biaxial YAML config."),
+    out: Optional[Path] = OutOpt,
+    overwrite: bool = OverwriteOpt,
+    resume: bool = typer.Option(False, "--resume", help="Continue an interrupted run from its checkpoint."),
+    sets: Optional[List[str]] = SetOpt,
+    workers: Optional[int] = WorkersOpt,
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+) -> None:
+    """Biaxial compression of a meshed specimen; writes fem_<name>.h5 (default under results/)."""
+    from femdem_cli.experiments.fem_biaxial import default_out, run_fem_biaxial
+
+    cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
+    path = Path(out) if out is not None else default_out(cfg)
+    run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,
+                    reporter=Reporter(quiet=quiet, verbose=verbose, tty=is_tty()))

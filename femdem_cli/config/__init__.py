@@ -1,0 +1,1 @@
+"""Pydantic config models (one module per experiment kind) and the YAML loader."""

@@ -1,0 +1,142 @@
+"""YAML loading with line numbers, `--set` overrides and one-line validation errors.
+
+Every config error reads ``FILE:LINE: dotted.key: what is wrong`` so a user can jump to it;
+an override from the shell reads ``--set dotted.key=value: what is wrong``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from femdem_cli.errors import InputError
+
+
+class StrictModel(BaseModel):
+    """Base of every config model: unknown keys are errors, values are checked on assignment."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def _line_map(node: yaml.Node, prefix: tuple = (), out: dict | None = None) -> dict:
+    """Map every dotted key path of a composed YAML tree to its 1-based line number."""
+    out = {} if out is None else out
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            path = prefix + (k.value,)
+            out[path] = k.start_mark.line + 1
+            _line_map(v, path, out)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, v in enumerate(node.value):
+            path = prefix + (i,)
+            out[path] = v.start_mark.line + 1
+            _line_map(v, path, out)
+    return out
+
+
+def _set_dotted(data: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    cur = data
+    for p in parts[:-1]:
+        nxt = cur.get(p)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            cur[p] = nxt
+        cur = nxt
+    cur[parts[-1]] = value
+
+
+def parse_overrides(overrides: list[str]) -> list[tuple[str, Any]]:
+    """Parse ``dotted.key=value`` strings; the value is YAML (so ``[a, b]`` is a list)."""
+    parsed = []
+    for item in overrides:
+        if "=" not in item:
+            raise InputError(f"--set {item}: expected dotted.key=value")
+        key, text = item.split("=", 1)
+        key = key.strip()
+        if not key:
+            raise InputError(f"--set {item}: empty key")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise InputError(f"--set {item}: value is not valid YAML ({exc.__class__.__name__})")
+        parsed.append((key, value))
+    return parsed
+
+
+def read_yaml(path: Path) -> tuple[dict, dict]:
+    """Read a YAML mapping safely; return (data, line map). Raises InputError on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError(f"{path}: config file not found")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read config ({exc})")
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f":{mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"{path}{where}: invalid YAML: {problem}")
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InputError(f"{path}:1: the config must be a mapping of keys to values")
+    return data, (_line_map(node) if node is not None else {})
+
+
+def _error_line(loc: tuple, lines: dict) -> int | None:
+    loc = tuple(loc)
+    while loc:
+        if loc in lines:
+            return lines[loc]
+        loc = loc[:-1]
+    return None
+
+
+def validate(model: type[M], data: dict, source: str, lines: dict | None = None,
+             overridden: dict | None = None) -> M:
+    """Validate ``data`` against ``model``; report the first errors as ``source:line: key: msg``."""
+    lines = lines or {}
+    overridden = overridden or {}
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        msgs = []
+        for err in exc.errors():
+            loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+            key = ".".join(str(p) for p in loc) or "<root>"
+            msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+            over = next((k for k in overridden if key == k or key.startswith(k + ".")), None)
+            if over is not None:
+                msgs.append(f"--set {over}={overridden[over]!r}: {key}: {msg}")
+            else:
+                line = _error_line(loc, lines)
+                where = f"{source}:{line}" if line else source
+                msgs.append(f"{where}: {key}: {msg}")
+        raise InputError("; ".join(msgs[:3]) + (f" (+{len(msgs) - 3} more)" if len(msgs) > 3 else ""))
+
+
+def load_config(path: Path | str, model: type[M], overrides: list[str] | None = None) -> M:
+    """Load, override and validate a YAML config file."""
+    path = Path(path)
+    data, lines = read_yaml(path)
+    overridden = {}
+    for key, value in parse_overrides(overrides or []):
+        _set_dotted(data, key, value)
+        overridden[key] = value
+    return validate(model, data, str(path), lines, overridden)
+
+
+def dump_config(cfg: BaseModel) -> str:
+    """The resolved config as YAML text (stored in every result file and shown by show-config)."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

@@ -1,0 +1,161 @@
+"""Config of ``femdem fem-biaxial`` (SPEC §1): one FE biaxial test, DEM or verification material.
+
+Key names are part of the interface. Range checks name the dotted key; the checks that need two
+sections (a pattern against the mesh) are reported under ``pattern``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Annotated, List, Literal, Optional
+
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from femdem_cli.config.base import StrictModel
+
+PosFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+TANGENT_METHODS = ("perturbation_averaged", "perturbation_every_step", "perturbation_every_iteration",
+                   "contact_stiffness", "condensed", "elastic")
+
+
+class MeshConfig(StrictModel):
+    width: PosFloat = 1.0
+    height: PosFloat = 2.0
+    nx: Annotated[int, Field(ge=1, le=1000)] = 5
+    ny: Annotated[int, Field(ge=1, le=1000)] = 10
+
+
+class PatternConfig(StrictModel):
+    kind: Literal["homogeneous", "checkerboard", "random", "imperfection", "map"] = "homogeneous"
+    labels: Optional[List[Annotated[str, Field(min_length=1)]]] = None
+    weak_fraction: Optional[Annotated[float, Field(ge=0, le=1)]] = None
+    seed: Optional[Annotated[int, Field(ge=0)]] = None
+    element: Optional[Annotated[List[Annotated[int, Field(ge=0)]], Field(min_length=2, max_length=2)]] = None
+    rows: Optional[List[List[Annotated[str, Field(min_length=1)]]]] = None
+
+    @model_validator(mode="after")
+    def _per_kind(self):
+        need_labels = {"homogeneous": 1, "checkerboard": 2, "random": 2, "imperfection": 2}
+        allowed = {"homogeneous": {"labels"}, "checkerboard": {"labels"},
+                   "random": {"labels", "weak_fraction", "seed"},
+                   "imperfection": {"labels", "element"}, "map": {"rows"}}[self.kind]
+        for key in ("labels", "weak_fraction", "seed", "element", "rows"):
+            if getattr(self, key) is not None and key not in allowed:
+                raise ValueError(f"pattern.{key} does not apply to kind {self.kind}")
+        if self.kind in need_labels:
+            n = need_labels[self.kind]
+            if self.labels is None or len(self.labels) != n:
+                what = "[label]" if n == 1 else "[strong, weak]"
+                raise ValueError(f"pattern.labels: kind {self.kind} needs {n} label(s) {what}")
+        if self.kind == "random" and (self.weak_fraction is None or self.seed is None):
+            raise ValueError("pattern: kind random needs weak_fraction and seed")
+        if self.kind == "imperfection" and self.element is None:
+            raise ValueError("pattern.element: kind imperfection needs element: [ix, iy]")
+        if self.kind == "map" and not self.rows:
+            raise ValueError("pattern.rows: kind map needs rows of labels (top row first)")
+        return self
+
+
+class MaterialConfig(StrictModel):
+    kind: Literal["dem", "linear_elastic", "neo_hookean"] = "dem"
+    E: Optional[PosFloat] = None
+    nu: Optional[Annotated[float, Field(gt=-1.0, lt=0.5)]] = None
+
+    @model_validator(mode="after")
+    def _params(self):
+        if self.kind == "dem":
+            if self.E is not None or self.nu is not None:
+                raise ValueError("material: E and nu apply to linear_elastic and neo_hookean only")
+        elif self.E is None or self.nu is None:
+            raise ValueError(f"material: kind {self.kind} needs E and nu")
+        return self
+
+
+class LoadingConfig(StrictModel):
+    confining_pressure: PosFloat = 1.0
+    max_axial_strain: Annotated[float, Field(gt=0, lt=0.9)] = 0.08
+    platens: Literal["smooth", "rough"] = "smooth"
+
+
+class DemConfig(StrictModel):
+    IN: PosFloat = 1.0e-4
+    LE: Annotated[int, Field(ge=0, le=5)] = 2
+    min_iterations: Annotated[int, Field(ge=0)] = 10000
+    max_iterations: Annotated[int, Field(ge=1)] = 200000
+    f_dt: Annotated[float, Field(gt=0, le=1)] = 0.1
+    integrator: Literal["verlet", "gear3"] = "verlet"
+
+    @model_validator(mode="after")
+    def _iters(self):
+        if self.max_iterations < self.min_iterations:
+            raise ValueError("dem.max_iterations must be >= dem.min_iterations")
+        return self
+
+
+class TangentConfig(StrictModel):
+    method: Literal[TANGENT_METHODS] = "perturbation_averaged"
+    PM: PosFloat = 1.5e-5
+    n_steps: Annotated[int, Field(ge=1)] = 10
+
+
+class FemConfig(StrictModel):
+    tangent: TangentConfig = TangentConfig()
+    ED: PosFloat = 0.01
+    EF: Optional[PosFloat] = None
+    max_iterations: Annotated[int, Field(ge=1, le=10000)] = 25
+    initial_step: PosFloat = 5.0e-4
+    min_step: PosFloat = 5.0e-5
+    max_step: PosFloat = 2.0e-3
+
+    @model_validator(mode="after")
+    def _steps(self):
+        if not self.min_step <= self.initial_step <= self.max_step:
+            raise ValueError("fem: need min_step <= initial_step <= max_step "
+                             f"(got {self.min_step}, {self.initial_step}, {self.max_step})")
+        return self
+
+
+class ExecutorConfig(StrictModel):
+    kind: Literal["serial", "threads", "process", "dask"] = "process"
+    workers: Annotated[int, Field(ge=1)] = 2
+    address: Optional[str] = None
+    cluster: Optional[dict] = None
+
+
+class FemBiaxialConfig(StrictModel):
+    name: str
+    revs: Optional[Path] = None
+    ranking: Optional[Path] = None
+    mesh: MeshConfig = MeshConfig()
+    pattern: PatternConfig = PatternConfig(kind="homogeneous", labels=["CN-A"])
+    material: MaterialConfig = MaterialConfig()
+    loading: LoadingConfig = LoadingConfig()
+    dem: DemConfig = DemConfig()
+    fem: FemConfig = FemConfig()
+    executor: ExecutorConfig = ExecutorConfig()
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._+-]*", v):
+            raise ValueError("name must be letters, digits and . _ + - (it names the result file)")
+        return v
+
+    @field_validator("pattern")
+    @classmethod
+    def _pattern_fits_mesh(cls, p: PatternConfig, info: ValidationInfo) -> PatternConfig:
+        mesh = info.data.get("mesh")
+        if mesh is None:
+            return p
+        if p.kind == "imperfection":
+            ix, iy = p.element
+            if ix >= mesh.nx or iy >= mesh.ny:
+                raise ValueError(f"pattern.element [{ix}, {iy}] is outside the {mesh.nx} x {mesh.ny} "
+                                 "mesh (need ix < mesh.nx, iy < mesh.ny)")
+        if p.kind == "map":
+            shape = (len(p.rows), sorted({len(r) for r in p.rows}))
+            if shape[0] != mesh.ny or shape[1] != [mesh.nx]:
+                raise ValueError(f"pattern.rows must be mesh.ny = {mesh.ny} rows of mesh.nx = {mesh.nx} "
+                                 f"labels (got {shape[0]} rows of {shape[1]})")
+        return p

@@ -1,0 +1,75 @@
+"""The equilibrium criteria and the six levels of paper Table I.
+
+Criteria (computed after a step whose contact loop ran with ``measure``):
+  0 E*: relative kinetic energy of the grains with a contact, see ``engine.kinetic_estar``;
+  1 fraction of sliding contacts, |f_t| >= (1 - 1e-9) mu f_n;
+  2 fraction of grains (of all grains) with exactly one contact;
+  3 max over grains with >= 2 contacts of |resultant force| / smallest contact-force magnitude.
+Also reported: 4 number of contacts, 5 grains with a contact, 6 rattlers (no contact).
+The minimum number of iterations of Table I (10 000 for every level) is a caller's parameter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from femdem_cli.dem.engine import kinetic_estar
+
+# level -> (max E*, max sliding fraction, max single-contact fraction, max force ratio)
+LEVELS = np.array([
+    [1.0e-2, 0.10, 0.10, 1.0e-2],
+    [1.0e-5, 0.10, 0.10, 1.0e-2],
+    [1.0e-8, 0.10, 0.10, 1.0e-2],
+    [1.0e-8, 0.10, 0.10, 1.0e-2],
+    [1.0e-8, 0.01, 0.01, 1.0e-2],
+    [1.0e-8, 0.00, 0.00, 1.0e-6],
+])
+CRITERIA = ("kinetic_energy", "sliding_fraction", "single_contact_fraction", "force_ratio",
+            "contacts", "grains_in_contact", "rattlers")
+N_CRIT = len(CRITERIA)
+
+
+@njit(cache=True)
+def criteria(st, prm, out):
+    """Fill out (N_CRIT,) from the last measured step."""
+    F = st[7]
+    ncont = st[23]
+    fmin = st[24]
+    stats = st[25]
+    n = F.shape[0]
+    estar, nc_grains = kinetic_estar(st, prm)
+    single = 0
+    ratio = 0.0
+    for i in range(n):
+        c = ncont[i]
+        if c == 1:
+            single += 1
+        elif c >= 2:
+            res = np.sqrt(F[i, 0] ** 2 + F[i, 1] ** 2)
+            if fmin[i] > 0.0:
+                q = res / fmin[i]
+            else:
+                q = np.inf
+            if q > ratio:
+                ratio = q
+    ncontacts = stats[0]
+    out[0] = estar
+    out[1] = stats[1] / ncontacts if ncontacts > 0 else 0.0
+    out[2] = single / n
+    out[3] = ratio
+    out[4] = ncontacts
+    out[5] = nc_grains
+    out[6] = n - nc_grains
+
+
+@njit(cache=True)
+def level_met(crit, level):
+    """True when the criteria meet equilibrium level 0..5 (Table I)."""
+    lim = LEVELS[level]
+    return (crit[0] <= lim[0] and crit[1] <= lim[1] and crit[2] <= lim[2]
+            and crit[3] <= lim[3])
+
+
+def criteria_dict(crit: np.ndarray) -> dict:
+    return {k: float(x) for k, x in zip(CRITERIA, crit)}

@@ -1,0 +1,83 @@
+"""Verlet neighbour list with a skin, keeping per-pair history across rebuilds.
+
+For a few hundred disks an O(N^2) rebuild is cheap (it runs rarely), so there is no cell list.
+Pairs are generated in lexicographic (i, j) order, i < j, which lets a rebuild carry the
+tangential history over by a merge walk.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def rebuild(s, r, m, hc, skin, kn, alpha, pi, pj, ft, cdamp, npair):
+    """Rebuild the pair list in place; return the new pair count, or -1 if capacity is exceeded.
+
+    Args:
+      s (n, 2), r (n,), m (n,): reduced positions, radii, masses.
+      hc (2, 2): cell. skin: extra reach beyond touching.
+      pi, pj (cap,) int32, ft (cap,), cdamp (cap,): pair arrays, first npair valid on entry.
+    """
+    n = s.shape[0]
+    cap = pi.shape[0]
+    old_i = pi[:npair].copy()
+    old_j = pj[:npair].copy()
+    old_ft = ft[:npair].copy()
+    cnt = 0
+    k_old = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            dsx = s[j, 0] - s[i, 0]
+            dsy = s[j, 1] - s[i, 1]
+            dsx -= np.rint(dsx)
+            dsy -= np.rint(dsy)
+            lx = hc[0, 0] * dsx + hc[0, 1] * dsy
+            ly = hc[1, 0] * dsx + hc[1, 1] * dsy
+            reach = r[i] + r[j] + skin
+            if lx * lx + ly * ly < reach * reach:
+                if cnt >= cap:
+                    return -1
+                # advance the old list to (i, j) and carry the history over when present
+                while k_old < npair and (old_i[k_old] < i or (old_i[k_old] == i and old_j[k_old] < j)):
+                    k_old += 1
+                h = 0.0
+                if k_old < npair and old_i[k_old] == i and old_j[k_old] == j:
+                    h = old_ft[k_old]
+                pi[cnt] = i
+                pj[cnt] = j
+                ft[cnt] = h
+                cdamp[cnt] = 2.0 * alpha * np.sqrt(kn * m[i] * m[j] / (m[i] + m[j]))
+                cnt += 1
+    return cnt
+
+
+@njit(cache=True)
+def reach_used(s, s_ref, hc, hc_ref, reach_max):
+    """How much of the skin has been used since the last rebuild.
+
+    Returns twice the largest fluctuating displacement plus the largest change of a pair
+    separation caused by the affine cell deformation (bounded by ||hc hc_ref^-1 - I|| times the
+    largest pair reach).
+    """
+    n = s.shape[0]
+    dmax = 0.0
+    for i in range(n):
+        dx = s[i, 0] - s_ref[i, 0]
+        dy = s[i, 1] - s_ref[i, 1]
+        dx -= np.rint(dx)
+        dy -= np.rint(dy)
+        ux = hc[0, 0] * dx + hc[0, 1] * dy
+        uy = hc[1, 0] * dx + hc[1, 1] * dy
+        d2 = ux * ux + uy * uy
+        if d2 > dmax:
+            dmax = d2
+    det = hc_ref[0, 0] * hc_ref[1, 1] - hc_ref[0, 1] * hc_ref[1, 0]
+    # G = hc @ inv(hc_ref) - I, Frobenius norm bounds the spectral norm
+    g00 = (hc[0, 0] * hc_ref[1, 1] - hc[0, 1] * hc_ref[1, 0]) / det - 1.0
+    g01 = (-hc[0, 0] * hc_ref[0, 1] + hc[0, 1] * hc_ref[0, 0]) / det
+    g10 = (hc[1, 0] * hc_ref[1, 1] - hc[1, 1] * hc_ref[1, 0]) / det
+    g11 = (-hc[1, 0] * hc_ref[0, 1] + hc[1, 1] * hc_ref[0, 0]) / det - 1.0
+    gnorm = np.sqrt(g00 * g00 + g01 * g01 + g10 * g10 + g11 * g11)
+    return 2.0 * np.sqrt(dmax) + gnorm * reach_max

@@ -1,0 +1,241 @@
+"""Time-loop kernels: each runs a whole loading or relaxation phase inside numba.
+
+Every kernel takes the packed state ``st`` and parameters ``prm`` (see ``engine``), mutates the
+state in place and returns ``(status, steps)`` plus what it measured in output arrays. Phases:
+``shake`` (fixed cell, until every grain has travelled a distance), ``compress`` (isotropic
+strain rate until a mean pressure), ``relax`` (servo on chosen components or a fixed cell, until
+an equilibrium level), ``apply_h`` (a displacement-gradient increment at a constant rate, cell
+ending exactly at (I + h) @ hc_start), and ``biaxial`` (axial strain rate, lateral servo or
+constant area, sampled every increment of axial strain).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from femdem_cli.dem.contact import contact_loop
+from femdem_cli.dem.engine import (DT, ESTAR_MAX, KINETIC_BLOWUP, KN, KT, MU, OK, PRESSURE,
+                                   force_rebuild, step, stress_of)
+from femdem_cli.dem.equilibrium import N_CRIT, criteria, level_met
+from femdem_cli.dem.servo import servo_rates
+from femdem_cli.dem.cell import area
+
+
+@njit(cache=True)
+def shake(st, prm, target, travelled, max_steps):
+    """Fixed cell; run until travelled[i] >= target[i] for every grain (or max_steps)."""
+    status = force_rebuild(st, prm)
+    if status != OK:
+        return status, 0
+    v = st[1]
+    dt = prm[DT]
+    L = np.zeros((2, 2))
+    n = v.shape[0]
+    for k in range(max_steps):
+        status = step(st, prm, L, False)
+        if status != OK:
+            return status, k + 1
+        done = True
+        for i in range(n):
+            travelled[i] += dt * np.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2)
+            if travelled[i] < target[i]:
+                done = False
+        if done:
+            return OK, k + 1
+    return OK, max_steps
+
+
+@njit(cache=True)
+def compress(st, prm, rate, p_target, max_steps):
+    """Isotropic strain rate -rate on xx and yy (no shear) until mean pressure >= p_target.
+
+    Returns (status, steps, reached).
+    """
+    status = force_rebuild(st, prm)
+    if status != OK:
+        return status, 0, False
+    L = np.zeros((2, 2))
+    L[0, 0] = -rate
+    L[1, 1] = -rate
+    sig = np.zeros((2, 2))
+    for k in range(max_steps):
+        status = step(st, prm, L, False)
+        if status != OK:
+            return status, k + 1, False
+        stress_of(st, sig)
+        if -0.5 * (sig[0, 0] + sig[1, 1]) >= p_target:
+            return OK, k + 1, True
+    return OK, max_steps, False
+
+
+@njit(cache=True)
+def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps,
+          check_every, stress_tol, crit, sig):
+    """Relax to an equilibrium level; servo the masked components to ``target`` meanwhile.
+
+    Criteria are checked every ``check_every`` steps once ``min_steps`` have run; the phase
+    ends when the level is met and every controlled component is within ``stress_tol * P``.
+    Fills crit (N_CRIT,) and sig (2, 2) from the last check. Returns (status, steps, reached).
+    """
+    status = force_rebuild(st, prm)
+    if status != OK:
+        return status, 0, False
+    L = np.zeros((2, 2))
+    integ = np.zeros(4)
+    dt = prm[DT]
+    P = prm[PRESSURE]
+    servo = mask.sum() > 0
+    hc = st[13]
+    stiff = st[22]
+    for k in range(max_steps):
+        check = (k + 1) >= min_steps and ((k + 1 - min_steps) % check_every == 0)
+        if servo and k > 0:  # the first step has no force evaluation to servo on yet
+            stress_of(st, sig)
+            servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
+        status = step(st, prm, L, check)
+        if status != OK:
+            return status, k + 1, False
+        if check:
+            criteria(st, prm, crit)
+            if crit[0] > prm[ESTAR_MAX]:
+                return KINETIC_BLOWUP, k + 1, False
+            stress_of(st, sig)
+            ok = level_met(crit, level)
+            if ok and servo:
+                comps = ((0, 0), (1, 1), (0, 1), (1, 0))
+                for c in range(4):
+                    if mask[c] != 0:
+                        a, b = comps[c]
+                        if abs(sig[a, b] - target[a, b]) > stress_tol * P:
+                            ok = False
+            if ok:
+                return OK, k + 1, True
+    return OK, max_steps, False
+
+
+@njit(cache=True)
+def apply_h(st, prm, h, n_steps):
+    """Apply the displacement-gradient increment h (2, 2) over n_steps at a constant rate.
+
+    The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0.
+    Returns (status, steps).
+    """
+    status = force_rebuild(st, prm)
+    if status != OK:
+        return status, 0
+    hc = st[13]
+    dt = prm[DT]
+    hc0 = hc.copy()
+    hend = hc0 + h @ hc0
+    dhc = (h @ hc0) / n_steps
+    L = np.zeros((2, 2))
+    hinv = np.zeros((2, 2))
+    for k in range(n_steps):
+        det = hc[0, 0] * hc[1, 1] - hc[0, 1] * hc[1, 0]
+        hinv[0, 0] = hc[1, 1] / det
+        hinv[0, 1] = -hc[0, 1] / det
+        hinv[1, 0] = -hc[1, 0] / det
+        hinv[1, 1] = hc[0, 0] / det
+        L[:, :] = (dhc @ hinv) / dt
+        status = step(st, prm, L, False)
+        if status != OK:
+            return status, k + 1
+        target = hc0 + ((k + 1.0) / n_steps) * (h @ hc0)
+        hc[:, :] = target
+    hc[:, :] = hend
+    return OK, n_steps
+
+
+@njit(cache=True)
+def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_strain,
+            sample_every, samples, servo_err):
+    """Biaxial compression: L_yy = -rate, L_xy = L_yx = 0, lateral servo or constant area.
+
+    Samples every ``sample_every`` of axial strain eps_a = 1 - hc_yy / hc_yy(0) into
+    samples (k, 6+N_CRIT): [eps_a, sxx, sxy, syx, syy, area, *criteria]. servo_err (3,) gets
+    the max and mean of |sxx - sigma_lat| / |sigma_lat| over all steps and the step count.
+    Returns (status, steps, n_samples).
+    """
+    status = force_rebuild(st, prm)
+    if status != OK:
+        return status, 0, 0
+    hc = st[13]
+    stiff = st[22]
+    dt = prm[DT]
+    H0 = hc[1, 1]
+    L = np.zeros((2, 2))
+    L[1, 1] = -rate
+    if constant_volume:
+        L[0, 0] = (1.0 / (1.0 - dt * rate) - 1.0) / dt
+    mask = np.zeros(4, dtype=np.int64)
+    mask[0] = 1
+    target = np.zeros((2, 2))
+    target[0, 0] = sigma_lat
+    integ = np.zeros(4)
+    sig = np.zeros((2, 2))
+    crit = np.zeros(N_CRIT)
+    next_sample = 0.0
+    ns = 0
+    cap = samples.shape[0]
+    err_max = 0.0
+    err_sum = 0.0
+    k = 0
+    while True:
+        eps = 1.0 - hc[1, 1] / H0
+        if eps > max_strain + 0.5 * rate * dt or ns >= cap and eps >= next_sample:
+            break
+        measure = eps >= next_sample - 1e-12 and ns < cap
+        stress_of(st, sig)
+        if not constant_volume and k > 0:
+            servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
+        a_start = area(hc)
+        status = step(st, prm, L, measure)
+        if status != OK:
+            return status, k + 1, ns
+        k += 1
+        stress_of(st, sig)
+        if k > 1:
+            e = abs(sig[0, 0] - sigma_lat) / abs(sigma_lat)
+            if e > err_max:
+                err_max = e
+            err_sum += e
+        if measure:
+            criteria(st, prm, crit)
+            if crit[0] > prm[ESTAR_MAX]:
+                return KINETIC_BLOWUP, k, ns
+            samples[ns, 0] = eps
+            samples[ns, 1] = sig[0, 0]
+            samples[ns, 2] = sig[0, 1]
+            samples[ns, 3] = sig[1, 0]
+            samples[ns, 4] = sig[1, 1]
+            samples[ns, 5] = a_start
+            for c in range(N_CRIT):
+                samples[ns, 6 + c] = crit[c]
+            ns += 1
+            next_sample = ns * sample_every
+    servo_err[0] = err_max
+    servo_err[1] = err_sum / max(k - 1, 1)
+    servo_err[2] = k
+    return OK, k, ns
+
+
+@njit(cache=True)
+def measure(st, prm, crit, sig):
+    """Evaluate forces, stress and criteria of the current state without moving it.
+
+    The tangential history is restored, so measuring twice gives the same answer.
+    """
+    status = force_rebuild(st, prm)
+    if status != OK:
+        return status
+    ft = st[16]
+    keep = ft.copy()
+    L = np.zeros((2, 2))
+    contact_loop(st[0], st[1], st[2], st[9], st[13], L, st[14], st[15], ft, st[17],
+                 st[18][0], prm[KN], prm[KT], prm[MU], prm[DT], st[7], st[8], st[21], st[22],
+                 True, st[23], st[24], st[25])
+    ft[:] = keep
+    criteria(st, prm, crit)
+    stress_of(st, sig)
+    return OK

@@ -1,0 +1,150 @@
+"""The biaxial FE problem as a stepping object: mesh + BCs + law + committed state.
+
+Independent of configs and files (the runner in experiments/ adds those), so tests and the
+FEM×DEM coupling drive it directly. Everything that defines the run's state lies in
+:meth:`BiaxialSimulation.checkpoint` as plain arrays (total displacement, committed Gauss-point
+states, cumulative deviatoric strain, operator policy, step controller).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from femdem_cli.fem import measures
+from femdem_cli.fem.assembly import Assembler
+from femdem_cli.fem.boundary import biaxial_bc
+from femdem_cli.fem.material import GaussPointLaw, copy_state
+from femdem_cli.fem.mesh import RectangleMesh, element_of_gauss_point
+from femdem_cli.fem.newton import NewtonOptions, StepController, StepResult, TangentPolicy, solve_step
+
+
+@dataclass
+class StepRecord:
+    """One converged state (step 0 = the initial state): scalars and fields."""
+    step: int
+    scalars: dict           # axial_strain, q_over_p, volumetric_strain, top_force, iterations,
+                            # step_size, ED, EF, wall_time, dem_steps, step_cuts, material_time
+    displacement: np.ndarray    # (nn, 2)
+    gp_stress: np.ndarray       # (ng, 2, 2)
+    gp_dev_strain: np.ndarray   # (ng,)
+    gp_cn: np.ndarray           # (ng,)
+    gp_localisation: np.ndarray # (ng,)
+    history: list               # Newton (E_D, E_F, ‖R_f‖) per iterate
+
+
+class BiaxialSimulation:
+    def __init__(self, mesh: RectangleMesh, element_labels: np.ndarray, law: GaussPointLaw,
+                 sigma0: float, platens: str = "smooth", policy: TangentPolicy | None = None,
+                 newton: NewtonOptions | None = None, controller: StepController | None = None):
+        self.mesh = mesh
+        self.law = law
+        self.sigma0 = float(sigma0)
+        self.bc = biaxial_bc(mesh, platens)
+        self.asm = Assembler(mesh, self.bc.fixed, self.sigma0)
+        self.policy = policy or TangentPolicy("exact")
+        self.newton = newton or NewtonOptions()
+        self.controller = controller or StepController(5e-4, 5e-5, 2e-3)
+        self.gp_labels = np.asarray(element_labels, dtype=object)[element_of_gauss_point(mesh)]
+        self.committed = law.initial_state(self.gp_labels, self.sigma0)
+        self.u = np.zeros((mesh.n_nodes, 2))
+        self.dev_strain = np.zeros(mesh.n_gauss)
+        self.step = 0
+        self.area0 = mesh.width * mesh.height
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def x(self) -> np.ndarray:
+        return self.mesh.nodes + self.u
+
+    @property
+    def top_displacement(self) -> float:
+        """Downward displacement of the top platen (> 0 in compression)."""
+        return float(-self.u[self.mesh.top, 1].mean())
+
+    def checkpoint(self) -> dict:
+        out = {"u": self.u.copy(), "dev_strain": self.dev_strain.copy(), "step": np.array(self.step)}
+        out.update({f"state/{k}": v for k, v in copy_state(self.committed).items()})
+        out.update({f"policy/{k}": v for k, v in self.policy.state().items()})
+        out.update({f"controller/{k}": v for k, v in self.controller.state().items()})
+        return out
+
+    def restore(self, d: dict) -> None:
+        self.u = np.array(d["u"])
+        self.dev_strain = np.array(d["dev_strain"])
+        self.step = int(d["step"])
+        self.committed = {k[6:]: np.array(v) for k, v in d.items() if k.startswith("state/")}
+        self.policy.load_state({k[7:]: np.array(v) for k, v in d.items() if k.startswith("policy/")})
+        self.controller.load_state({k[11:]: v for k, v in d.items() if k.startswith("controller/")})
+
+    def _cost(self) -> float:
+        return float(getattr(self.law, "particle_steps", 0))
+
+    # -- stepping --------------------------------------------------------------------------
+    def initial_record(self) -> StepRecord:
+        geo = self.asm.geometry(self.x)
+        kin = self.asm.kinematics(geo, np.zeros_like(self.u))
+        sig = self.committed["stress"].reshape(-1, 4, 2, 2)
+        r = self.asm.residual(geo, kin, sig, np.zeros_like(self.u))
+        c = self.policy.step_operator(self.law, self.committed, self.step)
+        return self._record(r, kin.dv.sum(), c, {"iterations": 0, "step_size": 0.0, "ED": 0.0,
+                                                 "EF": 0.0, "wall_time": 0.0, "dem_steps": 0.0,
+                                                 "step_cuts": 0, "material_time": 0.0}, None, [])
+
+    def attempt(self, delta: float) -> StepResult:
+        """Try one step of top displacement increment delta; the state is not changed."""
+        geo = self.asm.geometry(self.x)
+        return solve_step(self.asm, self.bc, self.law, self.committed, geo, delta, self.policy,
+                          self.step, self.newton)
+
+    def commit(self, res: StepResult, info: dict) -> StepRecord:
+        """Accept a converged step: new displacement, committed states, ε_d; return its record."""
+        self.u = self.u + res.du
+        self.committed = res.evaluation.state
+        self.dev_strain = self.dev_strain + measures.deviatoric_strain_increment(res.h)
+        self.policy.converged(res.operator)       # the step operator unless the policy is exact
+        self.step += 1
+        return self._record(res.residual, res.dv.sum(), res.operator, info, res.evaluation, res.history)
+
+    def _record(self, r, area, c, info, ev, history) -> StepRecord:
+        scal = measures.global_response(self.x, self.u, r, self.mesh.top, self.bc.top_v, float(area),
+                                        self.area0, self.mesh.height, self.sigma0)
+        scal.update(info)
+        cn = np.full(self.mesh.n_gauss, np.nan)
+        if ev is not None and "cn" in ev.stats:
+            cn = np.asarray(ev.stats["cn"], dtype=float)
+        return StepRecord(self.step, scal, self.u.copy(), self.committed["stress"].copy(),
+                          self.dev_strain.copy(), cn, measures.localisation(c), history)
+
+    def run(self, target: float, on_step: Callable[[StepRecord], None] | None = None,
+            on_cut: Callable[[float, StepResult], None] | None = None) -> tuple[str, str]:
+        """Step the top down to displacement ``target``. Returns (status, cause) with status
+        ``completed`` or ``min_step_reached``."""
+        tol = 1e-12 * self.mesh.height
+        while self.top_displacement < target - tol:
+            t0, cost0, cuts, tm = time.perf_counter(), self._cost(), 0, 0.0
+            while True:
+                delta = self.controller.propose(target - self.top_displacement)
+                res = self.attempt(delta)
+                tm += res.material_time
+                if res.converged:
+                    break
+                cuts += 1
+                if on_cut is not None:
+                    on_cut(delta, res)
+                if not self.controller.failed(delta):
+                    return "min_step_reached", (
+                        f"step {self.step + 1} at axial strain {self.top_displacement / self.mesh.height:.6g}: "
+                        f"{res.cause}; step {delta:.3g} cannot be cut below min_step "
+                        f"{self.controller.minimum:.3g}")
+            self.controller.accepted(res.iterations)
+            rec = self.commit(res, {"iterations": res.iterations, "step_size": delta, "ED": res.ED,
+                                    "EF": res.EF, "wall_time": time.perf_counter() - t0,
+                                    "dem_steps": self._cost() - cost0, "step_cuts": cuts,
+                                    "material_time": tm})
+            if on_step is not None:
+                on_step(rec)
+        return "completed", ""

@@ -1,0 +1,57 @@
+"""Global response of the biaxial specimen and per-Gauss-point indicators.
+
+Global (SPEC §2 conventions, compression positive for the reported axial quantities):
+
+* ε_a = −Δu_top / H0 (the top moves down uniformly);
+* ε_v = A/A0 − 1 with A = Σ dv over Gauss points (exact for Q8 with 2 × 2 Gauss);
+* top_force F = −Σ R_y over the top nodes: the compressive force the platen exerts
+  (σ0·W in the initial state);
+* σ_a = F / w_top with w_top the current length of the top face (where F acts; = W for rough
+  platens), and q/σ0 = (σ_a − σ0)/σ0, i.e. (σ_axial,compression − σ_lateral)/σ0, the lateral
+  stress being the applied follower pressure σ0.
+
+Per Gauss point: Rice's localisation indicator min_θ det A(n), A_ik = n_j C_ijkl n_l with
+n = (cos θ, sin θ) (the acoustic tensor of the traction-continuity condition [σ]·n = 0 for a
+jump [h] = g ⊗ n), and the cumulative deviatoric strain increment sqrt(2/3 Δe:Δe).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_THETA = np.linspace(0.0, np.pi, 720, endpoint=False)
+_NORMALS = np.column_stack([np.cos(_THETA), np.sin(_THETA)])      # (nθ, 2)
+
+
+def localisation(C: np.ndarray) -> np.ndarray:
+    """min over θ ∈ [0, π) of det A(θ), C (n, 4, 4) -> (n,). ≤ 0 flags loss of ellipticity."""
+    c = C.reshape(-1, 2, 2, 2, 2)
+    a = np.einsum("tj,nijkl,tl->ntik", _NORMALS, c, _NORMALS)
+    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    return det.min(axis=1)
+
+
+def deviatoric_strain_increment(h: np.ndarray) -> np.ndarray:
+    """sqrt(2/3 Δe:Δe) (n,), Δe the 3D deviator of sym(h) with Δε_33 = 0 (plane strain)."""
+    e = 0.5 * (h + np.swapaxes(h, 1, 2))
+    tr = (e[:, 0, 0] + e[:, 1, 1]) / 3.0
+    dev2 = ((e[:, 0, 0] - tr) ** 2 + (e[:, 1, 1] - tr) ** 2 + tr ** 2 + 2 * e[:, 0, 1] ** 2)
+    return np.sqrt(2.0 / 3.0 * dev2)
+
+
+def top_force(residual: np.ndarray, top_v: np.ndarray) -> float:
+    return float(-residual[top_v].sum())
+
+
+def global_response(x: np.ndarray, u: np.ndarray, residual: np.ndarray, top_nodes: np.ndarray,
+                    top_v: np.ndarray, area: float, area0: float, height0: float,
+                    sigma0: float) -> dict:
+    """Scalars of one converged state. x (nn, 2) current nodes, u (nn, 2) total displacement."""
+    f = top_force(residual, top_v)
+    w_top = float(x[top_nodes[-1], 0] - x[top_nodes[0], 0])
+    return {
+        "axial_strain": float(-u[top_nodes, 1].mean() / height0),
+        "q_over_p": (f / w_top - sigma0) / sigma0,
+        "volumetric_strain": area / area0 - 1.0,
+        "top_force": f,
+    }
