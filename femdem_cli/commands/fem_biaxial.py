@@ -21,6 +21,7 @@ def fem_biaxial(
     out: Optional[Path] = OutOpt,
     overwrite: bool = OverwriteOpt,
     resume: bool = typer.Option(False, "--resume", help="Continue an interrupted run from its checkpoint."),
+    revs: Optional[Path] = typer.Option(None, "--revs", help="selected.h5 with the REVs (overrides revs)."),
     sets: Optional[List[str]] = SetOpt,
     workers: Optional[int] = WorkersOpt,
     quiet: bool = QuietOpt,
@@ -29,6 +30,7 @@ def fem_biaxial(
     """Biaxial compression of a meshed specimen; writes fem_<name>.h5 (default under results/)."""
     from femdem_cli.experiments.fem_biaxial import default_out, run_fem_biaxial
 
+    sets = list(sets or []) + ([f"revs={revs}"] if revs is not None else [])
     cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
     path = Path(out) if out is not None else default_out(cfg)
     run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,

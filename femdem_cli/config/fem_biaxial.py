@@ -13,6 +13,7 @@ from typing import Annotated, List, Literal, Optional
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from femdem_cli.config.base import StrictModel
+from femdem_cli.config.common import DemNumerics, Executor
 
 PosFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 TANGENT_METHODS = ("perturbation_averaged", "perturbation_every_step", "perturbation_every_iteration",
@@ -78,13 +79,12 @@ class LoadingConfig(StrictModel):
     platens: Literal["smooth", "rough"] = "smooth"
 
 
-class DemConfig(StrictModel):
+class DemConfig(DemNumerics):
+    """REV numerics at the Gauss points: the shared LE, f_dt, integrator plus the loading rate
+    and the relaxation bounds."""
     IN: PosFloat = 1.0e-4
-    LE: Annotated[int, Field(ge=0, le=5)] = 2
     min_iterations: Annotated[int, Field(ge=0)] = 10000
     max_iterations: Annotated[int, Field(ge=1)] = 200000
-    f_dt: Annotated[float, Field(gt=0, le=1)] = 0.1
-    integrator: Literal["verlet", "gear3"] = "verlet"
 
     @model_validator(mode="after")
     def _iters(self):
@@ -116,13 +116,6 @@ class FemConfig(StrictModel):
         return self
 
 
-class ExecutorConfig(StrictModel):
-    kind: Literal["serial", "threads", "process", "dask"] = "process"
-    workers: Annotated[int, Field(ge=1)] = 2
-    address: Optional[str] = None
-    cluster: Optional[dict] = None
-
-
 class FemBiaxialConfig(StrictModel):
     name: str
     revs: Optional[Path] = None
@@ -133,7 +126,7 @@ class FemBiaxialConfig(StrictModel):
     loading: LoadingConfig = LoadingConfig()
     dem: DemConfig = DemConfig()
     fem: FemConfig = FemConfig()
-    executor: ExecutorConfig = ExecutorConfig()
+    executor: Executor = Executor()
 
     @field_validator("name")
     @classmethod

@@ -45,11 +45,17 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
         if measure:
             ncont[i] = 0
             fmin[i] = np.inf
-    for a in range(2):
-        for b in range(2):
-            fl[a, b] = 0.0
-    for a in range(6):
-        stiff[a] = 0.0
+    # scalar accumulators: the compiler cannot keep array elements in registers (aliasing)
+    fl00 = 0.0
+    fl01 = 0.0
+    fl10 = 0.0
+    fl11 = 0.0
+    k0 = 0.0
+    k1 = 0.0
+    k2 = 0.0
+    c0 = 0.0
+    c1 = 0.0
+    c2 = 0.0
     nc = 0
     nslide = 0
     maxov = 0.0
@@ -109,17 +115,20 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
         F[i, 1] -= fy
         T[i] -= r[i] * f_t
         T[j] -= r[j] * f_t
-        fl[0, 0] += fx * lx
-        fl[0, 1] += fx * ly
-        fl[1, 0] += fy * lx
-        fl[1, 1] += fy * ly
-        stiff[0] += kn * (nx * lx) ** 2 + kt * (tx * lx) ** 2
-        stiff[1] += kn * (ny * ly) ** 2 + kt * (ty * ly) ** 2
-        stiff[2] += kn * (nx * ly) ** 2 + kt * (tx * ly) ** 2
+        fl00 += fx * lx
+        fl01 += fx * ly
+        fl10 += fy * lx
+        fl11 += fy * ly
+        a0 = (nx * lx) ** 2
+        a1 = (ny * ly) ** 2
+        a2 = (nx * ly) ** 2
+        k0 += kn * a0 + kt * (tx * lx) ** 2
+        k1 += kn * a1 + kt * (ty * ly) ** 2
+        k2 += kn * a2 + kt * (tx * ly) ** 2
         c = cdamp[k]
-        stiff[3] += c * (nx * lx) ** 2
-        stiff[4] += c * (ny * ly) ** 2
-        stiff[5] += c * (nx * ly) ** 2
+        c0 += c * a0
+        c1 += c * a1
+        c2 += c * a2
         ov = delta * invd
         if ov > maxov:
             maxov = ov
@@ -136,6 +145,16 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
                 fmin[i] = fm
             if fm < fmin[j]:
                 fmin[j] = fm
+    fl[0, 0] = fl00
+    fl[0, 1] = fl01
+    fl[1, 0] = fl10
+    fl[1, 1] = fl11
+    stiff[0] = k0
+    stiff[1] = k1
+    stiff[2] = k2
+    stiff[3] = c0
+    stiff[4] = c1
+    stiff[5] = c2
     stats[2] = maxov
     if measure:
         stats[0] = nc

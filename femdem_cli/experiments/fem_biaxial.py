@@ -125,7 +125,6 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
                 io_time[0] += time.perf_counter() - t0
                 s = rec.scalars
                 totals["iterations"] += s["iterations"]
-                totals["cuts"] += s["step_cuts"]
                 totals["peak"] = max(totals["peak"], s["q_over_p"])
                 now = int(1000 * sim.top_displacement / target + 1e-9)
                 advance(now - done[0], f"step {rec.step} ea={s['axial_strain']:.4g} "
@@ -133,6 +132,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
                 done[0] = now
 
             def on_cut(delta, res) -> None:
+                totals["cuts"] += 1
                 reporter.debug(f"step {sim.step + 1}: size {delta:.3g} failed: {res.cause}")
 
             status, cause = sim.run(target, on_step, on_cut)

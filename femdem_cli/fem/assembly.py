@@ -3,7 +3,7 @@
 Per step, on the step-start configuration x_n: ∇_n N and dv_n (once). Per iterate of the step
 increment Δu: h = ∂Δu/∂x_n, ΔF = I + h, ∇_x N = ∇_n N·ΔF⁻¹, dv = det ΔF·dv_n and
 
-    R_a = ∫ σ·∇_x N_a dv + R_pressure − (nothing else: the platens act through constrained dofs)
+    R_a = ∫ σ·∇_x N_a dv + R_pressure       (the platens act through constrained dofs)
     K[a i, b m] = ∫ N_a,j D_ijmp N_b,p dv + K_p,
     D_ijmp = C_ijmq ΔF_pq + σ_ij δ_mp − δ_jm σ_ip,
 

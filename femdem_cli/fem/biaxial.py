@@ -63,7 +63,7 @@ class BiaxialSimulation:
     @property
     def top_displacement(self) -> float:
         """Downward displacement of the top platen (> 0 in compression)."""
-        return float(-self.u[self.mesh.top, 1].mean())
+        return float(-self.u[self.mesh.top, 1].mean()) + 0.0
 
     def checkpoint(self) -> dict:
         out = {"u": self.u.copy(), "dev_strain": self.dev_strain.copy(), "step": np.array(self.step)}
@@ -104,6 +104,9 @@ class BiaxialSimulation:
         """Accept a converged step: new displacement, committed states, ε_d; return its record."""
         self.u = self.u + res.du
         self.committed = res.evaluation.state
+        hook = getattr(self.law, "commit", None)
+        if callable(hook):
+            hook(self.committed)
         self.dev_strain = self.dev_strain + measures.deviatoric_strain_increment(res.h)
         self.policy.converged(res.operator)       # the step operator unless the policy is exact
         self.step += 1

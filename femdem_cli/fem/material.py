@@ -18,7 +18,11 @@ A law is a **pure** batched map over Gauss points::
   the Newton policy decides when to ask for it.
 * ``failed`` (n,) flags points that could not produce a stress (e.g. an unstable REV); the
   Newton step is then cut.
-* ``stats`` may carry per-point ``dem_steps`` (n,) and ``cn`` (n,); non-DEM laws give none.
+* ``stats`` may carry per-point ``cn`` (n,) (stored as gp_cn); non-DEM laws give none.
+* Optional hooks: ``commit(trial_state)`` is called once when a step converges (a backend
+  that keeps REVs resident in workers promotes its trial copies then); an attribute
+  ``particle_steps`` (cumulative DEM particle-steps, tangent runs included) is read around
+  each step for the cost record ``dem_steps``.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ count linear solves, so the fastest possible step takes 2.
 
 A step fails on: no convergence in ``max_iterations``; NaN/inf; an inverted Gauss point
 (det ΔF ≤ 0); a singular K_ff; a material point reporting failure; a growing error (E_D rising
-``max_growth`` times in a row, or E_D > ``blowup``). Nothing needs restoring on failure: the
+``max_growth`` times in a row while above round-off, or E_D > ``blowup``). Nothing needs restoring on failure: the
 material map is pure and the committed states are untouched.
 
 Operator policies (``OPERATORS``), i.e. which C enters K:
@@ -150,6 +150,7 @@ class NewtonOptions:
     max_iterations: int = 25
     max_growth: int = 2
     blowup: float = 1e2
+    noise_floor: float = 1e-10     # E_D below this is round-off: its wobble is not divergence
 
 
 @dataclass
@@ -243,7 +244,7 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
             return _fail(f"no convergence in {it} iterations (E_D={ed:.3g}, E_F={ef:.3g})",
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         eds = [x[0] for x in hist]
-        growing = len(eds) > opts.max_growth and all(
+        growing = len(eds) > opts.max_growth and ed > opts.noise_floor and all(
             eds[-k] > eds[-k - 1] for k in range(1, opts.max_growth + 1))
         if growing or (len(eds) > 1 and ed > opts.blowup):
             return _fail(f"diverging Newton iterations (E_D={ed:.3g} at iteration {it})",

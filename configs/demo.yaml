@@ -1,0 +1,1 @@
+../femdem_cli/data/demo.yaml

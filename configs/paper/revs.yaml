@@ -1,0 +1,10 @@
+# Paper section 3.2, Table II: more than 20 REVs of 400 disks (we make 24).
+count: 24
+n_particles: 400
+seed: 2016
+radius_ratio: 2.5
+distribution: uniform
+pressure: 1.0                    # P = sigma_0
+dem: {kappa: 1000, kt_over_kn: 1.0, friction: 0.5, damping: 0.95, density: 1.0, f_dt: 0.1, integrator: verlet}
+preparation: {shake_diameters: 100, IN: 1.0e-3, LE: 2}
+executor: {kind: process, workers: 2}

@@ -1,0 +1,26 @@
+"""``femdem plot FILE...``: figures and tables of result files, by each file's kind."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from femdem_cli.commands.common import app, guarded, resolve_out
+
+
+@app.command("plot")
+@guarded
+def plot(files: List[Path] = typer.Argument(..., help="Result files (revs, selected, dem_biaxial)."),
+         out: Optional[Path] = typer.Option(None, "--out", "-o",
+                                            help="Output folder [default: results/figures]."),
+         fmt: str = typer.Option("png", "--format", "-f", help="png, pdf or svg."),
+         rev: Optional[List[str]] = typer.Option(
+             None, "--rev", help="REV of a revs.h5 to picture (repeatable; default: the first).")):
+    """Draw each file's figures (histograms, packings, Fig. 5 curves) and tables into DIR."""
+    from femdem_cli.plots import plot_files  # matplotlib only when plotting
+
+    written = plot_files(files, resolve_out(out, "results/figures"), fmt=fmt, revs=rev or None)
+    for p in written:
+        typer.echo(str(p))

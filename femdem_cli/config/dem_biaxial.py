@@ -1,0 +1,30 @@
+"""Config of ``dem-biaxial`` (paper section 5.1, Fig. 5)."""
+
+from __future__ import annotations
+
+from typing import List, Literal, Optional
+
+from pydantic import Field, model_validator
+
+from femdem_cli.config.base import StrictModel
+from femdem_cli.config.common import DemNumerics, Executor
+
+
+class DemBiaxialConfig(StrictModel):
+    revs: Optional[str] = Field(None, description="selected.h5 or revs.h5 (--revs overrides)")
+    labels: Optional[List[str]] = Field(None, description="REV labels or ids; all when omitted")
+    IN: float = Field(1.0e-4, gt=0, le=1.0)
+    max_axial_strain: float = Field(0.08, gt=0, lt=0.5)
+    sample_every: float = Field(1.0e-4, gt=0)
+    lateral: Literal["constant_stress", "constant_volume"] = "constant_stress"
+    servo_gain: float = Field(0.2, gt=0, le=1.0)
+    servo_rate_factor: float = Field(3.0, ge=1.0,
+                                     description="lateral strain-rate cap / axial strain rate")
+    dem: DemNumerics = DemNumerics()
+    executor: Executor = Executor()
+
+    @model_validator(mode="after")
+    def _sampling(self):
+        if self.sample_every > self.max_axial_strain:
+            raise ValueError("sample_every must not exceed max_axial_strain")
+        return self

@@ -1,0 +1,46 @@
+"""Runner of ``femdem demo``: each stage of the pipeline on the toy config, results in one folder.
+
+The demo always replaces its own previous output (it is a demonstration, not a result).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from femdem_cli.config.demo import DemoConfig
+from femdem_cli.progress import Reporter
+
+
+def run_demo(cfg: DemoConfig, rep: Reporter) -> dict:
+    from femdem_cli.commands.generate_revs import print_generate_summary
+    from femdem_cli.experiments.generate import run_generate
+    from femdem_cli.experiments.select import run_select, table3_markdown
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    revs, selected = out / "revs.h5", out / "selected.h5"
+    rep.log(f"[bold]1/4 generate-revs[/] -> {revs}")
+    stats = run_generate(cfg.generate, revs, overwrite=True, reporter=rep)
+    print_generate_summary(rep, revs, stats)
+    rep.log(f"[bold]2/4 select[/] -> {selected}")
+    rows = run_select(revs, selected, overwrite=True)
+    rep.summary("Table III (demo)\n" + table3_markdown(rows))
+    result = {"revs": revs, "selected": selected, "table3": rows}
+    if cfg.dem_biaxial is not None:
+        from femdem_cli.experiments.dem_biaxial import run_dem_biaxial, summary_markdown
+
+        bx = out / "dem_biaxial.h5"
+        rep.log(f"[bold]3/4 dem-biaxial[/] -> {bx}")
+        runs = run_dem_biaxial(cfg.dem_biaxial, bx, revs=selected, overwrite=True, reporter=rep)
+        rep.summary("DEM biaxial (demo)\n" + summary_markdown(runs))
+        result["dem_biaxial"] = bx
+        files = [revs, selected, bx]
+    else:
+        files = [revs, selected]
+    rep.log(f"[bold]4/4 plot[/] -> {out / 'figures'}")
+    from femdem_cli.plots import plot_files
+
+    figs = plot_files(files, out / "figures")
+    rep.summary(f"figures: {len(figs)} files in {out / 'figures'}")
+    result["figures"] = figs
+    return result

@@ -1,0 +1,104 @@
+"""Runner of ``generate-revs``: the paper's REV population (section 3.2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from femdem_cli.config.base import dump_config
+from femdem_cli.config.revs import GenerateConfig
+from femdem_cli.dem.prepare import Preparation, measures, prepare
+from femdem_cli.dem.state import DemParams
+from femdem_cli.errors import RunFailed
+from femdem_cli.io.h5 import atomic_result, check_writable
+from femdem_cli.io.revs_file import write_rev, write_summary
+from femdem_cli.parallel import pmap
+from femdem_cli.progress import SILENT, Reporter
+
+
+def material(cfg: GenerateConfig) -> DemParams:
+    d = cfg.dem
+    return DemParams.from_material(d.kappa, d.kt_over_kn, d.friction, d.damping, d.density,
+                                   cfg.pressure, d.f_dt, d.integrator)
+
+
+def preparation(cfg: GenerateConfig) -> Preparation:
+    p = cfg.preparation
+    return Preparation(n_particles=cfg.n_particles, radius_ratio=cfg.radius_ratio,
+                       distribution=cfg.distribution, shake_diameters=p.shake_diameters,
+                       IN=p.IN, LE=p.LE, min_iterations=p.min_iterations,
+                       max_iterations=p.max_iterations, check_every=p.check_every,
+                       stress_tolerance=p.stress_tolerance, servo_gain=p.servo_gain)
+
+
+def generate_one(task: tuple[int, int, int, dict]) -> dict:
+    """Prepare assembly k of ``count`` from ``seed``: a pure function of its arguments."""
+    k, seed, count, cfg_dict = task
+    cfg = GenerateConfig.model_validate(cfg_dict)
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(count)[k])
+    mat = material(cfg)
+    try:
+        state, info, stages = prepare(rng, preparation(cfg), mat)
+    except RuntimeError as exc:
+        return {"k": k, "error": str(exc)}
+    meas = measures(state, mat.with_(friction=0.0))
+    return {"k": k, "state": state, "info": info, "stages": stages, "measures": meas}
+
+
+def run_generate(cfg: GenerateConfig, out: Path, *, overwrite: bool = False,
+                 reporter: Reporter = SILENT) -> dict:
+    """Generate ``cfg.count`` REVs into ``out``; returns the summary statistics."""
+    out = Path(out)
+    check_writable(out, overwrite)
+    ex = cfg.executor
+    cfg_dict = cfg.model_dump(mode="json")
+    tasks = [(k, cfg.seed, cfg.count, cfg_dict) for k in range(cfg.count)]
+    results = pmap(generate_one, tasks, ex.kind, ex.workers, reporter, "generate-revs",
+                   ex.address, ex.cluster,
+                   info=lambda r: (f"rev {r['k']}: PF {r['measures']['pf']:.4f} CN {r['measures']['cn']:.3f}"
+                                   if "error" not in r else f"rev {r['k']}: {r['error']}"))
+    mat = material(cfg)
+    failed = [r for r in results if "error" in r]
+    rows = []
+    with atomic_result(out, "revs", dump_config(cfg), cfg.seed, overwrite=overwrite) as f:
+        grp = f.create_group("revs")
+        for r in results:
+            if "error" in r:
+                continue
+            m, info = r["measures"], r["info"]
+            name = f"{r['k']:03d}"
+            attrs = {"pf": m["pf"], "cn": m["cn"], "rs": m["rs"], "rattlers": m["rattlers"],
+                     "stress": m["stress"], "friction": mat.friction, "kn": mat.kn, "kt": mat.kt,
+                     "damping": mat.damping, "density": mat.density, "pressure": mat.pressure,
+                     "seed_index": r["k"], "equilibrium_reached": info["equilibrium_reached"],
+                     "steps_shake": info["steps_shake"], "steps_compaction": info["steps_compaction"],
+                     "steps_hold": info["steps_hold"], "wall_time": info["wall_time"], "dt": info["dt"]}
+            for ck, cv in info["criteria"].items():
+                attrs[f"criteria_{ck}"] = cv
+            write_rev(grp, name, r["state"], attrs, r["stages"])
+            rows.append((name.encode(), m["pf"], m["cn"], m["rs"]))
+        write_summary(f, rows)
+        f.attrs["failures"] = "; ".join(f"rev {r['k']}: {r['error']}" for r in failed)
+        stats = summary_stats(rows)
+        stats["not_in_equilibrium"] = sum(1 for r in results
+                                          if "error" not in r and not r["info"]["equilibrium_reached"])
+        stats["failed"] = len(failed)
+        stats["wall_time"] = sum(r["info"]["wall_time"] for r in results if "error" not in r)
+        for k, v in stats.items():
+            f.attrs[f"stat_{k}"] = v
+        f.attrs["status"] = "done" if not failed else "partial"
+    if failed and len(failed) == len(results):
+        raise RunFailed(f"{out}: every REV failed: {failed[0]['error']}")
+    return stats
+
+
+def summary_stats(rows: list[tuple]) -> dict:
+    pf = np.array([r[1] for r in rows])
+    cn = np.array([r[2] for r in rows])
+    rs = np.array([r[3] for r in rows])
+    if len(rows) == 0:
+        return {"count": 0}
+    return {"count": len(rows), "pf_mean": float(pf.mean()), "pf_std": float(pf.std(ddof=1)) if len(pf) > 1 else 0.0,
+            "cn_mean": float(cn.mean()), "cn_std": float(cn.std(ddof=1)) if len(cn) > 1 else 0.0,
+            "rs_min": float(rs.min()), "rs_max": float(rs.max())}

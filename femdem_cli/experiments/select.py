@@ -1,0 +1,86 @@
+"""Runner of ``select``: the six labelled REVs of paper Table III.
+
+PF-A / PF-B: closest to mean + / - std of PF; CN-A / CN-B likewise for CN; RS-A: the largest
+RS; RS-B: the smallest |RS| among those not yet chosen. On a clash the next closest is taken,
+so the six are distinct. The std is the sample standard deviation (ddof = 1).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from femdem_cli.errors import InputError
+from femdem_cli.io.h5 import atomic_result, open_result
+from femdem_cli.io.revs_file import read_summary
+
+LABELS = ("PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B")
+MEANING = {"PF-A": "Mean+STD", "PF-B": "Mean-STD", "CN-A": "Mean+STD", "CN-B": "Mean-STD",
+           "RS-A": "Maximum", "RS-B": "Minimum abs(RS)"}
+
+
+def choose(ids: list[str], pf: np.ndarray, cn: np.ndarray, rs: np.ndarray) -> list[dict]:
+    """Return Table III rows: label, meaning, target, id, pf, cn, rs."""
+    if len(ids) < len(LABELS):
+        raise InputError(f"select needs at least {len(LABELS)} REVs, the file has {len(ids)}")
+    taken: set[int] = set()
+    rows = []
+
+    def pick(label, target, key):
+        order = np.argsort(key, kind="stable")
+        k = next(int(i) for i in order if int(i) not in taken)
+        taken.add(k)
+        rows.append({"label": label, "meaning": MEANING[label], "target": float(target),
+                     "id": ids[k], "pf": float(pf[k]), "cn": float(cn[k]), "rs": float(rs[k])})
+
+    for name, x in (("PF", pf), ("CN", cn)):
+        mean, std = x.mean(), x.std(ddof=1)
+        pick(f"{name}-A", mean + std, np.abs(x - (mean + std)))
+        pick(f"{name}-B", mean - std, np.abs(x - (mean - std)))
+    pick("RS-A", rs.max(), -rs)
+    pick("RS-B", 0.0, np.abs(rs))
+    return rows
+
+
+def table3_markdown(rows: list[dict]) -> str:
+    lines = ["| Notation | Meaning | Target | REV | PF | CN | RS |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['label']} | {r['meaning']} | {r['target']:.4f} | {r['id']} | "
+                     f"{r['pf']:.4f} | {r['cn']:.4f} | {r['rs']:.4f} |")
+    return "\n".join(lines) + "\n"
+
+
+def table3_csv(rows: list[dict]) -> str:
+    out = ["label,meaning,target,rev,pf,cn,rs"]
+    for r in rows:
+        out.append(f"{r['label']},{r['meaning']},{r['target']:.6g},{r['id']},{r['pf']:.6g},"
+                   f"{r['cn']:.6g},{r['rs']:.6g}")
+    return "\n".join(out) + "\n"
+
+
+def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
+    revs, out = Path(revs), Path(out)
+    with open_result(revs, "revs") as src:
+        summ = read_summary(src)
+        ids = [x.decode() for x in summ["id"]]
+        rows = choose(ids, summ["pf"], summ["cn"], summ["rs"])
+        with atomic_result(out, "selected", src.attrs.get("config", ""),
+                           int(src.attrs.get("seed", -1)), overwrite=overwrite) as f:
+            f.attrs["source"] = str(revs)
+            grp = f.create_group("revs")
+            for r in rows:
+                src.copy(src["revs"][r["id"]], grp, name=r["label"])
+                grp[r["label"]].attrs["source_id"] = r["id"]
+            table = np.array([(r["label"].encode(), r["meaning"].encode(), r["target"],
+                               r["id"].encode(), r["pf"], r["cn"], r["rs"]) for r in rows],
+                             dtype=[("label", "S8"), ("meaning", "S16"), ("target", "f8"),
+                                    ("rev", "S32"), ("pf", "f8"), ("cn", "f8"), ("rs", "f8")])
+            f.create_dataset("table3", data=table)
+            # Table III of the whole population, for the histograms
+            src.copy(src["summary"], f, name="summary")
+            f.attrs["status"] = "done"
+    out.with_suffix(".table3.md").write_text(table3_markdown(rows))
+    out.with_suffix(".table3.csv").write_text(table3_csv(rows))
+    return rows

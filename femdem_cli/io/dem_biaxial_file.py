@@ -1,0 +1,69 @@
+"""dem_biaxial.h5: one group per REV tested.
+
+Layout (schema femdem/1, kind ``dem_biaxial``): ``/runs/<label>/`` with datasets
+``axial_strain, q_over_p, volumetric_strain (k)``, ``stress (k,2,2)``, ``pf, cn,
+sliding_fraction, kinetic_energy (k)``; attributes ``peak_q, strain_at_peak, residual_q,
+wall_time, dem_steps, lateral_error_max, lateral_error_mean, status, cause, rank`` (strong/weak)
+and the REV's ``rev_pf, rev_cn, rev_rs``. ``/summary`` is a table of label, peak, strain at
+peak, residual, rank; root attributes ``strong`` and ``weak`` name the extremes by peak.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from femdem_cli.errors import InputError
+from femdem_cli.io.h5 import open_result
+
+CURVES = ("axial_strain", "q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction",
+          "kinetic_energy")
+RUN_ATTRS = ("peak_q", "strain_at_peak", "residual_q", "wall_time", "dem_steps",
+             "lateral_error_max", "lateral_error_mean", "status", "cause", "rank",
+             "rev_pf", "rev_cn", "rev_rs")
+SUMMARY_DTYPE = np.dtype([("label", "S32"), ("peak_q", "f8"), ("strain_at_peak", "f8"),
+                          ("residual_q", "f8"), ("rank", "S8")])
+
+
+def write_run(parent: h5py.Group, label: str, curves: dict, attrs: dict) -> None:
+    g = parent.create_group(label)
+    for k in CURVES:
+        g.create_dataset(k, data=np.asarray(curves[k], dtype=np.float64))
+    g.create_dataset("stress", data=np.asarray(curves["stress"], dtype=np.float64))
+    for k, v in attrs.items():
+        g.attrs[k] = v
+
+
+def write_summary(f: h5py.File, runs: list[dict]) -> None:
+    rows = [(r["label"].encode(), r["peak_q"], r["strain_at_peak"], r["residual_q"],
+             r.get("rank", "").encode()) for r in runs]
+    f.create_dataset("summary", data=np.array(rows, dtype=SUMMARY_DTYPE))
+
+
+def read_runs(path: Path | str) -> list[dict]:
+    """Every run of a dem_biaxial.h5: its curves and attributes, in file order."""
+    with open_result(path, "dem_biaxial") as f:
+        if "runs" not in f:
+            raise InputError(f"{path}: has no /runs group (truncated file?)")
+        out = []
+        for label in f["runs"]:
+            g = f["runs"][label]
+            try:
+                run = {k: g[k][()] for k in CURVES + ("stress",)}
+            except KeyError as exc:
+                raise InputError(f"{path}: run {label} is incomplete (missing {exc})")
+            run.update({k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()})
+            run["label"] = label
+            out.append(run)
+        return out
+
+
+def read_ranking(path: Path | str) -> dict:
+    """{'strong': label, 'weak': label} from a dem_biaxial.h5."""
+    with open_result(path, "dem_biaxial") as f:
+        try:
+            return {"strong": str(f.attrs["strong"]), "weak": str(f.attrs["weak"])}
+        except KeyError:
+            raise InputError(f"{path}: has no strong/weak ranking (no successful run?)")

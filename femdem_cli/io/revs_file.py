@@ -1,0 +1,88 @@
+"""revs.h5 and selected.h5: REV groups, the summary table and Table III.
+
+Layout (schema femdem/1): ``/revs/<name>/`` with datasets ``radius (n)``, ``position (n,2)``
+(reduced coordinates), ``cell (2,2)``, ``velocity (n,2)``, ``spin (n)``, the neighbour pairs
+``pair_i, pair_j, pair_ft`` (tangential-force history), optional ``stages/<stage>/{position,
+cell}``; attributes ``pf, cn, rs, stress (2,2), rattlers, friction, kn, kt, damping, density,
+pressure, seed_index, equilibrium_reached`` and the preparation counts. ``/summary`` is a table
+of ``id, pf, cn, rs``. selected.h5 adds ``/table3`` and names its groups by label.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from femdem_cli.dem.state import DemParams, RevState
+from femdem_cli.errors import InputError
+from femdem_cli.io.h5 import open_result
+
+REV_ATTRS = ("pf", "cn", "rs", "rattlers", "friction", "kn", "kt", "damping", "density",
+             "pressure")
+
+SUMMARY_DTYPE = np.dtype([("id", "S32"), ("pf", "f8"), ("cn", "f8"), ("rs", "f8")])
+
+
+def write_rev(parent: h5py.Group, name: str, state: RevState, attrs: dict,
+              stages: dict | None = None) -> h5py.Group:
+    g = parent.create_group(name)
+    for k, arr in state.to_arrays().items():
+        g.create_dataset(k, data=arr)
+    for k, val in attrs.items():
+        g.attrs[k] = val
+    for stage, (pos, cell) in (stages or {}).items():
+        sg = g.create_group(f"stages/{stage}")
+        sg.create_dataset("position", data=pos)
+        sg.create_dataset("cell", data=cell)
+    return g
+
+
+def read_rev(g: h5py.Group) -> RevState:
+    try:
+        return RevState.from_arrays({k: g[k][()] for k in g.keys() if isinstance(g[k], h5py.Dataset)})
+    except KeyError as exc:
+        raise InputError(f"{g.file.filename}: REV group {g.name} is incomplete (missing {exc})")
+
+
+def material_of(g: h5py.Group) -> DemParams:
+    a = g.attrs
+    return DemParams(kn=float(a["kn"]), kt=float(a["kt"]), friction=float(a["friction"]),
+                     damping=float(a["damping"]), density=float(a["density"]),
+                     pressure=float(a["pressure"]))
+
+
+def write_summary(f: h5py.File, rows: list[tuple]) -> None:
+    f.create_dataset("summary", data=np.array(rows, dtype=SUMMARY_DTYPE))
+
+
+def read_summary(f: h5py.File) -> np.ndarray:
+    if "summary" not in f:
+        raise InputError(f"{f.filename}: has no /summary table (truncated file?)")
+    return f["summary"][()]
+
+
+def rev_names(f: h5py.File) -> list[str]:
+    if "revs" not in f:
+        raise InputError(f"{f.filename}: has no /revs group (truncated file?)")
+    return list(f["revs"].keys())
+
+
+def load_revs(path: Path | str, labels: list[str] | None = None) -> list[tuple[str, RevState, DemParams, dict]]:
+    """Read the named REVs (all when labels is None) from a revs.h5 or selected.h5 file.
+
+    Returns (name, state, material, attrs) per REV; an unknown label is an InputError naming it.
+    """
+    with open_result(path, ("revs", "selected")) as f:
+        names = rev_names(f)
+        wanted = names if labels is None else list(labels)
+        missing = [lab for lab in wanted if lab not in names]
+        if missing:
+            raise InputError(f"{path}: no REV labelled {', '.join(missing)} "
+                             f"(the file has {', '.join(names)})")
+        out = []
+        for name in wanted:
+            g = f["revs"][name]
+            out.append((name, read_rev(g), material_of(g), dict(g.attrs)))
+        return out

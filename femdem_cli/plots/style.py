@@ -1,0 +1,55 @@
+"""Shared look of every figure: axis labels with their sign conventions, REV groups, colours.
+
+Labels state the conventions of SPEC §2 so that a figure read on its own cannot be misread:
+stress is tension-positive in files, but q and ε_a are reported compression-positive.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, never a display (CI, SLURM, ssh)
+
+from matplotlib.figure import Figure  # noqa: E402
+
+AXIAL_STRAIN = "axial strain ε_a (compression > 0)"
+DEVIATOR = "q/σ0 = (σ1 − σ2)/σ0 (compression > 0)"
+VOLUMETRIC = "volumetric strain ε_v = A/A0 − 1 (< 0: contraction)"
+QUANTITY = {"pf": "packing fraction PF", "cn": "coordination number CN",
+            "rs": "remaining shear stress RS = −σ_xy/P"}
+
+LABELS = ("PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B")
+# Paper Fig. 5 panels: each selection criterion's pair of REVs
+GROUPS = {"PF": ("PF-A", "PF-B"), "CN": ("CN-A", "CN-B"), "RS": ("RS-A", "RS-B")}
+OTHER = "other"
+
+# "A" solid dark, "B" dashed light: the pair stays readable in black and white too
+COLOURS = {"PF-A": "#1f4e9c", "PF-B": "#6fa8dc", "CN-A": "#b03a2e", "CN-B": "#f1948a",
+           "RS-A": "#1e8449", "RS-B": "#82e0aa"}
+LINESTYLES = {"A": "-", "B": "--"}
+FALLBACK = ("#7d3c98", "#b9770e", "#566573", "#117a65", "#a04000", "#283747")
+
+FORMATS = ("png", "pdf", "svg")
+DPI = 150
+
+
+def colour(label: str, k: int = 0) -> str:
+    return COLOURS.get(label, FALLBACK[k % len(FALLBACK)])
+
+
+def linestyle(label: str) -> str:
+    return LINESTYLES.get(label[-1:], "-") if label in COLOURS else "-"
+
+
+def group_of(label: str) -> str:
+    for g, members in GROUPS.items():
+        if label in members:
+            return g
+    return OTHER
+
+
+def panels(n: int, width: float = 4.2, height: float = 3.6) -> tuple[Figure, list]:
+    """A row of n panels. Figure() rather than pyplot: no global state, nothing to leak."""
+    fig = Figure(figsize=(width * n, height), layout="constrained")
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    return fig, list(axes)

@@ -1,0 +1,60 @@
+"""Markdown and CSV tables of stored results (no computation beyond ranking stored numbers)."""
+
+from __future__ import annotations
+
+import math
+
+from femdem_cli.plots import style
+
+BIAXIAL_COLUMNS = ("label", "group", "peak_q", "strain_at_peak", "residual_q", "rank",
+                   "group_rank", "status")
+BIAXIAL_HEADER = ("REV", "group", "peak q/σ0", "ε_a at peak", "residual q/σ0", "rank",
+                  "rank in group", "status")
+
+
+def _num(run: dict, key: str) -> float:
+    v = run.get(key)
+    return float(v) if v is not None else math.nan
+
+
+def biaxial_rows(runs: list[dict], ranking: dict | None = None) -> list[dict]:
+    """One row per run: stored peak, strain at peak, residual and rank.
+
+    ``rank`` is the stored one (or, where a run has none, ``strong``/``weak`` from the file's
+    root ranking); ``group_rank`` ranks each pair of the paper's Table V (PF, CN, RS groups)
+    by stored peak: the stronger is ``strong``.
+    """
+    ranking = ranking or {}
+    rows = []
+    for r in runs:
+        label = r["label"]
+        rank = str(r.get("rank") or "")
+        if not rank:
+            rank = next((k for k in ("strong", "weak") if ranking.get(k) == label), "")
+        rows.append({"label": label, "group": style.group_of(label),
+                     "peak_q": _num(r, "peak_q"), "strain_at_peak": _num(r, "strain_at_peak"),
+                     "residual_q": _num(r, "residual_q"), "rank": rank, "group_rank": "",
+                     "status": str(r.get("status", ""))})
+    for g in style.GROUPS:
+        pair = [row for row in rows if row["group"] == g and not math.isnan(row["peak_q"])]
+        if len(pair) == 2:
+            hi = max(pair, key=lambda row: row["peak_q"])
+            for row in pair:
+                row["group_rank"] = "strong" if row is hi else "weak"
+    return rows
+
+
+def markdown(rows: list[dict], columns=BIAXIAL_COLUMNS, header=BIAXIAL_HEADER) -> str:
+    def cell(v):
+        return f"{v:.4f}" if isinstance(v, float) else str(v)
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(row[c]) for c in columns) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def csv(rows: list[dict], columns=BIAXIAL_COLUMNS) -> str:
+    def cell(v):
+        return f"{v:.10g}" if isinstance(v, float) else str(v)
+    lines = [",".join(columns)]
+    lines += [",".join(cell(row[c]) for c in columns) for row in rows]
+    return "\n".join(lines) + "\n"

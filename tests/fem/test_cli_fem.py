@@ -1,0 +1,182 @@
+"""`femdem fem-biaxial`: smoke configs, file layout, exit codes, --resume."""
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import typer
+import yaml
+from typer.testing import CliRunner
+
+import femdem_cli.commands.fem_biaxial  # noqa: F401  (registers the command)
+from femdem_cli.commands.common import app
+from femdem_cli.config.base import load_config
+from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+from femdem_cli.fem.materials_elastic import LinearElastic
+from femdem_cli.io.fem_file import read_fem
+
+ROOT = Path(__file__).resolve().parents[2]
+SMOKE = ROOT / "configs" / "smoke" / "fe_elastic.yaml"
+
+
+def cli():
+    """A group app holding the registered commands (a lone Typer command has no subcommand name)."""
+    group = typer.Typer()
+    group.callback()(lambda: None)
+    group.registered_commands.extend(app.registered_commands)
+    return group
+
+
+def invoke(*args):
+    return CliRunner().invoke(cli(), [str(a) for a in args])
+
+
+def write_cfg(tmp_path, **changes):
+    data = yaml.safe_load(SMOKE.read_text())
+    for key, value in changes.items():
+        cur = data
+        *head, last = key.split(".")
+        for h in head:
+            cur = cur.setdefault(h, {})
+        cur[last] = value
+    p = tmp_path / "cfg.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def test_smoke_elastic_run_writes_the_fem_layout(tmp_path):
+    out = tmp_path / "fe.h5"
+    r = invoke("fem-biaxial", SMOKE, "--out", out, "-q")
+    assert r.exit_code == 0, r.output
+    assert "completed" in r.output
+    with h5py.File(out) as f:
+        assert f.attrs["kind"] == "fem_biaxial" and f.attrs["status"] == "completed"
+        assert f.attrs["sign_convention"] == "tension_positive"
+        assert f["mesh/nodes"].shape == (181, 2) and f["mesh/elements"].shape == (50, 8)
+        assert f["mesh/gauss_points"].shape == (200, 2) and f["mesh/element_rev"].shape == (50,)
+        k = f["steps/axial_strain"].shape[0]
+        for name in ("q_over_p", "volumetric_strain", "top_force", "iterations", "step_size",
+                     "ED", "EF", "wall_time", "dem_steps"):
+            assert f["steps"][name].shape == (k,)
+        assert f["fields/displacement"].shape == (k, 181, 2)
+        assert f["fields/gp_stress"].shape == (k, 200, 2, 2)
+        for name in ("gp_dev_strain", "gp_cn", "gp_localisation"):
+            assert f["fields"][name].shape == (k, 200)
+    res = read_fem(out)
+    s = res.steps
+    assert s["axial_strain"][0] == 0 and s["top_force"][0] == pytest.approx(1.0)
+    assert s["axial_strain"][-1] == pytest.approx(0.01, rel=1e-12)
+    assert np.all(s["ED"][1:] <= 0.01) and np.all(s["EF"][1:] <= 0.02)
+    # linear elastic, homogeneous: q/σ0 ≈ E/(1−ν²)·ε_a/σ0 for small strain
+    assert s["q_over_p"][-1] == pytest.approx(400 / (1 - 0.04) * 0.01, rel=0.02)
+    assert np.all(res.fields["gp_localisation"] > 0)          # elastic: elliptic everywhere
+    assert np.all(np.isnan(res.fields["gp_cn"]))
+    assert out.with_suffix(".xdmf").exists()
+
+
+def test_default_out_and_refusal_to_overwrite(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cfg = write_cfg(tmp_path, **{"loading.max_axial_strain": 0.001})
+    assert invoke("fem-biaxial", cfg, "-q").exit_code == 0
+    out = tmp_path / "results" / "fem_smoke-fe-elastic.h5"
+    assert out.exists()
+    r = invoke("fem-biaxial", cfg, "-q")
+    assert r.exit_code == 2 and "--overwrite" in r.output
+    assert invoke("fem-biaxial", cfg, "-q", "--overwrite").exit_code == 0
+
+
+@pytest.mark.parametrize("changes,key", [
+    ({"mesh.nx": 0}, "mesh.nx"),
+    ({"mesh.width": -1.0}, "mesh.width"),
+    ({"pattern": {"kind": "imperfection", "labels": ["s", "w"], "element": [5, 0]}}, "pattern.element"),
+    ({"pattern": {"kind": "checkerboard", "labels": ["s"]}}, "pattern.labels"),
+    ({"pattern": {"kind": "map", "rows": [["a"] * 5] * 9}}, "pattern.rows"),
+    ({"pattern": {"kind": "spiral"}}, "pattern.kind"),
+    ({"mesh.nz": 3}, "mesh.nz"),
+    ({"fem.min_step": 1e-3}, "min_step"),
+    ({"material": {"kind": "neo_hookean", "E": 1.0, "nu": 0.3}}, "material.E"),
+])
+def test_bad_mesh_pattern_or_range_exits_2_naming_the_key(tmp_path, changes, key):
+    r = invoke("fem-biaxial", write_cfg(tmp_path, **changes), "--out", tmp_path / "x.h5")
+    assert r.exit_code == 2, r.output
+    assert key in r.output
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_set_override_is_validated(tmp_path):
+    r = invoke("fem-biaxial", SMOKE, "--out", tmp_path / "x.h5", "--set", "mesh.ny=0")
+    assert r.exit_code == 2 and "--set mesh.ny" in r.output
+
+
+def test_dem_material_validates_but_is_not_built_yet(tmp_path):
+    cfg = write_cfg(tmp_path, material={"kind": "dem"})
+    assert load_config(cfg, FemBiaxialConfig).material.kind == "dem"
+    r = invoke("fem-biaxial", cfg, "--out", tmp_path / "x.h5")
+    assert r.exit_code == 2 and "coupling not built yet" in r.output
+
+
+def test_stopped_run_exits_1_with_a_valid_file(tmp_path):
+    # max_iterations 1 cannot converge (a step needs a predictor and a check): every step is
+    # cut down to min_step and the run stops
+    out = tmp_path / "x.h5"
+    r = invoke("fem-biaxial", SMOKE, "--out", out, "-q", "--set", "fem.max_iterations=1")
+    assert r.exit_code == 1, r.output
+    res = read_fem(out)
+    assert res.status == "min_step_reached" and "no convergence in 1 iterations" in res.cause
+    assert res.n_steps == 1                                # the initial state only
+
+
+class Interrupting(LinearElastic):
+    """Raises KeyboardInterrupt at the n-th evaluation (a Ctrl-C mid-run)."""
+
+    def __init__(self, E, nu, n):
+        super().__init__(E, nu)
+        self.left = n
+
+    def evaluate(self, state, h):
+        self.left -= 1
+        if self.left < 0:
+            raise KeyboardInterrupt
+        return super().evaluate(state, h)
+
+
+def test_resume_after_interruption_equals_uninterrupted(tmp_path):
+    cfg = load_config(SMOKE, FemBiaxialConfig, ["fem.tangent.method=perturbation_averaged",
+                                                "fem.tangent.n_steps=3"])
+    ref = tmp_path / "ref.h5"
+    run_fem_biaxial(cfg, ref)
+    out = tmp_path / "cut.h5"
+    with pytest.raises(KeyboardInterrupt):
+        run_fem_biaxial(cfg, out, law=Interrupting(400.0, 0.2, 9))
+    assert read_fem(out).status == "interrupted"
+    assert run_fem_biaxial(cfg, out, resume=True) == "completed"
+    a, b = read_fem(ref), read_fem(out)
+    for k in ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iterations", "step_size"):
+        assert np.array_equal(a.steps[k], b.steps[k]), k
+    for k in ("displacement", "gp_stress", "gp_dev_strain", "gp_localisation"):
+        assert np.array_equal(a.fields[k], b.fields[k]), k
+    r = invoke("fem-biaxial", SMOKE, "--out", out, "--resume", "--set", "fem.tangent.n_steps=3")
+    assert r.exit_code == 0 and "already completed" in r.output
+
+
+def test_resume_refuses_a_different_config(tmp_path):
+    out = tmp_path / "x.h5"
+    assert invoke("fem-biaxial", SMOKE, "--out", out, "-q", "--set", "loading.max_axial_strain=0.001").exit_code == 0
+    r = invoke("fem-biaxial", SMOKE, "--out", out, "--resume")
+    assert r.exit_code == 2 and "different config" in r.output
+
+
+def test_reader_rejects_foreign_and_truncated_files(tmp_path):
+    from femdem_cli.errors import InputError
+    p = tmp_path / "junk.h5"
+    p.write_bytes(b"not hdf5")
+    with pytest.raises(InputError, match="not a readable HDF5"):
+        read_fem(p)
+    q = tmp_path / "other.h5"
+    with h5py.File(q, "w") as f:
+        f.attrs["schema"] = "femdem/1"
+        f.attrs["kind"] = "revs"
+    with pytest.raises(InputError, match="expected 'fem_biaxial'"):
+        read_fem(q)

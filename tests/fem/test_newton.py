@@ -1,0 +1,145 @@
+"""Newton convergence orders, the operator policies and the adaptive step controller."""
+
+import numpy as np
+import pytest
+
+from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+from femdem_cli.errors import RunFailed
+from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+from femdem_cli.fem.biaxial import BiaxialSimulation
+from femdem_cli.fem.materials_elastic import LinearElastic
+from femdem_cli.fem.mesh import rectangle_mesh
+from femdem_cli.fem.neo_hookean import NeoHookean
+from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
+from femdem_cli.io.fem_file import read_fem
+
+from .conftest import BreakingElastic
+
+
+def sim_for(policy, law=None, platens="rough", opts=None, n=3, step=(0.04, 1e-3, 0.04)):
+    m = rectangle_mesh()
+    return BiaxialSimulation(m, np.full(50, "A", dtype=object), law or NeoHookean(400.0, 0.3), 1.0,
+                             platens, TangentPolicy(policy, n),
+                             opts or NewtonOptions(ED=1e-13, EF=1e-13, max_iterations=40),
+                             StepController(*step))
+
+
+def residual_history(policy):
+    """‖R_f‖ per iterate of one large (5 % strain) step from a pre-deformed, inhomogeneous
+    (rough platens) state: genuinely nonlinear, geometric and follower terms all active."""
+    sim = sim_for(policy)
+    assert sim.run(0.08)[0] == "completed"
+    res = sim.attempt(0.1)
+    assert res.converged, res.cause
+    r = np.array([h[2] for h in res.history])
+    return r[r > 1e-11 * r[0]]                            # above the round-off floor
+
+
+def orders(r):
+    return np.log(r[2:] / r[1:-1]) / np.log(r[1:-1] / r[:-2])
+
+
+def test_full_newton_converges_quadratically():
+    r = residual_history("exact")
+    p = orders(r)
+    assert len(r) >= 3 and p[-1] > 1.8                    # measured ≈ 2.4 (pre-asymptotic)
+    assert r[-1] < 1e-8 * r[0]
+
+
+def test_modified_newton_converges_linearly():
+    r = residual_history("initial")
+    p = orders(r)
+    assert np.all(np.abs(p - 1) < 0.15)                   # order 1
+    assert np.all(r[1:] / r[:-1] < 0.2)                   # with a contraction factor ≈ 0.1
+
+
+class Recording(NeoHookean):
+    def __init__(self, *a):
+        super().__init__(*a)
+        self.calls = []
+
+    def tangent(self, state, h):
+        c = super().tangent(state, h)
+        self.calls.append((np.abs(h).max(), c))
+        return c
+
+
+def test_averaged_first_n_freezes_the_mean_of_n_step_operators():
+    law = Recording(400.0, 0.3)
+    sim = sim_for("averaged_first_n", law, n=3, step=(0.01, 1e-3, 0.01),
+                  opts=NewtonOptions(ED=1e-8, EF=1e-8, max_iterations=40))
+    assert sim.run(0.06)[0] == "completed"
+    assert sim.step == 6 and len(law.calls) == 3          # one operator per step, n steps only
+    assert all(hmax == 0 for hmax, _ in law.calls)        # at the committed state (h = 0)
+    assert np.allclose(sim.policy.frozen, np.mean([c for _, c in law.calls], axis=0), rtol=1e-14)
+
+
+def test_exact_policy_asks_every_iterate_and_initial_once():
+    law = Recording(400.0, 0.3)
+    sim = sim_for("exact", law, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
+    sim.run(0.02)
+    assert any(hmax > 0 for hmax, _ in law.calls)
+    law2 = Recording(400.0, 0.3)
+    sim = sim_for("initial", law2, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
+    sim.run(0.03)
+    assert len(law2.calls) == 1
+
+
+def test_controller_grows_halves_and_stops():
+    c = StepController(4e-4, 5e-5, 1e-3, growth=1.5, easy_iterations=4)
+    c.accepted(3)
+    assert c.size == pytest.approx(6e-4)
+    c.accepted(10)
+    assert c.size == pytest.approx(6e-4)                  # hard step: no growth
+    c.accepted(2), c.accepted(2)
+    assert c.size == pytest.approx(1e-3)                  # capped at max_step
+    sizes = []
+    while c.failed(c.size):
+        sizes.append(c.size)
+    assert sizes == pytest.approx([5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 5e-5])   # Δ_min tried once
+    with pytest.raises(ValueError):
+        StepController(1e-5, 5e-5, 1e-3)
+
+
+class SoftOperator(LinearElastic):
+    """Right stress, operator 5× too soft: each correction overshoots 4× — Newton diverges."""
+
+    def tangent(self, state, h):
+        return 0.2 * super().tangent(state, h)
+
+
+class NaNLaw(LinearElastic):
+    def evaluate(self, state, h):
+        ev = super().evaluate(state, h)
+        if np.abs(h).max() > 0:
+            ev.stress[0, 0, 0] = np.nan
+        return ev
+
+
+@pytest.mark.parametrize("law,cause", [(SoftOperator(400.0, 0.2), "diverging"),
+                                       (NaNLaw(400.0, 0.2), "NaN"),
+                                       (BreakingElastic(400.0, 0.2, 1e-4), "material failure")])
+def test_failed_step_is_reported_and_state_untouched(law, cause):
+    sim = sim_for("exact", law, platens="rough", opts=NewtonOptions(ED=1e-10, max_iterations=25))
+    before = {k: v.copy() for k, v in sim.committed.items()}
+    res = sim.attempt(1e-3)
+    assert not res.converged and cause in res.cause
+    assert all(np.array_equal(before[k], sim.committed[k]) for k in before)
+
+
+def test_unconvergeable_step_ends_with_min_step_reached_and_valid_file(tmp_path):
+    # the material breaks at 0.3 % local axial strain; the target is 1 %
+    cfg = FemBiaxialConfig.model_validate({
+        "name": "breaks", "material": {"kind": "linear_elastic", "E": 400.0, "nu": 0.2},
+        "loading": {"max_axial_strain": 0.01},
+        "fem": {"initial_step": 1e-3, "min_step": 5e-5, "max_step": 2e-3}})
+    out = tmp_path / "fem_breaks.h5"
+    with pytest.raises(RunFailed, match="min_step_reached"):
+        run_fem_biaxial(cfg, out, law=BreakingElastic(400.0, 0.2, 3e-3))
+    res = read_fem(out)
+    assert res.status == "min_step_reached" and "material failure" in res.cause
+    ea = res.steps["axial_strain"]
+    assert ea[0] == 0 and np.all(np.diff(ea) > 0) and 0.0025 < ea[-1] <= 0.003
+    assert res.steps["step_cuts"].sum() >= 4               # 1e-3 -> ... -> 5e-5 at least
+    assert res.fields["displacement"].shape == (len(ea), 181, 2)
+    assert np.all(np.isnan(res.fields["gp_cn"]))
