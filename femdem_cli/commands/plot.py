@@ -12,12 +12,15 @@ from femdem_cli.commands.common import app, guarded, resolve_out
 
 @app.command("plot")
 @guarded
-def plot(files: List[Path] = typer.Argument(..., help="Result files (revs, selected, dem_biaxial)."),
+def plot(files: List[Path] = typer.Argument(
+             ..., metavar="FILE", help="Result files (revs, selected, dem_biaxial)."),
          out: Optional[Path] = typer.Option(None, "--out", "-o",
-                                            help="Output folder [default: results/figures]."),
+                                            help="Output folder (default: results/figures)."),
          fmt: str = typer.Option("png", "--format", "-f", help="png, pdf or svg."),
          rev: Optional[List[str]] = typer.Option(
-             None, "--rev", help="REV of a revs.h5 to picture (repeatable; default: the first).")):
+             None, "--rev", help="REV to picture: an id of a revs.h5 or a label of a selected.h5, "
+                               "in every file given (repeatable; default: the first REV of a "
+                               "revs.h5, all six of a selected.h5).")):
     """Draw each file's figures (histograms, packings, Fig. 5 curves) and tables into DIR."""
     from femdem_cli.plots import plot_files  # matplotlib only when plotting
 

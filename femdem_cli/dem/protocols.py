@@ -153,8 +153,9 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     """Biaxial compression: L_yy = -rate, L_xy = L_yx = 0, lateral servo or constant area.
 
     Samples every ``sample_every`` of axial strain eps_a = 1 - hc_yy / hc_yy(0) into
-    samples (k, 6+N_CRIT): [eps_a, sxx, sxy, syx, syy, area, *criteria]. servo_err (3,) gets
-    the max and mean of |sxx - sigma_lat| / |sigma_lat| over all steps and the step count.
+    samples (k, 6+N_CRIT): [eps_a, sxx, sxy, syx, syy, area, *criteria]. servo_err (4,) gets
+    the max and mean of |sxx - sigma_lat| / |sigma_lat| over all steps, the step count and the
+    axial strain of the max.
     Returns (status, steps, n_samples).
     """
     status = force_rebuild(st, prm)
@@ -179,6 +180,7 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     ns = 0
     cap = samples.shape[0]
     err_max = 0.0
+    err_at = 0.0
     err_sum = 0.0
     k = 0
     while True:
@@ -199,6 +201,7 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
             e = abs(sig[0, 0] - sigma_lat) / abs(sigma_lat)
             if e > err_max:
                 err_max = e
+                err_at = eps
             err_sum += e
         if measure:
             criteria(st, prm, crit)
@@ -217,6 +220,7 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     servo_err[0] = err_max
     servo_err[1] = err_sum / max(k - 1, 1)
     servo_err[2] = k
+    servo_err[3] = err_at
     return OK, k, ns
 
 

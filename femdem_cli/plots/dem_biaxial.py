@@ -4,7 +4,7 @@ and the table of peak, strain at peak, residual and rank.
 Panels follow the paper's groups — PF (PF-A, PF-B), CN, RS — in that order, one per group that
 has a run; labels outside the three groups share an extra "other" panel, drawn only when there
 are some. Panels share their y axis so that groups compare at a glance. Each curve's stored peak
-is marked with a dot (a scatter, so ``ax.lines`` holds exactly one line per REV).
+is marked with a dot (a scatter, so the labelled lines of an axes are exactly its REV curves).
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ def _legend(run: dict) -> str:
     return run["label"] if st in OK_STATUS else f"{run['label']} ({st})"
 
 
-def curves_figure(runs: list[dict], y: str, ylabel: str, mark_peak: bool) -> Figure:
+def curves_figure(runs: list[dict], y: str, ylabel: str, mark_peak: bool,
+                  zero_line: bool = False) -> Figure:
     groups = grouped(runs)
     if not groups:
         raise ValueError("no runs to plot")
@@ -51,12 +52,13 @@ def curves_figure(runs: list[dict], y: str, ylabel: str, mark_peak: bool) -> Fig
             ax.plot(run["axial_strain"], run[y], color=c, ls=ls, lw=1.5, label=_legend(run))
             if mark_peak and "peak_q" in run and "strain_at_peak" in run:
                 ax.scatter([run["strain_at_peak"]], [run["peak_q"]], color=c, s=18, zorder=3)
-        ax.axhline(0.0, color="0.6", lw=0.6)
+        if zero_line:  # unlabelled, so it stays out of the legend
+            ax.axhline(0.0, color="0.6", lw=0.6)
         ax.set_xlabel(style.AXIAL_STRAIN)
         ax.set_title(f"({chr(97 + n)}) {g} group" if g != style.OTHER else f"({chr(97 + n)}) other")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel(ylabel)
+    axes[0].set_ylabel(style.two_lines(ylabel))
     return fig
 
 
@@ -67,7 +69,8 @@ def strength_figure(runs: list[dict]) -> Figure:
 
 def volumetric_figure(runs: list[dict]) -> Figure:
     """ε_v against ε_a, same panels as Fig. 5."""
-    return curves_figure(runs, "volumetric_strain", style.VOLUMETRIC, mark_peak=False)
+    return curves_figure(runs, "volumetric_strain", style.VOLUMETRIC, mark_peak=False,
+                         zero_line=True)
 
 
 def plot_dem_biaxial(path: Path, **_) -> list[tuple[str, Figure | str]]:
@@ -79,5 +82,7 @@ def plot_dem_biaxial(path: Path, **_) -> list[tuple[str, Figure | str]]:
     except InputError:  # a file whose runs all failed has no ranking; the table says so
         ranking = None
     rows = tables.biaxial_rows(runs, ranking)
+    rank = {lab: n for n, lab in enumerate(style.ordered(r["label"] for r in rows))}
+    rows.sort(key=lambda row: rank[row["label"]])
     return [("strength", strength_figure(runs)), ("volumetric", volumetric_figure(runs)),
             ("summary.md", tables.markdown(rows)), ("summary.csv", tables.csv(rows))]

@@ -13,6 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import open_result
@@ -53,6 +54,7 @@ def histogram_figure(summary: dict, marks: dict | None = None) -> Figure:
                     color=style.colour(label, list(marks).index(label)))
         ax.set_xlabel(style.QUANTITY[q])
         ax.set_ylabel("number of REVs")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         d = DECIMALS[q]
         ax.set_title(f"{q.upper()} = {mean:.{d}f} ± {std:.{d}f}  (n = {len(x)})", fontsize=10)
     handles, labels = axes[0].get_legend_handles_labels()
@@ -72,13 +74,7 @@ def selected_marks(f: h5py.File) -> dict:
         t = f["table3"][()]
         return {row["label"].decode(): {q: float(row[q]) for q in QUANTITIES} for row in t}
     return {name: {q: float(f["revs"][name].attrs[q]) for q in QUANTITIES}
-            for name in ordered(rev_names(f))}
-
-
-def ordered(names: list[str]) -> list[str]:
-    """The paper's label order first, anything else after, alphabetically."""
-    known = [lab for lab in style.LABELS if lab in names]
-    return known + sorted(n for n in names if n not in known)
+            for name in style.ordered(rev_names(f))}
 
 
 def read_stages(g: h5py.Group) -> list[Stage]:
@@ -109,10 +105,10 @@ def plot_revs(path: Path, revs: list[str] | None = None, **_) -> list[tuple[str,
             missing = [n for n in revs if n not in names]
             if missing:
                 raise InputError(f"{path}: no REV named {', '.join(missing)} "
-                                 f"(the file has {', '.join(ordered(names))})")
+                                 f"(the file has {', '.join(style.ordered(names))})")
             chosen = list(revs)
         else:
-            chosen = ordered(names) if selected else ordered(names)[:1]
+            chosen = style.ordered(names) if selected else style.ordered(names)[:1]
         for name in chosen:
             g = f["revs"][name]
             src = g.attrs.get("source_id")

@@ -41,6 +41,19 @@ def linestyle(label: str) -> str:
     return LINESTYLES.get(label[-1:], "-") if label in COLOURS else "-"
 
 
+def ordered(names) -> list[str]:
+    """The paper's label order first, anything else after, alphabetically."""
+    names = list(names)
+    known = [lab for lab in LABELS if lab in names]
+    return known + sorted(n for n in names if n not in known)
+
+
+def two_lines(label: str) -> str:
+    """Put a label's parenthesised convention on its own line (long y labels get cut)."""
+    head, sep, tail = label.partition(" (")
+    return f"{head}\n({tail}" if sep else label
+
+
 def group_of(label: str) -> str:
     for g, members in GROUPS.items():
         if label in members:

@@ -1,0 +1,9 @@
+# Paper section 5.1, Fig. 5: the six selected REVs, IN = 1e-4, to 8% axial strain.
+revs: results/paper/selected.h5
+labels: [PF-A, PF-B, CN-A, CN-B, RS-A, RS-B]
+IN: 1.0e-4
+max_axial_strain: 0.08
+sample_every: 1.0e-4
+lateral: constant_stress
+dem: {LE: 2, f_dt: 0.1, integrator: verlet}
+executor: {kind: process, workers: 2}

@@ -1,0 +1,31 @@
+"""``femdem dem-biaxial CONFIG``: pure DEM biaxial tests of selected REVs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from femdem_cli.commands.common import (OutOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
+                                        WorkersOpt, app, guarded, overrides, resolve_out)
+from femdem_cli.config.base import load_config
+from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+from femdem_cli.progress import Reporter
+
+
+@app.command("dem-biaxial")
+@guarded
+def dem_biaxial(config: Path = typer.Argument(..., help="dem-biaxial YAML config"),
+                revs: Optional[Path] = typer.Option(None, "--revs", help="REV file (overrides `revs:`)"),
+                out: Optional[Path] = OutOpt, overwrite: bool = OverwriteOpt,
+                set_: Optional[List[str]] = SetOpt, workers: Optional[int] = WorkersOpt,
+                quiet: bool = QuietOpt, verbose: bool = VerboseOpt):
+    """Biaxial compression of each REV: lateral stress servo-held, up to max_axial_strain."""
+    from femdem_cli.experiments.dem_biaxial import run_dem_biaxial, summary_markdown
+
+    cfg = load_config(config, DemBiaxialConfig, overrides(set_, None, workers))
+    out = resolve_out(out, "results/dem_biaxial.h5")
+    rep = Reporter(quiet, verbose)
+    runs = run_dem_biaxial(cfg, out, revs=revs, overwrite=overwrite, reporter=rep)
+    rep.summary(f"{out}\n" + summary_markdown(runs))

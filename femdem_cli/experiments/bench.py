@@ -1,0 +1,130 @@
+"""``femdem bench``: the performance figures of SPEC section 13, as medians of repeats.
+
+* ``dem_step_us``: microseconds per DEM step of one dense 400-disk REV with mu = 0.5 being
+  sheared, one thread, the time loop inside numba;
+* ``batched_rev_steps_per_s`` (16 and 200 REVs, all cores, numba prange over REVs) and the
+  ``parallel_efficiency`` = throughput on all threads / (threads x throughput on one);
+* ``fe_iteration_ms``: FE assembly + solve of the 5 x 10 mesh;
+* ``dem_biaxial_8pct_s``: wall time of one paper-size DEM biaxial test (IN 1e-4, to 8%).
+``quick`` shrinks everything (100 disks, one repeat, 0.5% strain) for smoke tests.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from femdem_cli.dem import protocols
+from femdem_cli.dem.prepare import Preparation, prepare
+from femdem_cli.dem.rev import PointParams, rev_point_batch
+from femdem_cli.dem.state import DemParams, Packed, RevState
+from femdem_cli.progress import SILENT, Reporter
+
+
+def _machine() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
+            "python": platform.python_version(), "numpy": np.__version__,
+            "numba": numba.__version__, "platform": platform.platform()}
+
+
+def bench_rev(n: int, seed: int = 2016) -> tuple[RevState, DemParams]:
+    """A dense REV of n disks prepared by the paper protocol, with the test friction 0.5."""
+    mat = DemParams()
+    st, _, _ = prepare(np.random.default_rng(seed), Preparation(n_particles=n), mat, keep_stages=False)
+    return st, mat
+
+
+def dem_step_us(st: RevState, mat: DemParams, steps: int, repeats: int) -> float:
+    """Median microseconds per step while shearing at a constant rate (numba, one thread)."""
+    times = []
+    h = np.array([[0.0, 1.0e-3], [0.0, 0.0]])
+    numba.set_num_threads(1)
+    for r in range(repeats + 1):
+        pk = Packed(st.copy(), mat)
+        t0 = time.perf_counter()
+        protocols.apply_h(pk.st, pk.prm, h, steps)
+        if r > 0:  # the first run warms up (and compiles when the cache is cold)
+            times.append((time.perf_counter() - t0) / steps * 1e6)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return float(np.median(times))
+
+
+def batched_throughput(st: RevState, mat: DemParams, batch: int, steps: int, threads: int,
+                       repeats: int) -> float:
+    """REV-steps per second of rev_point_batch on ``threads`` numba threads."""
+    point = PointParams(IN=1e-4, LE=5, min_iterations=steps, max_iterations=steps // 2,
+                        check_every=max(1, steps // 4))
+    states = [st] * batch
+    rng = np.random.default_rng(0)
+    hs = 1e-5 * rng.standard_normal((batch, 2, 2))
+    numba.set_num_threads(threads)
+    rates = []
+    try:
+        for r in range(repeats + 1):
+            t0 = time.perf_counter()
+            _, _, stats = rev_point_batch(states, hs, mat, point)
+            wall = time.perf_counter() - t0
+            if r > 0:
+                rates.append(sum(s.steps for s in stats) / wall)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return float(np.median(rates))
+
+
+def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT) -> dict:
+    from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+    from femdem_cli.experiments.bench_fe import bench_fe
+    from femdem_cli.experiments.dem_biaxial import biaxial_one
+
+    n = 100 if quick else 400
+    repeats = 1 if quick else 5
+    res: dict = {"machine": _machine(), "quick": quick, "n_particles": n}
+    reporter.log(f"bench: preparing a {n}-disk REV")
+    st, mat = bench_rev(n)
+    res["rev_contacts_pairs"] = int(Packed(st.copy(), mat).npair[0])
+    reporter.log("bench: DEM step")
+    res["dem_step_us"] = dem_step_us(st, mat, 2000 if quick else 20000, repeats)
+    res["dem_step_target_us"] = 6.0
+    threads = numba.config.NUMBA_NUM_THREADS
+    res["threads"] = threads
+    for batch in ((4,) if quick else (16, 200)):
+        steps = 200 if quick else (2000 if batch == 16 else 400)
+        reporter.log(f"bench: batched {batch} REVs")
+        one = batched_throughput(st, mat, batch, steps, 1, repeats)
+        allc = batched_throughput(st, mat, batch, steps, threads, repeats)
+        res[f"batched_rev_steps_per_s_{batch}"] = allc
+        res[f"batched_rev_steps_per_s_{batch}_1thread"] = one
+        res[f"parallel_efficiency_{batch}"] = allc / (threads * one)
+    big = 4 if quick else 200
+    res["batched_rev_steps_per_s"] = res[f"batched_rev_steps_per_s_{big}"]
+    res["parallel_efficiency"] = res[f"parallel_efficiency_{big}"]
+    reporter.log("bench: FE iteration")
+    res.update(bench_fe(repeats=repeats, iterations=5 if quick else 20))
+    reporter.log("bench: DEM biaxial test")
+    strain = 0.005 if quick else 0.08
+    cfg = DemBiaxialConfig(IN=1e-4, max_axial_strain=strain, sample_every=strain / 50).model_dump(mode="json")
+    matd = {k: getattr(mat, k) for k in ("kn", "kt", "friction", "damping", "density", "pressure")}
+    r = biaxial_one(("bench", st.to_arrays(), matd, cfg))
+    res["dem_biaxial_strain"] = strain
+    res["dem_biaxial_8pct_s" if not quick else "dem_biaxial_s"] = r["wall_time"]
+    res["dem_biaxial_steps"] = r["dem_steps"]
+    if out is not None:
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(res, indent=2))
+    return res

@@ -1,0 +1,146 @@
+"""Runner of ``dem-biaxial``: the pure DEM biaxial test of each REV (paper section 5.1, Fig. 5).
+
+From the REV at sigma = -sigma0 I with its test friction: L_yy = -rate (inertial number IN),
+sigma_xx servo-held at -sigma0 (or L_xx chosen so the cell area is constant), no shear rate,
+up to ``max_axial_strain``. Reported per REV: the sampled curves, the peak q/sigma0 and its
+strain, the residual (mean q/sigma0 over the last 2% of axial strain, or the last half of the
+test when it is shorter than 4%), the achieved lateral-stress error, wall time and DEM steps.
+REVs are ranked strong / weak by peak.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from femdem_cli.config.base import dump_config
+from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+from femdem_cli.dem import engine, protocols
+from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT
+from femdem_cli.dem.prepare import inertial_rate
+from femdem_cli.dem.state import DemParams, Packed, RevState
+from femdem_cli.errors import InputError, RunFailed
+from femdem_cli.io.dem_biaxial_file import write_run, write_summary
+from femdem_cli.io.h5 import atomic_result, check_writable
+from femdem_cli.io.revs_file import load_revs
+from femdem_cli.parallel import pmap
+from femdem_cli.progress import SILENT, Reporter
+
+RESIDUAL_WINDOW = 0.02
+
+
+def residual_window(max_strain: float) -> float:
+    return RESIDUAL_WINDOW if max_strain >= 2 * RESIDUAL_WINDOW else 0.5 * max_strain
+
+
+def biaxial_curves(samples: np.ndarray, radius: np.ndarray, pressure: float) -> dict:
+    """Turn kernel samples (k, 6 + N_CRIT) into the stored curves."""
+    eps = samples[:, 0]
+    stress = np.stack([samples[:, 1], samples[:, 2], samples[:, 3], samples[:, 4]], 1).reshape(-1, 2, 2)
+    area = samples[:, 5]
+    crit = {name: samples[:, 6 + i] for i, name in enumerate(CRITERIA)}
+    n_c = np.maximum(crit["grains_in_contact"], 1.0)
+    return {"axial_strain": eps, "q_over_p": (stress[:, 0, 0] - stress[:, 1, 1]) / pressure,
+            "volumetric_strain": area / area[0] - 1.0, "stress": stress,
+            "pf": np.pi * np.sum(radius ** 2) / area, "cn": 2.0 * crit["contacts"] / n_c,
+            "sliding_fraction": crit["sliding_fraction"], "kinetic_energy": crit["kinetic_energy"]}
+
+
+def peak_and_residual(eps: np.ndarray, q: np.ndarray, max_strain: float) -> dict:
+    k = int(np.argmax(q))
+    tail = eps >= eps[-1] - residual_window(max_strain) - 1e-12
+    return {"peak_q": float(q[k]), "strain_at_peak": float(eps[k]),
+            "residual_q": float(np.mean(q[tail]))}
+
+
+def biaxial_one(task: tuple) -> dict:
+    """One REV's test: a pure function of (label, state arrays, material, config)."""
+    label, arrays, mat_dict, cfg_dict = task
+    cfg = DemBiaxialConfig.model_validate(cfg_dict)
+    mat = DemParams(**mat_dict).with_(f_dt=cfg.dem.f_dt, integrator=cfg.dem.integrator)
+    st = RevState.from_arrays(arrays)
+    t0 = time.perf_counter()
+    pk = Packed(st, mat)
+    rate = inertial_rate(cfg.IN, st.mean_diameter(), mat.density, mat.pressure)
+    cap = int(np.floor(cfg.max_axial_strain / cfg.sample_every + 1e-9)) + 2
+    samples = np.zeros((cap, 6 + N_CRIT))
+    err = np.zeros(4)
+    status, steps, ns = protocols.biaxial(
+        pk.st, pk.prm, rate, cfg.lateral == "constant_volume", -mat.pressure, cfg.servo_gain,
+        cfg.servo_gain / 50.0, cfg.servo_rate_factor * rate, cfg.max_axial_strain,
+        cfg.sample_every, samples, err)
+    wall = time.perf_counter() - t0
+    res = {"label": label, "status": "ok" if status == engine.OK else "failed",
+           "cause": engine.STATUS_TEXT[int(status)], "dem_steps": int(steps),
+           "particle_steps": int(steps) * st.n, "wall_time": wall,
+           "lateral_error_max": float(err[0]), "lateral_error_mean": float(err[1]),
+           "lateral_error_max_at": float(err[3])}
+    if ns < 2:
+        res.update(status="failed", curves=None, peak_q=np.nan, strain_at_peak=np.nan,
+                   residual_q=np.nan)
+        return res
+    curves = biaxial_curves(samples[:ns], st.radius, mat.pressure)
+    res["curves"] = curves
+    res.update(peak_and_residual(curves["axial_strain"], curves["q_over_p"], cfg.max_axial_strain))
+    return res
+
+
+def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None = None,
+                    overwrite: bool = False, reporter: Reporter = SILENT) -> list[dict]:
+    """Test the REVs named by cfg.labels (all when None); write dem_biaxial.h5."""
+    out = Path(out)
+    src = revs if revs is not None else cfg.revs
+    if src is None:
+        raise InputError("dem-biaxial: no REV file: set `revs:` in the config or pass --revs")
+    check_writable(out, overwrite)
+    loaded = load_revs(src, cfg.labels)
+    cfg_dict = cfg.model_dump(mode="json")
+    tasks = []
+    meta = {}
+    for label, st, mat, attrs in loaded:
+        mat_dict = {k: getattr(mat, k) for k in ("kn", "kt", "friction", "damping", "density", "pressure")}
+        tasks.append((label, st.to_arrays(), mat_dict, cfg_dict))
+        meta[label] = {"rev_pf": float(attrs.get("pf", np.nan)), "rev_cn": float(attrs.get("cn", np.nan)),
+                       "rev_rs": float(attrs.get("rs", np.nan))}
+    ex = cfg.executor
+    runs = pmap(biaxial_one, tasks, ex.kind, ex.workers, reporter, "dem-biaxial", ex.address,
+                ex.cluster, info=lambda r: f"{r['label']}: peak {r['peak_q']:.3f} ({r['status']})")
+    good = [r for r in runs if r["status"] == "ok"]
+    if good:
+        strong = max(good, key=lambda r: r["peak_q"])["label"]
+        weak = min(good, key=lambda r: r["peak_q"])["label"]
+    else:
+        strong = weak = ""
+    with atomic_result(out, "dem_biaxial", dump_config(cfg), None, overwrite=overwrite) as f:
+        f.attrs["source"] = str(src)
+        grp = f.create_group("runs")
+        for r in runs:
+            r["rank"] = "strong" if r["label"] == strong else ("weak" if r["label"] == weak else "")
+            if r["curves"] is None:
+                continue
+            attrs = {k: r[k] for k in ("peak_q", "strain_at_peak", "residual_q", "wall_time",
+                                       "dem_steps", "lateral_error_max", "lateral_error_mean",
+                                       "status", "cause", "rank")}
+            attrs.update(meta[r["label"]])
+            write_run(grp, r["label"], r["curves"], attrs)
+        write_summary(f, [r for r in runs if r["curves"] is not None])
+        f.attrs["strong"] = strong
+        f.attrs["weak"] = weak
+        f.attrs["status"] = "done" if len(good) == len(runs) else "failed"
+        f.attrs["failures"] = "; ".join(f"{r['label']}: {r['cause']}" for r in runs if r["status"] != "ok")
+    if len(good) < len(runs):
+        raise RunFailed(f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in runs
+                                               if r["status"] != "ok"))
+    return runs
+
+
+def summary_markdown(runs: list[dict]) -> str:
+    lines = ["| REV | peak q/σ0 | ε_a at peak | residual q/σ0 | lateral err max / mean | rank | wall s |",
+             "|---|---|---|---|---|---|---|"]
+    for r in runs:
+        lines.append(f"| {r['label']} | {r['peak_q']:.3f} | {r['strain_at_peak']:.4f} | "
+                     f"{r['residual_q']:.3f} | {100 * r['lateral_error_max']:.2f}% / "
+                     f"{100 * r['lateral_error_mean']:.3f}% | {r.get('rank', '')} | {r['wall_time']:.1f} |")
+    return "\n".join(lines) + "\n"

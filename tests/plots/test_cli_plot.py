@@ -1,0 +1,68 @@
+"""``femdem plot`` on the command line: files written, and exit 2 on bad input naming the file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+import femdem_cli.cli  # noqa: F401  (every subcommand: with one alone, Typer drops its name)
+import femdem_cli.commands.plot  # noqa: F401
+from femdem_cli.commands.common import app
+from femdem_cli.io.h5 import write_provenance
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    res = runner.invoke(app, ["plot", *map(str, args)])
+    return res, res.output  # click ≥ 8.2: stdout and stderr, interleaved
+
+
+def test_cli_plot_writes_and_lists_files(biaxial_file, tmp_path):
+    res, text = invoke(biaxial_file[0], "--out", tmp_path / "figs", "--format", "svg")
+    assert res.exit_code == 0, text
+    listed = [Path(ln) for ln in res.stdout.splitlines() if ln.strip()]
+    assert len(listed) == 4
+    assert all(p.exists() and p.stat().st_size > 0 for p in listed)
+    assert {p.suffix for p in listed} == {".svg", ".md", ".csv"}
+
+
+def truncated(path: Path, src: Path) -> Path:
+    data = src.read_bytes()
+    path.write_bytes(data[: len(data) // 3])
+    return path
+
+
+def foreign(path: Path) -> Path:
+    with h5py.File(path, "w") as f:
+        f.create_dataset("x", data=[1, 2, 3])
+    return path
+
+
+def unplottable(path: Path) -> Path:
+    with h5py.File(path, "w") as f:
+        write_provenance(f, "sweep")
+    return path
+
+
+@pytest.mark.parametrize("make,message", [
+    (lambda tmp, good: truncated(tmp / "cut.h5", good), "truncated"),
+    (lambda tmp, good: foreign(tmp / "other.h5"), "not a femdem result file"),
+    (lambda tmp, good: unplottable(tmp / "sweep.h5"), "no figures"),
+    (lambda tmp, good: tmp / "absent.h5", "not found"),
+])
+def test_cli_plot_bad_input_exits_2_naming_the_file(biaxial_file, tmp_path, make, message):
+    bad = make(tmp_path, biaxial_file[0])
+    # the good file first: nothing is drawn when any input is bad
+    res, text = invoke(biaxial_file[0], bad, "--out", tmp_path / "figs")
+    assert res.exit_code == 2, text
+    assert bad.name in text and message in text
+    assert not (tmp_path / "figs").exists()
+
+
+def test_cli_plot_unknown_format_exits_2(biaxial_file, tmp_path):
+    res, text = invoke(biaxial_file[0], "--out", tmp_path, "--format", "bmp")
+    assert res.exit_code == 2 and "bmp" in text
