@@ -68,8 +68,9 @@ class RevState:
     def new(cls, radius: np.ndarray, s: np.ndarray, hc: np.ndarray) -> "RevState":
         n = len(radius)
         cap = PAIR_CAPACITY_PER_GRAIN * n
-        return cls(radius=np.ascontiguousarray(radius, dtype=np.float64),
-                   s=np.ascontiguousarray(s, dtype=np.float64),
+        # always copies: a state owns its arrays (kernels mutate them in place)
+        return cls(radius=np.array(radius, dtype=np.float64, order="C"),
+                   s=np.array(s, dtype=np.float64, order="C"),
                    v=np.zeros((n, 2)), w=np.zeros(n), hc=np.array(hc, dtype=np.float64),
                    pi=np.zeros(cap, np.int32), pj=np.zeros(cap, np.int32), ft=np.zeros(cap))
 

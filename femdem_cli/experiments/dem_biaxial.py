@@ -72,6 +72,8 @@ def biaxial_one(task: tuple) -> dict:
         cfg.servo_gain / 50.0, cfg.servo_rate_factor * rate, cfg.max_axial_strain,
         cfg.sample_every, samples, err)
     wall = time.perf_counter() - t0
+    if cfg.lateral == "constant_volume":  # the lateral stress is free: no servo error
+        err[:] = np.nan
     res = {"label": label, "status": "ok" if status == engine.OK else "failed",
            "cause": engine.STATUS_TEXT[int(status)], "dem_steps": int(steps),
            "particle_steps": int(steps) * st.n, "wall_time": wall,

@@ -28,7 +28,8 @@ DECIMALS = {"pf": 4, "cn": 3, "rs": 3}  # as the paper reports them
 
 def mean_std(x: np.ndarray) -> tuple[float, float]:
     x = np.asarray(x, dtype=float)
-    return float(x.mean()), float(x.std(ddof=1)) if len(x) > 1 else 0.0
+    std = float(x.std(ddof=1)) if len(x) > 1 else 0.0
+    return float(x.mean()), std
 
 
 def histogram_figure(summary: dict, marks: dict | None = None) -> Figure:

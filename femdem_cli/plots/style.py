@@ -50,7 +50,7 @@ def ordered(names) -> list[str]:
 
 def two_lines(label: str) -> str:
     """Put a label's parenthesised convention on its own line (long y labels get cut)."""
-    head, sep, tail = label.partition(" (")
+    head, sep, tail = label.rpartition(" (")
     return f"{head}\n({tail}" if sep else label
 
 

@@ -53,7 +53,7 @@ def synthetic_run(peak: float, e_peak: float, residual: float = 0.9, n: int = 16
     k = int(np.argmax(q))
     attrs = {"peak_q": float(q[k]), "strain_at_peak": float(ea[k]),
              "residual_q": float(q[ea >= 0.06].mean()), "wall_time": 1.0, "dem_steps": 1000,
-             "lateral_error_max": 0.005, "lateral_error_mean": 0.001, "status": "done",
+             "lateral_error_max": 0.005, "lateral_error_mean": 0.001, "status": "ok",
              "cause": "", "rev_pf": 0.84, "rev_cn": 4.1, "rev_rs": 0.0}
     return curves, attrs
 

@@ -85,6 +85,7 @@ def test_table_values_are_the_stored_attributes(biaxial_file, peaks):
         assert float(row["ε_a at peak"]) == pytest.approx(a["strain_at_peak"], abs=5e-5)
         assert float(row["residual q/σ0"]) == pytest.approx(a["residual_q"], abs=5e-5)
     assert md[strong]["rank"] == "strong" and md[weak]["rank"] == "weak"
+    assert {row["status"] for row in md.values()} == {"ok"}
     # paper Table V: within each pair, the higher peak is the strong REV
     for a, b in GROUPED:
         hi, lo = (a, b) if peaks[a][0] > peaks[b][0] else (b, a)

@@ -1,0 +1,100 @@
+"""The CLI end to end on smoke inputs: subcommands, exit codes, refusal to overwrite."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "configs/smoke"
+
+
+def test_generate_and_select(cli, tmp_path):
+    out = tmp_path / "revs.h5"
+    r = cli("generate-revs", SMOKE / "revs.yaml", "--out", out, "--set", "count=6",
+            "--set", "n_particles=30", "-q")
+    assert r.exit_code == 0, r.output
+    assert "6 REVs" in r.output and "PF" in r.output
+    with h5py.File(out) as f:
+        assert f.attrs["schema"] == "femdem/1" and f.attrs["kind"] == "revs"
+        assert f.attrs["sign_convention"] == "tension_positive"
+        assert len(f["summary"]) == 6 and len(f["revs"]) == 6
+        assert "n_particles: 30" in f.attrs["config"]
+    sel = tmp_path / "selected.h5"
+    r = cli("select", out, "--out", sel)
+    assert r.exit_code == 0, r.output
+    assert "| PF-A |" in r.output and "| RS-B |" in r.output
+    with h5py.File(sel) as f:
+        assert f.attrs["kind"] == "selected"
+        assert sorted(f["revs"]) == sorted(["PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B"])
+        ids = [f["revs"][k].attrs["source_id"] for k in f["revs"]]
+        assert len(set(ids)) == 6
+    assert sel.with_suffix(".table3.md").read_text().count("\n") == 8
+    # refusing to overwrite, then --overwrite
+    before = out.stat().st_mtime_ns
+    r = cli("generate-revs", SMOKE / "revs.yaml", "--out", out)
+    assert r.exit_code == 2 and "already exists" in r.output
+    assert out.stat().st_mtime_ns == before
+
+
+def test_bad_config_exits_2_naming_file_line_key(cli, tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("count: 3\nn_particles: 20\ndem:\n  frictoin: 0.4\n")
+    r = cli("generate-revs", p, "--out", tmp_path / "x.h5")
+    assert r.exit_code == 2
+    assert f"{p}:4: dem.frictoin: unknown key" in r.output
+    assert not (tmp_path / "x.h5").exists()
+    r = cli("generate-revs", tmp_path / "missing.yaml")
+    assert r.exit_code == 2 and "not found" in r.output
+    r = cli("generate-revs", p, "--set", "count=-1")
+    assert r.exit_code == 2 and "--set count=-1" in r.output
+
+
+def test_wrong_and_truncated_hdf5_exit_2(cli, tmp_path, smoke_files):
+    revs, selected = smoke_files
+    r = cli("select", selected, "--out", tmp_path / "s.h5")  # a selected file is not a revs file
+    assert r.exit_code == 2 and "'selected'" in r.output and "expected 'revs'" in r.output
+    trunc = tmp_path / "trunc.h5"
+    data = Path(revs).read_bytes()
+    trunc.write_bytes(data[: len(data) // 3])
+    r = cli("select", trunc, "--out", tmp_path / "s.h5")
+    assert r.exit_code == 2 and str(trunc) in r.output
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f["x"] = np.arange(3)
+    r = cli("select", foreign, "--out", tmp_path / "s.h5")
+    assert r.exit_code == 2 and "not a femdem result file" in r.output
+
+
+def test_dem_biaxial_cli_and_unknown_label(cli, tmp_path, smoke_files):
+    _, selected = smoke_files
+    out = tmp_path / "bx.h5"
+    r = cli("dem-biaxial", SMOKE / "dem_biaxial.yaml", "--revs", selected, "--out", out,
+            "--set", "max_axial_strain=0.004", "--set", "sample_every=0.001")
+    assert r.exit_code == 0, r.output
+    with h5py.File(out) as f:
+        assert f.attrs["kind"] == "dem_biaxial"
+        assert sorted(f["runs"]) == ["CN-B", "PF-A"]
+    r = cli("dem-biaxial", SMOKE / "dem_biaxial.yaml", "--revs", selected, "--out",
+            tmp_path / "bx2.h5", "--set", 'labels=["CN-A", "XX-Z"]')
+    assert r.exit_code == 2 and "XX-Z" in r.output
+    assert not (tmp_path / "bx2.h5").exists()
+
+
+def test_show_config_prints_resolved_values(cli):
+    r = cli("show-config", SMOKE / "revs.yaml", "--set", "seed=11")
+    assert r.exit_code == 0, r.output
+    assert "seed: 11" in r.output and "kt_over_kn: 1.0" in r.output
+
+
+def test_bench_quick_writes_json(cli, tmp_path):
+    out = tmp_path / "bench.json"
+    r = cli("bench", "--quick", "--out", out, "-q")
+    assert r.exit_code == 0, r.output
+    res = json.loads(out.read_text())
+    for key in ("dem_step_us", "batched_rev_steps_per_s", "parallel_efficiency", "fe_iteration_ms"):
+        assert res[key] > 0
+    assert res["machine"]["cores"] >= 1

@@ -1,0 +1,100 @@
+"""Config loading: every error names the file, the line and the dotted key."""
+
+from __future__ import annotations
+
+import pytest
+
+from femdem_cli.config.base import load_config
+from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+from femdem_cli.config.revs import GenerateConfig
+from femdem_cli.errors import InputError
+
+GOOD = """count: 4
+n_particles: 50
+seed: 3
+dem:
+  kappa: 1000
+  friction: 0.5
+preparation:
+  LE: 2
+"""
+
+
+def write(tmp_path, text, name="c.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def error_of(path, model=GenerateConfig, overrides=None):
+    with pytest.raises(InputError) as exc:
+        load_config(path, model, overrides)
+    return str(exc.value)
+
+
+def test_good_config_and_defaults(tmp_path):
+    cfg = load_config(write(tmp_path, GOOD), GenerateConfig)
+    assert (cfg.count, cfg.n_particles, cfg.seed) == (4, 50, 3)
+    assert cfg.dem.kt_over_kn == 1.0 and cfg.radius_ratio == 2.5
+
+
+def test_unknown_key_names_file_line_and_key(tmp_path):
+    p = write(tmp_path, GOOD.replace("  friction: 0.5", "  frictoin: 0.5"))
+    msg = error_of(p)
+    assert f"{p}:6: dem.frictoin: unknown key" in msg
+
+
+@pytest.mark.parametrize("line,value,key,lineno", [
+    ("count: 4", "count: -1", "count", 1),
+    ("count: 4", "count: many", "count", 1),
+    ("  LE: 2", "  LE: 7", "preparation.LE", 8),
+])
+def test_wrong_type_or_range(tmp_path, line, value, key, lineno):
+    p = write(tmp_path, GOOD.replace(line, value))
+    msg = error_of(p)
+    assert msg.startswith(f"{p}:{lineno}: {key}:")
+
+
+def test_radius_ratio_below_one(tmp_path):
+    p = write(tmp_path, GOOD + "radius_ratio: 0.5\n")
+    assert f"{p}:9: radius_ratio:" in error_of(p)
+
+
+def test_inertial_number_must_be_positive(tmp_path):
+    p = write(tmp_path, "IN: 0\n", "bx.yaml")
+    assert f"{p}:1: IN:" in error_of(p, DemBiaxialConfig)
+
+
+def test_missing_and_unparsable_files(tmp_path):
+    assert "config file not found" in error_of(tmp_path / "nope.yaml")
+    p = write(tmp_path, "count: [1, 2\n")
+    assert error_of(p).startswith(f"{p}:")
+    p = write(tmp_path, "- a\n- b\n")
+    assert "must be a mapping" in error_of(p)
+
+
+def test_set_overrides_parse_yaml_and_are_validated(tmp_path):
+    p = write(tmp_path, GOOD)
+    cfg = load_config(p, GenerateConfig, ["dem.friction=0.3", "executor.workers=3"])
+    assert cfg.dem.friction == 0.3 and cfg.executor.workers == 3
+    bx = load_config(write(tmp_path, "IN: 1.0e-4\n", "b.yaml"), DemBiaxialConfig,
+                     ['labels=["CN-A", "RS-B"]'])
+    assert bx.labels == ["CN-A", "RS-B"]
+    msg = error_of(p, overrides=["dem.frictoin=0.3"])
+    assert msg.startswith("--set dem.frictoin=0.3: dem.frictoin: unknown key")
+    assert "--set count=-2" in error_of(p, overrides=["count=-2"])
+    assert "expected dotted.key=value" in error_of(p, overrides=["count"])
+
+
+def test_shipped_configs_validate():
+    from pathlib import Path
+
+    from femdem_cli.config.demo import DemoConfig
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    load_config(root / "paper/revs.yaml", GenerateConfig)
+    load_config(root / "smoke/revs.yaml", GenerateConfig)
+    load_config(root / "paper/dem_biaxial.yaml", DemBiaxialConfig)
+    load_config(root / "smoke/dem_biaxial.yaml", DemBiaxialConfig)
+    demo = load_config(root / "demo.yaml", DemoConfig)
+    assert demo.generate.count >= 6  # select needs six distinct REVs

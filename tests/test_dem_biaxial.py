@@ -1,0 +1,105 @@
+"""Pure DEM biaxial test on smoke REVs: servo accuracy, isochoric option, reproducibility."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+from femdem_cli.experiments.dem_biaxial import peak_and_residual, residual_window, run_dem_biaxial
+from femdem_cli.io.dem_biaxial_file import read_ranking, read_runs
+
+
+def run(tmp_path, selected, name, **kw):
+    base = dict(labels=["PF-A", "CN-B"], IN=1e-4, max_axial_strain=0.004, sample_every=1e-4,
+                executor={"kind": "serial", "workers": 1})
+    base.update(kw)
+    cfg = DemBiaxialConfig(**base)
+    out = tmp_path / name
+    runs = run_dem_biaxial(cfg, out, revs=selected)
+    return out, runs
+
+
+@pytest.fixture(scope="module")
+def stress_run(tmp_path_factory, smoke_files):
+    return run(tmp_path_factory.mktemp("bx"), smoke_files[1], "bx.h5")
+
+
+def test_servo_holds_lateral_stress(stress_run):
+    out, runs = stress_run
+    for r in read_runs(out):
+        sxx = r["stress"][:, 0, 0]
+        # SPEC 5: |sigma_xx + sigma0| <= 1% of sigma0 throughout, mean error <= 0.5% at IN 1e-4
+        assert r["lateral_error_max"] <= 0.01, r["label"]
+        assert r["lateral_error_mean"] <= 0.005, r["label"]
+        assert np.max(np.abs(sxx + 1.0)) <= 0.01
+
+
+def test_stress_ratio_rises_from_zero(stress_run):
+    out, _ = stress_run
+    for r in read_runs(out):
+        q = r["q_over_p"]
+        # starts at the isotropic state: |q| within the preparation tolerance (2e-3 P)
+        assert abs(q[0]) < 2e-3 + 1e-9
+        # loading branch: strictly increasing over the first samples (elastic regime)
+        assert np.all(np.diff(q[:8]) > 0), q[:8]
+        assert r["axial_strain"][0] == 0.0
+        # a sample is taken at the first step past each multiple of sample_every (1e-4):
+        # never before it, and at most one step's strain (rate * dt < 1e-6 here) after it
+        lag = r["axial_strain"] - 1e-4 * np.arange(len(q))
+        assert np.all(lag >= -1e-12) and np.all(lag < 1e-6)
+
+
+def test_peak_and_residual_agree_with_curve(stress_run):
+    out, _ = stress_run
+    for r in read_runs(out):
+        eps, q = r["axial_strain"], r["q_over_p"]
+        assert r["peak_q"] == pytest.approx(q.max(), rel=1e-12)
+        assert r["strain_at_peak"] == pytest.approx(eps[np.argmax(q)], rel=1e-12)
+        tail = eps >= eps[-1] - residual_window(0.004) - 1e-12
+        assert r["residual_q"] == pytest.approx(q[tail].mean(), rel=1e-12)
+    ranks = read_ranking(out)
+    peaks = {r["label"]: r["peak_q"] for r in read_runs(out)}
+    assert ranks["strong"] == max(peaks, key=peaks.get)
+    assert ranks["weak"] == min(peaks, key=peaks.get)
+
+
+def test_rerun_gives_identical_curves(tmp_path, smoke_files, stress_run):
+    out2, _ = run(tmp_path, smoke_files[1], "again.h5")
+    a, b = read_runs(stress_run[0]), read_runs(out2)
+    for ra, rb in zip(a, b):
+        assert np.array_equal(ra["stress"], rb["stress"])
+        assert np.array_equal(ra["q_over_p"], rb["q_over_p"])
+
+
+def test_constant_volume_keeps_area(tmp_path, smoke_files):
+    out, _ = run(tmp_path, smoke_files[1], "cv.h5", lateral="constant_volume", labels=["CN-A"])
+    (r,) = read_runs(out)
+    # the cell area is exactly preserved per step; only round-off accumulates (~1e-16 per step)
+    assert np.max(np.abs(r["volumetric_strain"])) < 1e-11
+    assert np.isnan(r["lateral_error_max"])
+    # not stress controlled: the lateral stress is free to change
+    assert np.ptp(r["stress"][:, 0, 0]) > 1e-3
+
+
+def test_peak_and_residual_helper():
+    eps = np.linspace(0, 0.08, 801)
+    q = np.where(eps < 0.01, 150 * eps, 1.5 - 10 * (eps - 0.01))
+    q = np.maximum(q, 0.9)
+    pr = peak_and_residual(eps, q, 0.08)
+    assert pr["peak_q"] == pytest.approx(1.5)
+    assert pr["strain_at_peak"] == pytest.approx(0.01)
+    assert pr["residual_q"] == pytest.approx(0.9)
+
+
+def test_file_layout(stress_run):
+    out, _ = stress_run
+    with h5py.File(out) as f:
+        assert f.attrs["kind"] == "dem_biaxial" and f.attrs["status"] == "done"
+        g = f["runs/PF-A"]
+        k = len(g["axial_strain"])
+        assert g["stress"].shape == (k, 2, 2)
+        for name in ("q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction"):
+            assert g[name].shape == (k,)
+        assert 0.5 < g["pf"][0] < 0.95 and 3.0 < g["cn"][0] < 6.0
