@@ -85,7 +85,7 @@ def test_constant_volume_keeps_area(tmp_path, smoke_files):
 
 def test_peak_and_residual_helper():
     eps = np.linspace(0, 0.08, 801)
-    q = np.where(eps < 0.01, 150 * eps, 1.5 - 10 * (eps - 0.01))
+    q = np.where(eps < 0.01, 150 * eps, 1.5 - 20 * (eps - 0.01))  # reaches 0.9 at 4%
     q = np.maximum(q, 0.9)
     pr = peak_and_residual(eps, q, 0.08)
     assert pr["peak_q"] == pytest.approx(1.5)
