@@ -75,7 +75,7 @@ def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
                 grp[r["label"]].attrs["source_id"] = r["id"]
             table = np.array([(r["label"].encode(), r["meaning"].encode(), r["target"],
                                r["id"].encode(), r["pf"], r["cn"], r["rs"]) for r in rows],
-                             dtype=[("label", "S8"), ("meaning", "S16"), ("target", "f8"),
+                             dtype=[("label", "S32"), ("meaning", "S32"), ("target", "f8"),
                                     ("rev", "S32"), ("pf", "f8"), ("cn", "f8"), ("rs", "f8")])
             f.create_dataset("table3", data=table)
             # Table III of the whole population, for the histograms

@@ -63,7 +63,7 @@ def read_runs(path: Path | str) -> list[dict]:
 def read_ranking(path: Path | str) -> dict:
     """{'strong': label, 'weak': label} from a dem_biaxial.h5."""
     with open_result(path, "dem_biaxial") as f:
-        try:
-            return {"strong": str(f.attrs["strong"]), "weak": str(f.attrs["weak"])}
-        except KeyError:
+        strong, weak = str(f.attrs.get("strong", "")), str(f.attrs.get("weak", ""))
+        if not strong or not weak:
             raise InputError(f"{path}: has no strong/weak ranking (no successful run?)")
+        return {"strong": strong, "weak": weak}
