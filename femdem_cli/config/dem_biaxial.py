@@ -17,8 +17,10 @@ class DemBiaxialConfig(StrictModel):
     max_axial_strain: float = Field(0.08, gt=0, lt=0.5)
     sample_every: float = Field(1.0e-4, gt=0)
     lateral: Literal["constant_stress", "constant_volume"] = "constant_stress"
-    servo_gain: float = Field(0.5, gt=0, le=1.0)
-    servo_rate_factor: float = Field(3.0, ge=1.0,
+    # gain 1 corrects the whole error in one step, the dashpots' instant answer included;
+    # the rate cap must let the servo catch up with collapse events after the peak
+    servo_gain: float = Field(1.0, gt=0, le=1.0)
+    servo_rate_factor: float = Field(100.0, ge=1.0,
                                      description="lateral strain-rate cap / axial strain rate")
     dem: DemNumerics = DemNumerics()
     executor: Executor = Executor()

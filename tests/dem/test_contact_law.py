@@ -1,0 +1,170 @@
+"""The contact law: incremental tangential spring, Coulomb cap, torques, history.
+
+The engine caps |f_t| at mu k_n delta (the elastic normal force: the dashpot neither opens nor
+closes the friction cone; a documented choice, see contact.py) and counts a contact as sliding
+when |f_t| >= (1 - 1e-9) mu k_n delta.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from femdem_cli.dem import engine
+from femdem_cli.dem.contact import contact_loop
+from femdem_cli.dem.state import Packed, RevState
+
+from .conftest import KN, pair_geometry, params
+
+
+class Pair:
+    """Two disks along x in a 10 x 10 cell, i at the left, overlap delta, one pair slot;
+    contact_loop called directly (no motion), so every increment is exact arithmetic."""
+
+    def __init__(self, delta=0.01, r=(0.5, 0.5), mu=0.5, kt=KN, dt=1e-3, damping=0.0):
+        self.r = np.array(r, dtype=float)
+        d = self.r.sum() - delta
+        self.hc = np.diag([10.0, 10.0])
+        self.s = np.array([[0.4, 0.5], [0.4 + d / 10.0, 0.5]])
+        self.v = np.zeros((2, 2))
+        self.w = np.zeros(2)
+        self.pi = np.array([0], np.int32)
+        self.pj = np.array([1], np.int32)
+        self.ft = np.zeros(1)
+        m = np.pi * self.r ** 2
+        self.cdamp = np.array([2.0 * damping * np.sqrt(KN * m[0] * m[1] / m.sum())])
+        self.mu, self.kt, self.dt = mu, kt, dt
+        self.F = np.zeros((2, 2))
+        self.T = np.zeros(2)
+        self.fl = np.zeros((2, 2))
+        self.stiff = np.zeros(6)
+        self.ncont = np.zeros(2, np.int64)
+        self.fmin = np.zeros(2)
+        self.stats = np.zeros(3)
+        self.delta = float(pair_geometry(self.s, self.hc, self.r, self.pi, self.pj)[2][0])
+
+    def call(self, L=None):
+        L = np.zeros((2, 2)) if L is None else L
+        contact_loop(self.s, self.v, self.w, self.r, self.hc, L, self.pi, self.pj, self.ft,
+                     self.cdamp, 1, KN, self.kt, self.mu, self.dt, self.F, self.T, self.fl,
+                     self.stiff, True, self.ncont, self.fmin, self.stats)
+        return self.ft[0]
+
+
+def test_tangential_spring_then_coulomb_cap():
+    c = Pair(delta=0.01)
+    vt = 0.5
+    c.v[1] = [0.0, vt]                     # j slides along t = (-n_y, n_x) = (0, 1)
+    inc = KN * vt * c.dt                   # 0.5 per call
+    cap = c.mu * KN * c.delta              # 5.0: reached after 10 calls
+    history = [c.call() for _ in range(15)]
+    for k, ft in enumerate(history, start=1):
+        expected = -min(k * inc, cap)      # opposes the slip, then saturates
+        assert ft == pytest.approx(expected, rel=1e-12)
+        assert abs(ft) <= cap * (1.0 + 1e-15)
+    # the last call is sliding, counted by the measuring loop; an earlier one was not
+    assert c.stats[1] == 1 and c.stats[0] == 1
+    c2 = Pair(delta=0.01)
+    c2.v[1] = [0.0, vt]
+    for _ in range(5):
+        c2.call()
+    assert c2.stats[1] == 0                # half-way up the spring: sticking
+
+
+def test_forces_and_torques_of_a_sheared_contact():
+    c = Pair(delta=0.01, r=(0.3, 0.5))
+    c.v[1] = [0.0, 0.2]
+    ft = c.call()
+    fn = KN * c.delta
+    # force on j: f_n n + f_t t with n = (1, 0), t = (0, 1); equal and opposite on i
+    assert c.F[1] == pytest.approx([fn, ft], rel=1e-12)
+    assert c.F[0] == pytest.approx([-fn, -ft], rel=1e-12)
+    # torque about each centre: -r f_t on both (the contact point lies at -r_j n from j,
+    # +r_i n from i), so a spin-free pair is spun in the same sense by a shear force
+    assert c.T == pytest.approx([-0.3 * ft, -0.5 * ft], rel=1e-12)
+    # Love-Weber sum f (x) l with l = (d, 0)
+    d = c.r.sum() - c.delta
+    assert c.fl == pytest.approx(np.array([[fn * d, 0.0], [ft * d, 0.0]]), rel=1e-12, abs=1e-12)
+
+
+def test_rolling_without_slip_adds_no_tangential_force():
+    # opposite spins with r_i w_i = -r_j w_j: the surfaces roll on each other, no slip
+    c = Pair(delta=0.01, r=(0.3, 0.5))
+    c.w[:] = [1.0 / 0.3, -1.0 / 0.5]
+    for _ in range(5):
+        assert c.call() == 0.0
+    # equal spins (meshing gears) slip at -(r_i w_i + r_j w_j): the spring loads
+    c = Pair(delta=0.01, r=(0.3, 0.5))
+    c.w[:] = [1.0, 1.0]
+    assert c.call() == pytest.approx(KN * 0.8 * c.dt, rel=1e-12)
+
+
+def test_affine_shear_loads_the_contact():
+    # no fluctuating velocity; the cell's velocity gradient L_yx carries j along t
+    c = Pair(delta=0.01)
+    L = np.zeros((2, 2))
+    L[1, 0] = 0.1
+    d = c.r.sum() - c.delta
+    assert c.call(L) == pytest.approx(-KN * 0.1 * d * c.dt, rel=1e-12)
+
+
+def test_cap_follows_unloading_and_history_resets_on_separation():
+    c = Pair(delta=0.01)
+    c.v[1] = [0.0, 1.0]
+    for _ in range(20):
+        c.call()
+    assert c.ft[0] == pytest.approx(-c.mu * KN * 0.01, rel=1e-12)
+    # unload the normal overlap to 0.004: the cap drops and the spring force with it
+    c.s[1, 0] += 0.006 / 10.0
+    c.v[1] = 0.0
+    delta = float(pair_geometry(c.s, c.hc, c.r, c.pi, c.pj)[2][0])
+    assert delta == pytest.approx(0.004, rel=1e-9)
+    assert c.call() == pytest.approx(-c.mu * KN * delta, rel=1e-12)
+    # separate: no force, and the history is gone when they touch again
+    c.s[1, 0] += 0.01 / 10.0
+    assert c.call() == 0.0 and c.F[1, 0] == 0.0
+    c.s[1, 0] -= 0.01 / 10.0
+    assert c.call() == 0.0
+
+
+def test_normal_force_never_tensile():
+    # a fast separation: k delta - c v_n < 0 is clipped to zero (no cohesion)
+    c = Pair(delta=0.001, damping=0.95)
+    c.v[1] = [1.0, 0.0]
+    c.call()
+    assert c.F[1, 0] == 0.0 and c.F[0, 0] == 0.0
+    # approaching, the dashpot adds to the spring
+    c.v[1] = [-1.0, 0.0]
+    c.call()
+    assert c.F[1, 0] == pytest.approx(KN * c.delta + c.cdamp[0] * 1.0, rel=1e-12)
+
+
+def test_coulomb_cap_holds_in_a_sheared_dense_packing(dense):
+    """Shear the cell of a dense REV (friction 0.5): at every step every pair satisfies
+    |f_t| <= mu k_n delta (delta at the positions the step's forces were evaluated at), many
+    contacts reach the cap, and the measuring loop counts exactly those as sliding."""
+    st, mat = dense
+    p = mat.with_(friction=0.5, damping=0.95)
+    pk = Packed(st, p)
+    assert engine.force_rebuild(pk.st, pk.prm) == engine.OK
+    L = np.zeros((2, 2))
+    L[0, 1] = 2e-2        # simple shear; strain 2e-2 * 400 dt ~ 1.3e-2 >> mu delta / d
+    sliding_seen = 0
+    for k in range(400):
+        s0, hc0 = st.s.copy(), st.hc.copy()
+        assert engine.step(pk.st, pk.prm, L, True) == engine.OK
+        npair = int(pk.npair[0])
+        i, j = st.pi[:npair], st.pj[:npair]
+        ft = st.ft[:npair]
+        delta = pair_geometry(s0, hc0, st.radius, i, j)[2]
+        lim = p.friction * p.kn * np.maximum(delta, 0.0)
+        # the cap, to the round-off of mu * k * delta
+        assert np.all(np.abs(ft) <= lim * (1.0 + 1e-12) + 1e-300)
+        assert np.all(ft[delta <= 0.0] == 0.0)  # no history on an open pair
+        slide = (delta > 0.0) & (np.abs(ft) >= (1.0 - 1e-9) * lim) & (lim > 0.0)
+        assert int(pk.st[25][1]) == int(slide.sum()), k
+        sliding_seen = max(sliding_seen, int(slide.sum()))
+    print("sliding", sliding_seen, "of", int(pk.st[25][0]))
+    # shearing by far more than mu delta / d makes many contacts slide (measured: up to 25 of
+    # the ~64 contacts at once)
+    assert sliding_seen >= 5
