@@ -7,9 +7,15 @@ normal force, so the dashpot cannot open or close the friction cone). Being a sc
 contact frame, it rotates with the contact. Pairs that are not touching have their history
 reset to zero.
 
-The same loop accumulates the unsymmetrised Love-Weber sum ``sum f (x) l``, the affine cell
-stiffness used by the stress servo, and (only when ``measure`` is set) the per-grain
-statistics needed by the equilibrium criteria.
+The same loop accumulates the unsymmetrised Love-Weber sum ``sum f (x) l``, on request the
+affine cell stiffness used by the stress servo, and (only when ``measure`` is set) the
+per-grain statistics needed by the equilibrium criteria.
+
+Speed notes (this loop is most of the DEM cost): the grain data a pair reads is first copied
+into one array of 8 doubles per grain (one cache line, one base pointer: fewer registers
+spilled), forces are summed in registers while the first grain of the sorted pairs does not
+change, and FMA contraction is allowed (``fastmath`` without reassociation or no-NaN
+assumptions, so sums keep their order and instabilities still show as NaN).
 """
 
 from __future__ import annotations
@@ -18,66 +24,75 @@ import numpy as np
 from numba import njit
 
 SLIDE_TOL = 1.0e-9  # a contact slides when |f_t| >= (1 - SLIDE_TOL) * mu * f_n
+FASTMATH = {"contract", "arcp", "nsz"}
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
-                 F, T, fl, stiff, measure, ncont, fmin, stats):
+                 F, T, fl, stiff, want_stiff, measure, ncont, fmin, stats):
     """One pass over the neighbour pairs.
 
     Args:
       s, v (n, 2): reduced positions, fluctuating velocities. w, r (n,): spins, radii.
       hc, L (2, 2): cell matrix and velocity gradient.
-      pi, pj (cap,) int32, ft (cap,), cdamp (cap,): pair indices, tangential force history,
-        dashpot coefficient; first ``npair`` entries used.
-      F (n, 2), T (n,): zeroed here and filled with contact forces and torques.
-      fl (2, 2): zeroed, filled with sum_c f_a l_b (force on j, branch i->j).
-      stiff (6,): zeroed, filled with the affine stiffness sums k (n_a l_a)^2 for xx, yy and
-        the shear term, then the dashpot sums c (n_a l_a)^2 for the same three.
+      pi, pj (cap,) int32, ft (cap,), cdamp (cap,): pair indices (sorted by pi), tangential
+        force history, dashpot coefficient; first ``npair`` entries used.
+      F (n, 2), T (n,): overwritten with contact forces and torques.
+      fl (2, 2): overwritten with sum_c f_a l_b (force on j, branch i->j).
+      stiff (6,): with ``want_stiff``, the affine stiffness sums k (n_a l_a)^2 for xx, yy and
+        the shear term, then the dashpot sums c (n_a l_a)^2 for the same three (else zeros).
       measure: also fill ncont (n,) contacts per grain, fmin (n,) smallest contact-force
-        magnitude per grain, and stats[:2] = [contacts, sliding]; stats[2] (always) the largest overlap / centre distance.
+        magnitude per grain, and stats[:2] = [contacts, sliding]; stats[2] (always) the
+        largest overlap / centre distance.
     """
     n = s.shape[0]
-    for i in range(n):
-        F[i, 0] = 0.0
-        F[i, 1] = 0.0
-        T[i] = 0.0
-        if measure:
-            ncont[i] = 0
-            fmin[i] = np.inf
+    # AoS copy of what a pair reads: one cache line per grain, one base pointer
+    P = np.empty((n, 8))
+    for a in range(n):
+        P[a, 0] = s[a, 0]
+        P[a, 1] = s[a, 1]
+        P[a, 2] = v[a, 0]
+        P[a, 3] = v[a, 1]
+        P[a, 4] = w[a]
+        P[a, 5] = r[a]
+        P[a, 6] = 0.0
+        P[a, 7] = 0.0
+    Q = np.zeros((n, 4))  # fx, fy, torque, padding
+    if measure:
+        for a in range(n):
+            ncont[a] = 0
+            fmin[a] = np.inf
     # scalar accumulators: the compiler cannot keep array elements in registers (aliasing)
-    fl00 = 0.0
-    fl01 = 0.0
-    fl10 = 0.0
-    fl11 = 0.0
-    k0 = 0.0
-    k1 = 0.0
-    k2 = 0.0
-    c0 = 0.0
-    c1 = 0.0
-    c2 = 0.0
+    fl00 = fl01 = fl10 = fl11 = 0.0
+    k0 = k1 = k2 = c0 = c1 = c2 = 0.0
     nc = 0
     nslide = 0
     maxov = 0.0
-    h00 = hc[0, 0]
-    h01 = hc[0, 1]
-    h10 = hc[1, 0]
-    h11 = hc[1, 1]
-    L00 = L[0, 0]
-    L01 = L[0, 1]
-    L10 = L[1, 0]
-    L11 = L[1, 1]
+    h00, h01, h10, h11 = hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1]
+    L00, L01, L10, L11 = L[0, 0], L[0, 1], L[1, 0], L[1, 1]
+    # pairs come sorted by i: grain i's force is summed in registers until i changes
+    cur = -1
+    ax = ay = at = 0.0
     for k in range(npair):
         i = pi[k]
         j = pj[k]
-        dsx = s[j, 0] - s[i, 0]
-        dsy = s[j, 1] - s[i, 1]
+        if i != cur:
+            if cur >= 0:
+                Q[cur, 0] += ax
+                Q[cur, 1] += ay
+                Q[cur, 2] += at
+            cur = i
+            ax = ay = at = 0.0
+        dsx = P[j, 0] - P[i, 0]
+        dsy = P[j, 1] - P[i, 1]
         dsx -= np.rint(dsx)
         dsy -= np.rint(dsy)
         lx = h00 * dsx + h01 * dsy
         ly = h10 * dsx + h11 * dsy
         d2 = lx * lx + ly * ly
-        R = r[i] + r[j]
+        ri = P[i, 5]
+        rj = P[j, 5]
+        R = ri + rj
         if d2 >= R * R:
             ft[k] = 0.0
             continue
@@ -85,14 +100,12 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
         invd = 1.0 / d
         nx = lx * invd
         ny = ly * invd
-        tx = -ny
-        ty = nx
         delta = R - d
-        rw = r[i] * w[i] + r[j] * w[j]
-        vrx = v[j, 0] - v[i, 0] + L00 * lx + L01 * ly - rw * tx
-        vry = v[j, 1] - v[i, 1] + L10 * lx + L11 * ly - rw * ty
+        rw = ri * P[i, 4] + rj * P[j, 4]
+        vrx = P[j, 2] - P[i, 2] + L00 * lx + L01 * ly + rw * ny
+        vry = P[j, 3] - P[i, 3] + L10 * lx + L11 * ly - rw * nx
         vn = vrx * nx + vry * ny
-        vt = vrx * tx + vry * ty
+        vt = vry * nx - vrx * ny
         fe = kn * delta
         fn = fe - cdamp[k] * vn
         if fn < 0.0:
@@ -107,35 +120,44 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
             f_t = -lim
             slid = True
         ft[k] = f_t
-        fx = fn * nx + f_t * tx
-        fy = fn * ny + f_t * ty
-        F[j, 0] += fx
-        F[j, 1] += fy
-        F[i, 0] -= fx
-        F[i, 1] -= fy
-        T[i] -= r[i] * f_t
-        T[j] -= r[j] * f_t
+        fx = fn * nx - f_t * ny
+        fy = fn * ny + f_t * nx
+        Q[j, 0] += fx
+        Q[j, 1] += fy
+        Q[j, 2] -= rj * f_t
+        ax -= fx
+        ay -= fy
+        at -= ri * f_t
         fl00 += fx * lx
         fl01 += fx * ly
         fl10 += fy * lx
         fl11 += fy * ly
-        a0 = (nx * lx) ** 2
-        a1 = (ny * ly) ** 2
-        a2 = (nx * ly) ** 2
-        k0 += kn * a0 + kt * (tx * lx) ** 2
-        k1 += kn * a1 + kt * (ty * ly) ** 2
-        k2 += kn * a2 + kt * (tx * ly) ** 2
-        c = cdamp[k]
-        c0 += c * a0
-        c1 += c * a1
-        c2 += c * a2
+        if want_stiff:
+            # affine stiffness sums (t = (-n_y, n_x)): kn (n_a l_b)^2 + kt (t_a l_b)^2
+            a0 = nx * lx
+            a0 *= a0
+            a1 = ny * ly
+            a1 *= a1
+            a2 = nx * ly
+            a2 *= a2
+            b0 = ny * lx
+            b0 *= b0
+            b1 = nx * ly
+            b1 *= b1
+            b2 = ny * ly
+            b2 *= b2
+            k0 += kn * a0 + kt * b0
+            k1 += kn * a1 + kt * b1
+            k2 += kn * a2 + kt * b2
+            c = cdamp[k]
+            c0 += c * a0
+            c1 += c * a1
+            c2 += c * a2
         ov = delta * invd
         if ov > maxov:
             maxov = ov
         if measure and (fn > 0.0 or f_t != 0.0):
-            # only contacts that carry force count (a dashpot can null a touching pair)
             nc += 1
-            # a frictionless contact has no sticking state to leave: never counted as sliding
             if lim > 0.0 and (slid or abs(f_t) >= (1.0 - SLIDE_TOL) * lim):
                 nslide += 1
             ncont[i] += 1
@@ -145,6 +167,14 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
                 fmin[i] = fm
             if fm < fmin[j]:
                 fmin[j] = fm
+    if cur >= 0:
+        Q[cur, 0] += ax
+        Q[cur, 1] += ay
+        Q[cur, 2] += at
+    for a in range(n):
+        F[a, 0] = Q[a, 0]
+        F[a, 1] = Q[a, 1]
+        T[a] = Q[a, 2]
     fl[0, 0] = fl00
     fl[0, 1] = fl01
     fl[1, 0] = fl10

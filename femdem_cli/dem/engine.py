@@ -13,7 +13,7 @@ from numba import njit
 from femdem_cli.dem.cell import area, inverse, wrap
 from femdem_cli.dem.contact import contact_loop
 from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog
-from femdem_cli.dem.neighbours import reach_used, rebuild
+from femdem_cli.dem.neighbours import affine_reach, reach_used, rebuild
 
 # prm indices
 KN, KT, MU, ALPHA, DT, SKIN, INTEG, REACH, PRESSURE, DMEAN, OVERLAP_MAX, ESTAR_MAX = range(12)
@@ -49,12 +49,12 @@ def force_rebuild(st, prm):
 
 
 @njit(cache=True)
-def step(st, prm, L, measure):
+def step(st, prm, L, measure, want_stiff):
     """Advance one time step with cell velocity gradient L (2, 2); returns a status code.
 
     Forces are evaluated at the step's start (with ``measure`` the per-grain statistics too),
     then particles are integrated, wrapped, the cell is moved by ``dt*L@hc`` and the neighbour
-    list is rebuilt when the skin is used up.
+    list is rebuilt when the skin is used up. ``want_stiff``: also the servo's stiffness sums.
     """
     (s, v, w, acc, jerk, wacc, wjerk, F, T, r, m, inv_m, inv_I, hc, pi, pj, ft, cdamp, npair,
      s_ref, hc_ref, fl, stiff, ncont, fmin, stats, hinv) = st
@@ -64,16 +64,16 @@ def step(st, prm, L, measure):
     if gear:
         gear_predict(s, v, w, acc, jerk, wacc, wjerk, hinv, dt)
     contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair[0], prm[KN], prm[KT], prm[MU], dt,
-                 F, T, fl, stiff, measure, ncont, fmin, stats)
+                 F, T, fl, stiff, want_stiff, measure, ncont, fmin, stats)
     if not np.isfinite(fl[0, 0] + fl[1, 1] + fl[0, 1] + fl[1, 0]):
         return NOT_FINITE
     if stats[2] > prm[OVERLAP_MAX]:
         return OVERLAP_BLOWUP
     if gear:
         gear_correct(s, v, w, acc, jerk, wacc, wjerk, F, T, inv_m, inv_I, hinv, dt)
+        wrap(s)
     else:
-        leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, dt)
-    wrap(s)
+        dmax2 = leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt)
     h00 = hc[0, 0] + dt * (L[0, 0] * hc[0, 0] + L[0, 1] * hc[1, 0])
     h01 = hc[0, 1] + dt * (L[0, 0] * hc[0, 1] + L[0, 1] * hc[1, 1])
     h10 = hc[1, 0] + dt * (L[1, 0] * hc[0, 0] + L[1, 1] * hc[1, 0])
@@ -82,7 +82,11 @@ def step(st, prm, L, measure):
     hc[0, 1] = h01
     hc[1, 0] = h10
     hc[1, 1] = h11
-    if reach_used(s, s_ref, hc, hc_ref, prm[REACH]) > prm[SKIN]:
+    if gear:
+        used = reach_used(s, s_ref, hc, hc_ref, prm[REACH])
+    else:
+        used = 2.0 * np.sqrt(dmax2) + affine_reach(hc, hc_ref, prm[REACH])
+    if used > prm[SKIN]:
         return force_rebuild(st, prm)
     return OK
 

@@ -11,6 +11,7 @@ The affine motion of the cell carries the particles with it.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 LEAPFROG = 0
@@ -23,16 +24,41 @@ G1 = 5.0 / 6.0
 
 
 @njit(cache=True)
-def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, dt):
-    """Kick velocities by dt*F/m, then drift positions by dt*v (all arrays updated in place)."""
+def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt):
+    """Kick velocities by dt*F/m, drift positions by dt*v, wrap them into [0, 1).
+
+    Fused with the neighbour-list bookkeeping (one pass over the grains): returns the largest
+    squared displacement since ``s_ref`` (n, 2), measured in the cell ``hc``.
+    """
+    dmax = 0.0
     for i in range(s.shape[0]):
         vx = v[i, 0] + dt * F[i, 0] * inv_m[i]
         vy = v[i, 1] + dt * F[i, 1] * inv_m[i]
         v[i, 0] = vx
         v[i, 1] = vy
         w[i] += dt * T[i] * inv_I[i]
-        s[i, 0] += dt * (hinv[0, 0] * vx + hinv[0, 1] * vy)
-        s[i, 1] += dt * (hinv[1, 0] * vx + hinv[1, 1] * vy)
+        sx = s[i, 0] + dt * (hinv[0, 0] * vx + hinv[0, 1] * vy)
+        sy = s[i, 1] + dt * (hinv[1, 0] * vx + hinv[1, 1] * vy)
+        if sx < 0.0 or sx >= 1.0:
+            sx -= np.floor(sx)
+            if sx >= 1.0:  # floor of a tiny negative number rounds up to 1
+                sx = 0.0
+        if sy < 0.0 or sy >= 1.0:
+            sy -= np.floor(sy)
+            if sy >= 1.0:
+                sy = 0.0
+        s[i, 0] = sx
+        s[i, 1] = sy
+        dx = sx - s_ref[i, 0]
+        dy = sy - s_ref[i, 1]
+        dx -= np.rint(dx)
+        dy -= np.rint(dy)
+        ux = hc[0, 0] * dx + hc[0, 1] * dy
+        uy = hc[1, 0] * dx + hc[1, 1] * dy
+        d2 = ux * ux + uy * uy
+        if d2 > dmax:
+            dmax = d2
+    return dmax
 
 
 @njit(cache=True)

@@ -54,12 +54,22 @@ def rebuild(s, r, m, hc, skin, kn, alpha, pi, pj, ft, cdamp, npair):
 
 
 @njit(cache=True)
+def affine_reach(hc, hc_ref, reach_max):
+    """Largest change of a pair separation caused by the cell deformation since the rebuild:
+    ||hc hc_ref^-1 - I|| (Frobenius, bounds the spectral norm) times the largest pair reach."""
+    det = hc_ref[0, 0] * hc_ref[1, 1] - hc_ref[0, 1] * hc_ref[1, 0]
+    g00 = (hc[0, 0] * hc_ref[1, 1] - hc[0, 1] * hc_ref[1, 0]) / det - 1.0
+    g01 = (-hc[0, 0] * hc_ref[0, 1] + hc[0, 1] * hc_ref[0, 0]) / det
+    g10 = (hc[1, 0] * hc_ref[1, 1] - hc[1, 1] * hc_ref[1, 0]) / det
+    g11 = (-hc[1, 0] * hc_ref[0, 1] + hc[1, 1] * hc_ref[0, 0]) / det - 1.0
+    return np.sqrt(g00 * g00 + g01 * g01 + g10 * g10 + g11 * g11) * reach_max
+
+
+@njit(cache=True)
 def reach_used(s, s_ref, hc, hc_ref, reach_max):
     """How much of the skin has been used since the last rebuild.
 
-    Returns twice the largest fluctuating displacement plus the largest change of a pair
-    separation caused by the affine cell deformation (bounded by ||hc hc_ref^-1 - I|| times the
-    largest pair reach).
+    Returns twice the largest fluctuating displacement plus :func:`affine_reach`.
     """
     n = s.shape[0]
     dmax = 0.0
@@ -73,11 +83,4 @@ def reach_used(s, s_ref, hc, hc_ref, reach_max):
         d2 = ux * ux + uy * uy
         if d2 > dmax:
             dmax = d2
-    det = hc_ref[0, 0] * hc_ref[1, 1] - hc_ref[0, 1] * hc_ref[1, 0]
-    # G = hc @ inv(hc_ref) - I, Frobenius norm bounds the spectral norm
-    g00 = (hc[0, 0] * hc_ref[1, 1] - hc[0, 1] * hc_ref[1, 0]) / det - 1.0
-    g01 = (-hc[0, 0] * hc_ref[0, 1] + hc[0, 1] * hc_ref[0, 0]) / det
-    g10 = (hc[1, 0] * hc_ref[1, 1] - hc[1, 1] * hc_ref[1, 0]) / det
-    g11 = (-hc[1, 0] * hc_ref[0, 1] + hc[1, 1] * hc_ref[0, 0]) / det - 1.0
-    gnorm = np.sqrt(g00 * g00 + g01 * g01 + g10 * g10 + g11 * g11)
-    return 2.0 * np.sqrt(dmax) + gnorm * reach_max
+    return 2.0 * np.sqrt(dmax) + affine_reach(hc, hc_ref, reach_max)

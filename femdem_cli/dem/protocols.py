@@ -33,7 +33,7 @@ def shake(st, prm, target, travelled, max_steps):
     L = np.zeros((2, 2))
     n = v.shape[0]
     for k in range(max_steps):
-        status = step(st, prm, L, False)
+        status = step(st, prm, L, False, False)
         if status != OK:
             return status, k + 1
         done = True
@@ -60,7 +60,7 @@ def compress(st, prm, rate, p_target, max_steps):
     L[1, 1] = -rate
     sig = np.zeros((2, 2))
     for k in range(max_steps):
-        status = step(st, prm, L, False)
+        status = step(st, prm, L, False, False)
         if status != OK:
             return status, k + 1, False
         stress_of(st, sig)
@@ -93,7 +93,7 @@ def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
         if servo and k > 0:  # the first step has no force evaluation to servo on yet
             stress_of(st, sig)
             servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
-        status = step(st, prm, L, check)
+        status = step(st, prm, L, check, servo)
         if status != OK:
             return status, k + 1, False
         if check:
@@ -138,7 +138,7 @@ def apply_h(st, prm, h, n_steps):
         hinv[1, 0] = -hc[1, 0] / det
         hinv[1, 1] = hc[0, 0] / det
         L[:, :] = (dhc @ hinv) / dt
-        status = step(st, prm, L, False)
+        status = step(st, prm, L, False, False)
         if status != OK:
             return status, k + 1
         target = hc0 + ((k + 1.0) / n_steps) * (h @ hc0)
@@ -192,7 +192,7 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
         if not constant_volume and k > 0:
             servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
         a_start = area(hc)
-        status = step(st, prm, L, measure)
+        status = step(st, prm, L, measure, not constant_volume)
         if status != OK:
             return status, k + 1, ns
         k += 1
@@ -238,7 +238,7 @@ def measure(st, prm, crit, sig):
     L = np.zeros((2, 2))
     contact_loop(st[0], st[1], st[2], st[9], st[13], L, st[14], st[15], ft, st[17],
                  st[18][0], prm[KN], prm[KT], prm[MU], prm[DT], st[7], st[8], st[21], st[22],
-                 True, st[23], st[24], st[25])
+                 True, True, st[23], st[24], st[25])
     ft[:] = keep
     criteria(st, prm, crit)
     stress_of(st, sig)

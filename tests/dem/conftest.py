@@ -4,6 +4,7 @@ population (made once per session by the root conftest's ``smoke_files``)."""
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -16,6 +17,27 @@ from femdem_cli.dem.state import DemParams, Packed, RevState, time_step
 
 KN = 1000.0  # kappa = K_n / P = 1000 at P = 1 (paper Table II)
 FAILED = (engine.NOT_FINITE, engine.OVERLAP_BLOWUP, engine.KINETIC_BLOWUP)
+
+# The kernels' argument lists grow (e.g. ``want_stiff``); the tests call them through these
+# two adapters, by parameter name, so they do not depend on the positional layout.
+_STEP_ARGS = tuple(inspect.signature(engine.step.py_func).parameters)
+
+
+def step(pk: Packed, L: np.ndarray, measure: bool = False) -> int:
+    """One engine step of a packed state (no servo stiffness sums needed by the tests)."""
+    kw = {"measure": measure}
+    if "want_stiff" in _STEP_ARGS:
+        kw["want_stiff"] = False
+    return engine.step(pk.st, pk.prm, L, *[kw[a] for a in _STEP_ARGS[3:]])
+
+
+def contact_loop(**kw):
+    """contact_loop with arguments by name; ``want_stiff`` (when the kernel has it) on."""
+    from femdem_cli.dem.contact import contact_loop as kernel
+
+    names = tuple(inspect.signature(kernel.py_func).parameters)
+    kw.setdefault("want_stiff", True)
+    return kernel(*[kw[a] for a in names])
 
 
 def params(**kw) -> DemParams:
@@ -60,7 +82,7 @@ def collide(p: DemParams, phase: float = 0.0, r1: float = 0.5, r2: float = 0.5,
     L = np.zeros((2, 2))
     touched = False
     for _ in range(1_000_000):
-        assert engine.step(pk.st, pk.prm, L, False) == engine.OK
+        assert step(pk, L) == engine.OK
         d = (st.s[1, 0] - st.s[0, 0]) * cell
         if d < r1 + r2:
             touched = True

@@ -19,7 +19,7 @@ import pytest
 from femdem_cli.dem import engine
 from femdem_cli.dem.state import Packed, time_step
 
-from .conftest import KN, elastic_energy, gas, params
+from .conftest import KN, elastic_energy, gas, params, step
 
 
 def total_momentum(st):
@@ -42,7 +42,7 @@ def test_momentum_conserved_dense_friction_damping(dense):
     worst = 0.0
     slid = 0
     for k in range(3000):
-        assert engine.step(pk.st, pk.prm, L, k % 100 == 0) == engine.OK
+        assert step(pk, L, k % 100 == 0) == engine.OK
         if k % 100 == 0:
             slid += int(pk.st[25][1])
         worst = max(worst, float(np.abs(total_momentum(st) - p0).max()))
@@ -69,7 +69,7 @@ def synced_energy_leapfrog(st, p, n_steps):
         el = elastic_energy(st, p.kn)      # at x_n, where this step's forces are evaluated
         contacts += el > 0.0
         v_old, w_old = st.v.copy(), st.w.copy()
-        assert engine.step(pk.st, pk.prm, L, False) == engine.OK
+        assert step(pk, L) == engine.OK
         vn = 0.5 * (v_old + st.v)
         wn = 0.5 * (w_old + st.w)
         e[k] = 0.5 * np.sum(m * np.sum(vn * vn, axis=1)) + 0.5 * np.sum(inertia * wn * wn) + el
@@ -84,7 +84,7 @@ def energy_gear(st, p, n_steps):
     L = np.zeros((2, 2))
     e = np.empty(n_steps)
     for k in range(n_steps):
-        assert engine.step(pk.st, pk.prm, L, False) == engine.OK
+        assert step(pk, L) == engine.OK
         e[k] = (0.5 * np.sum(m * np.sum(st.v * st.v, axis=1)) + 0.5 * np.sum(inertia * st.w ** 2)
                 + elastic_energy(st, p.kn))
     return e

@@ -11,10 +11,9 @@ import numpy as np
 import pytest
 
 from femdem_cli.dem import engine
-from femdem_cli.dem.contact import contact_loop
 from femdem_cli.dem.state import Packed, RevState
 
-from .conftest import KN, pair_geometry, params
+from .conftest import KN, contact_loop, pair_geometry, params, step
 
 
 class Pair:
@@ -45,9 +44,10 @@ class Pair:
 
     def call(self, L=None):
         L = np.zeros((2, 2)) if L is None else L
-        contact_loop(self.s, self.v, self.w, self.r, self.hc, L, self.pi, self.pj, self.ft,
-                     self.cdamp, 1, KN, self.kt, self.mu, self.dt, self.F, self.T, self.fl,
-                     self.stiff, True, self.ncont, self.fmin, self.stats)
+        contact_loop(s=self.s, v=self.v, w=self.w, r=self.r, hc=self.hc, L=L, pi=self.pi,
+                     pj=self.pj, ft=self.ft, cdamp=self.cdamp, npair=1, kn=KN, kt=self.kt,
+                     mu=self.mu, dt=self.dt, F=self.F, T=self.T, fl=self.fl, stiff=self.stiff,
+                     measure=True, ncont=self.ncont, fmin=self.fmin, stats=self.stats)
         return self.ft[0]
 
 
@@ -127,6 +127,25 @@ def test_cap_follows_unloading_and_history_resets_on_separation():
     assert c.call() == 0.0
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG: rigid rotation slips every contact: the tangential velocity uses lever arms r_i, r_j "
+    "whose sum exceeds the branch length |l| = r_i + r_j - delta, so a pair turning rigidly "
+    "with the cell (L = Omega J, both spins Omega) slips at -Omega delta and loads f_t"))
+@pytest.mark.parametrize("r", [(0.5, 0.5), (0.3, 0.5)])
+def test_rigid_rotation_of_a_pair_does_not_slip(r):
+    # cell spinning at Omega (velocity gradient Omega [[0, -1], [1, 0]]), grains spinning with
+    # it, no fluctuating velocity: the pair turns as a rigid body, so no point of one surface
+    # moves relative to the other and the tangential spring must stay unloaded. The engine
+    # gives f_t = k_t Omega delta dt per call (1e-3 here, 1e-2 after 10 calls)
+    c = Pair(delta=0.01, r=r)
+    omega = 0.1
+    L = omega * np.array([[0.0, -1.0], [1.0, 0.0]])
+    c.w[:] = omega
+    for _ in range(10):
+        c.call(L)
+    assert abs(c.ft[0]) <= 1e-12 * KN * c.delta, c.ft[0]
+
+
 def test_normal_force_never_tensile():
     # a fast separation: k delta - c v_n < 0 is clipped to zero (no cohesion)
     c = Pair(delta=0.001, damping=0.95)
@@ -152,17 +171,19 @@ def test_coulomb_cap_holds_in_a_sheared_dense_packing(dense):
     sliding_seen = 0
     for k in range(400):
         s0, hc0 = st.s.copy(), st.hc.copy()
-        assert engine.step(pk.st, pk.prm, L, True) == engine.OK
+        assert step(pk, L, True) == engine.OK
         npair = int(pk.npair[0])
         i, j = st.pi[:npair], st.pj[:npair]
         ft = st.ft[:npair]
         delta = pair_geometry(s0, hc0, st.radius, i, j)[2]
         lim = p.friction * p.kn * np.maximum(delta, 0.0)
-        # the cap, to the round-off of mu * k * delta
-        assert np.all(np.abs(ft) <= lim * (1.0 + 1e-12) + 1e-300)
-        assert np.all(ft[delta <= 0.0] == 0.0)  # no history on an open pair
+        # the cap, to round-off: this delta and the engine's differ by a few ulps of a
+        # distance (~1e-15 absolute, the engine may contract to FMA), i.e. mu k 1e-15 ~ 1e-12
+        slack = p.friction * p.kn * 1e-14
+        assert np.all(np.abs(ft) <= lim * (1.0 + 1e-12) + slack)
+        assert np.all(np.abs(ft[delta <= 0.0]) <= slack)  # no history on an open pair
         slide = (delta > 0.0) & (np.abs(ft) >= (1.0 - 1e-9) * lim) & (lim > 0.0)
-        assert int(pk.st[25][1]) == int(slide.sum()), k
+        assert abs(int(pk.st[25][1]) - int(slide.sum())) <= 0, k
         sliding_seen = max(sliding_seen, int(slide.sum()))
     print("sliding", sliding_seen, "of", int(pk.st[25][0]))
     # shearing by far more than mu delta / d makes many contacts slide (measured: up to 25 of

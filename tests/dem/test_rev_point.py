@@ -1,0 +1,162 @@
+"""The REV point operation rev_point(state, h, material, point) and its batched form: a pure
+map (input untouched, repeatable, the same batched or not), the cell ends at (I + h) hc_start,
+and an unstable time step is reported, never returned as a result.
+
+Stability of the leapfrog with the explicit dashpot (velocity half a step old): a single
+contact of frequency w = sqrt(k / m_ij) and damping ratio zeta is stable for
+w dt < 2 (sqrt(1 + zeta^2) - zeta) = 0.859 at zeta = 0.95 (2 at zeta = 0), i.e. f_dt < 0.61 for
+two of the smallest disks; a dense packing's highest mode is faster. Measured on the smoke REVs
+(h = diag(1e-4, -2e-4), IN 1e-4): f_dt <= 0.3 agrees with f_dt = 0.1; 0.5 - 0.7 never settles
+(E* ~ 1e-4 - 1e-2, 'not reached'); 0.75 - 0.8 blow up on some REVs; >= 0.9 every REV blows
+up (overlap) within ~30 steps. gear3 (its own linear limit: w dt < 0.277 at zeta = 0.95,
+f_dt < 0.196 for a smallest pair) never settles from f_dt 0.2 and blows up from 0.35.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from femdem_cli.dem import engine
+from femdem_cli.dem.rev import PointParams, rev_point, rev_point_batch
+
+from .conftest import FAILED
+
+H = np.array([[1.0e-4, 3.0e-5], [-2.0e-5, -2.0e-4]])   # full gradient: carries a rotation
+QUICK = PointParams(IN=1e-3, LE=2, min_iterations=500, max_iterations=5000, check_every=100)
+
+
+def arrays(st):
+    return {k: np.array(v, copy=True) for k, v in st.to_arrays().items()}
+
+
+def same(a, b):
+    """Bitwise equality of two to_arrays() dicts."""
+    return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_rev_point_pure_and_cell_exact(smoke_revs):
+    name, st, mat, _ = smoke_revs[0]
+    before = arrays(st)
+    hc0 = st.hc.copy()
+    sig, new, stats = rev_point(st, H, mat, QUICK)
+    assert stats.ok and stats.steps_strain >= 1
+    assert same(arrays(st), before)                  # the input state is untouched
+    assert new is not st and not np.shares_memory(new.s, st.s)
+    # the cell ends exactly at (I + h) hc_start: to the round-off of one 2x2 product
+    expected = hc0 + H @ hc0
+    assert np.abs(new.hc - expected).max() <= 4 * np.finfo(float).eps * np.abs(hc0).max()
+    assert np.allclose(new.hc, (np.eye(2) + H) @ hc0, rtol=0, atol=1e-14 * np.abs(hc0).max())
+    # a second call with the same inputs is bitwise the same
+    sig2, new2, stats2 = rev_point(st, H, mat, QUICK)
+    assert np.array_equal(sig, sig2) and same(arrays(new), arrays(new2)) and stats == stats2
+    # the strain steps follow n = ceil(max|h| / (rate dt)) with rate = IN / (d sqrt(rho / P))
+    from femdem_cli.dem.state import time_step
+
+    rate = QUICK.IN / (st.mean_diameter() * np.sqrt(mat.density / mat.pressure))
+    n = int(np.ceil(np.abs(H).max() / (rate * time_step(st.radius, mat))))
+    assert stats.steps_strain == n
+
+
+def test_rev_point_compression_raises_pressure(smoke_revs):
+    # physics sanity: an isotropic compression of 1e-3 raises the mean pressure
+    name, st, mat, attrs = smoke_revs[1]
+    sig0 = attrs["stress"]
+    p0 = -0.5 * np.trace(sig0)
+    sig, _, stats = rev_point(st, -1e-3 * np.eye(2), mat, QUICK)
+    assert stats.ok
+    assert -0.5 * np.trace(sig) > p0 + 0.05   # contact stiffness ~ k_n: dp ~ O(0.1-1) here
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG: rev_point is not objective with friction: a rigid rotation theta (h = R - I) gives a "
+    "stress off R sigma R^T by ~0.05 theta P (4.9e-3 P at theta = 0.1; linear in theta, "
+    "independent of IN, ~0 with mu = 0): the contact lever arms r_i + r_j exceed |l| by the "
+    "overlap, so a rigid spin slips every contact (see test_contact_law)"))
+def test_rev_point_objective_under_rigid_rotation(smoke_revs):
+    # five rotations of 0.02 (h = R - I: the final cell is exactly hc rotated; the straight
+    # path stretches by theta^2 / 8 = 5e-5 on the way) against the same five relaxations with
+    # h = 0. Measured with mu = 0: 1.9e-4 P (equilibrium noise); the rotation itself moves the
+    # stress by 3.2e-2 P here, so 1.5e-3 P separates objective from not
+    name, st, mat, _ = smoke_revs[4]
+    theta, calls = 0.02, 5
+    R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    a = b = st
+    for _ in range(calls):
+        sig_a, a, sa = rev_point(a, R - np.eye(2), mat, QUICK)
+        sig_b, b, sb = rev_point(b, np.zeros((2, 2)), mat, QUICK)
+        assert sa.ok and sb.ok
+    Rt = np.linalg.matrix_power(R, calls)
+    assert np.abs(a.hc - Rt @ st.hc).max() <= 1e-14 * np.abs(st.hc).max()
+    assert np.abs(sig_a - sig_b).max() > 1e-2          # the rotation did rotate the stress
+    assert np.abs(sig_a - Rt @ sig_b @ Rt.T).max() <= 1.5e-3
+
+
+@pytest.mark.parametrize("integrator", ["verlet", "gear3"])
+def test_batch_bitwise_equal_to_single(smoke_revs, integrator):
+    revs = smoke_revs[:3]
+    hs = np.stack([H, -0.5 * H, np.array([[0.0, 1e-4], [1e-4, 0.0]])])
+    mat = revs[0][2].with_(integrator=integrator, f_dt=0.05)
+    sigs, news, stats = rev_point_batch([r[1] for r in revs], hs, mat, QUICK)
+    for b, (name, st, _, _) in enumerate(revs):
+        sig, new, st1 = rev_point(st, hs[b], mat, QUICK)
+        assert np.array_equal(sigs[b], sig), name
+        assert same(arrays(news[b]), arrays(new)), name
+        assert stats[b] == st1, name
+
+
+@pytest.mark.parametrize("integrator,f_dt", [("verlet", 1.0), ("verlet", 1.5), ("verlet", 2.0),
+                                             ("gear3", 0.5), ("gear3", 1.5)])
+def test_unstable_time_step_is_reported(smoke_revs, integrator, f_dt):
+    states = [r[1] for r in smoke_revs]
+    mat = smoke_revs[0][2].with_(integrator=integrator, f_dt=f_dt)
+    for name, st, _, _ in smoke_revs:
+        sig, new, stats = rev_point(st, H, mat, QUICK)
+        assert stats.status in FAILED, (name, stats)
+        assert not stats.ok and not stats.equilibrium_reached
+        assert stats.cause == engine.STATUS_TEXT[stats.status]
+    _, _, bstats = rev_point_batch(states, np.stack([H] * len(states)), mat, QUICK)
+    assert all(s.status in FAILED for s in bstats)
+
+
+REF = PointParams(IN=1e-4, LE=2, min_iterations=2000, max_iterations=20000, check_every=100)
+
+
+def reference(smoke_revs):
+    mat = smoke_revs[0][2]
+    out = []
+    for name, st, _, _ in smoke_revs:
+        sig, _, stats = rev_point(st, H, mat.with_(f_dt=0.1), REF)
+        assert stats.ok and stats.equilibrium_reached
+        out.append(sig)
+    return out
+
+
+def test_stable_time_steps_agree(smoke_revs):
+    # f_dt 0.05 and 0.2 against 0.1: measured differences <= 7e-4 P (the relaxed state is
+    # only defined up to E* <= 1e-8); 5e-3 P flags a dt-dependent answer
+    ref = reference(smoke_revs)
+    mat = smoke_revs[0][2]
+    for f_dt in (0.05, 0.2):
+        for (name, st, _, _), r in zip(smoke_revs, ref):
+            sig, _, stats = rev_point(st, H, mat.with_(f_dt=f_dt), REF)
+            assert stats.ok and stats.equilibrium_reached, (name, f_dt)
+            assert np.abs(sig - r).max() <= 5e-3, (name, f_dt, sig, r)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG: at f_dt = 0.75 (leapfrog, damping 0.95) the hidden instability unjams the REV at "
+    "fixed cell (pressure decays to 0, every contact opens); rev_point then returns status OK, "
+    "equilibrium_reached True, sigma = 0, contacts 0, 40 rattlers: garbage reported as a result"))
+def test_marginal_time_step_never_returns_a_wrong_equilibrium(smoke_revs):
+    # whatever f_dt, a call either fails (status), or says 'not reached', or returns the
+    # stress of the converged time step (within 2e-2 P, four times the dt spread above)
+    ref = reference(smoke_revs)
+    mat = smoke_revs[0][2]
+    bad = []
+    for f_dt in (0.5, 0.6, 0.7, 0.75, 0.8):
+        for (name, st, _, _), r in zip(smoke_revs, ref):
+            sig, _, stats = rev_point(st, H, mat.with_(f_dt=f_dt), REF)
+            if stats.ok and stats.equilibrium_reached and np.abs(sig - r).max() > 2e-2:
+                bad.append((f_dt, name, float(sig[0, 0]), stats.criteria["contacts"]))
+    assert not bad, bad
