@@ -13,8 +13,8 @@ generate:
   executor: {kind: process, workers: 2}
 dem_biaxial:
   labels: [PF-A, PF-B, CN-A, CN-B, RS-A, RS-B]
-  IN: 1.0e-3
-  max_axial_strain: 0.04
+  IN: 2.0e-4
+  max_axial_strain: 0.06
   sample_every: 5.0e-4
   lateral: constant_stress
   executor: {kind: process, workers: 2}

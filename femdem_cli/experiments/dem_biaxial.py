@@ -21,6 +21,7 @@ from femdem_cli.dem import engine, protocols
 from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT
 from femdem_cli.dem.prepare import inertial_rate
 from femdem_cli.dem.state import DemParams, Packed, RevState
+from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.io.dem_biaxial_file import write_run, write_summary
 from femdem_cli.io.h5 import atomic_result, check_writable
@@ -61,6 +62,7 @@ def biaxial_one(task: tuple) -> dict:
     cfg = DemBiaxialConfig.model_validate(cfg_dict)
     mat = DemParams(**mat_dict).with_(f_dt=cfg.dem.f_dt, integrator=cfg.dem.integrator)
     st = RevState.from_arrays(arrays)
+    warm_up(mat.integrator)
     t0 = time.perf_counter()
     pk = Packed(st, mat)
     rate = inertial_rate(cfg.IN, st.mean_diameter(), mat.density, mat.pressure)

@@ -10,6 +10,7 @@ from femdem_cli.config.base import dump_config
 from femdem_cli.config.revs import GenerateConfig
 from femdem_cli.dem.prepare import Preparation, measures, prepare
 from femdem_cli.dem.state import DemParams
+from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import RunFailed
 from femdem_cli.io.h5 import atomic_result, check_writable
 from femdem_cli.io.revs_file import write_rev, write_summary
@@ -38,6 +39,7 @@ def generate_one(task: tuple[int, int, int, dict]) -> dict:
     cfg = GenerateConfig.model_validate(cfg_dict)
     rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(count)[k])
     mat = material(cfg)
+    warm_up(mat.integrator)
     try:
         state, info, stages = prepare(rng, preparation(cfg), mat)
     except RuntimeError as exc:
