@@ -86,6 +86,34 @@ def batched_throughput(st: RevState, mat: DemParams, batch: int, steps: int, thr
     return float(np.median(rates))
 
 
+def paper_fem_dem_estimate(st: RevState, mat: DemParams, threads: int, efficiency: float,
+                           quick: bool) -> dict:
+    """Wall time of the paper-scale homogeneous FEM x DEM run estimated from one measured REV call.
+
+    Assumptions (the paper's settings, SPEC 13): 200 Gauss points, IN 1e-4, LE 2 with 10 000
+    minimum iterations per call, 8% axial strain in steps of 5e-4 top displacement on H = 2
+    (320 steps), 3 Newton iterations per step, 4 extra perturbation runs per point in each of the
+    first 10 steps, the REV calls spread over all cores at the measured parallel efficiency.
+    """
+    from femdem_cli.dem.rev import rev_point
+
+    point = PointParams(IN=1e-4, LE=2, min_iterations=10_000, max_iterations=200_000)
+    h = np.array([[1.0e-4, 0.0], [0.0, -2.5e-4]])   # one step's strain at a Gauss point
+    if quick:
+        point = PointParams(IN=1e-3, LE=1, min_iterations=500, max_iterations=2000)
+    rev_point(st, h, mat, point)  # warm (loads the compiled kernel)
+    t0 = time.perf_counter()
+    _, _, stats = rev_point(st, h, mat, point)
+    call_s = time.perf_counter() - t0
+    steps, iters, gps = 320, 3, 200
+    calls = gps * (steps * iters + 10 * 4)
+    return {"rev_call_s": call_s, "rev_call_steps": stats.steps,
+            "rev_call_equilibrium_reached": stats.equilibrium_reached,
+            "fem_dem_paper_calls": calls,
+            "fem_dem_paper_estimate_h": calls * call_s / (threads * min(efficiency, 1.0)) / 3600.0,
+            "fem_dem_paper_target_h": 2.0}
+
+
 def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT) -> dict:
     from femdem_cli.config.dem_biaxial import DemBiaxialConfig
     from femdem_cli.experiments.bench_fe import bench_fe
@@ -113,6 +141,10 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
     big = 4 if quick else 200
     res["batched_rev_steps_per_s"] = res[f"batched_rev_steps_per_s_{big}"]
     res["parallel_efficiency"] = res[f"parallel_efficiency_{big}"]
+    res["rev_state_bytes"] = int(sum(a.nbytes for a in st.to_arrays().values()))
+    res["rev_state_target_bytes"] = 100_000
+    reporter.log("bench: REV point operation")
+    res.update(paper_fem_dem_estimate(st, mat, threads, res["parallel_efficiency"], quick))
     reporter.log("bench: FE iteration")
     res.update(bench_fe(repeats=repeats, iterations=5 if quick else 20))
     reporter.log("bench: DEM biaxial test")

@@ -92,7 +92,8 @@ def test_rolling_without_slip_adds_no_tangential_force():
     c = Pair(delta=0.01, r=(0.3, 0.5))
     c.w[:] = [1.0 / 0.3, -1.0 / 0.5]
     for _ in range(5):
-        assert c.call() == 0.0
+        # zero to round-off (the engine may contract r w sums to FMA: ~1e-17 here)
+        assert abs(c.call()) <= 1e-12 * KN * c.delta
     # equal spins (meshing gears) slip at -(r_i w_i + r_j w_j): the spring loads
     c = Pair(delta=0.01, r=(0.3, 0.5))
     c.w[:] = [1.0, 1.0]

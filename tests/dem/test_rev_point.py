@@ -145,18 +145,20 @@ def test_stable_time_steps_agree(smoke_revs):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "BUG: at f_dt = 0.75 (leapfrog, damping 0.95) the hidden instability unjams the REV at "
-    "fixed cell (pressure decays to 0, every contact opens); rev_point then returns status OK, "
-    "equilibrium_reached True, sigma = 0, contacts 0, 40 rattlers: garbage reported as a result"))
-def test_marginal_time_step_never_returns_a_wrong_equilibrium(smoke_revs):
-    # whatever f_dt, a call either fails (status), or says 'not reached', or returns the
-    # stress of the converged time step (within 2e-2 P, four times the dt spread above)
-    ref = reference(smoke_revs)
-    mat = smoke_revs[0][2]
-    bad = []
-    for f_dt in (0.5, 0.6, 0.7, 0.75, 0.8):
-        for (name, st, _, _), r in zip(smoke_revs, ref):
-            sig, _, stats = rev_point(st, H, mat.with_(f_dt=f_dt), REF)
-            if stats.ok and stats.equilibrium_reached and np.abs(sig - r).max() > 2e-2:
-                bad.append((f_dt, name, float(sig[0, 0]), stats.criteria["contacts"]))
-    assert not bad, bad
+    "BUG: a REV with no contact at the check instant meets every level (E* over grains with a "
+    "contact is 0 when there are none): a gas of moving grains is returned as status OK, "
+    "equilibrium_reached True, sigma = 0. This is how an unstable f_dt (0.7-0.83, leapfrog, "
+    "damping 0.95) returns garbage: the hidden instability unjams the REV at fixed cell"))
+def test_moving_grains_without_contacts_are_not_an_equilibrium(smoke_revs):
+    # the dense REV dilated by 5 % (every contact opens, gaps ~0.05 d) with random velocities
+    # ~1e-3 sqrt(P / rho): E* over all grains ~ 4e-7 >> 1e-8, the grains are far from rest and
+    # collide again after ~3e4 steps. The point operation must not call it an equilibrium
+    # (a failure status or 'not reached' both do)
+    name, st, mat, _ = smoke_revs[0]
+    gas = st.copy()
+    gas.hc = 1.05 * st.hc
+    rng = np.random.default_rng(2)
+    gas.v[:] = 1e-3 * rng.normal(size=gas.v.shape)
+    gas.v -= gas.v.mean(axis=0)
+    sig, new, stats = rev_point(gas, np.zeros((2, 2)), mat, REF)
+    assert not (stats.ok and stats.equilibrium_reached), (stats, sig)
