@@ -40,10 +40,8 @@ def test_stress_ratio_rises_from_zero(stress_run):
     out, _ = stress_run
     for r in read_runs(out):
         q = r["q_over_p"]
-        # starts at the isotropic state: |q| within the preparation tolerance (2e-3 P) plus
-        # the dashpots' instant answer to the imposed rate (sum c (n l)^2 / A * rate, which is
-        # about 1e-3 P at IN 1e-4 for these grains; the first sample is taken under load)
-        assert abs(q[0]) < 3e-3
+        # sample 0 is the REV at rest: |q| within the preparation tolerance |s_ii + P| <= 1e-3 P
+        assert abs(q[0]) <= 2e-3
         # loading branch: strictly increasing over the first samples (elastic regime)
         assert np.all(np.diff(q[:8]) > 0), q[:8]
         assert r["axial_strain"][0] == 0.0

@@ -42,8 +42,11 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
       stiff (6,): with ``want_stiff``, the affine stiffness sums k (n_a l_a)^2 for xx, yy and
         the shear term, then the dashpot sums c (n_a l_a)^2 for the same three (else zeros).
       measure: also fill ncont (n,) contacts per grain, fmin (n,) smallest contact-force
-        magnitude per grain, and stats[:2] = [contacts, sliding]; stats[2] (always) the
-        largest overlap / centre distance.
+        magnitude per grain, stats[:2] = [contacts, sliding] and stats[3] the elastic energy
+        (normal and tangential springs); stats[2] (always) the largest overlap / centre distance.
+
+    Spins ``w`` are fluctuations about the affine spin (L_yx - L_xy)/2, as velocities are
+    about the affine velocity; the torque lever arms reach the contact point, r - delta/2.
     """
     n = s.shape[0]
     # AoS copy of what a pair reads: one cache line per grain, one base pointer
@@ -70,6 +73,8 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
     maxov = 0.0
     h00, h01, h10, h11 = hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1]
     L00, L01, L10, L11 = L[0, 0], L[0, 1], L[1, 0], L[1, 1]
+    wa = 0.5 * (L10 - L01)  # spin of the affine field
+    eel = 0.0
     # pairs come sorted by i: grain i's force is summed in registers until i changes
     cur = -1
     ax = ay = at = 0.0
@@ -101,7 +106,11 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
         nx = lx * invd
         ny = ly * invd
         delta = R - d
-        rw = ri * P[i, 4] + rj * P[j, 4]
+        # lever arms to the contact point (they add up to |l|) and spins about the affine
+        # spin: a pair turning rigidly with the cell does not slip (objectivity)
+        ai = ri - 0.5 * delta
+        aj = rj - 0.5 * delta
+        rw = ai * (P[i, 4] + wa) + aj * (P[j, 4] + wa)
         vrx = P[j, 2] - P[i, 2] + L00 * lx + L01 * ly + rw * ny
         vry = P[j, 3] - P[i, 3] + L10 * lx + L11 * ly - rw * nx
         vn = vrx * nx + vry * ny
@@ -124,10 +133,10 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
         fy = fn * ny + f_t * nx
         Q[j, 0] += fx
         Q[j, 1] += fy
-        Q[j, 2] -= rj * f_t
+        Q[j, 2] -= aj * f_t
         ax -= fx
         ay -= fy
-        at -= ri * f_t
+        at -= ai * f_t
         fl00 += fx * lx
         fl01 += fx * ly
         fl10 += fy * lx
@@ -156,6 +165,8 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
         ov = delta * invd
         if ov > maxov:
             maxov = ov
+        if measure:
+            eel += 0.5 * fe * delta + (0.5 * f_t * f_t / kt if kt > 0.0 else 0.0)
         if measure and (fn > 0.0 or f_t != 0.0):
             nc += 1
             if lim > 0.0 and (slid or abs(f_t) >= (1.0 - SLIDE_TOL) * lim):
@@ -189,3 +200,4 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
     if measure:
         stats[0] = nc
         stats[1] = nslide
+        stats[3] = eel

@@ -25,12 +25,14 @@ PAIR_OVERFLOW = 1
 NOT_FINITE = 2
 OVERLAP_BLOWUP = 3
 KINETIC_BLOWUP = 4
+ENERGY_GROWTH = 5
 STATUS_TEXT = {
     OK: "ok",
     PAIR_OVERFLOW: "neighbour list capacity exceeded",
     NOT_FINITE: "non-finite forces or positions (unstable time step?)",
     OVERLAP_BLOWUP: "overlap blow-up (unstable time step or too fast loading)",
     KINETIC_BLOWUP: "kinetic energy blow-up (unstable time step or too fast loading)",
+    ENERGY_GROWTH: "mechanical energy grows in a fixed cell (unstable time step)",
 }
 
 
@@ -104,9 +106,11 @@ def stress_of(st, out):
 
 @njit(cache=True)
 def kinetic_estar(st, prm):
-    """E* = sum(m v^2/2 + I w^2/2) / (n_c P d^2) over grains with a contact (needs a measure step).
+    """Kinetic energies of the last measured step, in units of P d^2 per grain.
 
-    Returns (E*, n_c).
+    Returns (E*, n_c, E_all): E* = sum(m v^2/2 + I w^2/2) / (n_c P d^2) over the n_c grains
+    with a contact (infinite when no grain has one: a gas is no equilibrium), and E_all the
+    same over all grains (what a blow-up check needs: rattlers and flying grains included).
     """
     v = st[1]
     w = st[2]
@@ -114,11 +118,17 @@ def kinetic_estar(st, prm):
     inv_I = st[12]
     ncont = st[23]
     e = 0.0
+    e_all = 0.0
     nc = 0
-    for i in range(v.shape[0]):
+    n = v.shape[0]
+    for i in range(n):
+        ek = 0.5 * m[i] * (v[i, 0] ** 2 + v[i, 1] ** 2) + 0.5 * w[i] ** 2 / inv_I[i]
+        e_all += ek
         if ncont[i] > 0:
-            e += 0.5 * m[i] * (v[i, 0] ** 2 + v[i, 1] ** 2) + 0.5 * w[i] ** 2 / inv_I[i]
+            e += ek
             nc += 1
+    scale = prm[PRESSURE] * prm[DMEAN] ** 2
+    e_all /= n * scale
     if nc == 0:
-        return 0.0, 0
-    return e / (nc * prm[PRESSURE] * prm[DMEAN] ** 2), nc
+        return np.inf, 0, e_all
+    return e / (nc * scale), nc, e_all

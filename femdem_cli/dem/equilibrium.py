@@ -5,7 +5,9 @@ Criteria (computed after a step whose contact loop ran with ``measure``):
   1 fraction of sliding contacts, |f_t| >= (1 - 1e-9) mu f_n;
   2 fraction of grains (of all grains) with exactly one contact;
   3 max over grains with >= 2 contacts of |resultant force| / smallest contact-force magnitude.
-Also reported: 4 number of contacts, 5 grains with a contact, 6 rattlers (no contact).
+Also reported: 4 number of contacts, 5 grains with a contact, 6 rattlers (no contact),
+7 the kinetic energy of all grains and 8 the mechanical energy (kinetic + elastic springs), both
+per grain in units of P d^2: the blow-up and energy-growth checks use them.
 The minimum number of iterations of Table I (10 000 for every level) is a caller's parameter.
 """
 
@@ -14,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from femdem_cli.dem.engine import kinetic_estar
+from femdem_cli.dem.engine import DMEAN, PRESSURE, kinetic_estar
 
 # level -> (max E*, max sliding fraction, max single-contact fraction, max force ratio)
 LEVELS = np.array([
@@ -26,7 +28,8 @@ LEVELS = np.array([
     [1.0e-8, 0.00, 0.00, 1.0e-6],
 ])
 CRITERIA = ("kinetic_energy", "sliding_fraction", "single_contact_fraction", "force_ratio",
-            "contacts", "grains_in_contact", "rattlers")
+            "contacts", "grains_in_contact", "rattlers", "kinetic_energy_all",
+            "mechanical_energy")
 N_CRIT = len(CRITERIA)
 
 
@@ -38,7 +41,7 @@ def criteria(st, prm, out):
     fmin = st[24]
     stats = st[25]
     n = F.shape[0]
-    estar, nc_grains = kinetic_estar(st, prm)
+    estar, nc_grains, e_all = kinetic_estar(st, prm)
     single = 0
     ratio = 0.0
     for i in range(n):
@@ -61,6 +64,8 @@ def criteria(st, prm, out):
     out[4] = ncontacts
     out[5] = nc_grains
     out[6] = n - nc_grains
+    out[7] = e_all
+    out[8] = e_all + stats[3] / (n * prm[PRESSURE] * prm[DMEAN] ** 2)
 
 
 @njit(cache=True)

@@ -15,8 +15,8 @@ import numpy as np
 from numba import njit
 
 from femdem_cli.dem.contact import contact_loop
-from femdem_cli.dem.engine import (DT, ESTAR_MAX, KINETIC_BLOWUP, KN, KT, MU, OK, PRESSURE,
-                                   force_rebuild, step, stress_of)
+from femdem_cli.dem.engine import (DT, ENERGY_GROWTH, ESTAR_MAX, KINETIC_BLOWUP, KN, KT, MU, OK,
+                                   PRESSURE, force_rebuild, step, stress_of)
 from femdem_cli.dem.equilibrium import N_CRIT, criteria, level_met
 from femdem_cli.dem.servo import servo_rates
 from femdem_cli.dem.cell import area
@@ -88,18 +88,28 @@ def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
     servo = mask.sum() > 0
     hc = st[13]
     stiff = st[22]
+    energy = -1.0
     for k in range(max_steps):
         check = (k + 1) >= min_steps and ((k + 1 - min_steps) % check_every == 0)
         if servo and k > 0:  # the first step has no force evaluation to servo on yet
             stress_of(st, sig)
             servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
+        if check:
+            # criteria and stress are judged with the cell held fixed: no dashpot answer
+            # to the servo's own rate in the stress that is compared with the target
+            L[:, :] = 0.0
         status = step(st, prm, L, check, servo)
         if status != OK:
             return status, k + 1, False
         if check:
             criteria(st, prm, crit)
-            if crit[0] > prm[ESTAR_MAX]:
+            if crit[7] > prm[ESTAR_MAX]:
                 return KINETIC_BLOWUP, k + 1, False
+            # in a fixed cell no work enters: dissipation only lowers the energy, and the
+            # leapfrog's energy error is far below 1% (0.07% at f_dt 0.1 without damping)
+            if not servo and energy > 0.0 and crit[8] > 1.01 * energy:
+                return ENERGY_GROWTH, k + 1, False
+            energy = crit[8]
             stress_of(st, sig)
             ok = level_met(crit, level)
             if ok and servo:
@@ -153,7 +163,8 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     """Biaxial compression: L_yy = -rate, L_xy = L_yx = 0, lateral servo or constant area.
 
     Samples every ``sample_every`` of axial strain eps_a = 1 - hc_yy / hc_yy(0) into
-    samples (k, 6+N_CRIT): [eps_a, sxx, sxy, syx, syy, area, *criteria]. servo_err (4,) gets
+    samples (k, 6+N_CRIT): [eps_a, sxx, sxy, syx, syy, area, *criteria]; sample 0 is the REV at
+    rest before loading, the others are taken under load (dashpot stresses included). servo_err (4,) gets
     the max and mean of |sxx - sigma_lat| / |sigma_lat| over all steps, the step count and the
     axial strain of the max.
     Returns (status, steps, n_samples).
@@ -176,9 +187,21 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     integ = np.zeros(4)
     sig = np.zeros((2, 2))
     crit = np.zeros(N_CRIT)
-    next_sample = 0.0
-    ns = 0
     cap = samples.shape[0]
+    # sample 0 is the REV at rest (eps_a = 0, sigma = -sigma0 I), before any rate is imposed
+    status = measure(st, prm, crit, sig)
+    if status != OK:
+        return status, 0, 0
+    samples[0, 0] = 0.0
+    samples[0, 1] = sig[0, 0]
+    samples[0, 2] = sig[0, 1]
+    samples[0, 3] = sig[1, 0]
+    samples[0, 4] = sig[1, 1]
+    samples[0, 5] = area(hc)
+    for c in range(N_CRIT):
+        samples[0, 6 + c] = crit[c]
+    ns = 1
+    next_sample = sample_every
     err_max = 0.0
     err_at = 0.0
     err_sum = 0.0
@@ -187,12 +210,12 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
         eps = 1.0 - hc[1, 1] / H0
         if eps > max_strain + 0.5 * rate * dt or ns >= cap and eps >= next_sample:
             break
-        measure = eps >= next_sample - 1e-12 and ns < cap
+        take = eps >= next_sample - 1e-12 and ns < cap
         stress_of(st, sig)
         if not constant_volume and k > 0:
             servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
         a_start = area(hc)
-        status = step(st, prm, L, measure, not constant_volume)
+        status = step(st, prm, L, take, not constant_volume)
         if status != OK:
             return status, k + 1, ns
         k += 1
@@ -203,9 +226,9 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
                 err_max = e
                 err_at = eps
             err_sum += e
-        if measure:
+        if take:
             criteria(st, prm, crit)
-            if crit[0] > prm[ESTAR_MAX]:
+            if crit[7] > prm[ESTAR_MAX]:
                 return KINETIC_BLOWUP, k, ns
             samples[ns, 0] = eps
             samples[ns, 1] = sig[0, 0]

@@ -116,7 +116,7 @@ def _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff,
               np.zeros((n, 2)), np.zeros(n), rb, m, inv_m, inv_I, hcb,
               pi[p0:p1], pj[p0:p1], ft[p0:p1], np.zeros(p1 - p0), npb,
               sb.copy(), hcb.copy(), np.zeros((2, 2)), np.zeros(6),
-              np.zeros(n, np.int64), np.zeros(n), np.zeros(3), np.zeros((2, 2)))
+              np.zeros(n, np.int64), np.zeros(n), np.zeros(4), np.zeros((2, 2)))
         status, k1, k2, reached = _point(st, prm_all[b], h_all[b], n_strain[b], level,
                                          min_relax[b], max_relax, check_every, crit_all[b],
                                          sig_all[b])

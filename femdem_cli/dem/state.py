@@ -179,7 +179,7 @@ class Packed:
                    np.zeros((n, 2)), np.zeros(n), r, m, 1.0 / m, 1.0 / inertia,
                    state.hc, state.pi, state.pj, state.ft, np.zeros(len(state.pi)), self.npair,
                    state.s.copy(), state.hc.copy(), np.zeros((2, 2)), np.zeros(6),
-                   np.zeros(n, np.int64), np.zeros(n), np.zeros(3), np.zeros((2, 2)))
+                   np.zeros(n, np.int64), np.zeros(n), np.zeros(4), np.zeros((2, 2)))
 
     @property
     def dt(self) -> float:

@@ -16,7 +16,7 @@ from femdem_cli.dem.prepare import draw_radii, grid_state
 from femdem_cli.dem.state import DemParams, Packed, RevState, time_step
 
 KN = 1000.0  # kappa = K_n / P = 1000 at P = 1 (paper Table II)
-FAILED = (engine.NOT_FINITE, engine.OVERLAP_BLOWUP, engine.KINETIC_BLOWUP)
+FAILED = (engine.NOT_FINITE, engine.OVERLAP_BLOWUP, engine.KINETIC_BLOWUP, engine.ENERGY_GROWTH)
 
 # The kernels' argument lists grow (e.g. ``want_stiff``); the tests call them through these
 # two adapters, by parameter name, so they do not depend on the positional layout.

@@ -148,5 +148,6 @@ def test_kn_sets_the_elastic_energy():
     # sanity of the energy helper itself: two disks overlapping by delta store k delta^2 / 2
     from femdem_cli.dem.state import RevState
 
-    st = RevState.new(np.array([0.5, 0.5]), np.array([[0.4, 0.5], [0.49, 0.5]]), np.diag([10.0, 10.0]))
+    st = RevState.new(np.array([0.5, 0.5]), np.array([[0.4, 0.5], [0.49, 0.5]]),
+                      np.diag([10.0, 10.0]))
     assert elastic_energy(st, KN) == pytest.approx(0.5 * KN * 0.1 ** 2, rel=1e-12)

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from femdem_cli.dem import engine
-from femdem_cli.dem.state import Packed, RevState
+from femdem_cli.dem.state import Packed
 
-from .conftest import KN, contact_loop, pair_geometry, params, step
+from .conftest import KN, contact_loop, pair_geometry, step
 
 
 class Pair:
@@ -39,7 +39,7 @@ class Pair:
         self.stiff = np.zeros(6)
         self.ncont = np.zeros(2, np.int64)
         self.fmin = np.zeros(2)
-        self.stats = np.zeros(3)
+        self.stats = np.zeros(4)
         self.delta = float(pair_geometry(self.s, self.hc, self.r, self.pi, self.pj)[2][0])
 
     def call(self, L=None):
@@ -79,34 +79,39 @@ def test_forces_and_torques_of_a_sheared_contact():
     # force on j: f_n n + f_t t with n = (1, 0), t = (0, 1); equal and opposite on i
     assert c.F[1] == pytest.approx([fn, ft], rel=1e-12)
     assert c.F[0] == pytest.approx([-fn, -ft], rel=1e-12)
-    # torque about each centre: -r f_t on both (the contact point lies at -r_j n from j,
-    # +r_i n from i), so a spin-free pair is spun in the same sense by a shear force
-    assert c.T == pytest.approx([-0.3 * ft, -0.5 * ft], rel=1e-12)
+    # torque about each centre: -a f_t on both, a = r - delta/2 the lever arm to the contact
+    # point (at -a_j n from j, +a_i n from i), so a spin-free pair is spun in the same sense
+    a = c.r - 0.5 * c.delta
+    assert c.T == pytest.approx([-a[0] * ft, -a[1] * ft], rel=1e-12)
     # Love-Weber sum f (x) l with l = (d, 0)
     d = c.r.sum() - c.delta
     assert c.fl == pytest.approx(np.array([[fn * d, 0.0], [ft * d, 0.0]]), rel=1e-12, abs=1e-12)
 
 
 def test_rolling_without_slip_adds_no_tangential_force():
-    # opposite spins with r_i w_i = -r_j w_j: the surfaces roll on each other, no slip
+    # opposite spins with a_i w_i = -a_j w_j (lever arms a = r - delta/2 to the contact
+    # point): the surfaces roll on each other, no slip
     c = Pair(delta=0.01, r=(0.3, 0.5))
-    c.w[:] = [1.0 / 0.3, -1.0 / 0.5]
+    a = c.r - 0.5 * c.delta
+    c.w[:] = [1.0 / a[0], -1.0 / a[1]]
     for _ in range(5):
         # zero to round-off (the engine may contract r w sums to FMA: ~1e-17 here)
         assert abs(c.call()) <= 1e-12 * KN * c.delta
-    # equal spins (meshing gears) slip at -(r_i w_i + r_j w_j): the spring loads
+    # equal spins (meshing gears) slip at -(a_i w_i + a_j w_j) = -|l| w: the spring loads
     c = Pair(delta=0.01, r=(0.3, 0.5))
     c.w[:] = [1.0, 1.0]
-    assert c.call() == pytest.approx(KN * 0.8 * c.dt, rel=1e-12)
+    assert c.call() == pytest.approx(KN * (0.8 - c.delta) * c.dt, rel=1e-12)
 
 
 def test_affine_shear_loads_the_contact():
-    # no fluctuating velocity; the cell's velocity gradient L_yx carries j along t
+    # no fluctuating velocity; the cell's velocity gradient L_yx = 0.1 carries j along t at
+    # 0.1 d. Half of this simple shear is rotation: the grains (zero spin fluctuation) turn with
+    # the affine spin (L_yx - L_xy)/2 = 0.05, so the surfaces slip at (0.1 - 0.05) d
     c = Pair(delta=0.01)
     L = np.zeros((2, 2))
     L[1, 0] = 0.1
     d = c.r.sum() - c.delta
-    assert c.call(L) == pytest.approx(-KN * 0.1 * d * c.dt, rel=1e-12)
+    assert c.call(L) == pytest.approx(-KN * 0.05 * d * c.dt, rel=1e-12)
 
 
 def test_cap_follows_unloading_and_history_resets_on_separation():
@@ -128,23 +133,23 @@ def test_cap_follows_unloading_and_history_resets_on_separation():
     assert c.call() == 0.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: rigid rotation slips every contact: the tangential velocity uses lever arms r_i, r_j "
-    "whose sum exceeds the branch length |l| = r_i + r_j - delta, so a pair turning rigidly "
-    "with the cell (L = Omega J, both spins Omega) slips at -Omega delta and loads f_t"))
 @pytest.mark.parametrize("r", [(0.5, 0.5), (0.3, 0.5)])
 def test_rigid_rotation_of_a_pair_does_not_slip(r):
     # cell spinning at Omega (velocity gradient Omega [[0, -1], [1, 0]]), grains spinning with
-    # it, no fluctuating velocity: the pair turns as a rigid body, so no point of one surface
-    # moves relative to the other and the tangential spring must stay unloaded. The engine
-    # gives f_t = k_t Omega delta dt per call (1e-3 here, 1e-2 after 10 calls)
+    # it (their spins are fluctuations about the affine spin Omega, so w = 0), no fluctuating
+    # velocity: the pair turns as a rigid body, no point of one surface moves relative to the
+    # other and the tangential spring must stay unloaded (to round-off)
     c = Pair(delta=0.01, r=r)
     omega = 0.1
     L = omega * np.array([[0.0, -1.0], [1.0, 0.0]])
-    c.w[:] = omega
+    c.w[:] = 0.0
     for _ in range(10):
         c.call(L)
     assert abs(c.ft[0]) <= 1e-12 * KN * c.delta, c.ft[0]
+    # an extra spin of the grains relative to the cell does slip: the check can fail
+    c.w[:] = omega
+    c.call(L)
+    assert abs(c.ft[0]) > 1e-6 * KN * c.delta
 
 
 def test_normal_force_never_tensile():

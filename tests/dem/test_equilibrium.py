@@ -96,8 +96,8 @@ def test_kinetic_energy_scaling():
     st3.w[2] = 2.0
     m = np.pi * 0.3 ** 2
     dbar = 2.0 * st3.radius.mean()
-    assert measure(st3, p)[3][0] == pytest.approx(0.5 * (0.5 * m * 0.3 ** 2) * 4.0 / (3 * dbar ** 2),
-                                                  rel=1e-12)
+    e_rot = 0.5 * (0.5 * m * 0.3 ** 2) * 2.0 ** 2
+    assert measure(st3, p)[3][0] == pytest.approx(e_rot / (3 * dbar ** 2), rel=1e-12)
 
 
 def test_sliding_fraction_counts_capped_contacts():

@@ -44,10 +44,6 @@ def recomputed(g):
             "rattlers": len(r) - len(grains)}
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: the preparation hold checks |sigma_ii + P| <= 1e-3 P on the stress of a step taken "
-    "while the servo still strains the cell, so it includes the dashpot response to the cell's "
-    "own strain rate; the stored (cell-fixed) stress of REV 000 is off by 1.9e-3 P"))
 def test_smoke_revs_stress_within_preparation_tolerance(smoke_revs_path):
     P = 1.0
     with h5py.File(smoke_revs_path, "r") as f:

@@ -68,11 +68,6 @@ def test_rev_point_compression_raises_pressure(smoke_revs):
     assert -0.5 * np.trace(sig) > p0 + 0.05   # contact stiffness ~ k_n: dp ~ O(0.1-1) here
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: rev_point is not objective with friction: a rigid rotation theta (h = R - I) gives a "
-    "stress off R sigma R^T by ~0.05 theta P (4.9e-3 P at theta = 0.1; linear in theta, "
-    "independent of IN, ~0 with mu = 0): the contact lever arms r_i + r_j exceed |l| by the "
-    "overlap, so a rigid spin slips every contact (see test_contact_law)"))
 def test_rev_point_objective_under_rigid_rotation(smoke_revs):
     # five rotations of 0.02 (h = R - I: the final cell is exactly hc rotated; the straight
     # path stretches by theta^2 / 8 = 5e-5 on the way) against the same five relaxations with
@@ -144,11 +139,6 @@ def test_stable_time_steps_agree(smoke_revs):
             assert np.abs(sig - r).max() <= 5e-3, (name, f_dt, sig, r)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: a REV with no contact at the check instant meets every level (E* over grains with a "
-    "contact is 0 when there are none): a gas of moving grains is returned as status OK, "
-    "equilibrium_reached True, sigma = 0. This is how an unstable f_dt (0.7-0.83, leapfrog, "
-    "damping 0.95) returns garbage: the hidden instability unjams the REV at fixed cell"))
 def test_moving_grains_without_contacts_are_not_an_equilibrium(smoke_revs):
     # the dense REV dilated by 5 % (every contact opens, gaps ~0.05 d) with random velocities
     # ~1e-3 sqrt(P / rho): E* over all grains ~ 4e-7 >> 1e-8, the grains are far from rest and
