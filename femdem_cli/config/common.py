@@ -17,6 +17,7 @@ class DemMaterial(StrictModel):
     friction: float = Field(0.5, ge=0, description="Coulomb coefficient of the tested REV")
     damping: float = Field(0.95, ge=0, lt=1.0, description="fraction of critical damping")
     density: float = Field(1.0, gt=0)
+    # gear3 with damping 0.95 is at its stability limit at f_dt 0.1: use <= 0.05 with it
     f_dt: float = Field(0.1, gt=0, le=2.0, description="dt = f_dt * min sqrt(m / K_n)")
     integrator: Literal["verlet", "gear3"] = "verlet"
 

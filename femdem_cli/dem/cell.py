@@ -12,13 +12,13 @@ from numba import njit
 
 
 @njit(cache=True)
-def branch(s, hc, i, j):
-    """Branch vector from particle i to the nearest image of j. Returns (lx, ly)."""
-    dsx = s[j, 0] - s[i, 0]
-    dsy = s[j, 1] - s[i, 1]
+def image_norm2(dsx, dsy, hc):
+    """|hc @ (ds - rint(ds))|^2: squared length of the nearest image of a reduced difference."""
     dsx -= np.rint(dsx)
     dsy -= np.rint(dsy)
-    return hc[0, 0] * dsx + hc[0, 1] * dsy, hc[1, 0] * dsx + hc[1, 1] * dsy
+    ux = hc[0, 0] * dsx + hc[0, 1] * dsy
+    uy = hc[1, 0] * dsx + hc[1, 1] * dsy
+    return ux * ux + uy * uy
 
 
 @njit(cache=True)
@@ -47,8 +47,3 @@ def wrap(s):
                 if x >= 1.0:  # floor of a tiny negative number can round up to 1
                     x = 0.0
                 s[i, a] = x
-
-
-def cartesian(s: np.ndarray, hc: np.ndarray) -> np.ndarray:
-    """Positions x (n, 2) of reduced coordinates s (n, 2) in cell hc (2, 2)."""
-    return s @ hc.T

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from femdem_cli.dem.cell import image_norm2
+
 LEAPFROG = 0
 GEAR3 = 1
 INTEGRATORS = {"verlet": LEAPFROG, "gear3": GEAR3}
@@ -49,13 +51,7 @@ def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt):
                 sy = 0.0
         s[i, 0] = sx
         s[i, 1] = sy
-        dx = sx - s_ref[i, 0]
-        dy = sy - s_ref[i, 1]
-        dx -= np.rint(dx)
-        dy -= np.rint(dy)
-        ux = hc[0, 0] * dx + hc[0, 1] * dy
-        uy = hc[1, 0] * dx + hc[1, 1] * dy
-        d2 = ux * ux + uy * uy
+        d2 = image_norm2(sx - s_ref[i, 0], sy - s_ref[i, 1], hc)
         if d2 > dmax:
             dmax = d2
     return dmax

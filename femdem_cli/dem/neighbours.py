@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from femdem_cli.dem.cell import image_norm2
+
 
 @njit(cache=True)
 def rebuild(s, r, m, hc, skin, kn, alpha, pi, pj, ft, cdamp, npair):
@@ -29,14 +31,8 @@ def rebuild(s, r, m, hc, skin, kn, alpha, pi, pj, ft, cdamp, npair):
     k_old = 0
     for i in range(n):
         for j in range(i + 1, n):
-            dsx = s[j, 0] - s[i, 0]
-            dsy = s[j, 1] - s[i, 1]
-            dsx -= np.rint(dsx)
-            dsy -= np.rint(dsy)
-            lx = hc[0, 0] * dsx + hc[0, 1] * dsy
-            ly = hc[1, 0] * dsx + hc[1, 1] * dsy
             reach = r[i] + r[j] + skin
-            if lx * lx + ly * ly < reach * reach:
+            if image_norm2(s[j, 0] - s[i, 0], s[j, 1] - s[i, 1], hc) < reach * reach:
                 if cnt >= cap:
                     return -1
                 # advance the old list to (i, j) and carry the history over when present
@@ -74,13 +70,7 @@ def reach_used(s, s_ref, hc, hc_ref, reach_max):
     n = s.shape[0]
     dmax = 0.0
     for i in range(n):
-        dx = s[i, 0] - s_ref[i, 0]
-        dy = s[i, 1] - s_ref[i, 1]
-        dx -= np.rint(dx)
-        dy -= np.rint(dy)
-        ux = hc[0, 0] * dx + hc[0, 1] * dy
-        uy = hc[1, 0] * dx + hc[1, 1] * dy
-        d2 = ux * ux + uy * uy
+        d2 = image_norm2(s[i, 0] - s_ref[i, 0], s[i, 1] - s_ref[i, 1], hc)
         if d2 > dmax:
             dmax = d2
     return 2.0 * np.sqrt(dmax) + affine_reach(hc, hc_ref, reach_max)
