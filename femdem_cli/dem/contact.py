@@ -35,7 +35,7 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
     Args:
       s, v (n, 2): reduced positions, fluctuating velocities. w, r (n,): spins, radii.
       hc, L (2, 2): cell matrix and velocity gradient.
-      pi, pj (cap,) int32, ft (cap,), cdamp (cap,): pair indices (sorted by pi), tangential
+      pi, pj (cap,) uint32, ft (cap,), cdamp (cap,): pair indices (sorted by pi), tangential
         force history, dashpot coefficient; first ``npair`` entries used.
       F (n, 2), T (n,): overwritten with contact forces and torques.
       fl (2, 2): overwritten with sum_c f_a l_b (force on j, branch i->j).

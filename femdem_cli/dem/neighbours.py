@@ -20,7 +20,7 @@ def rebuild(s, r, m, hc, skin, kn, alpha, pi, pj, ft, cdamp, npair):
     Args:
       s (n, 2), r (n,), m (n,): reduced positions, radii, masses.
       hc (2, 2): cell. skin: extra reach beyond touching.
-      pi, pj (cap,) int32, ft (cap,), cdamp (cap,): pair arrays, first npair valid on entry.
+      pi, pj (cap,) uint32, ft (cap,), cdamp (cap,): pair arrays, first npair valid on entry.
     """
     n = s.shape[0]
     cap = pi.shape[0]

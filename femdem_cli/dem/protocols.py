@@ -137,23 +137,28 @@ def apply_h(st, prm, h, n_steps):
     hc = st[13]
     dt = prm[DT]
     hc0 = hc.copy()
-    hend = hc0 + h @ hc0
-    dhc = (h @ hc0) / n_steps
+    dH = np.zeros((2, 2))  # h @ hc0, written out: no BLAS call or allocation per step
+    for a in range(2):
+        for b in range(2):
+            dH[a, b] = h[a, 0] * hc0[0, b] + h[a, 1] * hc0[1, b]
     L = np.zeros((2, 2))
-    hinv = np.zeros((2, 2))
     for k in range(n_steps):
+        # L = (dH / n) inv(hc) / dt, so that dt L hc = dH / n
         det = hc[0, 0] * hc[1, 1] - hc[0, 1] * hc[1, 0]
-        hinv[0, 0] = hc[1, 1] / det
-        hinv[0, 1] = -hc[0, 1] / det
-        hinv[1, 0] = -hc[1, 0] / det
-        hinv[1, 1] = hc[0, 0] / det
-        L[:, :] = (dhc @ hinv) / dt
+        c = 1.0 / (n_steps * dt * det)
+        for a in range(2):
+            L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
+            L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
         status = step(st, prm, L, False, False)
         if status != OK:
             return status, k + 1
-        target = hc0 + ((k + 1.0) / n_steps) * (h @ hc0)
-        hc[:, :] = target
-    hc[:, :] = hend
+        f = (k + 1.0) / n_steps
+        for a in range(2):
+            for b in range(2):
+                hc[a, b] = hc0[a, b] + f * dH[a, b]
+    for a in range(2):
+        for b in range(2):
+            hc[a, b] = hc0[a, b] + dH[a, b]
     return OK, n_steps
 
 

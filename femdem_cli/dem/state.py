@@ -17,6 +17,8 @@ from femdem_cli.dem import engine
 from femdem_cli.dem.integrators import INTEGRATORS
 
 PAIR_CAPACITY_PER_GRAIN = 8  # Verlet pairs per grain: dense packings need about 3
+# unsigned pair indices: the compiled contact loop then skips negative-index wraparound (-5%)
+PAIR_INDEX = np.uint32
 
 
 @dataclasses.dataclass
@@ -55,8 +57,8 @@ class RevState:
     v: np.ndarray           # (n, 2) fluctuating velocities
     w: np.ndarray           # (n,) spins
     hc: np.ndarray          # (2, 2) cell, columns are cell vectors
-    pi: np.ndarray          # (cap,) int32 first grain of pair
-    pj: np.ndarray          # (cap,) int32 second grain of pair (pi < pj)
+    pi: np.ndarray          # (cap,) uint32 first grain of pair
+    pj: np.ndarray          # (cap,) uint32 second grain of pair (pi < pj)
     ft: np.ndarray          # (cap,) tangential force history
     npair: int = 0
     acc: np.ndarray | None = None    # (n, 2) Gear: acceleration
@@ -72,7 +74,7 @@ class RevState:
         return cls(radius=np.array(radius, dtype=np.float64, order="C"),
                    s=np.array(s, dtype=np.float64, order="C"),
                    v=np.zeros((n, 2)), w=np.zeros(n), hc=np.array(hc, dtype=np.float64),
-                   pi=np.zeros(cap, np.int32), pj=np.zeros(cap, np.int32), ft=np.zeros(cap))
+                   pi=np.zeros(cap, PAIR_INDEX), pj=np.zeros(cap, PAIR_INDEX), ft=np.zeros(cap))
 
     @property
     def n(self) -> int:
@@ -115,7 +117,7 @@ class RevState:
         npair = len(d["pair_i"])
         if npair > len(st.pi):
             grow = npair + PAIR_CAPACITY_PER_GRAIN * st.n
-            st.pi, st.pj, st.ft = np.zeros(grow, np.int32), np.zeros(grow, np.int32), np.zeros(grow)
+            st.pi, st.pj, st.ft = np.zeros(grow, PAIR_INDEX), np.zeros(grow, PAIR_INDEX), np.zeros(grow)
         st.pi[:npair] = d["pair_i"]
         st.pj[:npair] = d["pair_j"]
         st.ft[:npair] = d["pair_ft"]
