@@ -4,12 +4,32 @@ from __future__ import annotations
 
 from typing import Literal, Optional
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from femdem_cli.config.base import StrictModel
 
+# f_dt beyond which an integrator is known to misbehave with damping 0.95 (docs/dem.md,
+# tests/dem/test_integrator_stability.py): gear3's linear limit is 0.0995; leapfrog agrees with
+# f_dt 0.1 up to 0.3 and saturating instabilities appear from about 0.34.
+STABLE_F_DT = {"verlet": 0.3, "gear3": 0.05}
 
-class DemMaterial(StrictModel):
+
+class _TimeStep(StrictModel):
+    f_dt: float = Field(0.1, gt=0, le=2.0, description="dt = f_dt * min sqrt(m / K_n)")
+    integrator: Literal["verlet", "gear3"] = "verlet"
+    allow_unstable: bool = Field(False, description="run an f_dt beyond the stable limit "
+                                                    "(to chart where the method fails)")
+
+    @model_validator(mode="after")
+    def _stable(self):
+        limit = STABLE_F_DT[self.integrator]
+        if self.f_dt > limit and not self.allow_unstable:
+            raise ValueError(f"f_dt = {self.f_dt} is beyond the stable limit {limit} of "
+                             f"{self.integrator}; set allow_unstable: true to run it anyway")
+        return self
+
+
+class DemMaterial(_TimeStep):
     """Contact law of paper Table II (kappa = K_n / P) and the DEM numerics."""
 
     kappa: float = Field(1000.0, gt=0, description="K_n / P")
@@ -17,21 +37,17 @@ class DemMaterial(StrictModel):
     friction: float = Field(0.5, ge=0, description="Coulomb coefficient of the tested REV")
     damping: float = Field(0.95, ge=0, lt=1.0, description="fraction of critical damping")
     density: float = Field(1.0, gt=0)
-    # gear3 with damping 0.95 is at its stability limit at f_dt 0.1: use <= 0.05 with it
-    f_dt: float = Field(0.1, gt=0, le=2.0, description="dt = f_dt * min sqrt(m / K_n)")
-    integrator: Literal["verlet", "gear3"] = "verlet"
 
 
-class DemNumerics(StrictModel):
+class DemNumerics(_TimeStep):
     """Numerics that a test may change on an already generated REV."""
 
     LE: int = Field(2, ge=0, le=5, description="equilibrium level of Table I")
-    f_dt: float = Field(0.1, gt=0, le=2.0)
-    integrator: Literal["verlet", "gear3"] = "verlet"
 
 
 class Executor(StrictModel):
-    """Where the work runs: serial, threads (numba prange), process pool, or dask."""
+    """Where the work runs: serial, threads (a thread pool over GIL-free kernels), a process
+    pool, or dask."""
 
     kind: Literal["serial", "threads", "process", "dask"] = "process"
     workers: int = Field(2, ge=1)

@@ -107,6 +107,9 @@ def prepare(rng: np.random.Generator, prep: Preparation, material: DemParams,
         stages["shaken"] = (st.s.copy(), st.hc.copy())
     st.v[:] = 0.0
     st.w[:] = 0.0
+    for k in ("acc", "jerk", "wacc", "wjerk"):  # gear3: the shaking's derivatives are stale
+        if getattr(st, k) is not None:
+            getattr(st, k)[:] = 0.0
     prep_p = material.with_(friction=0.0)
     pk = Packed(st, prep_p)
     rate = inertial_rate(prep.IN, dmean, material.density, material.pressure)

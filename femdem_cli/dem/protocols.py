@@ -6,7 +6,8 @@ state in place and returns ``(status, steps)`` plus what it measured in output a
 strain rate until a mean pressure), ``relax`` (servo on chosen components or a fixed cell, until
 an equilibrium level), ``apply_h`` (a displacement-gradient increment at a constant rate, cell
 ending exactly at (I + h) @ hc_start), and ``biaxial`` (axial strain rate, lateral servo or
-constant area, sampled every increment of axial strain).
+constant area, sampled every increment of axial strain). The kernels release the GIL, so a
+thread pool runs them in parallel.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from femdem_cli.dem.servo import servo_rates
 from femdem_cli.dem.cell import area
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shake(st, prm, target, travelled, max_steps):
     """Fixed cell; run until travelled[i] >= target[i] for every grain (or max_steps)."""
     status = force_rebuild(st, prm)
@@ -46,7 +47,7 @@ def shake(st, prm, target, travelled, max_steps):
     return OK, max_steps
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def compress(st, prm, rate, p_target, max_steps):
     """Isotropic strain rate -rate on xx and yy (no shear) until mean pressure >= p_target.
 
@@ -69,7 +70,7 @@ def compress(st, prm, rate, p_target, max_steps):
     return OK, max_steps, False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps,
           check_every, stress_tol, crit, sig):
     """Relax to an equilibrium level; servo the masked components to ``target`` meanwhile.
@@ -124,7 +125,7 @@ def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
     return OK, max_steps, False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def apply_h(st, prm, h, n_steps):
     """Apply the displacement-gradient increment h (2, 2) over n_steps at a constant rate.
 
@@ -162,7 +163,7 @@ def apply_h(st, prm, h, n_steps):
     return OK, n_steps
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_strain,
             sample_every, samples, servo_err):
     """Biaxial compression: L_yy = -rate, L_xy = L_yx = 0, lateral servo or constant area.
@@ -252,7 +253,7 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     return OK, k, ns
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def measure(st, prm, crit, sig):
     """Evaluate forces, stress and criteria of the current state without moving it.
 

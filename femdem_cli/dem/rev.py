@@ -59,7 +59,7 @@ class PointStats:
         return engine.STATUS_TEXT[self.status]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _point(st, prm, h, n_strain, level, min_relax, max_relax, check_every, crit, sig):
     status, k1 = protocols.apply_h(st, prm, h, n_strain)
     if status != engine.OK:

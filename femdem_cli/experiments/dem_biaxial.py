@@ -1,6 +1,7 @@
 """Runner of ``dem-biaxial``: the pure DEM biaxial test of each REV (paper section 5.1, Fig. 5).
 
-From the REV at sigma = -sigma0 I with its test friction: L_yy = -rate (inertial number IN),
+The REV, given its test friction, first settles at sigma = -sigma0 I (servo on both axes) to
+equilibrium level ``dem.LE``; then L_yy = -rate (inertial number IN),
 sigma_xx servo-held at -sigma0 (or L_xx chosen so the cell area is constant), no shear rate,
 up to ``max_axial_strain``. Reported per REV: the sampled curves, the peak q/sigma0 and its
 strain, the residual (mean q/sigma0 over the last 2% of axial strain, or the last half of the
@@ -30,6 +31,7 @@ from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
 RESIDUAL_WINDOW = 0.02
+SETTLE_MIN, SETTLE_MAX = 10_000, 200_000  # steps of the settling hold (Table I minimum)
 
 
 def residual_window(max_strain: float) -> float:
@@ -66,6 +68,17 @@ def biaxial_one(task: tuple) -> dict:
     t0 = time.perf_counter()
     pk = Packed(st, mat)
     rate = inertial_rate(cfg.IN, st.mean_diameter(), mat.density, mat.pressure)
+    # settle at sigma = -sigma0 I with the test friction to level dem.LE before loading
+    crit0, sig0 = np.zeros(N_CRIT), np.zeros((2, 2))
+    status0, steps0, settled = protocols.relax(
+        pk.st, pk.prm, np.array([1, 1, 0, 0]), -mat.pressure * np.eye(2), 0.2, 0.002, rate,
+        cfg.dem.LE, SETTLE_MIN, SETTLE_MAX, 100, 1e-3, crit0, sig0)
+    if status0 != engine.OK:
+        return {"label": label, "status": "failed", "cause": engine.STATUS_TEXT[int(status0)],
+                "dem_steps": int(steps0), "particle_steps": int(steps0) * st.n,
+                "wall_time": time.perf_counter() - t0, "lateral_error_max": np.nan,
+                "lateral_error_mean": np.nan, "lateral_error_max_at": np.nan, "settled": False,
+                "curves": None, "peak_q": np.nan, "strain_at_peak": np.nan, "residual_q": np.nan}
     cap = int(np.floor(cfg.max_axial_strain / cfg.sample_every + 1e-9)) + 2
     samples = np.zeros((cap, 6 + N_CRIT))
     err = np.zeros(4)
@@ -76,9 +89,10 @@ def biaxial_one(task: tuple) -> dict:
     wall = time.perf_counter() - t0
     if cfg.lateral == "constant_volume":  # the lateral stress is free: no servo error
         err[:] = np.nan
+    steps += steps0
     res = {"label": label, "status": "ok" if status == engine.OK else "failed",
            "cause": engine.STATUS_TEXT[int(status)], "dem_steps": int(steps),
-           "particle_steps": int(steps) * st.n, "wall_time": wall,
+           "particle_steps": int(steps) * st.n, "wall_time": wall, "settled": bool(settled),
            "lateral_error_max": float(err[0]), "lateral_error_mean": float(err[1]),
            "lateral_error_max_at": float(err[3])}
     if ns < 2:
@@ -126,7 +140,7 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
                 continue
             attrs = {k: r[k] for k in ("peak_q", "strain_at_peak", "residual_q", "wall_time",
                                        "dem_steps", "lateral_error_max", "lateral_error_mean",
-                                       "status", "cause", "rank")}
+                                       "status", "cause", "rank", "settled")}
             attrs.update(meta[r["label"]])
             write_run(grp, r["label"], r["curves"], attrs)
         write_summary(f, [r for r in runs if r["curves"] is not None])

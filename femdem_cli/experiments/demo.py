@@ -1,6 +1,6 @@
 """Runner of ``femdem demo``: each stage of the pipeline on the toy config, results in one folder.
 
-The demo always replaces its own previous output (it is a demonstration, not a result).
+The demo replaces its own previous output (a folder it marked), never another folder.
 """
 
 from __future__ import annotations
@@ -8,20 +8,27 @@ from __future__ import annotations
 from pathlib import Path
 
 from femdem_cli.config.demo import DemoConfig
+from femdem_cli.errors import InputError
 from femdem_cli.progress import Reporter
 
 
+MARKER = ".femdem-demo"
+
+
 def run_demo(cfg: DemoConfig, rep: Reporter) -> dict:
-    from femdem_cli.commands.generate_revs import print_generate_summary
-    from femdem_cli.experiments.generate import run_generate
+    from femdem_cli.experiments.generate import run_generate, summary_line
     from femdem_cli.experiments.select import run_select, table3_markdown
 
     out = Path(cfg.out)
+    if out.exists() and any(out.iterdir()) and not (out / MARKER).exists():
+        raise InputError(f"{out}: exists and is not a demo folder; the demo only replaces its "
+                         f"own output (choose another --out)")
     out.mkdir(parents=True, exist_ok=True)
+    (out / MARKER).write_text("written by femdem demo; the demo replaces this folder's results\n")
     revs, selected = out / "revs.h5", out / "selected.h5"
     rep.log(f"[bold]1/4 generate-revs[/] -> {revs}")
     stats = run_generate(cfg.generate, revs, overwrite=True, reporter=rep)
-    print_generate_summary(rep, revs, stats)
+    rep.summary(summary_line(revs, stats))
     rep.log(f"[bold]2/4 select[/] -> {selected}")
     rows = run_select(revs, selected, overwrite=True)
     rep.summary("Table III (demo)\n" + table3_markdown(rows))

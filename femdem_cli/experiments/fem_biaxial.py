@@ -145,9 +145,15 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
         writer.close()
         raise
     wall = time.perf_counter() - t_start
-    writer.finish(status, cause, wall_time_total=wall, io_time_total=io_time[0],
-                  newton_iterations_total=totals["iterations"], step_cuts_total=totals["cuts"],
-                  operator_policy=sim.policy.kind, tangent_calls=sim.policy.tangent_calls)
+    # run totals from the stored steps, so a resumed run counts what came before it too
+    steps = writer.f["steps"]
+    writer.finish(status, cause, wall_time_total=float(np.sum(steps["wall_time"][()])),
+                  io_time_total=io_time[0],
+                  newton_iterations_total=int(np.sum(steps["iterations"][()])),
+                  step_cuts_total=int(np.sum(steps["step_cuts"][()])) if "step_cuts" in steps
+                  else totals["cuts"],
+                  operator_policy=sim.policy.kind,
+                  tangent_calls_this_invocation=sim.policy.tangent_calls)
     n_rows = writer.f["steps/axial_strain"].shape[0]
     writer.close()
     try:

@@ -42,9 +42,9 @@ def generate_one(task: tuple[int, int, int, dict]) -> dict:
     warm_up(mat.integrator)
     try:
         state, info, stages = prepare(rng, preparation(cfg), mat)
+        meas = measures(state, mat.with_(friction=0.0))
     except RuntimeError as exc:
         return {"k": k, "error": str(exc)}
-    meas = measures(state, mat.with_(friction=0.0))
     return {"k": k, "state": state, "info": info, "stages": stages, "measures": meas}
 
 
@@ -79,7 +79,7 @@ def run_generate(cfg: GenerateConfig, out: Path, *, overwrite: bool = False,
             for ck, cv in info["criteria"].items():
                 attrs[f"criteria_{ck}"] = cv
             write_rev(grp, name, r["state"], attrs, r["stages"])
-            rows.append((name.encode(), m["pf"], m["cn"], m["rs"]))
+            rows.append((name.encode(), m["pf"], m["cn"], m["rs"], info["equilibrium_reached"]))
         write_summary(f, rows)
         f.attrs["failures"] = "; ".join(f"rev {r['k']}: {r['error']}" for r in failed)
         stats = summary_stats(rows)
@@ -90,12 +90,15 @@ def run_generate(cfg: GenerateConfig, out: Path, *, overwrite: bool = False,
         for k, v in stats.items():
             f.attrs[f"stat_{k}"] = v
         f.attrs["status"] = "done" if not failed else "partial"
-    if failed and len(failed) == len(results):
-        raise RunFailed(f"{out}: every REV failed: {failed[0]['error']}")
+    if failed:
+        raise RunFailed(f"{out}: {len(failed)} of {len(results)} REVs failed (the file holds the "
+                        f"others): " + "; ".join(f"rev {r['k']}: {r['error']}" for r in failed[:3]))
     return stats
 
 
 def summary_stats(rows: list[tuple]) -> dict:
+    """Mean, sample std and range over the REVs in equilibrium (the ones select may choose)."""
+    rows = [r for r in rows if r[4]]
     pf = np.array([r[1] for r in rows])
     cn = np.array([r[2] for r in rows])
     rs = np.array([r[3] for r in rows])
@@ -104,3 +107,14 @@ def summary_stats(rows: list[tuple]) -> dict:
     return {"count": len(rows), "pf_mean": float(pf.mean()), "pf_std": float(pf.std(ddof=1)) if len(pf) > 1 else 0.0,
             "cn_mean": float(cn.mean()), "cn_std": float(cn.std(ddof=1)) if len(cn) > 1 else 0.0,
             "rs_min": float(rs.min()), "rs_max": float(rs.max())}
+
+
+def summary_line(out: Path, stats: dict) -> str:
+    """The one-line report of a population, beside the paper's values."""
+    if stats.get("count", 0) == 0:
+        return f"{out}: no REV in equilibrium (failed: {stats.get('failed', 0)})"
+    return (f"{out}: {stats['count']} REVs"
+            f" | PF {stats['pf_mean']:.4f} ± {stats['pf_std']:.4f} (paper 0.8157 ± 0.004)"
+            f" | CN {stats['cn_mean']:.3f} ± {stats['cn_std']:.3f} (paper 4.153 ± 0.015)"
+            f" | RS in [{stats['rs_min']:.4f}, {stats['rs_max']:.4f}]"
+            f" | not in equilibrium: {stats['not_in_equilibrium']}, failed: {stats['failed']}")

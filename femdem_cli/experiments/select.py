@@ -2,7 +2,9 @@
 
 PF-A / PF-B: closest to mean + / - std of PF; CN-A / CN-B likewise for CN; RS-A: the largest
 RS; RS-B: the smallest |RS| among those not yet chosen. On a clash the next closest is taken,
-so the six are distinct. The std is the sample standard deviation (ddof = 1).
+so the six are distinct. The std is the sample standard deviation (ddof = 1). REVs that did
+not reach their equilibrium level are left out of the statistics and of the choice (and counted
+in the file's ``excluded_not_in_equilibrium``).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import atomic_result, open_result
-from femdem_cli.io.revs_file import read_summary
+from femdem_cli.io.revs_file import read_summary, rev_names
 
 LABELS = ("PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B")
 MEANING = {"PF-A": "Mean+STD", "PF-B": "Mean-STD", "CN-A": "Mean+STD", "CN-B": "Mean-STD",
@@ -65,7 +67,14 @@ def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
     with open_result(revs, "revs") as src:
         summ = read_summary(src)
         ids = [x.decode() for x in summ["id"]]
-        rows = choose(ids, summ["pf"], summ["cn"], summ["rs"])
+        missing = sorted(set(ids) - set(rev_names(src)))
+        if missing:
+            raise InputError(f"{revs}: /summary names REVs with no group under /revs: "
+                             f"{', '.join(missing)} (inconsistent file)")
+        # a REV that never reached its equilibrium level is counted, never selected
+        ok = summ["equilibrium"] if "equilibrium" in summ.dtype.names else np.ones(len(ids), bool)
+        keep = np.flatnonzero(ok)
+        rows = choose([ids[k] for k in keep], summ["pf"][keep], summ["cn"][keep], summ["rs"][keep])
         with atomic_result(out, "selected", src.attrs.get("config", ""),
                            int(src.attrs.get("seed", -1)), overwrite=overwrite) as f:
             f.attrs["source"] = str(revs)
@@ -80,6 +89,7 @@ def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
             f.create_dataset("table3", data=table)
             # Table III of the whole population, for the histograms
             src.copy(src["summary"], f, name="summary")
+            f.attrs["excluded_not_in_equilibrium"] = int(len(ids) - len(keep))
             f.attrs["status"] = "done"
     out.with_suffix(".table3.md").write_text(table3_markdown(rows))
     out.with_suffix(".table3.csv").write_text(table3_csv(rows))

@@ -5,7 +5,7 @@ Layout (schema femdem/1): ``/revs/<name>/`` with datasets ``radius (n)``, ``posi
 ``pair_i, pair_j, pair_ft`` (tangential-force history), optional ``stages/<stage>/{position,
 cell}``; attributes ``pf, cn, rs, stress (2,2), rattlers, friction, kn, kt, damping, density,
 pressure, seed_index, equilibrium_reached`` and the preparation counts. ``/summary`` is a table
-of ``id, pf, cn, rs``. selected.h5 adds ``/table3`` and names its groups by label.
+of ``id, pf, cn, rs, equilibrium``. selected.h5 adds ``/table3`` and names its groups by label.
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ from femdem_cli.io.h5 import open_result
 REV_ATTRS = ("pf", "cn", "rs", "rattlers", "friction", "kn", "kt", "damping", "density",
              "pressure")
 
-SUMMARY_DTYPE = np.dtype([("id", "S32"), ("pf", "f8"), ("cn", "f8"), ("rs", "f8")])
+SUMMARY_DTYPE = np.dtype([("id", "S32"), ("pf", "f8"), ("cn", "f8"), ("rs", "f8"),
+                          ("equilibrium", "?")])
 
 
 def write_rev(parent: h5py.Group, name: str, state: RevState, attrs: dict,
@@ -48,9 +49,12 @@ def read_rev(g: h5py.Group) -> RevState:
 
 def material_of(g: h5py.Group) -> DemParams:
     a = g.attrs
-    return DemParams(kn=float(a["kn"]), kt=float(a["kt"]), friction=float(a["friction"]),
-                     damping=float(a["damping"]), density=float(a["density"]),
-                     pressure=float(a["pressure"]))
+    try:
+        return DemParams(kn=float(a["kn"]), kt=float(a["kt"]), friction=float(a["friction"]),
+                         damping=float(a["damping"]), density=float(a["density"]),
+                         pressure=float(a["pressure"]))
+    except KeyError as exc:
+        raise InputError(f"{g.file.filename}: REV group {g.name} lacks attribute {exc}")
 
 
 def write_summary(f: h5py.File, rows: list[tuple]) -> None:
