@@ -7,7 +7,6 @@ failed or stopped early (its result file is valid and says why), 2 bad usage, co
 from __future__ import annotations
 
 import importlib
-import sys
 
 from femdem_cli.commands.common import app
 
@@ -15,19 +14,11 @@ COMMANDS = ("generate_revs", "select", "show_config", "demo", "bench", "dem_biax
             "fem_biaxial", "plot")
 
 for _name in COMMANDS:
-    try:
-        importlib.import_module(f"femdem_cli.commands.{_name}")
-    except ModuleNotFoundError as exc:  # a subcommand still being built
-        if exc.name != f"femdem_cli.commands.{_name}":
-            raise
+    importlib.import_module(f"femdem_cli.commands.{_name}")
 
 
 def main() -> None:
-    try:
-        app(standalone_mode=True)
-    except SystemExit as exc:
-        # click reports usage errors with code 2 already; keep every other code as is
-        sys.exit(exc.code)
+    app()
 
 
 if __name__ == "__main__":

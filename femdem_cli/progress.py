@@ -6,6 +6,7 @@ Runners take a ``Reporter`` (default: silent) so they stay callable from Python 
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import time
 
@@ -22,7 +23,8 @@ class Reporter:
         self.verbose = verbose and not self.quiet
         self.enabled = enabled
         self.console = Console(stderr=True, highlight=False)
-        self.tty = sys.stderr.isatty() if tty is None else tty
+        # a bar only on an interactive terminal: CI and batch logs get one line per step
+        self.tty = (sys.stderr.isatty() and "CI" not in os.environ) if tty is None else tty
 
     def log(self, msg: str) -> None:
         if not self.quiet:

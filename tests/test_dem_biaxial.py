@@ -65,9 +65,11 @@ def test_peak_and_residual_agree_with_curve(stress_run):
     assert ranks["weak"] == min(peaks, key=peaks.get)
 
 
-def test_rerun_gives_identical_curves(tmp_path, smoke_files, stress_run):
-    out2, _ = run(tmp_path, smoke_files[1], "again.h5")
+def test_process_pool_gives_identical_curves(tmp_path, smoke_files, stress_run):
+    # the serial run of the fixture against a 2-worker spawn pool: bitwise the same curves
+    out2, _ = run(tmp_path, smoke_files[1], "pool.h5", executor={"kind": "process", "workers": 2})
     a, b = read_runs(stress_run[0]), read_runs(out2)
+    assert [r["label"] for r in a] == [r["label"] for r in b]
     for ra, rb in zip(a, b):
         assert np.array_equal(ra["stress"], rb["stress"])
         assert np.array_equal(ra["q_over_p"], rb["q_over_p"])

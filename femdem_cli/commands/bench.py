@@ -19,7 +19,8 @@ def bench(out: Optional[Path] = OutOpt, quick: bool = typer.Option(False, "--qui
     """Measure DEM step time, batched throughput, FE iteration time and a DEM biaxial test."""
     from femdem_cli.experiments.bench import run_bench
 
-    out = resolve_out(out, "results/bench.json")
+    # a quick run never replaces the full figures
+    out = resolve_out(out, "results/bench_quick.json" if quick else "results/bench.json")
     rep = Reporter(quiet)
     res = run_bench(out, quick=quick, reporter=rep)
     rep.summary(json.dumps({k: v for k, v in res.items() if k != "machine"}, indent=2))

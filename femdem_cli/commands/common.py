@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import functools
-import os
-import sys
 from pathlib import Path
 from typing import Callable, List, Optional
 
@@ -61,7 +59,3 @@ def overrides(sets: Optional[List[str]], seed: Optional[int] = None,
     if workers is not None and has_executor:
         items.append(f"executor.workers={workers}")
     return items
-
-
-def is_tty() -> bool:
-    return sys.stderr.isatty() and os.environ.get("CI") is None

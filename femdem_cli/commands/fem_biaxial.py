@@ -8,7 +8,7 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, is_tty, overrides)
+                                        WorkersOpt, app, guarded, overrides)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.progress import Reporter
@@ -34,4 +34,4 @@ def fem_biaxial(
     cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
     path = Path(out) if out is not None else default_out(cfg)
     run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,
-                    reporter=Reporter(quiet=quiet, verbose=verbose, tty=is_tty()))
+                    reporter=Reporter(quiet=quiet, verbose=verbose))

@@ -8,16 +8,11 @@ from femdem_cli.errors import InputError
 def model_for(kind: str | None, data: dict):
     from femdem_cli.config.dem_biaxial import DemBiaxialConfig
     from femdem_cli.config.demo import DemoConfig
+    from femdem_cli.config.fem_biaxial import FemBiaxialConfig
     from femdem_cli.config.revs import GenerateConfig
 
     models = {"generate-revs": GenerateConfig, "dem-biaxial": DemBiaxialConfig,
-              "demo": DemoConfig}
-    try:
-        from femdem_cli.config.fem_biaxial import FemBiaxialConfig
-
-        models["fem-biaxial"] = FemBiaxialConfig
-    except ImportError:
-        pass
+              "fem-biaxial": FemBiaxialConfig, "demo": DemoConfig}
     if kind is not None:
         if kind not in models:
             raise InputError(f"--kind {kind}: expected one of {', '.join(models)}")
@@ -27,7 +22,7 @@ def model_for(kind: str | None, data: dict):
     if "count" in data or "n_particles" in data:
         return models["generate-revs"]
     if "mesh" in data or "pattern" in data:
-        return models.get("fem-biaxial")
+        return models["fem-biaxial"]
     if "labels" in data or "max_axial_strain" in data or "lateral" in data:
         return models["dem-biaxial"]
     return None

@@ -78,3 +78,12 @@ def level_met(crit, level):
 
 def criteria_dict(crit: np.ndarray) -> dict:
     return {k: float(x) for k, x in zip(CRITERIA, crit)}
+
+
+def coordination_number(contacts, grains_in_contact):
+    """CN = 2 N_c / n_c (paper 3.3): contacts carrying force over grains with a contact; 0 when
+    no grain has one. Works on scalars and arrays."""
+    contacts = np.asarray(contacts, dtype=float)
+    grains = np.asarray(grains_in_contact, dtype=float)
+    cn = np.where(grains > 0, 2.0 * contacts / np.maximum(grains, 1.0), 0.0)
+    return float(cn) if cn.ndim == 0 else cn

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from femdem_cli.dem import engine, protocols
-from femdem_cli.dem.equilibrium import N_CRIT, criteria_dict
+from femdem_cli.dem.equilibrium import N_CRIT, coordination_number, criteria_dict
 from femdem_cli.dem.state import DemParams, Packed, RevState
 
 
@@ -143,6 +143,5 @@ def measures(st: RevState, material: DemParams) -> dict:
     sig = np.zeros((2, 2))
     _check(protocols.measure(pk.st, pk.prm, crit, sig), "measure")
     c = criteria_dict(crit)
-    cn = 2.0 * c["contacts"] / c["grains_in_contact"] if c["grains_in_contact"] else 0.0
-    return {"pf": st.packing_fraction(), "cn": cn, "rs": -sig[0, 1] / material.pressure,
+    return {"pf": st.packing_fraction(), "cn": coordination_number(c["contacts"], c["grains_in_contact"]), "rs": -sig[0, 1] / material.pressure,
             "rattlers": int(c["rattlers"]), "stress": sig.copy(), "criteria": c}

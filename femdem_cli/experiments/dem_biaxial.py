@@ -19,7 +19,7 @@ import numpy as np
 from femdem_cli.config.base import dump_config
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.dem import engine, protocols
-from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT
+from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT, coordination_number
 from femdem_cli.dem.prepare import inertial_rate
 from femdem_cli.dem.state import DemParams, Packed, RevState
 from femdem_cli.dem.warmup import warm_up
@@ -44,10 +44,10 @@ def biaxial_curves(samples: np.ndarray, radius: np.ndarray, pressure: float) -> 
     stress = np.stack([samples[:, 1], samples[:, 2], samples[:, 3], samples[:, 4]], 1).reshape(-1, 2, 2)
     area = samples[:, 5]
     crit = {name: samples[:, 6 + i] for i, name in enumerate(CRITERIA)}
-    n_c = np.maximum(crit["grains_in_contact"], 1.0)
     return {"axial_strain": eps, "q_over_p": (stress[:, 0, 0] - stress[:, 1, 1]) / pressure,
             "volumetric_strain": area / area[0] - 1.0, "stress": stress,
-            "pf": np.pi * np.sum(radius ** 2) / area, "cn": 2.0 * crit["contacts"] / n_c,
+            "pf": np.pi * np.sum(radius ** 2) / area,
+            "cn": coordination_number(crit["contacts"], crit["grains_in_contact"]),
             "sliding_fraction": crit["sliding_fraction"], "kinetic_energy": crit["kinetic_energy"]}
 
 

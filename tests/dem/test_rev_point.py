@@ -71,8 +71,9 @@ def test_rev_point_compression_raises_pressure(smoke_revs):
 def test_rev_point_objective_under_rigid_rotation(smoke_revs):
     # five rotations of 0.02 (h = R - I: the final cell is exactly hc rotated; the straight
     # path stretches by theta^2 / 8 = 5e-5 on the way) against the same five relaxations with
-    # h = 0. Measured with mu = 0: 1.9e-4 P (equilibrium noise); the rotation itself moves the
-    # stress by 3.2e-2 P here, so 1.5e-3 P separates objective from not
+    # h = 0. Measured (mu = 0.5): 1.9e-4 P, the equilibrium noise of LE-relaxed states (with
+    # radii as lever arms it was 2-5e-3 P); the rotation itself moves the stress by 3.2e-2 P
+    # here, so 1.5e-3 P separates objective from not
     name, st, mat, _ = smoke_revs[4]
     theta, calls = 0.02, 5
     R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])

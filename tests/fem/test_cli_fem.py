@@ -157,6 +157,10 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path):
         assert np.array_equal(a.steps[k], b.steps[k]), k
     for k in ("displacement", "gp_stress", "gp_dev_strain", "gp_localisation"):
         assert np.array_equal(a.fields[k], b.fields[k]), k
+    # the run totals count the steps made before the interruption too
+    for k in ("newton_iterations_total", "step_cuts_total"):
+        assert a.attrs[k] == b.attrs[k], k
+    assert a.attrs["newton_iterations_total"] == int(np.sum(a.steps["iterations"]))
     r = invoke("fem-biaxial", SMOKE, "--out", out, "--resume", "--set", "fem.tangent.n_steps=3")
     assert r.exit_code == 0 and "already completed" in r.output
 
