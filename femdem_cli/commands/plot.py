@@ -13,7 +13,7 @@ from femdem_cli.commands.common import app, guarded, resolve_out
 @app.command("plot")
 @guarded
 def plot(files: List[Path] = typer.Argument(
-             ..., metavar="FILE", help="Result files (revs, selected, dem_biaxial)."),
+             ..., metavar="FILE", help="Result files (revs, selected, dem_biaxial, fem_biaxial)."),
          out: Optional[Path] = typer.Option(None, "--out", "-o",
                                             help="Output folder (default: results/figures)."),
          fmt: str = typer.Option("png", "--format", "-f", help="png, pdf or svg."),
@@ -21,7 +21,8 @@ def plot(files: List[Path] = typer.Argument(
              None, "--rev", help="REV to picture: an id of a revs.h5 or a label of a selected.h5, "
                                "in every file given (repeatable; default: the first REV of a "
                                "revs.h5, all six of a selected.h5).")):
-    """Draw each file's figures (histograms, packings, Fig. 5 curves) and tables into DIR."""
+    """Draw each file's figures and tables into DIR: REV histograms and packings, Fig. 5
+    curves, FE response, convergence, REV pattern and strain maps."""
     from femdem_cli.plots import plot_files  # matplotlib only when plotting
 
     written = plot_files(files, resolve_out(out, "results/figures"), fmt=fmt, revs=rev or None)

@@ -26,10 +26,10 @@ def run_demo(cfg: DemoConfig, rep: Reporter) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / MARKER).write_text("written by femdem demo; the demo replaces this folder's results\n")
     revs, selected = out / "revs.h5", out / "selected.h5"
-    rep.log(f"[bold]1/4 generate-revs[/] -> {revs}")
+    rep.log(f"[bold]generate-revs[/] -> {revs}")
     stats = run_generate(cfg.generate, revs, overwrite=True, reporter=rep)
     rep.summary(summary_line(revs, stats))
-    rep.log(f"[bold]2/4 select[/] -> {selected}")
+    rep.log(f"[bold]select[/] -> {selected}")
     rows = run_select(revs, selected, overwrite=True)
     rep.summary("Table III (demo)\n" + table3_markdown(rows))
     result = {"revs": revs, "selected": selected, "table3": rows}
@@ -37,14 +37,22 @@ def run_demo(cfg: DemoConfig, rep: Reporter) -> dict:
         from femdem_cli.experiments.dem_biaxial import run_dem_biaxial, summary_markdown
 
         bx = out / "dem_biaxial.h5"
-        rep.log(f"[bold]3/4 dem-biaxial[/] -> {bx}")
+        rep.log(f"[bold]dem-biaxial[/] -> {bx}")
         runs = run_dem_biaxial(cfg.dem_biaxial, bx, revs=selected, overwrite=True, reporter=rep)
         rep.summary("DEM biaxial (demo)\n" + summary_markdown(runs))
         result["dem_biaxial"] = bx
         files = [revs, selected, bx]
     else:
         files = [revs, selected]
-    rep.log(f"[bold]4/4 plot[/] -> {out / 'figures'}")
+    if cfg.fem_biaxial is not None:
+        from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+
+        fe = out / f"fem_{cfg.fem_biaxial.name}.h5"
+        rep.log(f"[bold]fem-biaxial (FE half alone)[/] -> {fe}")
+        run_fem_biaxial(cfg.fem_biaxial, fe, overwrite=True, reporter=rep)
+        result["fem_biaxial"] = fe
+        files.append(fe)
+    rep.log(f"[bold]plot[/] -> {out / 'figures'}")
     from femdem_cli.plots import plot_files
 
     figs = plot_files(files, out / "figures")

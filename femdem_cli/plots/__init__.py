@@ -18,12 +18,14 @@ from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import KINDS, open_result
 from femdem_cli.plots import style
 from femdem_cli.plots.dem_biaxial import plot_dem_biaxial
+from femdem_cli.plots.fem_biaxial import plot_fem_biaxial
 from femdem_cli.plots.revs import plot_revs
 
 PLOTTERS: dict[str, Callable] = {
     "revs": plot_revs,
     "selected": plot_revs,
     "dem_biaxial": plot_dem_biaxial,
+    "fem_biaxial": plot_fem_biaxial,
 }
 
 

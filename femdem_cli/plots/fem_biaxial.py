@@ -1,0 +1,234 @@
+"""Figures of a fem_biaxial.h5 (SPEC §9, paper Figs. 8–12): global response, Newton convergence,
+REV pattern map and cumulative deviatoric strain maps on the deformed mesh.
+
+* ``response``: q/σ0 and ε_v against ε_a (two panels), the peak q dotted.
+* ``convergence``: Newton iterations per step and the step size Δ (the top-displacement
+  increment of the step, as ``fem.initial_step``/``min_step``/``max_step`` are given; log scale)
+  against ε_a at the end of each step. Row 0 (the initial state) is left out. When
+  ``/steps/step_cuts`` exists, a step that converged only after n > 0 cuts is marked (red ×)
+  at its converged point on both panels.
+* ``pattern``: the REV label of each element on the undeformed mesh (Fig. 8), one colour per
+  label (the paper's six labels keep their colours of :mod:`.style`), legend.
+* ``fields``: cumulative deviatoric strain on the deformed mesh (Figs. 9–12), one panel per
+  chosen step (default: the last). Each Q8 element is drawn as the polygon through its eight
+  nodes in boundary order (corner 0, mid 4, corner 1, mid 5, 2, 6, 3, 7: see
+  :mod:`femdem_cli.fem.element_q8`) at reference position + displacement, coloured by the
+  **mean of its four Gauss-point values** (Gauss point g = 4e + k, :mod:`femdem_cli.fem.mesh`).
+  Element means rather than a smoothed field: they are the stored values, with no interpolation
+  that could blur or invent a shear band one element wide. The panels share one colour scale.
+
+Options (others are ignored): ``steps=[k, ...]`` rows to map (negative counts from the end),
+``strains=[ε_a, ...]`` the rows nearest to those axial strains (added to ``steps``),
+``deformation_scale`` (default 1: the true deformed shape) magnifies the displacement drawn.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+from matplotlib.collections import PolyCollection
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from femdem_cli.errors import InputError
+from femdem_cli.io.fem_file import FemResult, read_fem
+from femdem_cli.plots import style
+
+# Q8 nodes in the order met walking around the element boundary (corners 0-3, mid-sides 4-7)
+BOUNDARY_ORDER = np.array([0, 4, 1, 5, 2, 6, 3, 7])
+CMAP = "viridis"
+DEV_STRAIN = "cumulative deviatoric strain ε_d"
+ITERATIONS = "Newton iterations per step"
+STEP_SIZE = "step size Δ (top-displacement increment)"
+CUT_COLOUR = "#c0392b"
+
+
+# ---------------------------------------------------------------------------- geometry, data
+def element_outlines(nodes: np.ndarray, elements: np.ndarray,
+                     displacement: np.ndarray | None = None, scale: float = 1.0) -> np.ndarray:
+    """(ne, 8, 2) polygon vertices of each Q8 element, in boundary order, in the configuration
+    nodes + scale·displacement (the reference one without displacement)."""
+    x = np.asarray(nodes, dtype=float)
+    if displacement is not None:
+        x = x + scale * np.asarray(displacement, dtype=float)
+    return x[np.asarray(elements)[:, BOUNDARY_ORDER]]
+
+
+def element_means(gp_values: np.ndarray, n_elements: int) -> np.ndarray:
+    """Mean of each element's four Gauss-point values (Gauss point g = 4e + k)."""
+    return np.asarray(gp_values, dtype=float).reshape(n_elements, 4).mean(axis=1)
+
+
+def label_colours(labels) -> dict:
+    """label → colour, labels in the paper's order (others alphabetically after)."""
+    return {lab: style.colour(lab, k) for k, lab in enumerate(style.ordered(set(labels)))}
+
+
+def chosen_steps(result: FemResult, steps=None, strains=None) -> list[int]:
+    """Rows to map: ``steps`` (negative from the end) and the rows nearest to ``strains``;
+    the last row when neither is given. Sorted, without repeats."""
+    n = result.n_steps
+    rows = []
+    for k in steps or []:
+        k = int(k)
+        if not -n <= k < n:
+            raise InputError(f"{result.path}: no step {k} (the file has steps 0 to {n - 1})")
+        rows.append(k % n)
+    ea = np.asarray(result.steps["axial_strain"], dtype=float)
+    for e in strains or []:
+        rows.append(int(np.argmin(np.abs(ea - float(e)))))
+    return sorted(set(rows)) if rows else [n - 1]
+
+
+def _fem_settings(result: FemResult) -> dict:
+    """The stored config's ``fem`` section ({} if it cannot be read)."""
+    try:
+        cfg = yaml.safe_load(str(result.attrs.get("config", ""))) or {}
+        return dict(cfg.get("fem") or {})
+    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
+        return {}
+
+
+def _status_note(result: FemResult) -> str:
+    return "" if result.status == "completed" else f" [{result.status}]"
+
+
+def _mesh_axes(ax, outlines: np.ndarray) -> None:
+    ax.set_aspect("equal")
+    lo, hi = outlines.reshape(-1, 2).min(axis=0), outlines.reshape(-1, 2).max(axis=0)
+    pad = 0.04 * float(np.max(hi - lo))
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+
+
+# ---------------------------------------------------------------------------------- figures
+def response_figure(result: FemResult) -> Figure:
+    """q/σ0 against ε_a and ε_v against ε_a."""
+    s = result.steps
+    ea = np.asarray(s["axial_strain"], dtype=float)
+    name = result.path.stem
+    fig, (a, b) = style.panels(2)
+    a.plot(ea, s["q_over_p"], color="k", lw=1.5, marker=".", ms=3, label=name, gid="curve")
+    q = np.asarray(s["q_over_p"], dtype=float)
+    if len(q) and np.isfinite(q).any():
+        k = int(np.nanargmax(q))
+        a.scatter([ea[k]], [q[k]], color="k", s=20, zorder=3, gid="peak")
+    a.set_ylabel(style.two_lines(style.DEVIATOR))
+    a.set_title(f"(a) global response{_status_note(result)}", fontsize=10)
+    b.plot(ea, s["volumetric_strain"], color="k", lw=1.5, marker=".", ms=3, label=name,
+           gid="curve")
+    b.axhline(0.0, color="0.6", lw=0.6)
+    b.set_ylabel(style.two_lines(style.VOLUMETRIC))
+    b.set_title("(b) volumetric strain", fontsize=10)
+    for ax in (a, b):
+        ax.set_xlabel(style.AXIAL_STRAIN)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return fig
+
+
+def convergence_figure(result: FemResult) -> Figure:
+    """Newton iterations and step size per step against ε_a; steps that needed cuts marked."""
+    s = result.steps
+    ea = np.asarray(s["axial_strain"], dtype=float)[1:]
+    it = np.asarray(s["iterations"], dtype=float)[1:]
+    size = np.asarray(s["step_size"], dtype=float)[1:]
+    fig, (a, b) = style.panels(2)
+    a.plot(ea, it, color="k", lw=1.0, marker="o", ms=3, label="iterations", gid="curve")
+    b.plot(ea, size, color="k", lw=1.0, marker="o", ms=3, label="step size", gid="curve")
+    if len(size) and np.all(size > 0):
+        b.set_yscale("log")
+    fem = _fem_settings(result)
+    for key, ls in (("min_step", ":"), ("max_step", "--")):
+        if isinstance(fem.get(key), (int, float)):
+            b.axhline(float(fem[key]), color="0.5", lw=0.8, ls=ls, label=key, gid=key)
+    if isinstance(fem.get("max_iterations"), (int, float)):
+        a.axhline(float(fem["max_iterations"]), color="0.5", lw=0.8, ls="--",
+                  label="max_iterations", gid="max_iterations")
+    if "step_cuts" in s:
+        cuts = np.asarray(s["step_cuts"], dtype=float)[1:]
+        hit = cuts > 0
+        if hit.any():
+            total = int(cuts[hit].sum())
+            lab = f"converged after cuts ({total} in all)"
+            for ax, y in ((a, it), (b, size)):
+                ax.scatter(ea[hit], y[hit], marker="x", s=40, color=CUT_COLOUR, zorder=3,
+                           label=lab, gid="cuts")
+    a.set_ylabel(ITERATIONS)
+    a.set_title(f"(a) Newton iterations{_status_note(result)}", fontsize=10)
+    b.set_ylabel(STEP_SIZE)
+    b.set_title("(b) adaptive step size", fontsize=10)
+    for ax in (a, b):
+        ax.set_xlabel(style.AXIAL_STRAIN)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return fig
+
+
+def pattern_figure(result: FemResult) -> Figure:
+    """REV label of each element on the undeformed mesh (paper Fig. 8)."""
+    labels = [str(lab) for lab in result.mesh["element_rev"]]
+    colours = label_colours(labels)
+    outlines = element_outlines(result.mesh["nodes"], result.mesh["elements"])
+    fig, (ax,) = style.panels(1, width=4.4, height=4.6)
+    ax.add_collection(PolyCollection(outlines, facecolors=[colours[lab] for lab in labels],
+                                     edgecolors="k", linewidths=0.6, gid="elements"))
+    _mesh_axes(ax, outlines)
+    ax.set_title(f"REV pattern ({len(labels)} elements)", fontsize=10)
+    counts = {lab: labels.count(lab) for lab in colours}
+    handles = [Patch(facecolor=c, edgecolor="k", label=f"{lab} ({counts[lab]})")
+               for lab, c in colours.items()]
+    fig.legend(handles=handles, loc="outside right center", fontsize=8)
+    return fig
+
+
+def fields_figure(result: FemResult, rows: list[int], deformation_scale: float = 1.0) -> Figure:
+    """Cumulative deviatoric strain (element means) on the deformed mesh, one panel per row."""
+    if "gp_dev_strain" not in result.fields or "displacement" not in result.fields:
+        raise InputError(f"{result.path}: has no gp_dev_strain/displacement fields to map")
+    nodes, elements = result.mesh["nodes"], result.mesh["elements"]
+    ne = len(elements)
+    values = [element_means(result.fields["gp_dev_strain"][k], ne) for k in rows]
+    finite = np.concatenate([v[np.isfinite(v)] for v in values] + [np.zeros(0)])
+    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    if vmax <= vmin:
+        vmax = vmin + 1e-12
+    norm = Normalize(vmin=vmin, vmax=vmax)
+    fig, axes = style.panels(len(rows), width=3.2, height=4.6)
+    ref = element_outlines(nodes, elements)
+    ea = np.asarray(result.steps["axial_strain"], dtype=float)
+    coll = None
+    for ax, k, v in zip(axes, rows, values):
+        outlines = element_outlines(nodes, elements, result.fields["displacement"][k],
+                                    deformation_scale)
+        ax.add_collection(PolyCollection(ref, facecolors="none", edgecolors="0.75",
+                                         linewidths=0.4, linestyles=":", gid="reference"))
+        coll = PolyCollection(outlines, array=v, cmap=CMAP, norm=norm, edgecolors="0.2",
+                              linewidths=0.3, gid="elements")
+        ax.add_collection(coll)
+        _mesh_axes(ax, np.concatenate([outlines, ref]))
+        ax.set_title(f"step {k}, ε_a = {ea[k]:.4g}", fontsize=10)
+    for ax in axes[1:]:
+        ax.set_ylabel("")
+    title = DEV_STRAIN + " (element means of the 4 Gauss points)"
+    if deformation_scale != 1.0:
+        title += f", displacement ×{deformation_scale:g}"
+    fig.suptitle(title + _status_note(result), fontsize=10)
+    fig.colorbar(coll, ax=axes, label=DEV_STRAIN, shrink=0.9)
+    return fig
+
+
+def plot_fem_biaxial(path: Path, steps: list[int] | None = None,
+                     strains: list[float] | None = None, deformation_scale: float = 1.0,
+                     **_) -> list[tuple[str, Figure]]:
+    result = read_fem(path)
+    rows = chosen_steps(result, steps, strains)
+    return [("response", response_figure(result)),
+            ("convergence", convergence_figure(result)),
+            ("pattern", pattern_figure(result)),
+            ("fields", fields_figure(result, rows, float(deformation_scale)))]
