@@ -102,20 +102,18 @@ def test_bench_quick_writes_json(cli, tmp_path):
 
 def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
     out = tmp_path / "demo"
-    r = cli("demo", "--out", out, "-q", "--set", "generate.count=6", "--set",
-            "generate.n_particles=24", "--set", "generate.preparation.shake_diameters=5",
-            "--set", "generate.executor.kind=serial", "--set", "dem_biaxial.max_axial_strain=0.004",
-            "--set", "dem_biaxial.sample_every=0.001", "--set", "dem_biaxial.executor.kind=serial",
-            "--set", "fem_biaxial.loading.max_axial_strain=0.002")
+    toy = []
+    for kv in ("generate.count=6", "generate.n_particles=24",
+               "generate.preparation.shake_diameters=5", "generate.executor.kind=serial",
+               "dem_biaxial.max_axial_strain=0.004", "dem_biaxial.sample_every=0.001",
+               "dem_biaxial.executor.kind=serial", "fem_biaxial.loading.max_axial_strain=0.002"):
+        toy += ["--set", kv]
+    r = cli("demo", "--out", out, "-q", *toy)
     assert r.exit_code == 0, r.output
     for name in ("revs.h5", "selected.h5", "dem_biaxial.h5", "fem_demo-fe-elastic.h5"):
         assert (out / name).stat().st_size > 0, name
     figs = sorted(p.name for p in (out / "figures").iterdir())
     assert "dem_biaxial_strength.png" in figs and "fem_demo-fe-elastic_fields.png" in figs
     # a second demo into its own folder is allowed (it replaces its own output)
-    r = cli("demo", "--out", out, "-q", "--set", "generate.count=6", "--set",
-            "generate.n_particles=24", "--set", "generate.preparation.shake_diameters=5",
-            "--set", "generate.executor.kind=serial", "--set", "dem_biaxial.max_axial_strain=0.002",
-            "--set", "dem_biaxial.sample_every=0.001", "--set", "dem_biaxial.executor.kind=serial",
-            "--set", "fem_biaxial.loading.max_axial_strain=0.002")
+    r = cli("demo", "--out", out, "-q", *toy)
     assert r.exit_code == 0, r.output
