@@ -102,9 +102,12 @@ def paper_fem_dem_estimate(st: RevState, mat: DemParams, threads: int, efficienc
     if quick:
         point = PointParams(IN=1e-3, LE=1, min_iterations=500, max_iterations=2000)
     rev_point(st, h, mat, point)  # warm (loads the compiled kernel)
-    t0 = time.perf_counter()
-    _, _, stats = rev_point(st, h, mat, point)
-    call_s = time.perf_counter() - t0
+    times = []
+    for _ in range(1 if quick else 5):
+        t0 = time.perf_counter()
+        _, _, stats = rev_point(st, h, mat, point)
+        times.append(time.perf_counter() - t0)
+    call_s = float(np.median(times))
     steps, iters, gps = 320, 3, 200
     calls = gps * (steps * iters + 10 * 4)
     return {"rev_call_s": call_s, "rev_call_steps": stats.steps,
