@@ -23,7 +23,7 @@ def builtin_demo_config() -> Path:
 def demo(config: Optional[Path] = typer.Argument(None, help="demo config (default: the built-in one)"),
          out: Optional[Path] = OutOpt, set_: Optional[List[str]] = SetOpt,
          quiet: bool = QuietOpt, verbose: bool = VerboseOpt):
-    """Run generate-revs -> select -> dem-biaxial -> plot at toy size (replaces earlier demo output)."""
+    """Run generate-revs -> select -> dem-biaxial -> fem-biaxial (FE alone) -> plot at toy size."""
     from femdem_cli.experiments.demo import run_demo
 
     cfg = load_config(config or builtin_demo_config(), DemoConfig, list(set_ or []))

@@ -21,8 +21,7 @@ def plot(files: List[Path] = typer.Argument(
              None, "--rev", help="REV to picture: an id of a revs.h5 or a label of a selected.h5, "
                                "in every file given (repeatable; default: the first REV of a "
                                "revs.h5, all six of a selected.h5).")):
-    """Draw each file's figures and tables into DIR: REV histograms and packings, Fig. 5
-    curves, FE response, convergence, REV pattern and strain maps."""
+    """Draw the figures and tables of result files (REV, DEM biaxial and FE kinds) into DIR."""
     from femdem_cli.plots import plot_files  # matplotlib only when plotting
 
     written = plot_files(files, resolve_out(out, "results/figures"), fmt=fmt, revs=rev or None)
