@@ -151,13 +151,10 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
             a2 *= a2
             b0 = ny * lx
             b0 *= b0
-            b1 = nx * ly
-            b1 *= b1
-            b2 = ny * ly
-            b2 *= b2
+            # (t_y l_y)^2 = (n_x l_y)^2 = a2 and (t_x l_y)^2 = (n_y l_y)^2 = a1
             k0 += kn * a0 + kt * b0
-            k1 += kn * a1 + kt * b1
-            k2 += kn * a2 + kt * b2
+            k1 += kn * a1 + kt * a2
+            k2 += kn * a2 + kt * a1
             c = cdamp[k]
             c0 += c * a0
             c1 += c * a1

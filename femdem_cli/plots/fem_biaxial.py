@@ -107,6 +107,14 @@ def _mesh_axes(ax, outlines: np.ndarray) -> None:
 
 
 # ---------------------------------------------------------------------------------- figures
+def _finish_strain_axes(*axes) -> None:
+    """Common x axis (axial strain), grid and legend of the panels plotted against ε_a."""
+    for ax in axes:
+        ax.set_xlabel(style.AXIAL_STRAIN)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+
+
 def response_figure(result: FemResult) -> Figure:
     """q/σ0 against ε_a and ε_v against ε_a."""
     s = result.steps
@@ -125,10 +133,7 @@ def response_figure(result: FemResult) -> Figure:
     b.axhline(0.0, color="0.6", lw=0.6)
     b.set_ylabel(style.two_lines(style.VOLUMETRIC))
     b.set_title("(b) volumetric strain", fontsize=10)
-    for ax in (a, b):
-        ax.set_xlabel(style.AXIAL_STRAIN)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+    _finish_strain_axes(a, b)
     return fig
 
 
@@ -163,10 +168,7 @@ def convergence_figure(result: FemResult) -> Figure:
     a.set_title(f"(a) Newton iterations{_status_note(result)}", fontsize=10)
     b.set_ylabel(STEP_SIZE)
     b.set_title("(b) adaptive step size", fontsize=10)
-    for ax in (a, b):
-        ax.set_xlabel(style.AXIAL_STRAIN)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+    _finish_strain_axes(a, b)
     return fig
 
 

@@ -56,12 +56,17 @@ def test_momentum_conserved_dense_friction_damping(dense):
     assert np.abs(st.v - np.array([0.02, -0.01])).std() < 0.5 * 0.05
 
 
-def synced_energy_leapfrog(st, p, n_steps):
-    """Kinetic + elastic energy at full steps of a leapfrog run of n_steps."""
+def _prepared(st, p):
+    """(packed state, masses, moments of inertia) of a state ready to step."""
     pk = Packed(st, p)
     assert engine.force_rebuild(pk.st, pk.prm) == engine.OK
     m = p.density * np.pi * st.radius ** 2
-    inertia = 0.5 * m * st.radius ** 2
+    return pk, m, 0.5 * m * st.radius ** 2
+
+
+def synced_energy_leapfrog(st, p, n_steps):
+    """Kinetic + elastic energy at full steps of a leapfrog run of n_steps."""
+    pk, m, inertia = _prepared(st, p)
     L = np.zeros((2, 2))
     e = np.empty(n_steps)
     contacts = 0
@@ -77,10 +82,7 @@ def synced_energy_leapfrog(st, p, n_steps):
 
 
 def energy_gear(st, p, n_steps):
-    pk = Packed(st, p)
-    assert engine.force_rebuild(pk.st, pk.prm) == engine.OK
-    m = p.density * np.pi * st.radius ** 2
-    inertia = 0.5 * m * st.radius ** 2
+    pk, m, inertia = _prepared(st, p)
     L = np.zeros((2, 2))
     e = np.empty(n_steps)
     for k in range(n_steps):
