@@ -98,3 +98,57 @@ def test_shipped_configs_validate():
     load_config(root / "smoke/dem_biaxial.yaml", DemBiaxialConfig)
     demo = load_config(root / "demo.yaml", DemoConfig)
     assert demo.generate.count >= 6  # select needs six distinct REVs
+
+
+@pytest.mark.parametrize("text", ["", "# nothing but a comment\n", "---\n"])
+def test_empty_config_exits_instead_of_running_the_defaults(tmp_path, text):
+    p = write(tmp_path, text)
+    msg = error_of(p)
+    assert msg.startswith(f"{p}: the config is empty")
+
+
+def test_duplicate_key_names_both_lines(tmp_path):
+    p = write(tmp_path, GOOD + "dem:\n  friction: 0.1\n")
+    assert error_of(p) == f"{p}:9: dem: duplicate key (first given at line 4)"
+    p = write(tmp_path, GOOD.replace("  friction: 0.5", "  friction: 0.5\n  friction: 0.2"))
+    assert error_of(p) == f"{p}:7: dem.friction: duplicate key (first given at line 6)"
+
+
+@pytest.mark.parametrize("line,value,key,lineno", [
+    ("  friction: 0.5", "  friction: .nan", "dem.friction", 6),
+    ("  kappa: 1000", "  kappa: .inf", "dem.kappa", 5),
+    ("seed: 3", "seed: 3\npressure: -.inf", "pressure", 4),
+])
+def test_every_float_is_finite(tmp_path, line, value, key, lineno):
+    p = write(tmp_path, GOOD.replace(line, value))
+    assert error_of(p).startswith(f"{p}:{lineno}: {key}: Input should be a finite number")
+
+
+def test_non_finite_float_in_another_experiment_and_in_an_override(tmp_path):
+    from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+
+    p = write(tmp_path, "name: x\nloading: {confining_pressure: .nan}\n", "fe.yaml")
+    assert error_of(p, FemBiaxialConfig).startswith(f"{p}:2: loading.confining_pressure:")
+    bx = write(tmp_path, "IN: 1.0e-4\n", "b.yaml")
+    assert error_of(bx, DemBiaxialConfig, ["max_axial_strain=.nan"]).startswith(
+        "--set max_axial_strain=nan: max_axial_strain: Input should be a finite number")
+
+
+@pytest.mark.parametrize("line,value,key,lineno", [
+    ("count: 4", "count: yes", "count", 1),            # YAML 1.1 reads yes as True: not 1 REV
+    ("  kappa: 1000", "  kappa: true", "dem.kappa", 5),
+    ("  LE: 2", "  LE: false", "preparation.LE", 8),
+])
+def test_booleans_are_not_numbers(tmp_path, line, value, key, lineno):
+    p = write(tmp_path, GOOD.replace(line, value))
+    assert error_of(p) == f"{p}:{lineno}: {key}: a boolean ({value.split(': ')[1] in ('yes', 'true')}) " \
+                          "is not accepted here; give a number"
+
+
+def test_booleans_stay_accepted_where_a_boolean_is_meant(tmp_path):
+    p = write(tmp_path, GOOD.replace("  friction: 0.5", "  friction: 0.5\n  f_dt: 0.4\n  allow_unstable: true"))
+    assert load_config(p, GenerateConfig).dem.allow_unstable is True
+    bx = write(tmp_path, "IN: 1.0e-4\nlabels: [CN-A]\n", "b.yaml")
+    assert load_config(bx, DemBiaxialConfig, ["executor.workers=3"]).executor.workers == 3
+    with pytest.raises(InputError, match="labels"):  # a list of labels of booleans
+        load_config(bx, DemBiaxialConfig, ["labels=[yes]"])

@@ -6,37 +6,82 @@ an override from the shell reads ``--set dotted.key=value: what is wrong``.
 
 from __future__ import annotations
 
+import types
+import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 from femdem_cli.errors import InputError
 
 
-class StrictModel(BaseModel):
-    """Base of every config model: unknown keys are errors, values are checked on assignment."""
+def _bool_misplaced(ann: Any, value: Any) -> bool:
+    """True when ``value`` holds a boolean where ``ann`` (a field's type) wants no boolean.
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    YAML reads ``yes``/``true`` as booleans and pydantic would take them as 1 for a number,
+    so ``count: yes`` would silently mean one REV.
+    """
+    origin = typing.get_origin(ann)
+    if origin is typing.Annotated:
+        return _bool_misplaced(typing.get_args(ann)[0], value)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(ann)
+        if isinstance(value, bool):
+            return not any(a is bool or a is Any for a in args)
+        return any(_bool_misplaced(a, value) for a in args if a is not type(None))
+    if isinstance(value, bool):
+        return ann is not bool and ann is not Any and origin is not typing.Literal
+    if origin in (list, tuple) and isinstance(value, (list, tuple)):
+        args = typing.get_args(ann) or (Any,)
+        return any(_bool_misplaced(args[0], v) for v in value)
+    return False
+
+
+class StrictModel(BaseModel):
+    """Base of every config model: unknown keys are errors, values are checked on assignment,
+    every float is finite and a boolean is never taken for a number."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        field = cls.model_fields.get(info.field_name) if info.field_name else None
+        if field is not None and _bool_misplaced(field.annotation, value):
+            raise ValueError(f"a boolean ({value!r}) is not accepted here; give a number")
+        return value
 
 
 M = TypeVar("M", bound=BaseModel)
 
 
-def _line_map(node: yaml.Node, prefix: tuple = (), out: dict | None = None) -> dict:
-    """Map every dotted key path of a composed YAML tree to its 1-based line number."""
+def _line_map(node: yaml.Node, source: str, prefix: tuple = (), out: dict | None = None) -> dict:
+    """Map every dotted key path of a composed YAML tree to its 1-based line number.
+
+    A key given twice in one mapping is an error naming both lines (YAML would silently keep
+    the last one, so a pasted block could override a value without anyone noticing).
+    """
     out = {} if out is None else out
     if isinstance(node, yaml.MappingNode):
+        seen: dict = {}
         for k, v in node.value:
             path = prefix + (k.value,)
-            out[path] = k.start_mark.line + 1
-            _line_map(v, path, out)
+            line = k.start_mark.line + 1
+            if isinstance(k.value, str) and k.value in seen:
+                key = ".".join(str(p) for p in path)
+                raise InputError(f"{source}:{line}: {key}: duplicate key (first given at line "
+                                 f"{seen[k.value]})")
+            if isinstance(k.value, str):
+                seen[k.value] = line
+            out[path] = line
+            _line_map(v, source, path, out)
     elif isinstance(node, yaml.SequenceNode):
         for i, v in enumerate(node.value):
             path = prefix + (i,)
             out[path] = v.start_mark.line + 1
-            _line_map(v, path, out)
+            _line_map(v, source, path, out)
     return out
 
 
@@ -91,7 +136,7 @@ def read_yaml(path: Path) -> tuple[dict, dict]:
         data = {}
     if not isinstance(data, dict):
         raise InputError(f"{path}:1: the config must be a mapping of keys to values")
-    return data, (_line_map(node) if node is not None else {})
+    return data, (_line_map(node, str(path)) if node is not None else {})
 
 
 def _error_line(loc: tuple, lines: dict) -> int | None:
@@ -116,6 +161,7 @@ def validate(model: type[M], data: dict, source: str, lines: dict | None = None,
             loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
             key = ".".join(str(p) for p in loc) or "<root>"
             msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+            msg = msg.removeprefix("Value error, ")  # pydantic's wrapper says nothing to a user
             over = next((k for k in overridden if key == k or key.startswith(k + ".")), None)
             if over is not None:
                 msgs.append(f"--set {over}={overridden[over]!r}: {key}: {msg}")
@@ -130,6 +176,12 @@ def load_config(path: Path | str, model: type[M], overrides: list[str] | None = 
     """Load, override and validate a YAML config file."""
     path = Path(path)
     data, lines = read_yaml(path)
+    if not data:
+        # an empty file would silently start the full default job (hours at paper size)
+        example = next(iter(model.model_fields), "key")
+        raise InputError(f"{path}: the config is empty; give at least one key of "
+                         f"{model.__name__} (e.g. `{example}: ...`), even one that repeats a "
+                         "default, to run the defaults on purpose")
     overridden = {}
     for key, value in parse_overrides(overrides or []):
         _set_dotted(data, key, value)
