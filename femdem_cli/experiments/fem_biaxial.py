@@ -1,16 +1,29 @@
 """Runner of ``femdem fem-biaxial``: config -> BiaxialSimulation -> fem_<name>.h5.
 
-Tangent methods of SPEC §6 on verification (non-DEM) materials map onto the FE operator
-policies (``TANGENT_POLICY``): the perturbation family keeps its schedule with the law's exact
-tangent standing in for the forward difference (averaged -> ``averaged_first_n`` over
-``fem.tangent.n_steps``; every_step -> ``every_step``; every_iteration -> ``exact``);
-``contact_stiffness`` and ``condensed`` are free operators recomputed at every iterate, which
-for an analytic law is its exact tangent (``exact``); ``elastic`` is the first operator
-frozen (``initial``). ``PM`` has no role without an REV.
+Tangent methods (SPEC §6) are split into *when* C is asked for — the FE operator policy
+(``TANGENT_POLICY``) — and *how* the law computes it (``TANGENT_HOW``, DEM only):
+
+* ``perturbation_averaged``: perturbation, ``averaged_first_n`` over ``fem.tangent.n_steps``;
+* ``perturbation_every_step``: perturbation, ``every_step``;
+* ``perturbation_every_iteration``: perturbation, ``exact`` (full Newton);
+* ``contact_stiffness`` / ``condensed``: from the contact list, ``exact`` (they cost no DEM, so
+  every iterate gets the operator of its trial state);
+* ``elastic``: perturbation at the initial state, ``initial`` (frozen).
+
+On verification (non-DEM) materials the law's exact tangent stands in for every "how"; ``PM``
+has no role without an REV.
+
+Files: a run writes its result whole after every converged step (``io/fem_file.py``). A new
+result is written in place; one that replaces an existing result (``--overwrite``) is written
+beside it as ``<out>.part`` and renamed over it only once finished (completed or stopped with a
+recorded status), so an interrupted overwrite loses nothing. ``--resume`` continues the
+``.part`` file if there is one, else the result itself. The writer lock (``io/run_lock.py``)
+refuses a second run on the same result, ``--overwrite`` or not.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -25,8 +38,9 @@ from femdem_cli.fem.materials_elastic import LinearElastic, lame
 from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
-from femdem_cli.fem.patterns import build_pattern
-from femdem_cli.io.fem_file import FemWriter, read_checkpoint, read_fem, write_xdmf
+from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_labels
+from femdem_cli.io.fem_file import FemWriter, partial_path, read_fem, write_xdmf
+from femdem_cli.io.run_lock import RunLock
 from femdem_cli.progress import SILENT, Reporter
 
 TANGENT_POLICY = {
@@ -37,16 +51,26 @@ TANGENT_POLICY = {
     "condensed": "exact",
     "elastic": "initial",
 }
+TANGENT_HOW = {
+    "perturbation_averaged": "perturbation",
+    "perturbation_every_step": "perturbation",
+    "perturbation_every_iteration": "perturbation",
+    "contact_stiffness": "contact_stiffness",
+    "condensed": "condensed",
+    "elastic": "perturbation",
+}
 
 
 def default_out(cfg: FemBiaxialConfig) -> Path:
     return Path("results") / f"fem_{cfg.name}.h5"
 
 
-def make_law(cfg: FemBiaxialConfig) -> GaussPointLaw:
+def make_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> GaussPointLaw:
     m = cfg.material
     if m.kind == "dem":
-        raise InputError("material.kind dem: FEM×DEM coupling not built yet")
+        from femdem_cli.experiments.fem_dem import make_dem_law
+
+        return make_dem_law(cfg, labels)
     if m.kind == "linear_elastic":
         return LinearElastic(m.E, m.nu)
     _, mu = lame(m.E, m.nu)
@@ -56,20 +80,38 @@ def make_law(cfg: FemBiaxialConfig) -> GaussPointLaw:
     return NeoHookean(m.E, m.nu)
 
 
-def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> BiaxialSimulation:
-    mc, p, f = cfg.mesh, cfg.pattern, cfg.fem
-    mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
+def element_labels(cfg: FemBiaxialConfig) -> np.ndarray:
+    """The pattern's REV label per element, strong/weak resolved from ``ranking``."""
+    mc, p = cfg.mesh, cfg.pattern
     try:
         labels = build_pattern(p.kind, mc.nx, mc.ny, p.labels, p.weak_fraction, p.seed, p.element, p.rows)
     except ValueError as exc:
         raise InputError(f"pattern: {exc}")
-    law = make_law(cfg) if law is None else law
+    if needs_resolution(labels) and cfg.material.kind == "dem":
+        if cfg.ranking is None:
+            raise InputError("pattern: labels strong/weak need `ranking` (a dem_biaxial.h5)")
+        from femdem_cli.io.dem_biaxial_file import read_ranking
+
+        labels = resolve_labels(labels, read_ranking(cfg.ranking))
+    return labels
+
+
+def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> BiaxialSimulation:
+    """The simulation of a config; its law holds workers until ``sim.law.close()``."""
+    mc, f = cfg.mesh, cfg.fem
+    mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
+    labels = element_labels(cfg)
     policy = TangentPolicy(TANGENT_POLICY[f.tangent.method], f.tangent.n_steps)
     newton = NewtonOptions(ED=f.ED, EF=f.EF, max_iterations=f.max_iterations)
     ctrl = StepController(f.initial_step, f.min_step, f.max_step,
                           easy_iterations=max(3, f.max_iterations // 4))
-    return BiaxialSimulation(mesh, labels, law, cfg.loading.confining_pressure,
-                             cfg.loading.platens, policy, newton, ctrl)
+    law = make_law(cfg, labels) if law is None else law
+    try:
+        return BiaxialSimulation(mesh, labels, law, cfg.loading.confining_pressure,
+                                 cfg.loading.platens, policy, newton, ctrl)
+    except BaseException:
+        law.close()
+        raise
 
 
 def _fields(rec: StepRecord) -> dict:
@@ -78,94 +120,117 @@ def _fields(rec: StepRecord) -> dict:
             "gp_localisation": rec.gp_localisation}
 
 
+def _working_file(cfg: FemBiaxialConfig, out: Path, config_text: str, overwrite: bool,
+                  resume: bool, reporter: Reporter) -> tuple[Path, bool]:
+    """(the file this invocation writes, whether it continues it). Checked before any work."""
+    if out.is_dir() or str(out).endswith(os.sep):
+        raise InputError(f"{out}: is a directory; --out names the result file")
+    part = partial_path(out)
+    if resume:
+        src = part if part.exists() else out
+        if src.exists():
+            old = read_fem(src, fields=False)
+            if old.attrs.get("config") != config_text:
+                raise InputError(f"{src}: was written with a different config; cannot --resume")
+            return src, old.status != "completed"
+        reporter.log(f"{out}: nothing to resume; starting")
+    elif out.exists() and not overwrite:
+        raise InputError(f"{out}: already exists; pass --overwrite to replace it "
+                         "(or --resume to continue it)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not os.access(out.parent, os.W_OK):
+        raise InputError(f"{out.parent}: is not writable")
+    for stale in (part, part.with_name(part.name + ".tmp"), out.with_name(out.name + ".tmp")):
+        stale.unlink(missing_ok=True)
+    return (part if out.exists() else out), True
+
+
 def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False,
                     resume: bool = False, reporter: Reporter = SILENT,
                     law: GaussPointLaw | None = None) -> str:
     """Run the biaxial test; return the final status. Raises RunFailed (file written and
-    valid) when the run stopped early. ``law`` replaces the configured material (tests,
-    coupling)."""
+    valid) when the run stopped early. ``law`` replaces the configured material (tests)."""
     out = Path(out)
     config_text = dump_config(cfg)
-    sim = build_simulation(cfg, law)
+    with RunLock(out):
+        work, todo = _working_file(cfg, out, config_text, overwrite, resume, reporter)
+        if not todo:
+            n = read_fem(work, fields=False).n_steps - 1
+            reporter.summary(f"{cfg.name}: already completed ({n} steps) -> {out}")
+            return "completed"
+        sim = build_simulation(cfg, law)
+        try:
+            status, cause, writer = _run(cfg, sim, work, config_text, resume and work.exists(),
+                                         reporter)
+        finally:
+            sim.law.close()
+        if work != out:
+            os.replace(work, out)
+    try:
+        write_xdmf(out, writer.n_rows, sim.mesh.n_nodes, sim.mesh.n_elements)
+    except OSError:
+        pass
+    ea = sim.top_displacement / sim.mesh.height
+    steps = writer.rows
+    peak = max(steps["q_over_p"]) if steps["q_over_p"] else np.nan
+    reporter.summary(f"{cfg.name}: {status} after {sim.step} steps at axial strain {ea:.4g}, "
+                     f"peak q/sigma0 {peak:.4g}, {int(np.sum(steps['iterations']))} Newton "
+                     f"iterations, {int(np.sum(steps['step_cuts']))} cuts, "
+                     f"{np.sum(steps['wall_time']):.2f} s -> {out}")
+    if status != "completed":
+        raise RunFailed(f"{cfg.name}: {status}: {cause} (results up to axial strain {ea:.4g} in {out})")
+    return status
+
+
+def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text: str,
+         continuing: bool, reporter: Reporter) -> tuple[str, str, FemWriter]:
     mesh = sim.mesh
     target = cfg.loading.max_axial_strain * mesh.height
-    seed = cfg.pattern.seed if cfg.pattern.kind == "random" else None
-
-    if resume and out.exists():
-        old = read_fem(out, fields=False)
-        if old.attrs.get("config") != config_text:
-            raise InputError(f"{out}: was written with a different config; cannot --resume")
-        if old.status == "completed":
-            reporter.summary(f"{cfg.name}: already completed ({old.n_steps - 1} steps) -> {out}")
-            return "completed"
-        ck = read_checkpoint(out)
+    if continuing:
+        writer, ck = FemWriter.resume(work)
         sim.restore(ck)
-        writer = FemWriter.reopen(out, sim.step + 1)
         reporter.log(f"resuming {cfg.name} at step {sim.step} (axial strain "
                      f"{sim.top_displacement / mesh.height:.4g})")
     else:
-        writer = FemWriter(out, config_text, nodes=mesh.nodes, elements=mesh.elements,
+        seed = cfg.pattern.seed if cfg.pattern.kind == "random" else None
+        writer = FemWriter(work, config_text, nodes=mesh.nodes, elements=mesh.elements,
                            gauss_points=gauss_point_coordinates(mesh),
-                           element_rev=sim.gp_labels[::4], seed=seed, overwrite=overwrite)
+                           element_rev=sim.gp_labels[::4], seed=seed)
         rec0 = sim.initial_record()
-        writer.append(rec0.scalars, _fields(rec0))
-        writer.checkpoint(sim.checkpoint())
-
-    t_start = time.perf_counter()
-    io_time = [0.0]
-    totals = {"iterations": 0, "cuts": 0, "peak": -np.inf}
+        writer.append(rec0.scalars, _fields(rec0), sim.checkpoint())
+    law = sim.law
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
             done = [int(1000 * sim.top_displacement / target)]
 
             def on_step(rec: StepRecord) -> None:
-                t0 = time.perf_counter()
-                writer.append(rec.scalars, _fields(rec))
-                writer.checkpoint(sim.checkpoint())
-                io_time[0] += time.perf_counter() - t0
+                writer.append(rec.scalars, _fields(rec), sim.checkpoint())
                 s = rec.scalars
-                totals["iterations"] += s["iterations"]
-                totals["peak"] = max(totals["peak"], s["q_over_p"])
                 now = int(1000 * sim.top_displacement / target + 1e-9)
                 advance(now - done[0], f"step {rec.step} ea={s['axial_strain']:.4g} "
                         f"q/p={s['q_over_p']:.4g} it={s['iterations']}")
                 done[0] = now
 
             def on_cut(delta, res) -> None:
-                totals["cuts"] += 1
                 reporter.debug(f"step {sim.step + 1}: size {delta:.3g} failed: {res.cause}")
 
             status, cause = sim.run(target, on_step, on_cut)
     except KeyboardInterrupt:
         writer.finish("interrupted", "interrupted by the user")
-        writer.close()
         raise
     except Exception as exc:
         writer.finish("error", f"{type(exc).__name__}: {exc}")
-        writer.close()
         raise
-    wall = time.perf_counter() - t_start
-    # run totals from the stored steps, so a resumed run counts what came before it too
-    steps = writer.f["steps"]
-    writer.finish(status, cause, wall_time_total=float(np.sum(steps["wall_time"][()])),
-                  io_time_total=io_time[0],
-                  newton_iterations_total=int(np.sum(steps["iterations"][()])),
-                  step_cuts_total=int(np.sum(steps["step_cuts"][()])) if "step_cuts" in steps
-                  else totals["cuts"],
+    steps = writer.rows
+    writer.finish(status, cause, wall_time_total=float(np.sum(steps["wall_time"])),
+                  dem_time_total=float(np.sum(steps["material_time"])),
+                  fe_time_total=float(np.sum(steps["fe_time"])),
+                  io_time_total=float(np.sum(steps["io_time"])),
+                  dem_steps_total=float(np.sum(steps["dem_steps"])),
+                  newton_iterations_total=int(np.sum(steps["iterations"])),
+                  step_cuts_total=int(np.sum(steps["step_cuts"])),
+                  dem_not_equilibrium_total=int(np.sum(steps["dem_not_equilibrium"])),
                   operator_policy=sim.policy.kind,
-                  tangent_calls_this_invocation=sim.policy.tangent_calls)
-    n_rows = writer.f["steps/axial_strain"].shape[0]
-    writer.close()
-    try:
-        write_xdmf(out, n_rows, mesh.n_nodes, mesh.n_elements)
-    except OSError:
-        pass
-    ea = sim.top_displacement / mesh.height
-    peak = totals["peak"]
-    reporter.summary(f"{cfg.name}: {status} after {sim.step} steps at axial strain {ea:.4g}"
-                     + (f", peak q/sigma0 {peak:.4g}" if np.isfinite(peak) else "")
-                     + f", {totals['iterations']} Newton iterations, {totals['cuts']} cuts, "
-                       f"{wall:.2f} s -> {out}")
-    if status != "completed":
-        raise RunFailed(f"{cfg.name}: {status}: {cause} (results up to axial strain {ea:.4g} in {out})")
-    return status
+                  tangent_calls_this_invocation=sim.policy.tangent_calls,
+                  tangent_fallbacks_this_invocation=int(getattr(law, "tangent_fallbacks", 0)))
+    return status, cause, writer

@@ -17,7 +17,7 @@ import numpy as np
 from femdem_cli.fem import measures
 from femdem_cli.fem.assembly import Assembler
 from femdem_cli.fem.boundary import biaxial_bc
-from femdem_cli.fem.material import GaussPointLaw, copy_state
+from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.mesh import RectangleMesh, element_of_gauss_point
 from femdem_cli.fem.newton import NewtonOptions, StepController, StepResult, TangentPolicy, solve_step
 
@@ -27,7 +27,8 @@ class StepRecord:
     """One converged state (step 0 = the initial state): scalars and fields."""
     step: int
     scalars: dict           # axial_strain, q_over_p, volumetric_strain, top_force, iterations,
-                            # step_size, ED, EF, wall_time, dem_steps, step_cuts, material_time
+                            # step_size, ED, EF, wall_time, dem_steps, step_cuts, material_time,
+                            # fe_time, dem_not_equilibrium
     displacement: np.ndarray    # (nn, 2)
     gp_stress: np.ndarray       # (ng, 2, 2)
     gp_dev_strain: np.ndarray   # (ng,)
@@ -67,7 +68,7 @@ class BiaxialSimulation:
 
     def checkpoint(self) -> dict:
         out = {"u": self.u.copy(), "dev_strain": self.dev_strain.copy(), "step": np.array(self.step)}
-        out.update({f"state/{k}": v for k, v in copy_state(self.committed).items()})
+        out.update({f"state/{k}": v for k, v in self.law.state_arrays(self.committed).items()})
         out.update({f"policy/{k}": v for k, v in self.policy.state().items()})
         out.update({f"controller/{k}": v for k, v in self.controller.state().items()})
         return out
@@ -76,12 +77,13 @@ class BiaxialSimulation:
         self.u = np.array(d["u"])
         self.dev_strain = np.array(d["dev_strain"])
         self.step = int(d["step"])
-        self.committed = {k[6:]: np.array(v) for k, v in d.items() if k.startswith("state/")}
+        self.committed = self.law.restore_state(
+            {k[6:]: np.array(v) for k, v in d.items() if k.startswith("state/")})
         self.policy.load_state({k[7:]: np.array(v) for k, v in d.items() if k.startswith("policy/")})
         self.controller.load_state({k[11:]: v for k, v in d.items() if k.startswith("controller/")})
 
-    def _cost(self) -> float:
-        return float(getattr(self.law, "particle_steps", 0))
+    def _cost(self) -> tuple[float, int]:
+        return float(self.law.particle_steps), int(self.law.not_equilibrium_calls)
 
     # -- stepping --------------------------------------------------------------------------
     def initial_record(self) -> StepRecord:
@@ -92,7 +94,9 @@ class BiaxialSimulation:
         c = self.policy.step_operator(self.law, self.committed, self.step)
         return self._record(r, kin.dv.sum(), c, {"iterations": 0, "step_size": 0.0, "ED": 0.0,
                                                  "EF": 0.0, "wall_time": 0.0, "dem_steps": 0.0,
-                                                 "step_cuts": 0, "material_time": 0.0}, None, [])
+                                                 "step_cuts": 0, "material_time": 0.0,
+                                                 "fe_time": 0.0, "dem_not_equilibrium": 0},
+                            None, [])
 
     def attempt(self, delta: float) -> StepResult:
         """Try one step of top displacement increment delta; the state is not changed."""
@@ -104,9 +108,7 @@ class BiaxialSimulation:
         """Accept a converged step: new displacement, committed states, ε_d; return its record."""
         self.u = self.u + res.du
         self.committed = res.evaluation.state
-        hook = getattr(self.law, "commit", None)
-        if callable(hook):
-            hook(self.committed)
+        self.law.commit(self.committed)
         self.dev_strain = self.dev_strain + measures.deviatoric_strain_increment(res.h)
         self.policy.converged(res.operator)       # the step operator unless the policy is exact
         self.step += 1
@@ -128,11 +130,12 @@ class BiaxialSimulation:
         ``completed`` or ``min_step_reached``."""
         tol = 1e-12 * self.mesh.height
         while self.top_displacement < target - tol:
-            t0, cost0, cuts, tm = time.perf_counter(), self._cost(), 0, 0.0
+            t0, (cost0, neq0), cuts, tm, tf = time.perf_counter(), self._cost(), 0, 0.0, 0.0
             while True:
                 delta = self.controller.propose(target - self.top_displacement)
                 res = self.attempt(delta)
                 tm += res.material_time
+                tf += res.fe_time
                 if res.converged:
                     break
                 cuts += 1
@@ -144,10 +147,12 @@ class BiaxialSimulation:
                         f"{res.cause}; step {delta:.3g} cannot be cut below min_step "
                         f"{self.controller.minimum:.3g}")
             self.controller.accepted(res.iterations)
+            cost, neq = self._cost()
             rec = self.commit(res, {"iterations": res.iterations, "step_size": delta, "ED": res.ED,
                                     "EF": res.EF, "wall_time": time.perf_counter() - t0,
-                                    "dem_steps": self._cost() - cost0, "step_cuts": cuts,
-                                    "material_time": tm})
+                                    "dem_steps": cost - cost0, "step_cuts": cuts,
+                                    "material_time": tm, "fe_time": tf,
+                                    "dem_not_equilibrium": neq - neq0})
             if on_step is not None:
                 on_step(rec)
         return "completed", ""

@@ -10,35 +10,44 @@ A law is a **pure** batched map over Gauss points::
   Every Newton iterate re-evaluates every point from its committed (step-start) state.
 * Stress is Cauchy, tension positive. C is the full non-symmetric 4 × 4 operator; nobody
   symmetrises it.
-* A state is a dict of numpy arrays with leading axis n; ``state["stress"]`` (n, 2, 2) is the
-  stress of that state, so the residual at h = 0 needs no evaluation. Because evaluation is
-  pure, a failed step restores nothing: the committed dict is simply kept. The dicts are what
-  a checkpoint stores.
+* A state is a mapping whose ``state["stress"]`` (n, 2, 2) is the stress of that state, so the
+  residual at h = 0 needs no evaluation; everything else in it is the law's own business (the
+  DEM law keeps its REVs in its executor, which need not share one leading axis). Because
+  evaluation is pure, a failed step restores nothing: the committed state is simply kept.
 * ``tangent`` is separate from ``evaluate`` because for a DEM REV it costs extra REV runs;
-  the Newton policy decides when to ask for it.
+  the Newton policy decides *when* to ask for it, the law decides *how* it is computed.
 * ``failed`` (n,) flags points that could not produce a stress (e.g. an unstable REV); the
-  Newton step is then cut.
-* ``stats`` may carry per-point ``cn`` (n,) (stored as gp_cn); non-DEM laws give none.
-* Optional hooks: ``commit(trial_state)`` is called once when a step converges (a backend
-  that keeps REVs resident in workers promotes its trial copies then); an attribute
-  ``particle_steps`` (cumulative DEM particle-steps, tangent runs included) is read around
-  each step for the cost record ``dem_steps``.
+  Newton step is then cut. ``stats["cause"]`` (n,) str, when present, says why per point.
+* ``stats`` may carry per-point ``cn`` (n,) (stored as gp_cn) and ``not_equilibrium`` (the
+  number of calls that ended without reaching their equilibrium level); analytic laws give none.
+
+Declared members every law has (:class:`AnalyticLaw` gives the trivial ones):
+
+* ``commit(trial_state)`` — the step converged with this trial state (the one returned by the
+  last ``evaluate``); a law that keeps REVs resident in workers promotes its trial copies then;
+* ``close()`` — release workers (called once, at the end of a run or on any error);
+* ``particle_steps`` — cumulative DEM particle-steps (grains × time steps, tangent runs
+  included): the machine-independent cost read around each step for ``dem_steps``;
+* ``not_equilibrium_calls`` — cumulative count of REV calls that ended on max_iterations
+  without their equilibrium level (recorded per step, never hidden);
+* ``state_arrays(state)`` / ``restore_state(arrays)`` — a state as a flat dict of arrays for
+  the checkpoint, and back (bitwise).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
-State = dict  # dict[str, np.ndarray], every array with leading axis n
+State = Mapping  # at least "stress" (n, 2, 2)
 
 
 @dataclass
 class Evaluation:
     stress: np.ndarray                       # (n, 2, 2) Cauchy, tension positive
-    state: State                             # trial state (n, ...)
+    state: State                             # trial state
     failed: np.ndarray                       # (n,) bool
     stats: dict = field(default_factory=dict)
 
@@ -46,9 +55,11 @@ class Evaluation:
 @runtime_checkable
 class GaussPointLaw(Protocol):
     name: str
+    particle_steps: float
+    not_equilibrium_calls: int
 
     def initial_state(self, labels: np.ndarray, sigma0: float) -> State:
-        """Committed state at σ = −σ0·I for points with REV labels (n,)."""
+        """Committed state for points with REV labels (n,), confined at σ0."""
 
     def evaluate(self, state: State, h: np.ndarray) -> Evaluation:
         ...
@@ -56,13 +67,40 @@ class GaussPointLaw(Protocol):
     def tangent(self, state: State, h: np.ndarray) -> np.ndarray:
         ...
 
+    def commit(self, state: State) -> None:
+        ...
 
-def select(state: State, index) -> State:
-    """Rows ``index`` of every array of a state (for farming out a subset of points)."""
-    return {k: v[index] for k, v in state.items()}
+    def close(self) -> None:
+        ...
+
+    def state_arrays(self, state: State) -> dict:
+        ...
+
+    def restore_state(self, arrays: dict) -> State:
+        ...
 
 
-def copy_state(state: State) -> State:
+class AnalyticLaw:
+    """Base of the verification laws: states are dicts of arrays with leading axis n, nothing
+    is resident anywhere, no DEM cost."""
+
+    particle_steps = 0.0
+    not_equilibrium_calls = 0
+
+    def commit(self, state: State) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def state_arrays(self, state: State) -> dict:
+        return copy_state(state)
+
+    def restore_state(self, arrays: dict) -> State:
+        return copy_state(arrays)
+
+
+def copy_state(state: State) -> dict:
     return {k: np.array(v, copy=True) for k, v in state.items()}
 
 

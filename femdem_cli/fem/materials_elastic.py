@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femdem_cli.fem.material import Evaluation, State
+from femdem_cli.fem.material import AnalyticLaw, Evaluation, State
 
 
 def lame(E: float, nu: float) -> tuple[float, float]:
@@ -30,7 +30,7 @@ def isotropic_operator(lam: float, mu: float) -> np.ndarray:
 
 
 @dataclass
-class LinearElastic:
+class LinearElastic(AnalyticLaw):
     E: float
     nu: float
     name: str = "linear_elastic"

@@ -24,14 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femdem_cli.fem.material import Evaluation, State
+from femdem_cli.fem.material import AnalyticLaw, Evaluation, State
 from femdem_cli.fem.materials_elastic import lame
 
 _I = np.eye(2)
 
 
 @dataclass
-class NeoHookean:
+class NeoHookean(AnalyticLaw):
     E: float
     nu: float
     name: str = "neo_hookean"

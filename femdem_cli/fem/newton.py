@@ -225,8 +225,10 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
         tm += time.perf_counter() - t0
         if np.any(ev.failed):
             bad = np.nonzero(ev.failed)[0]
+            causes = ev.stats.get("cause")
+            why = f": {causes[bad[0]]}" if causes is not None else ""
             return _fail(f"material failure at Gauss point(s) {bad[:5].tolist()}"
-                         + (f" (+{len(bad) - 5})" if len(bad) > 5 else ""),
+                         + (f" (+{len(bad) - 5})" if len(bad) > 5 else "") + why,
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         t0 = time.perf_counter()
         sig = ev.stress.reshape(ne, 4, 2, 2)

@@ -1,22 +1,34 @@
-"""fem_<name>.h5 (kind ``fem_biaxial``, SPEC §11): written step by step, readable at any time.
+"""fem_<name>.h5 (kind ``fem_biaxial``, SPEC §11): complete after every step, whatever kills it.
 
 Layout::
 
     /mesh/nodes (nn,2)  /mesh/elements (ne,8)  /mesh/gauss_points (ng,2)  /mesh/element_rev (ne) str
     /steps/{axial_strain, q_over_p, volumetric_strain, top_force, iterations, step_size, ED, EF,
-            wall_time, dem_steps, step_cuts, material_time}            (k,)
+            wall_time, dem_steps, step_cuts, material_time, fe_time, io_time,
+            dem_not_equilibrium}                                         (k,)
     /fields/{displacement (k,nn,2), gp_stress (k,ng,2,2), gp_dev_strain (k,ng),
              gp_cn (k,ng), gp_localisation (k,ng)}
-    /checkpoint/...   the state after the last converged step (overwritten each step)
+    /checkpoint/...   everything needed to continue after the last row
 
-Row 0 is the initial state. The file is flushed after every step, so a crash leaves every
-converged step readable; root attributes ``status`` (running, completed, min_step_reached,
-interrupted, error) and ``status_cause`` say how it ended. An XDMF sidecar
+Row 0 is the initial state. Decision: after every converged step the whole file is written
+under a temporary name and renamed over the old one (SPEC §7: temp file + rename). A SIGKILL at
+any instant, in the middle of a checkpoint included, therefore leaves the previous complete
+file — rows and checkpoint of one and the same step — and a reader never sees a half-written
+one. The cost is rewriting the rows each step: about 14 kB of fields per step and 35 kB per
+REV state for the paper's mesh, a few tens of ms per step against the minutes a step of DEM
+takes. ``wall_time``, ``material_time`` (DEM), ``fe_time`` and ``io_time`` split the cost;
+``io_time`` of row k is known only once row k is written, so it reaches the file with the next
+write (the final one included).
+
+Root attributes ``status`` (running, completed, min_step_reached, interrupted, error) and
+``status_cause`` say how it ended; a file that says ``running`` while no live run holds its
+lock (``run_lock``) was left by a killed run and is reported as ``interrupted``. An XDMF sidecar
 (fem_<name>.xdmf) lets ParaView open the mesh and nodal fields.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,75 +36,105 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import append_rows, check_writable, open_result, write_provenance
+from femdem_cli.io.h5 import open_result, write_provenance
+from femdem_cli.io.run_lock import holder
 
 KIND = "fem_biaxial"
 STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iterations",
-             "step_size", "ED", "EF", "wall_time", "dem_steps", "step_cuts", "material_time")
+             "step_size", "ED", "EF", "wall_time", "dem_steps", "step_cuts", "material_time",
+             "fe_time", "io_time", "dem_not_equilibrium")
 FIELD_KEYS = ("displacement", "gp_stress", "gp_dev_strain", "gp_cn", "gp_localisation")
+MESH_KEYS = ("nodes", "elements", "gauss_points")
 _STR = h5py.string_dtype("utf-8")
 
 
+def partial_path(path: Path | str) -> Path:
+    """Where a run that will replace an existing result writes until it is finished."""
+    path = Path(path)
+    return path.with_name(path.name + ".part")
+
+
 class FemWriter:
-    """Creates the file, writes the mesh, appends one row per converged step."""
+    """The run's rows and latest checkpoint in memory, written out whole after every step."""
 
     def __init__(self, path: Path, config_text: str, *, nodes: np.ndarray, elements: np.ndarray,
-                 gauss_points: np.ndarray, element_rev: np.ndarray, seed: int | None = None,
-                 overwrite: bool = False):
+                 gauss_points: np.ndarray, element_rev: np.ndarray, seed: int | None = None):
         self.path = Path(path)
-        check_writable(self.path, overwrite)
-        self.f = h5py.File(self.path, "w")
-        write_provenance(self.f, KIND, config_text, seed, status="running")
-        self.f.attrs["status_cause"] = ""
-        g = self.f.create_group("mesh")
-        g["nodes"] = nodes
-        g["elements"] = elements
-        g["gauss_points"] = gauss_points
-        g.create_dataset("element_rev", data=np.asarray(element_rev, dtype=object), dtype=_STR)
-        self.f.create_group("steps")
-        self.f.create_group("fields")
-        self.f.flush()
+        self.config_text, self.seed = config_text, seed
+        self.mesh = {"nodes": np.asarray(nodes), "elements": np.asarray(elements),
+                     "gauss_points": np.asarray(gauss_points)}
+        self.element_rev = np.asarray(element_rev, dtype=object)
+        self.rows: dict[str, list] = {k: [] for k in STEP_KEYS + FIELD_KEYS}
+        self.checkpoint: dict = {}
+        self.attrs: dict = {"status": "running", "status_cause": ""}
+        self.provenance: dict | None = None
 
     @classmethod
-    def reopen(cls, path: Path, n_rows: int) -> "FemWriter":
-        """Open an existing file to continue it, keeping its first ``n_rows`` rows."""
-        self = cls.__new__(cls)
-        self.path = Path(path)
-        self.f = h5py.File(self.path, "a")
-        for grp in ("steps", "fields"):
-            for ds in self.f[grp].values():
-                ds.resize(n_rows, axis=0)
-        self.f.attrs["status"] = "running"
-        self.f.attrs["status_cause"] = ""
-        self.f.flush()
-        return self
-
-    def append(self, scalars: dict, fields: dict) -> None:
+    def resume(cls, path: Path) -> tuple["FemWriter", dict]:
+        """Reload a file's rows and checkpoint to continue it (the rows written after the
+        checkpoint, if any, are not kept: there are none, both are written together)."""
+        res = read_fem(path)
+        self = cls(path, str(res.attrs.get("config", "")), nodes=res.mesh["nodes"],
+                   elements=res.mesh["elements"], gauss_points=res.mesh["gauss_points"],
+                   element_rev=res.mesh["element_rev"])
+        self.provenance = {k: v for k, v in res.attrs.items()
+                           if k not in ("status", "status_cause")}
         for k in STEP_KEYS:
-            append_rows(self.f["steps"], k, np.array([scalars[k]], dtype=float))
+            self.rows[k] = list(res.steps.get(k, np.zeros(res.n_steps)))
         for k in FIELD_KEYS:
-            append_rows(self.f["fields"], k, np.asarray(fields[k], dtype=float)[None])
-        self.f.flush()
+            self.rows[k] = list(res.fields[k])
+        ck = read_checkpoint(path)
+        return self, ck
 
-    def checkpoint(self, arrays: dict) -> None:
-        """Replace /checkpoint by the given arrays (keys may contain '/')."""
-        if "checkpoint" in self.f:
-            del self.f["checkpoint"]
-        g = self.f.create_group("checkpoint")
-        for k, v in arrays.items():
-            g[k] = np.asarray(v)
-        self.f.flush()
+    @property
+    def n_rows(self) -> int:
+        return len(self.rows["axial_strain"])
+
+    def append(self, scalars: dict, fields: dict, checkpoint: dict) -> float:
+        """Add one row and the checkpoint of the same state; write the file. Returns the
+        seconds the write took (stored as the row's io_time at the next write)."""
+        import time
+
+        for k in STEP_KEYS:
+            self.rows[k].append(float(scalars.get(k, 0.0)))
+        for k in FIELD_KEYS:
+            self.rows[k].append(np.asarray(fields[k], dtype=float))
+        self.checkpoint = checkpoint
+        t0 = time.perf_counter()
+        self.write()
+        dt = time.perf_counter() - t0
+        self.rows["io_time"][-1] = dt
+        return dt
 
     def finish(self, status: str, cause: str = "", **attrs) -> None:
-        self.f.attrs["status"] = status
-        self.f.attrs["status_cause"] = cause
-        for k, v in attrs.items():
-            self.f.attrs[k] = v
-        self.f.flush()
+        self.attrs.update(attrs)
+        self.attrs["status"], self.attrs["status_cause"] = status, cause
+        self.write()
 
-    def close(self) -> None:
-        if self.f.id.valid:
-            self.f.close()
+    def write(self) -> None:
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with h5py.File(tmp, "w") as f:
+            if self.provenance is None:
+                write_provenance(f, KIND, self.config_text, self.seed)
+                self.provenance = dict(f.attrs)
+            else:
+                for k, v in self.provenance.items():
+                    f.attrs[k] = v
+            for k, v in self.attrs.items():
+                f.attrs[k] = v
+            g = f.create_group("mesh")
+            for k, v in self.mesh.items():
+                g[k] = v
+            g.create_dataset("element_rev", data=self.element_rev, dtype=_STR)
+            for grp, keys in (("steps", STEP_KEYS), ("fields", FIELD_KEYS)):
+                g = f.create_group(grp)
+                for k in keys:
+                    a = np.asarray(self.rows[k], dtype=float)
+                    g.create_dataset(k, data=a, maxshape=(None,) + a.shape[1:], chunks=True)
+            g = f.create_group("checkpoint")
+            for k, v in self.checkpoint.items():
+                g[k] = np.asarray(v)
+        os.replace(tmp, self.path)
 
 
 @dataclass
@@ -111,28 +153,45 @@ class FemResult:
 
 
 def read_fem(path: Path | str, fields: bool = True) -> FemResult:
-    """Read a fem_biaxial file; InputError (one line) if it is missing, foreign or truncated."""
+    """Read a fem_biaxial file; InputError (one line) if it is missing, foreign or truncated.
+
+    A file that says ``running`` is reported as such only while its run is alive; otherwise
+    its status reads ``interrupted`` and the cause says that ``--resume`` continues it.
+    """
     path = Path(path)
     with open_result(path, KIND) as f:
         try:
-            mesh = {k: f["mesh"][k][()] for k in ("nodes", "elements", "gauss_points")}
+            mesh = {k: f["mesh"][k][()] for k in MESH_KEYS}
             mesh["element_rev"] = np.array([s.decode() if isinstance(s, bytes) else s
                                             for s in f["mesh/element_rev"][()]], dtype=object)
             steps = {k: f["steps"][k][()] for k in f["steps"]}
             flds = {k: f["fields"][k][()] for k in f["fields"]} if fields else {}
-        except KeyError as exc:
+        except (KeyError, OSError) as exc:
             raise InputError(f"{path}: truncated fem_biaxial file, missing {exc}")
         lengths = {len(v) for v in steps.values()} | {len(v) for v in flds.values()}
         if "axial_strain" not in steps or len(lengths) != 1:
             raise InputError(f"{path}: truncated fem_biaxial file (steps and fields disagree)")
         attrs = dict(f.attrs)
-        return FemResult(path, str(attrs.get("status")), str(attrs.get("status_cause", "")),
-                         attrs, mesh, steps, flds)
+    status, cause = str(attrs.get("status")), str(attrs.get("status_cause", ""))
+    if status == "running":
+        live = holder(path) or holder(_final_of(path))
+        if live:
+            cause = f"being written by pid {live.get('pid', '?')} on {live.get('host', '?')}"
+        else:
+            status = "interrupted"
+            cause = (f"its run stopped without closing it (killed?) after "
+                     f"{len(steps['axial_strain']) - 1} steps; --resume continues it")
+    return FemResult(path, status, cause, attrs, mesh, steps, flds)
+
+
+def _final_of(path: Path) -> Path:
+    """The result a partial file will become (its lock is taken on that name)."""
+    return path.with_name(path.name[:-5]) if path.name.endswith(".part") else path
 
 
 def read_checkpoint(path: Path | str) -> dict:
     with open_result(path, KIND) as f:
-        if "checkpoint" not in f:
+        if "checkpoint" not in f or not len(f["checkpoint"]):
             raise InputError(f"{path}: has no checkpoint to resume from")
         out = {}
         f["checkpoint"].visititems(lambda k, v: out.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
@@ -164,5 +223,7 @@ def write_xdmf(h5_path: Path, n_steps: int, n_nodes: int, n_elements: int) -> Pa
             '    <Grid Name="fem" GridType="Collection" CollectionType="Temporal">\n'
             + "\n".join(grids) + "\n    </Grid>\n  </Domain>\n</Xdmf>\n")
     out = h5_path.with_suffix(".xdmf")
-    out.write_text(text)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, out)
     return out

@@ -110,11 +110,12 @@ def test_set_override_is_validated(tmp_path):
     assert r.exit_code == 2 and "--set mesh.ny" in r.output
 
 
-def test_dem_material_validates_but_is_not_built_yet(tmp_path):
+def test_dem_material_without_a_rev_file_exits_2(tmp_path):
     cfg = write_cfg(tmp_path, material={"kind": "dem"})
     assert load_config(cfg, FemBiaxialConfig).material.kind == "dem"
     r = invoke("fem-biaxial", cfg, "--out", tmp_path / "x.h5")
-    assert r.exit_code == 2 and "coupling not built yet" in r.output
+    assert r.exit_code == 2 and "needs a REV file" in r.output
+    assert not (tmp_path / "x.h5").exists()
 
 
 def test_stopped_run_exits_1_with_a_valid_file(tmp_path):

@@ -1,0 +1,268 @@
+"""Where the Gauss points' REVs live and run: one executor per run, created once, closed at the
+run's end or on any error.
+
+Every executor splits the n points into contiguous chunks, one :class:`RevShard` each, and
+offers the shard operations over all n points (arguments and results in point order):
+
+* ``serial``  – one shard in this process, one numba thread;
+* ``threads`` – one shard in this process, numba ``prange`` over its REVs on all threads;
+* ``process`` – one shard per spawned worker process (one numba thread each), resident: the
+  driver sends strain increments and receives stresses (``resident=False`` instead ships the
+  committed states with every call and takes the trial states back — kept to measure what
+  residency saves, see ``femdem bench``);
+* ``dask``    – one shard per dask worker as a dask actor (resident too): an existing scheduler
+  (``address``), a ``LocalCluster``, or a dask-jobqueue ``SLURMCluster`` from
+  ``executor.cluster`` (``{kind: slurm, cores: .., memory: .., ...}``).
+
+A shard's answer does not depend on where it runs or how the points are chunked, so every
+backend and worker count gives bitwise the same numbers (tested).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import traceback
+
+import numpy as np
+
+from femdem_cli.coupling.shard import RevShard
+from femdem_cli.dem.rev import PointParams
+from femdem_cli.dem.state import DemParams, RevState
+
+KINDS = ("serial", "threads", "process", "dask")
+
+
+def chunks(n: int, parts: int) -> list[slice]:
+    """Contiguous, balanced slices of range(n) (no empty one)."""
+    parts = max(1, min(parts, n))
+    edges = [round(k * n / parts) for k in range(parts + 1)]
+    return [slice(edges[k], edges[k + 1]) for k in range(parts)]
+
+
+def _merge(parts: list[dict]) -> dict:
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+class Executor:
+    """Shard operations over all points; subclasses say how a call reaches each shard."""
+
+    kind = "base"
+
+    def __init__(self, states: list[RevState], material: DemParams, point: PointParams,
+                 workers: int = 1):
+        self.material, self.point = material, point
+        self.slices = chunks(len(states), workers)
+        self.n = len(states)
+        self.grains = np.array([st.n for st in states], np.int64)
+
+    # subclasses: _call(op, per_shard_args) -> list of results, one per shard, in order
+    def _call(self, op: str, args: list[tuple]) -> list:
+        raise NotImplementedError
+
+    def _split(self, a: np.ndarray) -> list[tuple]:
+        return [(a[s],) for s in self.slices]
+
+    def evaluate(self, hs: np.ndarray) -> dict:
+        """hs (n, 2, 2) -> stress (n, 2, 2), status, steps, reached, cn (n,); trials kept."""
+        return _merge(self._call("evaluate", self._split(hs)))
+
+    def commit(self) -> None:
+        self._call("commit", [() for _ in self.slices])
+
+    def perturb(self, hs: np.ndarray) -> dict:
+        """hs (n, k, 2, 2) -> stress (n, k, 2, 2), status, steps (n, k); nothing kept."""
+        return _merge(self._call("perturb", self._split(hs)))
+
+    def operator(self, which: str, condensed: bool) -> np.ndarray:
+        return np.concatenate(self._call("operator", [(which, condensed) for _ in self.slices]))
+
+    def states(self) -> list[RevState]:
+        return [st for part in self._call("states", [() for _ in self.slices]) for st in part]
+
+    def load(self, states: list[RevState]) -> None:
+        self._call("load", [(states[s],) for s in self.slices])
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class LocalExecutor(Executor):
+    """serial or threads: one shard in this process."""
+
+    def __init__(self, states, material, point, threads: bool = False):
+        super().__init__(states, material, point, 1)
+        self.kind = "threads" if threads else "serial"
+        self.shard = RevShard(states, material, point, threads=threads)
+
+    def _call(self, op, args):
+        return [getattr(self.shard, op)(*args[0])]
+
+
+# ---- worker processes -----------------------------------------------------------------------
+
+def _serve(conn) -> None:
+    """A worker's loop: build a shard, then run the operations it is sent until told to stop."""
+    from femdem_cli.parallel import worker_init
+
+    worker_init()
+    shard = None
+    while True:
+        try:
+            op, args = conn.recv()
+        except EOFError:
+            return
+        if op == "stop":
+            conn.send(("ok", None))
+            return
+        try:
+            if op == "init":
+                shard = RevShard(*args)
+                out = None
+            else:
+                out = getattr(shard, op)(*args)
+            conn.send(("ok", out))
+        except Exception:  # the driver raises it as an internal error, with the worker's trace
+            conn.send(("error", traceback.format_exc()))
+
+
+class WorkerError(RuntimeError):
+    """An exception inside a worker (a bug): its traceback is the message."""
+
+
+class ProcessExecutor(Executor):
+    kind = "process"
+
+    def __init__(self, states, material, point, workers: int = 2, resident: bool = True):
+        super().__init__(states, material, point, workers)
+        self.resident = resident
+        ctx = mp.get_context("spawn")
+        self.conns, self.procs = [], []
+        try:
+            for _ in self.slices:
+                parent, child = ctx.Pipe()
+                p = ctx.Process(target=_serve, args=(child,), daemon=True)
+                p.start()
+                child.close()
+                self.conns.append(parent)
+                self.procs.append(p)
+            self._call("init", [(states[s], material, point, False) for s in self.slices])
+        except BaseException:
+            self.close()
+            raise
+        self.held = [st.copy() for st in states] if not resident else None
+        self.trial_held = None
+
+    def _call(self, op, args):
+        if not self.resident and op in ("evaluate", "perturb", "operator"):
+            # stateless workers: ship the committed states with the call
+            self._rpc("load", [(self.held[s],) for s in self.slices])
+            out = self._rpc(op, args)
+            if op == "evaluate":
+                self.trial_held = [st for part in self._rpc("trial_states", [()] * len(args))
+                                   for st in part]
+            return out
+        if not self.resident and op == "commit":
+            self.held, self.trial_held = self.trial_held, None
+            return [None] * len(args)
+        if not self.resident and op == "states":
+            return [[st.copy() for st in self.held[s]] for s in self.slices]
+        if not self.resident and op == "load":
+            self.held = [st.copy() for a in args for st in a[0]]
+        return self._rpc(op, args)
+
+    def _rpc(self, op, args):
+        for conn, a in zip(self.conns, args):
+            conn.send((op, a))
+        out, errors = [], []
+        for conn in self.conns:
+            try:
+                tag, val = conn.recv()
+            except EOFError:
+                tag, val = "error", "a worker process died"
+            (out if tag == "ok" else errors).append(val)
+        if errors:
+            raise WorkerError(errors[0])
+        return out
+
+    def close(self) -> None:
+        for conn in self.conns:
+            try:
+                conn.send(("stop", ()))
+            except (OSError, BrokenPipeError):
+                pass
+        for p in self.procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.kill()
+                p.join(timeout=5)
+        for conn in self.conns:
+            conn.close()
+        self.conns, self.procs = [], []
+
+
+# ---- dask -----------------------------------------------------------------------------------
+
+class DaskExecutor(Executor):
+    kind = "dask"
+
+    def __init__(self, states, material, point, workers: int = 2, address: str | None = None,
+                 cluster: dict | None = None):
+        from femdem_cli.parallel import _dask_client, close_dask
+
+        super().__init__(states, material, point, workers)
+        self._close_dask = close_dask
+        self.client, self.cluster = _dask_client(address, cluster, len(self.slices))
+        try:
+            self.client.wait_for_workers(1)
+            names = sorted(self.client.scheduler_info()["workers"])
+            futs = [self.client.submit(RevShard, states[s], material, point, False, actor=True,
+                                       workers=[names[k % len(names)]], pure=False)
+                    for k, s in enumerate(self.slices)]
+            self.actors = [f.result() for f in futs]
+        except BaseException:
+            self.close()
+            raise
+
+    def _call(self, op, args):
+        futs = [getattr(a, op)(*x) for a, x in zip(self.actors, args)]
+        return [f.result() for f in futs]
+
+    def close(self) -> None:
+        client, cluster = getattr(self, "client", None), getattr(self, "cluster", None)
+        self.actors = []
+        if client is not None:
+            self.client = None
+            self._close_dask(client, cluster)
+
+
+def slurm_job_script(cluster: dict) -> str:
+    """The batch script a ``SLURMCluster`` built from ``executor.cluster`` would submit
+    (nothing is submitted): what a user checks before moving a run to a cluster."""
+    from dask_jobqueue import SLURMCluster
+
+    opts = {k: v for k, v in dict(cluster).items() if k != "kind"}
+    c = SLURMCluster(**opts)
+    try:
+        return c.job_script()
+    finally:
+        c.close()
+
+
+def make_executor(kind: str, states: list[RevState], material: DemParams, point: PointParams,
+                  workers: int = 1, address: str | None = None, cluster: dict | None = None,
+                  resident: bool = True) -> Executor:
+    if kind == "serial" or (kind == "process" and workers <= 1):
+        return LocalExecutor(states, material, point, threads=False)
+    if kind == "threads":
+        return LocalExecutor(states, material, point, threads=True)
+    if kind == "process":
+        return ProcessExecutor(states, material, point, workers, resident=resident)
+    if kind == "dask":
+        return DaskExecutor(states, material, point, workers, address, cluster)
+    raise ValueError(f"unknown executor kind {kind!r}; expected one of {KINDS}")

@@ -1,0 +1,179 @@
+"""The DEM REV as a Gauss-point law (the protocol of ``fem/material.py``).
+
+Each Gauss point owns a copy of its element's REV. Every evaluation reruns each REV from its
+committed state: the step's h is taken into the REV's co-rotational frame (``frames``), applied
+at the rate of ``dem.IN`` and relaxed to ``dem.LE`` (at least ``dem.min_iterations`` steps,
+``dem/rev.py``); the stress comes back rotated into the global frame. The REVs themselves live
+in the run's executor; the state the FE holds is a small mapping::
+
+    stress (n, 2, 2)      global Cauchy stress (tension positive)
+    stress_rev (n, 2, 2)  the same in each REV's frame
+    rotation (n, 2, 2)    R_n, REV frame -> global
+    cn (n,)               coordination number
+    token ()              which evaluation a trial state came from (commit checks it)
+
+An h that is not finite, inverts the cell (det(I + h) ≤ 0), or stretches it by more than
+``H_MAX`` in one load step fails that point at once, with its cause, before any DEM runs.
+
+How C is computed (``how``): ``perturbation`` (forward differences of magnitude PM, four extra
+REV runs per point from the state the operator is asked at, relaxed to LE like every call),
+``contact_stiffness`` or ``condensed`` (from the contact list, ``dem/stiffness.py``). When it is
+asked for is the Newton policy's business (``fem/newton.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femdem_cli.coupling import state_store
+from femdem_cli.coupling.executors import Executor
+from femdem_cli.coupling.frames import EYE, operator_to_global, to_global, to_rev_frame
+from femdem_cli.dem import engine
+from femdem_cli.dem.state import RevState
+from femdem_cli.fem.material import Evaluation, State
+
+# Largest stretch |U − I|_max one load step may ask of an REV. A biaxial step of the paper is
+# 1e-3 of strain; a Newton iterate after a bad predictor may be ten times that. Past 5 % the
+# REV would spend 0.05 / (rate dt) ≈ 1e5 or more DEM steps (at IN 1e-4) on an iterate Newton
+# is going to reject: the step is cut instead.
+H_MAX = 0.05
+HOWS = ("perturbation", "contact_stiffness", "condensed")
+_BASIS = np.eye(4).reshape(4, 2, 2)
+
+
+class DemLaw:
+    name = "dem"
+
+    def __init__(self, revs: dict[str, RevState], rev_stress: dict[str, np.ndarray],
+                 rev_cn: dict[str, float], make_executor, how: str = "perturbation",
+                 PM: float = 1.5e-5):
+        """``revs``/``rev_stress``/``rev_cn`` by REV label; ``make_executor(states)`` builds
+        the run's executor over the points' initial states."""
+        if how not in HOWS:
+            raise ValueError(f"tangent how must be one of {HOWS}, got {how!r}")
+        self.revs, self.rev_stress, self.rev_cn = revs, rev_stress, rev_cn
+        self.make_executor = make_executor
+        self.how, self.PM = how, float(PM)
+        self.executor: Executor | None = None
+        self.particle_steps = 0.0
+        self.not_equilibrium_calls = 0
+        self.tangent_fallbacks = 0
+        self._token = 0
+        self._last: tuple[np.ndarray, dict] | None = None
+
+    # -- states ---------------------------------------------------------------------------
+    def initial_state(self, labels: np.ndarray, sigma0: float) -> State:
+        """Each point starts from its REV as prepared (its own measured stress, so the FE's
+        initial state is the REVs' equilibrium, residual shear stress RS included)."""
+        unknown = sorted({str(l) for l in labels} - set(self.revs))
+        if unknown:
+            raise KeyError(f"no REV labelled {', '.join(unknown)}")
+        states = [self.revs[str(l)].copy() for l in labels]
+        if self.executor is not None:
+            self.executor.close()
+        self.executor = self.make_executor(states)
+        n = len(labels)
+        sig = np.stack([np.asarray(self.rev_stress[str(l)], dtype=float) for l in labels])
+        return {"stress": sig, "stress_rev": sig.copy(), "rotation": np.tile(EYE, (n, 1, 1)),
+                "cn": np.array([float(self.rev_cn[str(l)]) for l in labels]),
+                "token": np.array(-1)}
+
+    def state_arrays(self, state: State) -> dict:
+        out = {k: np.array(state[k]) for k in ("stress", "stress_rev", "rotation", "cn")}
+        out.update({f"rev/{k}": v for k, v in state_store.pack(self.executor.states()).items()})
+        return out
+
+    def restore_state(self, arrays: dict) -> State:
+        self.executor.load(state_store.unpack({k[4:]: v for k, v in arrays.items()
+                                               if k.startswith("rev/")}))
+        self._last = None
+        out = {k: np.array(arrays[k]) for k in ("stress", "stress_rev", "rotation", "cn")}
+        out["token"] = np.array(-1)
+        return out
+
+    def commit(self, state: State) -> None:
+        if self._last is None or int(state["token"]) != int(self._last[1]["token"]):
+            raise RuntimeError("commit of a state that is not the last evaluation's trial")
+        self.executor.commit()
+        self._last = None
+
+    def close(self) -> None:
+        if self.executor is not None:
+            self.executor.close()
+            self.executor = None
+
+    # -- evaluation -----------------------------------------------------------------------
+    def _guard(self, h: np.ndarray, rotation: np.ndarray):
+        """(h_r, R_{n+1}, failed (n,), cause (n,)) with the points that may not run flagged."""
+        n = h.shape[0]
+        cause = np.full(n, "", dtype=object)
+        finite = np.isfinite(h).all(axis=(1, 2))
+        cause[~finite] = "non-finite strain increment h"
+        hs = np.where(finite[:, None, None], h, 0.0)
+        det = np.linalg.det(EYE + hs)
+        for i in np.nonzero(finite & ~(det > 0))[0]:
+            cause[i] = f"h inverts the cell (det(I + h) = {det[i]:.3g})"
+        ok = finite & (det > 0)
+        h_r, rot = to_rev_frame(np.where(ok[:, None, None], hs, 0.0), rotation)
+        big = np.abs(h_r).max(axis=(1, 2))
+        for i in np.nonzero(ok & (big > H_MAX))[0]:
+            cause[i] = (f"stretch {big[i]:.3g} in one load step exceeds {H_MAX} "
+                        "(the step is cut instead of running the REV)")
+        return h_r, rot, cause != "", cause
+
+    def _count(self, steps: np.ndarray) -> None:
+        self.particle_steps += float(np.sum(self.executor.grains.reshape(
+            (-1,) + (1,) * (steps.ndim - 1)) * steps))
+
+    def evaluate(self, state: State, h: np.ndarray) -> Evaluation:
+        n = h.shape[0]
+        h_r, rot, failed, cause = self._guard(h, state["rotation"])
+        if failed.any():
+            return Evaluation(np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
+        res = self.executor.evaluate(h_r)
+        self._count(res["steps"])
+        bad = res["status"] != engine.OK
+        for i in np.nonzero(bad)[0]:
+            cause[i] = f"REV {engine.STATUS_TEXT.get(int(res['status'][i]), 'failed')}"
+        not_eq = int(np.sum(~res["reached"] & ~bad))
+        self.not_equilibrium_calls += not_eq
+        self._token += 1
+        sig = to_global(res["stress"], rot)
+        trial = {"stress": sig, "stress_rev": res["stress"], "rotation": rot, "cn": res["cn"],
+                 "token": np.array(self._token)}
+        self._last = (np.array(h, copy=True), trial)
+        return Evaluation(sig, trial, bad, {"cn": res["cn"], "cause": cause,
+                                            "not_equilibrium": not_eq})
+
+    # -- tangent --------------------------------------------------------------------------
+    def _at(self, state: State, h: np.ndarray) -> dict:
+        """The state C is asked at: the committed one for h = 0, else the trial of h."""
+        if not np.any(h):
+            return state
+        if self._last is None or not np.array_equal(self._last[0], h):
+            self.evaluate(state, h)
+        return self._last[1]
+
+    def tangent(self, state: State, h: np.ndarray) -> np.ndarray:
+        at = self._at(state, h)
+        if self.how != "perturbation":
+            which = "committed" if at is state else "trial"
+            c_r = self.executor.operator(which, self.how == "condensed")
+            return operator_to_global(c_r, at["stress_rev"], at["rotation"])
+        n = h.shape[0]
+        hp = (h[:, None] + self.PM * _BASIS[None]).reshape(4 * n, 2, 2)
+        h_r, rot, failed, _ = self._guard(hp, np.repeat(state["rotation"], 4, axis=0))
+        c = np.empty((n, 4, 4))
+        ok = ~failed.reshape(n, 4).any(axis=1)
+        res = self.executor.perturb(np.where(failed[:, None, None], 0.0, h_r).reshape(n, 4, 2, 2))
+        self._count(res["steps"])
+        ok &= (res["status"] == engine.OK).all(axis=1)
+        sig = to_global(res["stress"].reshape(4 * n, 2, 2), rot).reshape(n, 4, 4)
+        c[:] = np.swapaxes(sig - at["stress"].reshape(n, 1, 4), 1, 2) / self.PM
+        if not ok.all():
+            # an REV that cannot be perturbed gets its condensed operator (counted, reported)
+            self.tangent_fallbacks += int(np.sum(~ok))
+            which = "committed" if at is state else "trial"
+            c_r = self.executor.operator(which, True)
+            c[~ok] = operator_to_global(c_r, at["stress_rev"], at["rotation"])[~ok]
+        return c
