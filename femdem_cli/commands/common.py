@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import functools
+import traceback
 from pathlib import Path
 from typing import Callable, List, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
-from femdem_cli.errors import InputError, RunFailed
+from femdem_cli import interrupts
+from femdem_cli.errors import InputError, Interrupted, RunFailed, Terminated
+from femdem_cli.io import outputs
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Double-scale FEM x DEM simulation of granular materials.")
@@ -17,7 +21,12 @@ err_console = Console(stderr=True, highlight=False)
 
 # Shared option declarations (Typer reads defaults from these).
 OutOpt = typer.Option(None, "--out", "-o", help="Output file or folder.")
-OverwriteOpt = typer.Option(False, "--overwrite", help="Replace an existing output.")
+OverwriteOpt = typer.Option(False, "--overwrite", help="Replace an existing output (only once "
+                            "the new one is complete).")
+ResumeOpt = typer.Option(False, "--resume", help="Continue an interrupted run, skipping what is "
+                         "already in its file.")
+# str, not Path: Typer's Path would drop a trailing "/", which means "into this folder"
+OutStrOpt = typer.Option(None, "--out", "-o", help="Output file, or folder when it ends with /.")
 SetOpt = typer.Option(None, "--set", help="Override a config value: dotted.key=value (YAML value). Repeatable.")
 WorkersOpt = typer.Option(None, "--workers", "-j", envvar="FEMDEM_WORKERS",
                           help="Worker processes (overrides executor.workers).")
@@ -26,28 +35,61 @@ QuietOpt = typer.Option(False, "--quiet", "-q", help="Only errors and the final 
 VerboseOpt = typer.Option(False, "--verbose", "-v", help="More detail.")
 
 
+def _line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())  # one line, whatever the message held
+    return escape(text or type(exc).__name__)  # "[Errno 2]" is text, not rich markup
+
+
 def guarded(fn: Callable) -> Callable:
-    """Turn InputError into exit 2 and RunFailed into exit 1, each with one line on stderr."""
+    """Every way a command ends, as one line on stderr and an exit code.
+
+    2: InputError (bad usage, config or input file). 1: RunFailed (the file records why), or
+    the operating system failing a run under way (disk full, a vanished folder). 130 / 143:
+    SIGINT / SIGTERM (what finished is kept; ``--resume`` continues). 3: anything else, a bug;
+    its traceback only with ``-v``.
+    """
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        verbose = bool(kwargs.get("verbose"))
+        interrupts.install()
         try:
             return fn(*args, **kwargs)
+        except typer.Exit:
+            raise
         except InputError as exc:
-            err_console.print(f"[bold red]error:[/] {exc}", soft_wrap=True)
+            err_console.print(f"[bold red]error:[/] {_line(exc)}", soft_wrap=True)
             raise typer.Exit(2)
         except RunFailed as exc:
-            err_console.print(f"[bold red]run failed:[/] {exc}", soft_wrap=True)
+            err_console.print(f"[bold red]run failed:[/] {_line(exc)}", soft_wrap=True)
             raise typer.Exit(1)
-        except KeyboardInterrupt:
-            err_console.print("[bold red]interrupted[/]")
-            raise typer.Exit(130)
+        except Interrupted as exc:
+            err_console.print(f"[bold red]interrupted:[/] {_line(exc)}", soft_wrap=True)
+            raise typer.Exit(128 + exc.signum)
+        except KeyboardInterrupt as exc:  # before any file was opened: nothing to keep
+            code = 143 if isinstance(exc, Terminated) else 130
+            err_console.print("[bold red]interrupted[/] (nothing was written)")
+            raise typer.Exit(code)
+        except (OSError, MemoryError) as exc:
+            if verbose:
+                err_console.print(traceback.format_exc(), markup=False, highlight=False)
+            what = "out of memory" if isinstance(exc, MemoryError) else _line(exc)
+            err_console.print(f"[bold red]run failed:[/] {what}", soft_wrap=True)
+            raise typer.Exit(1)
+        except Exception as exc:
+            if verbose:
+                err_console.print(traceback.format_exc(), markup=False, highlight=False)
+            err_console.print(f"[bold red]internal error:[/] {type(exc).__name__}: {_line(exc)} "
+                              "(a bug: please report it; -v shows the traceback)", soft_wrap=True)
+            raise typer.Exit(3)
 
     return wrapper
 
 
-def resolve_out(out: Optional[Path], default: str) -> Path:
-    return Path(out) if out is not None else Path(default)
+def resolve_out(out, default: str) -> Path:
+    """``--out`` (None: ``default``); a trailing ``/`` is a folder that gets the default name.
+    Declare ``out`` as ``Optional[str]``: Typer's Path drops the trailing slash."""
+    return outputs.resolve_out(out, default)
 
 
 def overrides(sets: Optional[List[str]], seed: Optional[int] = None,

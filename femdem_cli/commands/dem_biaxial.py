@@ -7,8 +7,9 @@ from typing import List, Optional
 
 import typer
 
-from femdem_cli.commands.common import (OutOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, overrides, resolve_out)
+from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, SetOpt,
+                                        VerboseOpt, WorkersOpt, app, guarded, overrides,
+                                        resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.progress import Reporter
@@ -18,14 +19,18 @@ from femdem_cli.progress import Reporter
 @guarded
 def dem_biaxial(config: Path = typer.Argument(..., help="dem-biaxial YAML config"),
                 revs: Optional[Path] = typer.Option(None, "--revs", help="REV file (overrides `revs:`)"),
-                out: Optional[Path] = OutOpt, overwrite: bool = OverwriteOpt,
+                out: Optional[str] = OutStrOpt, overwrite: bool = OverwriteOpt,
+                resume: bool = ResumeOpt,
                 set_: Optional[List[str]] = SetOpt, workers: Optional[int] = WorkersOpt,
                 quiet: bool = QuietOpt, verbose: bool = VerboseOpt):
-    """Biaxial compression of each REV: lateral stress servo-held, up to max_axial_strain."""
+    """Biaxial compression of each REV: lateral stress servo-held, up to max_axial_strain.
+
+    Each test is written to the file as it finishes; after a kill or Ctrl-C, --resume continues.
+    """
     from femdem_cli.experiments.dem_biaxial import run_dem_biaxial, summary_markdown
 
     cfg = load_config(config, DemBiaxialConfig, overrides(set_, None, workers))
     out = resolve_out(out, "results/dem_biaxial.h5")
     rep = Reporter(quiet, verbose)
-    runs = run_dem_biaxial(cfg, out, revs=revs, overwrite=overwrite, reporter=rep)
+    runs = run_dem_biaxial(cfg, out, revs=revs, overwrite=overwrite, resume=resume, reporter=rep)
     rep.summary(f"{out}\n" + summary_markdown(runs))

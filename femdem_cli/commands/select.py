@@ -7,14 +7,14 @@ from typing import Optional
 
 import typer
 
-from femdem_cli.commands.common import OutOpt, OverwriteOpt, QuietOpt, app, guarded, resolve_out
+from femdem_cli.commands.common import OutStrOpt, OverwriteOpt, QuietOpt, app, guarded, resolve_out
 from femdem_cli.progress import Reporter
 
 
 @app.command("select")
 @guarded
 def select(revs: Path = typer.Argument(..., help="revs.h5 from generate-revs"),
-           out: Optional[Path] = OutOpt, overwrite: bool = OverwriteOpt, quiet: bool = QuietOpt):
+           out: Optional[str] = OutStrOpt, overwrite: bool = OverwriteOpt, quiet: bool = QuietOpt):
     """Select PF-A/B, CN-A/B, RS-A/B (Table III); writes selected.h5 and the table as MD/CSV."""
     from femdem_cli.experiments.select import run_select, table3_markdown
 

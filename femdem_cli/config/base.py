@@ -192,3 +192,18 @@ def load_config(path: Path | str, model: type[M], overrides: list[str] | None = 
 def dump_config(cfg: BaseModel) -> str:
     """The resolved config as YAML text (stored in every result file and shown by show-config)."""
     return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+
+
+def same_experiment(config_text: str, cfg: BaseModel, ignore: tuple = ("executor",)) -> bool:
+    """Whether a stored config (YAML text) asks for the same numbers as ``cfg``: equal but for
+    where the work runs, which never changes a result (``--resume -j 4`` continues a run
+    started with 2 workers)."""
+    try:
+        old = yaml.safe_load(config_text or "")
+    except yaml.YAMLError:
+        return False
+    if not isinstance(old, dict):
+        return False
+    new = cfg.model_dump(mode="json")
+    return ({k: v for k, v in old.items() if k not in ignore}
+            == {k: v for k, v in new.items() if k not in ignore})

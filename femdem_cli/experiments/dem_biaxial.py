@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from femdem_cli.config.base import dump_config
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.dem import engine, protocols
 from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT, coordination_number
@@ -24,9 +23,10 @@ from femdem_cli.dem.prepare import inertial_rate
 from femdem_cli.dem.state import DemParams, Packed, RevState
 from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import InputError, RunFailed
+from femdem_cli.io.batch import BatchFile
 from femdem_cli.io.dem_biaxial_file import write_run, write_summary
-from femdem_cli.io.h5 import atomic_result, check_writable
-from femdem_cli.io.revs_file import load_revs
+from femdem_cli.io.h5 import check_writable
+from femdem_cli.io.revs_file import TMP, load_revs
 from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
@@ -105,52 +105,86 @@ def biaxial_one(task: tuple) -> dict:
     return res
 
 
+RESULT_ATTRS = ("peak_q", "strain_at_peak", "residual_q", "wall_time", "dem_steps",
+                "lateral_error_max", "lateral_error_mean", "status", "cause", "settled")
+
+
+def _write_item(f, r: dict, meta: dict) -> None:
+    attrs = {k: r[k] for k in RESULT_ATTRS}
+    attrs.update(meta)
+    if r["curves"] is None:  # failed before two samples: its cause is all there is to keep
+        g = f["failures"].require_group(r["label"])
+        for k, v in attrs.items():
+            g.attrs[k] = v
+        return
+    write_run(f["runs"], r["label"], r["curves"], attrs)
+
+
+def _finish(f, order: list[str]) -> list[dict]:
+    """Ranking, summary and status from what the file holds, in the config's label order."""
+    groups = {**{n: f["failures"][n] for n in f["failures"]},
+              **{n: f["runs"][n] for n in f["runs"] if not n.startswith(TMP)}}
+    runs = []
+    for label in order:
+        r = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in groups[label].attrs.items()}
+        r["label"] = label
+        r["has_curves"] = label in f["runs"]
+        runs.append(r)
+    good = [r for r in runs if r["status"] == "ok"]
+    strong = max(good, key=lambda r: r["peak_q"])["label"] if good else ""
+    weak = min(good, key=lambda r: r["peak_q"])["label"] if good else ""
+    for r in runs:
+        r["rank"] = "strong" if r["label"] == strong else ("weak" if r["label"] == weak else "")
+        groups[r["label"]].attrs["rank"] = r["rank"]
+    if "summary" in f:
+        del f["summary"]
+    write_summary(f, [r for r in runs if r["has_curves"]])
+    f.attrs["strong"] = strong
+    f.attrs["weak"] = weak
+    f.attrs["status"] = "done" if len(good) == len(runs) else "failed"
+    f.attrs["status_cause"] = ""
+    f.attrs["failures"] = "; ".join(f"{r['label']}: {r['cause']}" for r in runs if r["status"] != "ok")
+    return runs
+
+
 def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None = None,
-                    overwrite: bool = False, reporter: Reporter = SILENT) -> list[dict]:
-    """Test the REVs named by cfg.labels (all when None); write dem_biaxial.h5."""
+                    overwrite: bool = False, resume: bool = False,
+                    reporter: Reporter = SILENT) -> list[dict]:
+    """Test the REVs named by cfg.labels (all when None); write dem_biaxial.h5, each test as it
+    finishes. ``resume`` continues an interrupted file, skipping finished tests."""
     out = Path(out)
     src = revs if revs is not None else cfg.revs
     if src is None:
         raise InputError("dem-biaxial: no REV file: set `revs:` in the config or pass --revs")
-    check_writable(out, overwrite)
+    check_writable(out, overwrite or resume, inputs=[src])  # before reading the REVs
     loaded = load_revs(src, cfg.labels)
     cfg_dict = cfg.model_dump(mode="json")
-    tasks = []
-    meta = {}
+    tasks, meta = {}, {}
     for label, st, mat, attrs in loaded:
         mat_dict = {k: getattr(mat, k) for k in ("kn", "kt", "friction", "damping", "density", "pressure")}
-        tasks.append((label, st.to_arrays(), mat_dict, cfg_dict))
+        tasks[label] = (label, st.to_arrays(), mat_dict, cfg_dict)
         meta[label] = {"rev_pf": float(attrs.get("pf", np.nan)), "rev_cn": float(attrs.get("cn", np.nan)),
                        "rev_rs": float(attrs.get("rs", np.nan))}
+    order = list(tasks)
     ex = cfg.executor
-    runs = pmap(biaxial_one, tasks, ex.kind, ex.workers, reporter, "dem-biaxial", ex.address,
-                ex.cluster, info=lambda r: f"{r['label']}: peak {r['peak_q']:.3f} ({r['status']})")
-    good = [r for r in runs if r["status"] == "ok"]
-    if good:
-        strong = max(good, key=lambda r: r["peak_q"])["label"]
-        weak = min(good, key=lambda r: r["peak_q"])["label"]
-    else:
-        strong = weak = ""
-    with atomic_result(out, "dem_biaxial", dump_config(cfg), None, overwrite=overwrite) as f:
-        f.attrs["source"] = str(src)
-        grp = f.create_group("runs")
-        for r in runs:
-            r["rank"] = "strong" if r["label"] == strong else ("weak" if r["label"] == weak else "")
-            if r["curves"] is None:
-                continue
-            attrs = {k: r[k] for k in ("peak_q", "strain_at_peak", "residual_q", "wall_time",
-                                       "dem_steps", "lateral_error_max", "lateral_error_mean",
-                                       "status", "cause", "rank", "settled")}
-            attrs.update(meta[r["label"]])
-            write_run(grp, r["label"], r["curves"], attrs)
-        write_summary(f, [r for r in runs if r["curves"] is not None])
-        f.attrs["strong"] = strong
-        f.attrs["weak"] = weak
-        f.attrs["status"] = "done" if len(good) == len(runs) else "failed"
-        f.attrs["failures"] = "; ".join(f"{r['label']}: {r['cause']}" for r in runs if r["status"] != "ok")
-    if len(good) < len(runs):
-        raise RunFailed(f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in runs
-                                               if r["status"] != "ok"))
+    with BatchFile.open(out, "dem_biaxial", cfg, overwrite=overwrite, resume=resume,
+                        inputs=[src], groups=("runs", "failures")) as b:
+        if not b.dest.resuming:
+            b.f.attrs["source"] = str(src)
+        if not b.complete:
+            done = b.done("runs") | b.done("failures")
+            todo = [tasks[label] for label in order if label not in done]
+            if done:
+                reporter.log(f"resuming {b.dest.work}: {len(done)} of {len(order)} tests done")
+            pmap(biaxial_one, todo, ex.kind, ex.workers, reporter, "dem-biaxial", ex.address,
+                 ex.cluster, info=lambda r: f"{r['label']}: peak {r['peak_q']:.3f} ({r['status']})",
+                 on_result=lambda i, r: b.write(lambda f: _write_item(f, r, meta[r["label"]])))
+        box: list = []
+        b.finish(lambda f: box.extend(_finish(f, order)))
+        runs = box
+    bad = [r for r in runs if r["status"] != "ok"]
+    if bad:
+        raise RunFailed(f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in bad))
     return runs
 
 

@@ -6,14 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
-from femdem_cli.config.base import dump_config
 from femdem_cli.config.revs import GenerateConfig
 from femdem_cli.dem.prepare import Preparation, measures, prepare
 from femdem_cli.dem.state import DemParams
 from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import RunFailed
-from femdem_cli.io.h5 import atomic_result, check_writable
-from femdem_cli.io.revs_file import write_rev, write_summary
+from femdem_cli.io.batch import BatchFile
+from femdem_cli.io.revs_file import TMP, write_rev, write_summary
 from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
@@ -48,51 +47,82 @@ def generate_one(task: tuple[int, int, int, dict]) -> dict:
     return {"k": k, "state": state, "info": info, "stages": stages, "measures": meas}
 
 
+def _rev_attrs(r: dict, mat: DemParams) -> dict:
+    m, info = r["measures"], r["info"]
+    attrs = {"pf": m["pf"], "cn": m["cn"], "rs": m["rs"], "rattlers": m["rattlers"],
+             "stress": m["stress"], "friction": mat.friction, "kn": mat.kn, "kt": mat.kt,
+             "damping": mat.damping, "density": mat.density, "pressure": mat.pressure,
+             "seed_index": r["k"], "equilibrium_reached": info["equilibrium_reached"],
+             "steps_shake": info["steps_shake"], "steps_compaction": info["steps_compaction"],
+             "steps_hold": info["steps_hold"], "wall_time": info["wall_time"], "dt": info["dt"]}
+    for ck, cv in info["criteria"].items():
+        attrs[f"criteria_{ck}"] = cv
+    return attrs
+
+
+def _write_item(f, r: dict, mat: DemParams) -> None:
+    name = f"{r['k']:03d}"
+    if "error" in r:
+        g = f["failures"].require_group(name)
+        g.attrs["error"] = r["error"]
+        return
+    write_rev(f["revs"], name, r["state"], _rev_attrs(r, mat), r["stages"])
+
+
+def _finish(f) -> dict:
+    """Summary, statistics and status from what the file holds, REVs in name order (so a
+    resumed file is the same as an uninterrupted one)."""
+    names = sorted(n for n in f["revs"] if not n.startswith(TMP))
+    rows = [(n.encode(), f["revs"][n].attrs["pf"], f["revs"][n].attrs["cn"],
+             f["revs"][n].attrs["rs"], bool(f["revs"][n].attrs["equilibrium_reached"]))
+            for n in names]
+    failed = sorted(f["failures"])
+    if "summary" in f:
+        del f["summary"]
+    write_summary(f, rows)
+    f.attrs["failures"] = "; ".join(f"rev {int(n)}: {f['failures'][n].attrs['error']}" for n in failed)
+    stats = summary_stats(rows)
+    stats["not_in_equilibrium"] = sum(1 for r in rows if not r[4])
+    stats["failed"] = len(failed)
+    stats["wall_time"] = float(sum(f["revs"][n].attrs["wall_time"] for n in names))
+    for k, v in stats.items():
+        f.attrs[f"stat_{k}"] = v
+    f.attrs["status"] = "done" if not failed else "partial"
+    f.attrs["status_cause"] = ""
+    return stats
+
+
 def run_generate(cfg: GenerateConfig, out: Path, *, overwrite: bool = False,
-                 reporter: Reporter = SILENT) -> dict:
-    """Generate ``cfg.count`` REVs into ``out``; returns the summary statistics."""
+                 resume: bool = False, reporter: Reporter = SILENT) -> dict:
+    """Generate ``cfg.count`` REVs into ``out``, each written as it finishes; returns the
+    summary statistics. ``resume`` continues an interrupted file, skipping finished REVs."""
     out = Path(out)
-    check_writable(out, overwrite)
     ex = cfg.executor
     cfg_dict = cfg.model_dump(mode="json")
-    tasks = [(k, cfg.seed, cfg.count, cfg_dict) for k in range(cfg.count)]
-    results = pmap(generate_one, tasks, ex.kind, ex.workers, reporter, "generate-revs",
-                   ex.address, ex.cluster,
-                   info=lambda r: (f"rev {r['k']}: PF {r['measures']['pf']:.4f} CN {r['measures']['cn']:.3f}"
-                                   if "error" not in r else f"rev {r['k']}: {r['error']}"))
     mat = material(cfg)
-    failed = [r for r in results if "error" in r]
-    rows = []
-    with atomic_result(out, "revs", dump_config(cfg), cfg.seed, overwrite=overwrite) as f:
-        grp = f.create_group("revs")
-        for r in results:
-            if "error" in r:
-                continue
-            m, info = r["measures"], r["info"]
-            name = f"{r['k']:03d}"
-            attrs = {"pf": m["pf"], "cn": m["cn"], "rs": m["rs"], "rattlers": m["rattlers"],
-                     "stress": m["stress"], "friction": mat.friction, "kn": mat.kn, "kt": mat.kt,
-                     "damping": mat.damping, "density": mat.density, "pressure": mat.pressure,
-                     "seed_index": r["k"], "equilibrium_reached": info["equilibrium_reached"],
-                     "steps_shake": info["steps_shake"], "steps_compaction": info["steps_compaction"],
-                     "steps_hold": info["steps_hold"], "wall_time": info["wall_time"], "dt": info["dt"]}
-            for ck, cv in info["criteria"].items():
-                attrs[f"criteria_{ck}"] = cv
-            write_rev(grp, name, r["state"], attrs, r["stages"])
-            rows.append((name.encode(), m["pf"], m["cn"], m["rs"], info["equilibrium_reached"]))
-        write_summary(f, rows)
-        f.attrs["failures"] = "; ".join(f"rev {r['k']}: {r['error']}" for r in failed)
-        stats = summary_stats(rows)
-        stats["not_in_equilibrium"] = sum(1 for r in results
-                                          if "error" not in r and not r["info"]["equilibrium_reached"])
-        stats["failed"] = len(failed)
-        stats["wall_time"] = sum(r["info"]["wall_time"] for r in results if "error" not in r)
-        for k, v in stats.items():
-            f.attrs[f"stat_{k}"] = v
-        f.attrs["status"] = "done" if not failed else "partial"
-    if failed:
-        raise RunFailed(f"{out}: {len(failed)} of {len(results)} REVs failed (the file holds the "
-                        f"others): " + "; ".join(f"rev {r['k']}: {r['error']}" for r in failed[:3]))
+    with BatchFile.open(out, "revs", cfg, seed=cfg.seed, overwrite=overwrite, resume=resume,
+                        groups=("revs", "failures")) as b:
+        if b.complete:
+            stats = {k[5:]: v for k, v in b.f.attrs.items() if k.startswith("stat_")}
+            reporter.log(f"{out}: already complete")
+        else:
+            done = b.done("revs") | b.done("failures")
+            tasks = [(k, cfg.seed, cfg.count, cfg_dict) for k in range(cfg.count)
+                     if f"{k:03d}" not in done]
+            if done:
+                reporter.log(f"resuming {b.dest.work}: {len(done)} of {cfg.count} REVs done")
+            pmap(generate_one, tasks, ex.kind, ex.workers, reporter, "generate-revs",
+                 ex.address, ex.cluster,
+                 info=lambda r: (f"rev {r['k']}: PF {r['measures']['pf']:.4f} CN {r['measures']['cn']:.3f}"
+                                 if "error" not in r else f"rev {r['k']}: {r['error']}"),
+                 on_result=lambda i, r: b.write(lambda f: _write_item(f, r, mat)))
+            box = {}
+            b.finish(lambda f: box.update(_finish(f)))
+            stats = box
+        failures = str(b.f.attrs.get("failures", ""))
+    if stats.get("failed", 0):
+        raise RunFailed(f"{out}: {stats['failed']} of {cfg.count} REVs failed (the file holds the "
+                        f"others): " + "; ".join(failures.split("; ")[:3]))
     return stats
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import atomic_result, open_result
-from femdem_cli.io.revs_file import read_summary, rev_names
+from femdem_cli.io.h5 import atomic_result, check_writable, open_result, reading
+from femdem_cli.io.revs_file import check_complete, read_summary, rev_names
 
 LABELS = ("PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B")
 MEANING = {"PF-A": "Mean+STD", "PF-B": "Mean-STD", "CN-A": "Mean+STD", "CN-B": "Mean-STD",
@@ -62,9 +62,16 @@ def table3_csv(rows: list[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
+def table_paths(out: Path) -> tuple[Path, Path]:
+    """The Markdown and CSV side files of a selected.h5."""
+    return out.with_suffix(".table3.md"), out.with_suffix(".table3.csv")
+
+
 def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
     revs, out = Path(revs), Path(out)
-    with open_result(revs, "revs") as src:
+    check_writable(out, overwrite, inputs=[revs])
+    with open_result(revs, "revs") as src, reading(revs, "its REVs"):
+        check_complete(src)
         summ = read_summary(src)
         ids = [x.decode() for x in summ["id"]]
         missing = sorted(set(ids) - set(rev_names(src)))
@@ -75,8 +82,11 @@ def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
         ok = summ["equilibrium"] if "equilibrium" in summ.dtype.names else np.ones(len(ids), bool)
         keep = np.flatnonzero(ok)
         rows = choose([ids[k] for k in keep], summ["pf"][keep], summ["cn"][keep], summ["rs"][keep])
+        md, csv = table_paths(out)
+        # the tables are replaced together with the file, never one without the other
         with atomic_result(out, "selected", src.attrs.get("config", ""),
-                           int(src.attrs.get("seed", -1)), overwrite=overwrite) as f:
+                           int(src.attrs.get("seed", -1)), overwrite=overwrite, inputs=[revs],
+                           side_texts={md: table3_markdown(rows), csv: table3_csv(rows)}) as f:
             f.attrs["source"] = str(revs)
             grp = f.create_group("revs")
             for r in rows:
@@ -91,6 +101,4 @@ def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
             src.copy(src["summary"], f, name="summary")
             f.attrs["excluded_not_in_equilibrium"] = int(len(ids) - len(keep))
             f.attrs["status"] = "done"
-    out.with_suffix(".table3.md").write_text(table3_markdown(rows))
-    out.with_suffix(".table3.csv").write_text(table3_csv(rows))
     return rows

@@ -16,7 +16,8 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import open_result
+from femdem_cli.io.h5 import open_result, reading
+from femdem_cli.io.revs_file import TMP
 
 CURVES = ("axial_strain", "q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction",
           "kinetic_energy")
@@ -28,12 +29,16 @@ SUMMARY_DTYPE = np.dtype([("label", "S32"), ("peak_q", "f8"), ("strain_at_peak",
 
 
 def write_run(parent: h5py.Group, label: str, curves: dict, attrs: dict) -> None:
-    g = parent.create_group(label)
+    tmp = TMP + label
+    if tmp in parent:
+        del parent[tmp]
+    g = parent.create_group(tmp)
     for k in CURVES:
         g.create_dataset(k, data=np.asarray(curves[k], dtype=np.float64))
     g.create_dataset("stress", data=np.asarray(curves["stress"], dtype=np.float64))
     for k, v in attrs.items():
         g.attrs[k] = v
+    parent.move(tmp, label)
 
 
 def write_summary(f: h5py.File, runs: list[dict]) -> None:
@@ -44,11 +49,13 @@ def write_summary(f: h5py.File, runs: list[dict]) -> None:
 
 def read_runs(path: Path | str) -> list[dict]:
     """Every run of a dem_biaxial.h5: its curves and attributes, in file order."""
-    with open_result(path, "dem_biaxial") as f:
+    with open_result(path, "dem_biaxial") as f, reading(path, "its runs"):
         if "runs" not in f:
             raise InputError(f"{path}: has no /runs group (truncated file?)")
         out = []
         for label in f["runs"]:
+            if label.startswith(TMP):
+                continue
             g = f["runs"][label]
             try:
                 run = {k: g[k][()] for k in CURVES + ("stress",)}
@@ -62,7 +69,7 @@ def read_runs(path: Path | str) -> list[dict]:
 
 def read_ranking(path: Path | str) -> dict:
     """{'strong': label, 'weak': label} from a dem_biaxial.h5."""
-    with open_result(path, "dem_biaxial") as f:
+    with open_result(path, "dem_biaxial") as f, reading(path, "its ranking"):
         strong, weak = str(f.attrs.get("strong", "")), str(f.attrs.get("weak", ""))
         if not strong or not weak:
             raise InputError(f"{path}: has no strong/weak ranking (no successful run?)")

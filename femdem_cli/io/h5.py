@@ -63,37 +63,69 @@ def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int |
     a["sign_convention"] = "tension_positive"
 
 
-def check_writable(path: Path, overwrite: bool) -> None:
-    """Refuse to replace an existing result unless asked to (before any work is done)."""
+def check_writable(path: Path, overwrite: bool, inputs=()) -> None:
+    """Refuse a destination before any work is done: an existing result without
+    ``overwrite``, a folder, a path under a file, one of the inputs, a file a live run writes.
+
+    Writers that stay open while they work take the lock themselves with
+    :class:`femdem_cli.io.outputs.Destination`; this is the check without the lock.
+    """
+    from femdem_cli.io.locks import describe, holder
+    from femdem_cli.io.outputs import check_path
+
     path = Path(path)
+    check_path(path, inputs)
+    live = holder(path)
+    if live is not None:
+        raise InputError(f"{path}: is being written by {describe(live)}; wait for it to "
+                         "finish or stop it")
     if path.exists() and not overwrite:
         raise InputError(f"{path}: already exists; pass --overwrite to replace it")
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: cannot write in {path.parent} (permission denied)")
 
 
 @contextlib.contextmanager
 def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None = None,
-                  overwrite: bool = False):
-    """Write a whole result file under a temporary name and rename it into place at the end.
+                  overwrite: bool = False, inputs=(), side_texts: dict | None = None):
+    """Write a whole result file under a temporary name and rename it into place at the end,
+    with its side files (``side_texts``: {path: text}, written at the end).
 
     An existing file is never touched until the new one is complete, so a crash or Ctrl-C
-    loses nothing that was already there.
+    loses nothing that was already there; a second run aimed at the same file is refused.
     """
-    path = Path(path)
-    check_writable(path, overwrite)
-    tmp = path.with_name(path.name + ".part")
-    f = h5py.File(tmp, "w")
+    from femdem_cli.io.outputs import Destination
+
+    dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False)
     try:
-        write_provenance(f, kind, config_text, seed)
-        yield f
-        f.close()
-        os.replace(tmp, path)
-    finally:
-        if f.id.valid:
+        f = h5py.File(dest.work, "w")
+        try:
+            write_provenance(f, kind, config_text, seed)
+            yield f
             f.close()
-        if tmp.exists():
-            tmp.unlink()
+            for side, text in (side_texts or {}).items():
+                dest.side(side).write_text(text)
+            dest.commit()
+        finally:
+            if f.id.valid:
+                f.close()
+            dest.discard()
+    finally:
+        dest.release()
+
+
+def _open_error(path: Path, exc: OSError) -> InputError:
+    """Say why ``path`` did not open: a live writer, permissions, or a damaged file."""
+    from femdem_cli.io.locks import describe, holder
+
+    live = holder(path)
+    if live is not None:
+        return InputError(f"{path}: is being written by {describe(live)}; read it when that "
+                          "run has finished")
+    if isinstance(exc, PermissionError) or not os.access(path, os.R_OK):
+        return InputError(f"{path}: cannot read it (permission denied)")
+    first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return InputError(f"{path}: not a readable HDF5 file (truncated or damaged): {first}")
 
 
 def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r") -> h5py.File:
@@ -102,13 +134,19 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
     kinds = (kinds,) if isinstance(kinds, str) else tuple(kinds)
     if not path.exists():
         raise InputError(f"{path}: file not found")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a result file")
     try:
         f = h5py.File(path, mode)
     except OSError as exc:
-        raise InputError(f"{path}: not a readable HDF5 file (truncated or corrupt?): "
-                         f"{str(exc).splitlines()[0]}")
-    schema = f.attrs.get("schema")
-    kind = f.attrs.get("kind")
+        raise _open_error(path, exc) from None
+    try:
+        schema = _text(f.attrs.get("schema"))
+        kind = _text(f.attrs.get("kind"))
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        f.close()
+        raise InputError(f"{path}: its root attributes cannot be read (damaged file): "
+                         f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
     if schema != SCHEMA:
         f.close()
         raise InputError(f"{path}: not a femdem result file (schema {schema!r}, expected {SCHEMA!r})")
@@ -116,6 +154,24 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
         f.close()
         raise InputError(f"{path}: is a {kind!r} file, expected {' or '.join(map(repr, kinds))}")
     return f
+
+
+def _text(value):
+    return value.decode(errors="replace") if isinstance(value, bytes) else value
+
+
+@contextlib.contextmanager
+def reading(path: Path | str, what: str = "it"):
+    """Turn whatever a damaged or foreign file raises while it is read into one InputError."""
+    try:
+        yield
+    except InputError:
+        raise
+    except (OSError, KeyError, ValueError, TypeError, IndexError, AttributeError,
+            RuntimeError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"{path}: cannot read {what} (damaged or inconsistent file): "
+                         f"{first}") from None
 
 
 def append_rows(group: h5py.Group, name: str, rows: np.ndarray) -> None:

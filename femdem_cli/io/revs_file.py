@@ -6,6 +6,12 @@ Layout (schema femdem/1): ``/revs/<name>/`` with datasets ``radius (n)``, ``posi
 cell}``; attributes ``pf, cn, rs, stress (2,2), rattlers, friction, kn, kt, damping, density,
 pressure, seed_index, equilibrium_reached`` and the preparation counts. ``/summary`` is a table
 of ``id, pf, cn, rs, equilibrium``. selected.h5 adds ``/table3`` and names its groups by label.
+revs.h5 also has ``/failures/<id>`` (attribute ``error``) for each REV whose preparation failed.
+
+A revs.h5 is written REV by REV as each finishes (root ``status`` ``running``); ``/summary`` is
+written last, from the groups in name order, so a resumed file equals an uninterrupted one.
+Each group is written under a temporary name and renamed when complete (:data:`TMP`), so a group
+with a final name is a whole REV.
 """
 
 from __future__ import annotations
@@ -17,7 +23,10 @@ import numpy as np
 
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import open_result
+from femdem_cli.io.h5 import open_result, reading
+
+TMP = ".tmp-"  # prefix of a group being written
+INCOMPLETE = ("running", "interrupted", "error")  # statuses of a file still to be finished
 
 REV_ATTRS = ("pf", "cn", "rs", "rattlers", "friction", "kn", "kt", "damping", "density",
              "pressure")
@@ -28,7 +37,10 @@ SUMMARY_DTYPE = np.dtype([("id", "S32"), ("pf", "f8"), ("cn", "f8"), ("rs", "f8"
 
 def write_rev(parent: h5py.Group, name: str, state: RevState, attrs: dict,
               stages: dict | None = None) -> h5py.Group:
-    g = parent.create_group(name)
+    tmp = TMP + name
+    if tmp in parent:
+        del parent[tmp]
+    g = parent.create_group(tmp)
     for k, arr in state.to_arrays().items():
         g.create_dataset(k, data=arr)
     for k, val in attrs.items():
@@ -37,7 +49,14 @@ def write_rev(parent: h5py.Group, name: str, state: RevState, attrs: dict,
         sg = g.create_group(f"stages/{stage}")
         sg.create_dataset("position", data=pos)
         sg.create_dataset("cell", data=cell)
-    return g
+    parent.move(tmp, name)
+    return parent[name]
+
+
+def drop_unfinished(parent: h5py.Group) -> None:
+    """Remove groups a killed run left half written."""
+    for name in [n for n in parent if n.startswith(TMP)]:
+        del parent[name]
 
 
 def read_rev(g: h5py.Group) -> RevState:
@@ -70,7 +89,16 @@ def read_summary(f: h5py.File) -> np.ndarray:
 def rev_names(f: h5py.File) -> list[str]:
     if "revs" not in f:
         raise InputError(f"{f.filename}: has no /revs group (truncated file?)")
-    return list(f["revs"].keys())
+    return [n for n in f["revs"].keys() if not n.startswith(TMP)]
+
+
+def check_complete(f: h5py.File) -> None:
+    """Refuse a population still being written or left unfinished (select, tests need it whole)."""
+    status = f.attrs.get("status", "")
+    status = status.decode() if isinstance(status, bytes) else str(status)
+    if status in INCOMPLETE:
+        raise InputError(f"{f.filename}: is unfinished (status {status}); continue it with "
+                         "`femdem generate-revs ... --resume` first")
 
 
 def load_revs(path: Path | str, labels: list[str] | None = None) -> list[tuple[str, RevState, DemParams, dict]]:
@@ -78,7 +106,8 @@ def load_revs(path: Path | str, labels: list[str] | None = None) -> list[tuple[s
 
     Returns (name, state, material, attrs) per REV; an unknown label is an InputError naming it.
     """
-    with open_result(path, ("revs", "selected")) as f:
+    with open_result(path, ("revs", "selected")) as f, reading(path, "its REVs"):
+        check_complete(f)
         names = rev_names(f)
         wanted = names if labels is None else list(labels)
         missing = [lab for lab in wanted if lab not in names]

@@ -1,0 +1,128 @@
+"""A result file written item by item as a batch runs, so a kill loses only the items in flight.
+
+Used by ``generate-revs`` (one REV per item) and ``dem-biaxial`` (one test per item)::
+
+    with BatchFile.open(out, "revs", cfg, overwrite=..., resume=..., inputs=[...]) as b:
+        if not b.complete:
+            todo = [k for k in tasks if name(k) not in b.done("revs")]
+            pmap(..., on_result=lambda i, r: b.write(lambda f: write_item(f, r)))
+            b.finish(lambda f: write_summary(f))   # from the file, in name order
+    # outside: RunFailed when items failed (the file says which)
+
+* Fresh: the file is created with provenance and ``status = running``; each item is written
+  (signals held back, :func:`femdem_cli.interrupts.deferred`) and flushed as it finishes.
+* ``--resume``: the same file is reopened; its config must ask for the same numbers (the
+  executor may differ); items already there are skipped. The final file holds what an
+  uninterrupted run writes (items are stored by name, summaries rebuilt from the file).
+* SIGINT / SIGTERM: ``status = interrupted``, the file is closed valid, and
+  :class:`~femdem_cli.errors.Interrupted` says how many items it keeps.
+* Any other exception: ``status = error`` and its cause, then it propagates.
+* Replacing an existing result (``--overwrite``) writes ``NAME.part`` and renames it over the
+  old file only once complete (:class:`~femdem_cli.io.outputs.Destination`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import h5py
+from pydantic import BaseModel
+
+from femdem_cli import interrupts
+from femdem_cli.config.base import dump_config, same_experiment
+from femdem_cli.errors import InputError, Interrupted
+from femdem_cli.io.h5 import open_result, write_provenance
+from femdem_cli.io.outputs import Destination
+
+INCOMPLETE = ("running", "interrupted", "error")
+
+
+def _status(f: h5py.File) -> str:
+    s = f.attrs.get("status", "")
+    return s.decode() if isinstance(s, bytes) else str(s)
+
+
+class BatchFile:
+    def __init__(self, dest: Destination, f: h5py.File, groups: tuple[str, ...]):
+        self.dest = dest
+        self.f = f
+        self.groups = groups
+        self.complete = dest.resuming and _status(f) not in INCOMPLETE
+        self.resumed_with = sum(len(self.done(g)) for g in groups) if dest.resuming else 0
+
+    @classmethod
+    def open(cls, out: Path | str, kind: str, cfg: BaseModel, *, seed: int | None = None,
+             overwrite: bool = False, resume: bool = False, inputs=(),
+             groups: tuple[str, ...] = ()) -> "BatchFile":
+        dest = Destination.open(out, inputs=inputs, overwrite=overwrite, resume=resume)
+        try:
+            if dest.resuming:
+                f = open_result(dest.work, kind, mode="a")
+                if not same_experiment(str(f.attrs.get("config", "")), cfg):
+                    f.close()
+                    raise InputError(f"{dest.work}: was written with a different config; cannot "
+                                     "--resume it (pass --overwrite to start again)")
+                if _status(f) in INCOMPLETE:
+                    f.attrs["status"] = "running"
+            else:
+                f = h5py.File(dest.work, "w")
+                write_provenance(f, kind, dump_config(cfg), seed, status="running")
+            for g in groups:
+                if g not in f:
+                    f.create_group(g)
+            f.flush()
+        except BaseException:
+            dest.release()
+            raise
+        return cls(dest, f, groups)
+
+    def done(self, group: str) -> set[str]:
+        from femdem_cli.io.revs_file import TMP
+
+        return {n for n in self.f[group] if not n.startswith(TMP)}
+
+    def write(self, fn: Callable[[h5py.File], None]) -> None:
+        """Write one finished item (no signal can cut it in half) and flush it to disk."""
+        with interrupts.deferred():
+            fn(self.f)
+            self.f.flush()
+
+    def finish(self, fn: Callable[[h5py.File], None]) -> None:
+        """Write the summaries and the final status (``fn`` sets ``status``)."""
+        with interrupts.deferred():
+            fn(self.f)
+            self.f.flush()
+        self.complete = True
+
+    def _mark(self, status: str, cause: str) -> None:
+        try:
+            with interrupts.deferred():
+                self.f.attrs["status"] = status
+                self.f.attrs["status_cause"] = cause
+                self.f.flush()
+        except Exception:  # the disk may be what failed; the exception in flight says why
+            pass
+
+    def __enter__(self) -> "BatchFile":
+        return self
+
+    def __exit__(self, et, exc, tb) -> bool:
+        try:
+            if exc is None:
+                self.f.close()
+                if self.complete:
+                    self.dest.commit()
+                return False
+            if isinstance(exc, KeyboardInterrupt):
+                self._mark("interrupted", "stopped by a signal")
+                kept = sum(len(self.done(g)) for g in self.groups)
+                self.f.close()
+                raise Interrupted.of(exc, f"{self.dest.work} keeps {kept} finished item(s); "
+                                          "the same command with --resume continues") from None
+            self._mark("error", f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+            return False
+        finally:
+            if self.f.id.valid:
+                self.f.close()
+            self.dest.release()

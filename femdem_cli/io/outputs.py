@@ -1,0 +1,175 @@
+"""Where a command writes: checked before any work, locked while written, replaced only whole.
+
+Every command that writes a result goes through :class:`Destination`::
+
+    dest = Destination.open(out, inputs=[revs], overwrite=overwrite, resume=resume)
+    try:
+        with h5py.File(dest.work, "a" if dest.resuming else "w") as f:
+            ...                                 # write, flush as items finish
+        dest.side(out.with_suffix(".xdmf"))     # -> a temporary name to write a side file to
+        dest.commit()                           # the new result (and side files) take the place
+    finally:                                    #   of the old ones, all at once at the end
+        dest.release()
+
+Rules (checked in :meth:`Destination.open`, each a one-line :class:`InputError`, exit 2):
+
+* the destination is not an existing folder, no parent of it is a file, its folder can be
+  created and written (tried, not guessed: the lock file is the first thing written there);
+* it is none of the command's inputs (``select X --out X`` would replace the population);
+* no other live run writes it (the lock names that run; a dead run's lock is stale, reused);
+* an existing result is replaced only with ``overwrite`` and continued only with ``resume``.
+
+Where the new result is written (:attr:`Destination.work`): straight into ``path`` when there
+was no result there (so a reader sees the progress, status ``running``); beside it, as
+``NAME.part``, when it replaces one, so the old complete result stays until :meth:`commit`. A
+killed replacement leaves ``NAME.part``; ``resume`` continues it.
+
+A trailing ``/`` on ``--out`` means a folder (:func:`resolve_out`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from femdem_cli.errors import InputError
+from femdem_cli.io.locks import OutputLock
+
+PART = ".part"
+
+
+def resolve_out(out: str | Path | None, default: str | Path) -> Path:
+    """``--out`` as a file path: None gives ``default``; a trailing ``/`` names a folder that
+    gets ``default``'s file name."""
+    if out is None:
+        return Path(default)
+    text = os.fspath(out)
+    if text.endswith(("/", os.sep)):
+        return Path(text) / Path(default).name
+    return Path(text)
+
+
+def part_of(path: Path) -> Path:
+    return path.with_name(path.name + PART)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def check_path(path: Path, inputs=()) -> None:
+    """The checks that need no lock: kind of path, parents, inputs. Creates the folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder; name a file, or end the path with / to write "
+                         "the default file name inside it")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InputError(f"{path}: {parent} is a file, not a folder")
+            break
+    for inp in inputs:
+        if inp is not None and Path(inp).exists() and _same_file(path, Path(inp)):
+            raise InputError(f"{path}: is also an input of this command ({inp}); write the "
+                             "result to another file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot create the folder {path.parent}: "
+                         f"{exc.strerror or exc}")
+
+
+class Destination:
+    """One result file being written (see the module docstring)."""
+
+    def __init__(self, path: Path, work: Path, resuming: bool, lock: OutputLock):
+        self.path = path
+        self.work = work
+        self.resuming = resuming
+        self.lock = lock
+        self._sides: list[tuple[Path, Path]] = []
+
+    @classmethod
+    def open(cls, path: Path | str, *, inputs=(), overwrite: bool = False,
+             resume: bool = False, resumable: bool = True) -> "Destination":
+        """Check ``path`` and take its lock; decide where to write.
+
+        ``resumable``: the result is written item by item and may be continued; otherwise (a
+        whole-file result) it is always written as ``NAME.part`` and the partial file is
+        discarded on failure.
+        """
+        path = Path(path)
+        check_path(path, inputs)
+        lock = OutputLock.acquire(path)
+        try:
+            part = part_of(path)
+            exists = path.exists()
+            if exists and not (overwrite or resume):
+                hint = " or --resume to continue it" if resumable else ""
+                if resumable and part.exists():
+                    hint += f" (an unfinished replacement is in {part.name})"
+                raise InputError(f"{path}: already exists; pass --overwrite to replace it{hint}")
+            if resume and resumable and part.exists():
+                return cls(path, part, True, lock)
+            if resume and resumable and exists:
+                return cls(path, path, True, lock)
+            if exists or not resumable:
+                _unlink(part)  # a left-over replacement of a dead run (we hold the lock)
+                return cls(path, part, False, lock)
+            return cls(path, path, False, lock)
+        except BaseException:
+            lock.release()
+            raise
+
+    def side(self, final: Path | str) -> Path:
+        """A temporary name for a side file (table, XDMF, figure) that :meth:`commit` moves to
+        ``final``, so side files are replaced together with the result."""
+        final = Path(final)
+        tmp = part_of(final)
+        self._sides.append((tmp, final))
+        return tmp
+
+    def commit(self) -> None:
+        """Move the new result and its side files into place (the result last: once it is
+        there, everything is)."""
+        for tmp, final in self._sides:
+            if tmp.exists():
+                _fsync(tmp)
+                os.replace(tmp, final)
+        self._sides.clear()
+        if self.work != self.path:
+            _fsync(self.work)
+            os.replace(self.work, self.path)
+            self.work = self.path
+
+    def discard(self) -> None:
+        """Remove what this run wrote beside the old result (whole-file results on failure)."""
+        for tmp, _ in self._sides:
+            _unlink(tmp)
+        if self.work != self.path:
+            _unlink(self.work)
+
+    def release(self) -> None:
+        self.lock.release()
+
+
+def _unlink(p: Path) -> None:
+    try:
+        p.unlink()
+    except FileNotFoundError:
+        pass
+
+
+def _fsync(p: Path) -> None:
+    # the rename must not reach the disk before the data does (a crash would leave an empty file)
+    try:
+        fd = os.open(p, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
