@@ -15,7 +15,6 @@ ROOT = Path(__file__).resolve().parents[2]
 def env() -> dict:
     e = dict(os.environ)
     e.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
-    e["FEMDEM_NO_TTY"] = "1"
     e.pop("FEMDEM_WORKERS", None)
     return e
 
@@ -73,3 +72,73 @@ def wait_until(cond, timeout: float, period: float = 0.05) -> bool:
 def kill(p: subprocess.Popen, sig=signal.SIGKILL) -> None:
     os.kill(p.pid, sig)
     p.communicate(timeout=60)
+
+
+# Attributes that differ between any two runs of the same thing (clock, command line).
+VOLATILE = ("command_line",)
+
+
+def _config_sans_executor(text) -> bytes:
+    # where the work ran (executor kind and workers) never changes a number
+    import yaml
+
+    d = yaml.safe_load(text)
+    d.pop("executor", None)
+    return yaml.safe_dump(d).encode()
+
+
+def dump(path) -> dict:
+    """Every dataset's bytes and every attribute of an HDF5 file, by full name."""
+    import h5py
+    import numpy as np
+
+    out: dict = {}
+
+    def attrs(name, obj):
+        for k, v in obj.attrs.items():
+            if k in VOLATILE or "wall_time" in k:
+                continue
+            if name == "/" and k == "config":
+                out["/@config"] = _config_sans_executor(v)
+                continue
+            v = np.asarray(v)
+            out[f"{name}@{k}"] = (v.dtype.str, v.shape, v.tobytes())
+
+    with h5py.File(path, "r") as f:
+        attrs("/", f)
+
+        def visit(name, obj):
+            attrs(name, obj)
+            if isinstance(obj, h5py.Dataset):
+                a = obj[()]
+                a = np.asarray(a)
+                out[name] = (a.dtype.str, a.shape, a.tobytes())
+
+        f.visititems(visit)
+    return out
+
+
+def assert_same_file(a, b) -> None:
+    da, db = dump(a), dump(b)
+    assert sorted(da) == sorted(db), set(da) ^ set(db)
+    diff = [k for k in da if da[k] != db[k]]
+    assert not diff, diff
+
+
+def read_until(p: subprocess.Popen, marker: str, count: int, timeout: float = 120) -> list[str]:
+    """Read the child's stderr lines until ``count`` of them contain ``marker``."""
+    import selectors
+
+    seen, lines = 0, []
+    sel = selectors.DefaultSelector()
+    sel.register(p.stderr, selectors.EVENT_READ)
+    end = time.monotonic() + timeout
+    while seen < count:
+        if time.monotonic() > end or not sel.select(timeout=max(0.0, end - time.monotonic())):
+            raise AssertionError(f"no {count} x {marker!r} within {timeout} s: {lines}")
+        line = p.stderr.readline()
+        if not line:
+            raise AssertionError(f"child ended before {count} x {marker!r}: {lines}")
+        lines.append(line)
+        seen += marker in line
+    return lines
