@@ -95,10 +95,10 @@ class Executor:
 class LocalExecutor(Executor):
     """serial or threads: one shard in this process."""
 
-    def __init__(self, states, material, point, threads: bool = False):
+    def __init__(self, states, material, point, threads: bool = False, shard_class=RevShard):
         super().__init__(states, material, point, 1)
         self.kind = "threads" if threads else "serial"
-        self.shard = RevShard(states, material, point, threads=threads)
+        self.shard = shard_class(states, material, point, threads)
 
     def _call(self, op, args):
         return [getattr(self.shard, op)(*args[0])]
@@ -122,7 +122,8 @@ def _serve(conn) -> None:
             return
         try:
             if op == "init":
-                shard = RevShard(*args)
+                cls, rest = args[0], args[1:]
+                shard = cls(*rest)
                 out = None
             else:
                 out = getattr(shard, op)(*args)
@@ -138,7 +139,8 @@ class WorkerError(RuntimeError):
 class ProcessExecutor(Executor):
     kind = "process"
 
-    def __init__(self, states, material, point, workers: int = 2, resident: bool = True):
+    def __init__(self, states, material, point, workers: int = 2, resident: bool = True,
+                 shard_class=RevShard):
         super().__init__(states, material, point, workers)
         self.resident = resident
         ctx = mp.get_context("spawn")
@@ -151,7 +153,8 @@ class ProcessExecutor(Executor):
                 child.close()
                 self.conns.append(parent)
                 self.procs.append(p)
-            self._call("init", [(states[s], material, point, False) for s in self.slices])
+            self._call("init", [(shard_class, states[s], material, point, False)
+                                for s in self.slices])
         except BaseException:
             self.close()
             raise
@@ -160,8 +163,11 @@ class ProcessExecutor(Executor):
 
     def _call(self, op, args):
         if not self.resident and op in ("evaluate", "perturb", "operator"):
-            # stateless workers: ship the committed states with the call
-            self._rpc("load", [(self.held[s],) for s in self.slices])
+            # stateless workers: ship the states the call starts from with it
+            src = self.held
+            if op == "operator" and args[0][0] == "trial" and self.trial_held is not None:
+                src, args = self.trial_held, [("committed",) + a[1:] for a in args]
+            self._rpc("load", [(src[s],) for s in self.slices])
             out = self._rpc(op, args)
             if op == "evaluate":
                 self.trial_held = [st for part in self._rpc("trial_states", [()] * len(args))
@@ -212,7 +218,7 @@ class DaskExecutor(Executor):
     kind = "dask"
 
     def __init__(self, states, material, point, workers: int = 2, address: str | None = None,
-                 cluster: dict | None = None):
+                 cluster: dict | None = None, shard_class=RevShard):
         from femdem_cli.parallel import _dask_client, close_dask
 
         super().__init__(states, material, point, workers)
@@ -221,7 +227,7 @@ class DaskExecutor(Executor):
         try:
             self.client.wait_for_workers(1)
             names = sorted(self.client.scheduler_info()["workers"])
-            futs = [self.client.submit(RevShard, states[s], material, point, False, actor=True,
+            futs = [self.client.submit(shard_class, states[s], material, point, False, actor=True,
                                        workers=[names[k % len(names)]], pure=False)
                     for k, s in enumerate(self.slices)]
             self.actors = [f.result() for f in futs]
@@ -256,13 +262,16 @@ def slurm_job_script(cluster: dict) -> str:
 
 def make_executor(kind: str, states: list[RevState], material: DemParams, point: PointParams,
                   workers: int = 1, address: str | None = None, cluster: dict | None = None,
-                  resident: bool = True) -> Executor:
+                  resident: bool = True, shard_class=RevShard) -> Executor:
+    """The executor of ``kind``; ``shard_class`` (default :class:`RevShard`) is what each
+    shard is (tests put an analytic stand-in for the REV there)."""
     if kind == "serial" or (kind == "process" and workers <= 1):
-        return LocalExecutor(states, material, point, threads=False)
+        return LocalExecutor(states, material, point, threads=False, shard_class=shard_class)
     if kind == "threads":
-        return LocalExecutor(states, material, point, threads=True)
+        return LocalExecutor(states, material, point, threads=True, shard_class=shard_class)
     if kind == "process":
-        return ProcessExecutor(states, material, point, workers, resident=resident)
+        return ProcessExecutor(states, material, point, workers, resident=resident,
+                               shard_class=shard_class)
     if kind == "dask":
-        return DaskExecutor(states, material, point, workers, address, cluster)
+        return DaskExecutor(states, material, point, workers, address, cluster, shard_class)
     raise ValueError(f"unknown executor kind {kind!r}; expected one of {KINDS}")
