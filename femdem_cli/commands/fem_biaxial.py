@@ -7,8 +7,9 @@ from typing import List, Optional
 
 import typer
 
-from femdem_cli.commands.common import (OutOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, overrides)
+from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
+                                        WorkersOpt, app, guarded, overrides,
+                                        resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.progress import Reporter
@@ -18,7 +19,7 @@ from femdem_cli.progress import Reporter
 @guarded
 def fem_biaxial(
     config: Path = typer.Argument(..., help="fem-biaxial YAML config."),
-    out: Optional[Path] = OutOpt,
+    out: Optional[str] = OutStrOpt,
     overwrite: bool = OverwriteOpt,
     resume: bool = typer.Option(False, "--resume", help="Continue an interrupted run from its checkpoint."),
     revs: Optional[Path] = typer.Option(None, "--revs", help="selected.h5 with the REVs (overrides revs)."),
@@ -32,6 +33,6 @@ def fem_biaxial(
 
     sets = list(sets or []) + ([f"revs={revs}"] if revs is not None else [])
     cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
-    path = Path(out) if out is not None else default_out(cfg)
+    path = resolve_out(out, default_out(cfg))
     run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,
                     reporter=Reporter(quiet=quiet, verbose=verbose))

@@ -17,14 +17,13 @@ Files: a run writes its result whole after every converged step (``io/fem_file.p
 result is written in place; one that replaces an existing result (``--overwrite``) is written
 beside it as ``<out>.part`` and renamed over it only once finished (completed or stopped with a
 recorded status), so an interrupted overwrite loses nothing. ``--resume`` continues the
-``.part`` file if there is one, else the result itself. The writer lock (``io/run_lock.py``)
-refuses a second run on the same result, ``--overwrite`` or not.
+``.part`` file if there is one, else the result itself. The writer lock (``io/locks.py``,
+through ``io/outputs.Destination``) refuses a second run on the same result, ``--overwrite``
+or not.
 """
 
 from __future__ import annotations
 
-import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -39,8 +38,8 @@ from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
 from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_labels
-from femdem_cli.io.fem_file import FemWriter, partial_path, read_fem, write_xdmf
-from femdem_cli.io.run_lock import RunLock
+from femdem_cli.io.fem_file import FemWriter, read_fem, write_xdmf
+from femdem_cli.io.outputs import Destination
 from femdem_cli.progress import SILENT, Reporter
 
 TANGENT_POLICY = {
@@ -120,31 +119,6 @@ def _fields(rec: StepRecord) -> dict:
             "gp_localisation": rec.gp_localisation}
 
 
-def _working_file(cfg: FemBiaxialConfig, out: Path, config_text: str, overwrite: bool,
-                  resume: bool, reporter: Reporter) -> tuple[Path, bool]:
-    """(the file this invocation writes, whether it continues it). Checked before any work."""
-    if out.is_dir() or str(out).endswith(os.sep):
-        raise InputError(f"{out}: is a directory; --out names the result file")
-    part = partial_path(out)
-    if resume:
-        src = part if part.exists() else out
-        if src.exists():
-            old = read_fem(src, fields=False)
-            if old.attrs.get("config") != config_text:
-                raise InputError(f"{src}: was written with a different config; cannot --resume")
-            return src, old.status != "completed"
-        reporter.log(f"{out}: nothing to resume; starting")
-    elif out.exists() and not overwrite:
-        raise InputError(f"{out}: already exists; pass --overwrite to replace it "
-                         "(or --resume to continue it)")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if not os.access(out.parent, os.W_OK):
-        raise InputError(f"{out.parent}: is not writable")
-    for stale in (part, part.with_name(part.name + ".tmp"), out.with_name(out.name + ".tmp")):
-        stale.unlink(missing_ok=True)
-    return (part if out.exists() else out), True
-
-
 def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False,
                     resume: bool = False, reporter: Reporter = SILENT,
                     law: GaussPointLaw | None = None) -> str:
@@ -152,24 +126,31 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     valid) when the run stopped early. ``law`` replaces the configured material (tests)."""
     out = Path(out)
     config_text = dump_config(cfg)
-    with RunLock(out):
-        work, todo = _working_file(cfg, out, config_text, overwrite, resume, reporter)
-        if not todo:
-            n = read_fem(work, fields=False).n_steps - 1
-            reporter.summary(f"{cfg.name}: already completed ({n} steps) -> {out}")
-            return "completed"
+    dest = Destination.open(out, inputs=[cfg.revs, cfg.ranking], overwrite=overwrite,
+                            resume=resume)
+    try:
+        if dest.resuming:
+            old = read_fem(dest.work, fields=False)
+            if old.attrs.get("config") != config_text:
+                raise InputError(f"{dest.work}: was written with a different config; "
+                                 "cannot --resume")
+            if old.status == "completed":
+                dest.commit()
+                reporter.summary(f"{cfg.name}: already completed ({old.n_steps - 1} steps) -> {out}")
+                return "completed"
         sim = build_simulation(cfg, law)
         try:
-            status, cause, writer = _run(cfg, sim, work, config_text, resume and work.exists(),
-                                         reporter)
+            status, cause, writer = _run(cfg, sim, dest.work, config_text, dest.resuming, reporter)
         finally:
             sim.law.close()
-        if work != out:
-            os.replace(work, out)
-    try:
-        write_xdmf(out, writer.n_rows, sim.mesh.n_nodes, sim.mesh.n_elements)
-    except OSError:
-        pass
+        try:
+            write_xdmf(dest.side(out.with_suffix(".xdmf")), out.name, writer.n_rows,
+                       sim.mesh.n_nodes, sim.mesh.n_elements)
+        except OSError:
+            pass
+        dest.commit()        # finished (completed or stopped with its cause): it replaces
+    finally:
+        dest.release()
     ea = sim.top_displacement / sim.mesh.height
     steps = writer.rows
     peak = max(steps["q_over_p"]) if steps["q_over_p"] else np.nan

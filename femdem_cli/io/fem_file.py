@@ -22,7 +22,7 @@ write (the final one included).
 
 Root attributes ``status`` (running, completed, min_step_reached, interrupted, error) and
 ``status_cause`` say how it ended; a file that says ``running`` while no live run holds its
-lock (``run_lock``) was left by a killed run and is reported as ``interrupted``. An XDMF sidecar
+lock (``io/locks.py``) was left by a killed run and is reported as ``interrupted``. An XDMF sidecar
 (fem_<name>.xdmf) lets ParaView open the mesh and nodal fields.
 """
 
@@ -37,7 +37,7 @@ import numpy as np
 
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import open_result, write_provenance
-from femdem_cli.io.run_lock import holder
+from femdem_cli.io.locks import describe, holder
 
 KIND = "fem_biaxial"
 STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iterations",
@@ -46,12 +46,6 @@ STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iter
 FIELD_KEYS = ("displacement", "gp_stress", "gp_dev_strain", "gp_cn", "gp_localisation")
 MESH_KEYS = ("nodes", "elements", "gauss_points")
 _STR = h5py.string_dtype("utf-8")
-
-
-def partial_path(path: Path | str) -> Path:
-    """Where a run that will replace an existing result writes until it is finished."""
-    path = Path(path)
-    return path.with_name(path.name + ".part")
 
 
 class FemWriter:
@@ -176,7 +170,7 @@ def read_fem(path: Path | str, fields: bool = True) -> FemResult:
     if status == "running":
         live = holder(path) or holder(_final_of(path))
         if live:
-            cause = f"being written by pid {live.get('pid', '?')} on {live.get('host', '?')}"
+            cause = f"being written by {describe(live)}"
         else:
             status = "interrupted"
             cause = (f"its run stopped without closing it (killed?) after "
@@ -198,10 +192,9 @@ def read_checkpoint(path: Path | str) -> dict:
         return out
 
 
-def write_xdmf(h5_path: Path, n_steps: int, n_nodes: int, n_elements: int) -> Path:
-    """XDMF 3 sidecar: Quadrilateral_8 mesh + nodal displacement per step (as a temporal series)."""
-    h5_path = Path(h5_path)
-    name = h5_path.name
+def write_xdmf(out: Path, name: str, n_steps: int, n_nodes: int, n_elements: int) -> Path:
+    """XDMF 3 sidecar ``out`` of the result file ``name`` (beside it): Quadrilateral_8 mesh +
+    nodal displacement per step (as a temporal series)."""
     grids = []
     for k in range(n_steps):
         grids.append(f"""      <Grid Name="step{k}" GridType="Uniform">
@@ -222,8 +215,5 @@ def write_xdmf(h5_path: Path, n_steps: int, n_nodes: int, n_elements: int) -> Pa
     text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n'
             '    <Grid Name="fem" GridType="Collection" CollectionType="Temporal">\n'
             + "\n".join(grids) + "\n    </Grid>\n  </Domain>\n</Xdmf>\n")
-    out = h5_path.with_suffix(".xdmf")
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, out)
-    return out
+    Path(out).write_text(text)
+    return Path(out)

@@ -16,7 +16,7 @@ import yaml
 from femdem_cli.errors import InputError
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.io.fem_file import read_fem
-from femdem_cli.io.run_lock import RunLock
+from femdem_cli.io.locks import OutputLock
 
 from .conftest import SMOKE, same_results, smoke_dict
 
@@ -106,11 +106,11 @@ def test_a_file_being_written_is_refused_and_left_untouched(cli, tmp_path, selec
     short = ["--set", "loading.max_axial_strain=0.001"]
     assert cli("fem-biaxial", SMOKE, "--revs", selected, "--out", out, "-q", *short).exit_code == 0
     before = out.read_bytes()
-    with RunLock(out):                     # a live writer (this process, another descriptor)
+    with OutputLock.acquire(out):          # a live writer (this process, another descriptor)
         r = cli("fem-biaxial", SMOKE, "--revs", selected, "--out", out, "--overwrite", *short)
-        assert r.exit_code == 2 and "being written by another run" in r.output
-        assert f"pid {os.getpid()}" in r.output
-        assert "being written by pid" in read_fem(out).cause or read_fem(out).status == "completed"
+        assert r.exit_code == 2 and "is being written by run PID" in r.output
+        assert f"PID {os.getpid()}" in r.output
+        assert "being written by run PID" in read_fem(out).cause or read_fem(out).status == "completed"
     assert out.read_bytes() == before
 
 
