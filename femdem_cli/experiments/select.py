@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import atomic_result, check_writable, open_result, reading
+from femdem_cli.io.h5 import atomic_result, check_writable, dataset, open_result, reading
 from femdem_cli.io.revs_file import check_complete, read_summary, rev_names
 
 LABELS = ("PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B")
@@ -96,7 +96,7 @@ def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
                                r["id"].encode(), r["pf"], r["cn"], r["rs"]) for r in rows],
                              dtype=[("label", "S32"), ("meaning", "S32"), ("target", "f8"),
                                     ("rev", "S32"), ("pf", "f8"), ("cn", "f8"), ("rs", "f8")])
-            f.create_dataset("table3", data=table)
+            dataset(f, "table3", table)
             # Table III of the whole population, for the histograms
             src.copy(src["summary"], f, name="summary")
             f.attrs["excluded_not_in_equilibrium"] = int(len(ids) - len(keep))

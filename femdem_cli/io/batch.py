@@ -32,7 +32,7 @@ from pydantic import BaseModel
 from femdem_cli import interrupts
 from femdem_cli.config.base import dump_config, same_experiment
 from femdem_cli.errors import InputError, Interrupted
-from femdem_cli.io.h5 import open_result, write_provenance
+from femdem_cli.io.h5 import create, open_result, write_provenance
 from femdem_cli.io.outputs import Destination
 
 INCOMPLETE = ("running", "interrupted", "error")
@@ -66,7 +66,7 @@ class BatchFile:
                 if _status(f) in INCOMPLETE:
                     f.attrs["status"] = "running"
             else:
-                f = h5py.File(dest.work, "w")
+                f = create(dest.work)
                 write_provenance(f, kind, dump_config(cfg), seed, status="running")
             for g in groups:
                 if g not in f:

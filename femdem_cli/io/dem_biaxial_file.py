@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import open_result, reading
+from femdem_cli.io.h5 import dataset, open_result, reading
 from femdem_cli.io.revs_file import TMP
 
 CURVES = ("axial_strain", "q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction",
@@ -34,8 +34,8 @@ def write_run(parent: h5py.Group, label: str, curves: dict, attrs: dict) -> None
         del parent[tmp]
     g = parent.create_group(tmp)
     for k in CURVES:
-        g.create_dataset(k, data=np.asarray(curves[k], dtype=np.float64))
-    g.create_dataset("stress", data=np.asarray(curves["stress"], dtype=np.float64))
+        dataset(g, k, np.asarray(curves[k], dtype=np.float64))
+    dataset(g, "stress", np.asarray(curves["stress"], dtype=np.float64))
     for k, v in attrs.items():
         g.attrs[k] = v
     parent.move(tmp, label)
@@ -44,7 +44,7 @@ def write_run(parent: h5py.Group, label: str, curves: dict, attrs: dict) -> None
 def write_summary(f: h5py.File, runs: list[dict]) -> None:
     rows = [(r["label"].encode(), r["peak_q"], r["strain_at_peak"], r["residual_q"],
              r.get("rank", "").encode()) for r in runs]
-    f.create_dataset("summary", data=np.array(rows, dtype=SUMMARY_DTYPE))
+    dataset(f, "summary", np.array(rows, dtype=SUMMARY_DTYPE))
 
 
 def read_runs(path: Path | str) -> list[dict]:

@@ -23,6 +23,25 @@ from femdem_cli.errors import InputError
 
 SCHEMA = "femdem/1"
 KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")
+# HDF5 1.8 format: checksummed superblock and object headers (so a damaged attribute is an
+# error, not a wrong value), and, unlike the 1.10 format, no "open for writing" flag that would
+# make a file whose writer was killed unopenable (resume needs to reopen it)
+LIBVER = ("v108", "v108")
+
+
+def create(path: Path | str) -> h5py.File:
+    """A new result file (truncating ``path``) in the checksummed format."""
+    return h5py.File(path, "w", libver=LIBVER)
+
+
+def dataset(parent: h5py.Group, name: str, data, **kw) -> h5py.Dataset:
+    """A dataset with a Fletcher-32 checksum, so flipped bytes in its data fail to read
+    instead of reading as other numbers (scalars and empty arrays cannot carry one)."""
+    data = np.asarray(data)
+    if data.ndim >= 1 and data.size > 0 and data.dtype.kind != "O":
+        kw.setdefault("fletcher32", True)
+        kw.setdefault("chunks", True)
+    return parent.create_dataset(name, data=data, **kw)
 
 
 def _git_commit() -> str:
@@ -98,7 +117,7 @@ def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None
 
     dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False)
     try:
-        f = h5py.File(dest.work, "w")
+        f = create(dest.work)
         try:
             write_provenance(f, kind, config_text, seed)
             yield f

@@ -23,7 +23,7 @@ import numpy as np
 
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import open_result, reading
+from femdem_cli.io.h5 import dataset, open_result, reading
 
 TMP = ".tmp-"  # prefix of a group being written
 INCOMPLETE = ("running", "interrupted", "error")  # statuses of a file still to be finished
@@ -42,13 +42,13 @@ def write_rev(parent: h5py.Group, name: str, state: RevState, attrs: dict,
         del parent[tmp]
     g = parent.create_group(tmp)
     for k, arr in state.to_arrays().items():
-        g.create_dataset(k, data=arr)
+        dataset(g, k, arr)
     for k, val in attrs.items():
         g.attrs[k] = val
     for stage, (pos, cell) in (stages or {}).items():
         sg = g.create_group(f"stages/{stage}")
-        sg.create_dataset("position", data=pos)
-        sg.create_dataset("cell", data=cell)
+        dataset(sg, "position", pos)
+        dataset(sg, "cell", cell)
     parent.move(tmp, name)
     return parent[name]
 
@@ -68,16 +68,16 @@ def read_rev(g: h5py.Group) -> RevState:
 
 def material_of(g: h5py.Group) -> DemParams:
     a = g.attrs
-    try:
-        return DemParams(kn=float(a["kn"]), kt=float(a["kt"]), friction=float(a["friction"]),
-                         damping=float(a["damping"]), density=float(a["density"]),
-                         pressure=float(a["pressure"]))
-    except KeyError as exc:
-        raise InputError(f"{g.file.filename}: REV group {g.name} lacks attribute {exc}")
+    need = ("kn", "kt", "friction", "damping", "density", "pressure")
+    missing = [k for k in need if k not in a]
+    if missing:
+        raise InputError(f"{g.file.filename}: REV group {g.name} lacks attribute "
+                         f"{', '.join(missing)}")
+    return DemParams(**{k: float(a[k]) for k in need})
 
 
 def write_summary(f: h5py.File, rows: list[tuple]) -> None:
-    f.create_dataset("summary", data=np.array(rows, dtype=SUMMARY_DTYPE))
+    dataset(f, "summary", np.array(rows, dtype=SUMMARY_DTYPE))
 
 
 def read_summary(f: h5py.File) -> np.ndarray:
