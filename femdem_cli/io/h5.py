@@ -147,8 +147,27 @@ def _open_error(path: Path, exc: OSError) -> InputError:
     return InputError(f"{path}: not a readable HDF5 file (truncated or damaged): {first}")
 
 
+# kinds small enough to read whole on opening (a few MB at paper size; FE files are not)
+VERIFIED_KINDS = ("revs", "selected", "dem_biaxial")
+
+
+def verify(f: h5py.File, path: Path) -> None:
+    """Read every dataset and attribute once, so that damage anywhere in the file (caught by
+    the checksums of the format) is reported on opening, not as wrong numbers later or not at
+    all (a reader that uses only part of a file would otherwise accept a damaged one)."""
+    def visit(name, obj):
+        dict(obj.attrs.items())
+        if isinstance(obj, h5py.Dataset):
+            obj[()]
+
+    with reading(path, "it"):
+        dict(f.attrs.items())
+        f.visititems(visit)
+
+
 def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r") -> h5py.File:
-    """Open a result file and check that it is a femdem file of one of ``kinds``."""
+    """Open a result file and check that it is a femdem file of one of ``kinds`` (and, for
+    the small kinds, that every byte of it reads: :func:`verify`)."""
     path = Path(path)
     kinds = (kinds,) if isinstance(kinds, str) else tuple(kinds)
     if not path.exists():
@@ -172,6 +191,12 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
     if kind not in kinds:
         f.close()
         raise InputError(f"{path}: is a {kind!r} file, expected {' or '.join(map(repr, kinds))}")
+    if kind in VERIFIED_KINDS:
+        try:
+            verify(f, path)
+        except InputError:
+            f.close()
+            raise
     return f
 
 
