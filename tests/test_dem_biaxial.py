@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
-from femdem_cli.experiments.dem_biaxial import peak_and_residual, residual_window, run_dem_biaxial
+from femdem_cli.experiments.dem_biaxial import peak_and_residual, run_dem_biaxial
 from femdem_cli.io.dem_biaxial_file import read_ranking, read_runs
 
 
@@ -57,7 +57,10 @@ def test_peak_and_residual_agree_with_curve(stress_run):
         eps, q = r["axial_strain"], r["q_over_p"]
         assert r["peak_q"] == pytest.approx(q.max(), rel=1e-12)
         assert r["strain_at_peak"] == pytest.approx(eps[np.argmax(q)], rel=1e-12)
-        tail = eps >= eps[-1] - residual_window(0.004) - 1e-12
+        # a 0.4% test is shorter than 4%: the residual is the mean over its last half, the
+        # samples from 0.2% on (written out here, not taken from the code under test)
+        tail = eps >= 0.002 - 1e-12
+        assert tail.sum() >= 20  # half of the ~41 samples
         assert r["residual_q"] == pytest.approx(q[tail].mean(), rel=1e-12)
     ranks = read_ranking(out)
     peaks = {r["label"]: r["peak_q"] for r in read_runs(out)}
@@ -85,14 +88,28 @@ def test_constant_volume_keeps_area(tmp_path, smoke_files):
     assert np.ptp(r["stress"][:, 0, 0]) > 1e-3
 
 
-def test_peak_and_residual_helper():
+def test_peak_and_residual_on_a_sloped_tail():
+    # peak 1.5 at 1%, then a straight softening line to the end: q(0.06) = 1.0, q(0.08) = 0.8.
+    # The residual is the mean over the last 2% of strain, eps in [0.06, 0.08]: on a straight
+    # line, the value at its middle, q(0.07) = 0.9. (A 3% window would give 0.95, a 1% one
+    # 0.85, the last sample 0.8: a flat tail could not tell them apart.)
     eps = np.linspace(0, 0.08, 801)
-    q = np.where(eps < 0.01, 150 * eps, 1.5 - 20 * (eps - 0.01))  # reaches 0.9 at 4%
-    q = np.maximum(q, 0.9)
+    q = np.where(eps < 0.01, 150 * eps, 1.5 - 10 * (eps - 0.01))
     pr = peak_and_residual(eps, q, 0.08)
-    assert pr["peak_q"] == pytest.approx(1.5)
-    assert pr["strain_at_peak"] == pytest.approx(0.01)
-    assert pr["residual_q"] == pytest.approx(0.9)
+    assert pr["peak_q"] == pytest.approx(1.5, rel=1e-12)
+    assert pr["strain_at_peak"] == pytest.approx(0.01, rel=1e-12)
+    assert pr["residual_q"] == pytest.approx(0.9, rel=1e-9)
+
+
+def test_residual_of_a_short_test_is_the_mean_over_its_last_half():
+    # 3% < 4%: the window is the last half, eps in [0.015, 0.03]; on the line q = 2 - 20 eps
+    # after a peak at 0.5%, its middle eps = 0.0225 gives 1.55
+    eps = np.linspace(0, 0.03, 301)
+    q = np.where(eps < 0.005, 380 * eps, 2.0 - 20 * eps)
+    pr = peak_and_residual(eps, q, 0.03)
+    assert pr["peak_q"] == pytest.approx(1.9, rel=1e-12)
+    assert pr["strain_at_peak"] == pytest.approx(0.005, rel=1e-12)
+    assert pr["residual_q"] == pytest.approx(1.55, rel=1e-9)
 
 
 def test_file_layout(stress_run):
