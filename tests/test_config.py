@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from femdem_cli.config.base import load_config
@@ -86,18 +88,77 @@ def test_set_overrides_parse_yaml_and_are_validated(tmp_path):
     assert "expected dotted.key=value" in error_of(p, overrides=["count"])
 
 
-def test_shipped_configs_validate():
-    from pathlib import Path
+ROOT_CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+SIX = ["PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B"]
 
-    from femdem_cli.config.demo import DemoConfig
 
-    root = Path(__file__).resolve().parents[1] / "configs"
-    load_config(root / "paper/revs.yaml", GenerateConfig)
-    load_config(root / "smoke/revs.yaml", GenerateConfig)
-    load_config(root / "paper/dem_biaxial.yaml", DemBiaxialConfig)
-    load_config(root / "smoke/dem_biaxial.yaml", DemBiaxialConfig)
-    demo = load_config(root / "demo.yaml", DemoConfig)
+def shipped(pattern):
+    from femdem_cli.config.base import read_yaml
+    from femdem_cli.config.kinds import model_for
+
+    out = {}
+    for p in sorted(ROOT_CONFIGS.glob(pattern)):
+        model = model_for(None, read_yaml(p)[0])
+        assert model is not None, f"{p}: which experiment it is for cannot be told from its keys"
+        out[p.relative_to(ROOT_CONFIGS).as_posix()] = load_config(p, model)
+    return out
+
+
+def test_every_shipped_config_validates_and_is_recognised():
+    every = shipped("**/*.yaml")
+    on_disk = {p.relative_to(ROOT_CONFIGS).as_posix() for p in ROOT_CONFIGS.rglob("*.yaml")}
+    assert set(every) == on_disk and len(on_disk) >= 10
+    # the built-in demo config the package ships is the one in configs/
+    from femdem_cli.commands.demo import builtin_demo_config
+
+    assert builtin_demo_config().read_text() == (ROOT_CONFIGS / "demo.yaml").read_text()
+
+
+def test_paper_configs_hold_the_papers_values():
+    cfg = shipped("paper/*.yaml")
+    revs = cfg["paper/revs.yaml"]  # paper Table II and section 3.2
+    assert (revs.count, revs.n_particles, revs.seed, revs.radius_ratio) == (24, 400, 2016, 2.5)
+    assert (revs.dem.kappa, revs.dem.kt_over_kn, revs.dem.friction, revs.dem.damping) == \
+        (1000.0, 1.0, 0.5, 0.95)
+    assert (revs.preparation.IN, revs.preparation.LE, revs.pressure) == (1.0e-3, 2, 1.0)
+    bx = cfg["paper/dem_biaxial.yaml"]  # paper section 5.1
+    assert bx.labels == SIX and bx.IN == 1.0e-4 and bx.max_axial_strain == 0.08
+    assert bx.lateral == "constant_stress" and bx.revs == "results/paper/selected.h5"
+    fems = {k: v for k, v in cfg.items() if k.startswith("paper/fem_")}
+    assert len(fems) >= 13
+    for name, fe in fems.items():  # paper Table A.4
+        assert fe.material.kind == "dem", name
+        assert (fe.mesh.nx, fe.mesh.ny, fe.mesh.width, fe.mesh.height) == (5, 10, 1.0, 2.0), name
+        assert (fe.dem.IN, fe.dem.LE, fe.fem.tangent.PM, fe.fem.ED, fe.fem.EF) == \
+            (1.0e-4, 2, 1.5e-5, 0.01, None), name
+        assert fe.loading.max_axial_strain == 0.08 and fe.loading.confining_pressure == 1.0, name
+        kind = name.removeprefix("paper/fem_").removesuffix(".yaml").split("_")[0]
+        assert fe.pattern.kind == kind, name
+        assert str(fe.revs) == "results/paper/selected.h5", name
+        assert str(fe.ranking) == "results/paper/dem_biaxial.h5", name
+    assert fems["paper/fem_imperfection.yaml"].pattern.labels == ["CN-B", "CN-A"]
+    for lab in SIX:
+        assert fems[f"paper/fem_homogeneous_{lab}.yaml"].pattern.labels == [lab]
+
+
+def test_smoke_and_demo_configs_are_toy_sized():
+    cfg = shipped("smoke/*.yaml")
+    revs = cfg["smoke/revs.yaml"]
+    assert revs.count >= 6 and revs.n_particles <= 50 and revs.executor.kind == "serial"
+    bx = cfg["smoke/dem_biaxial.yaml"]
+    assert bx.max_axial_strain <= 0.01 and set(bx.labels) <= set(SIX)
+    el, nh = cfg["smoke/fe_elastic.yaml"], cfg["smoke/fe_neo_hookean.yaml"]
+    assert (el.material.kind, el.material.E, el.material.nu) == ("linear_elastic", 400.0, 0.2)
+    assert (nh.material.kind, nh.material.E, nh.material.nu) == ("neo_hookean", 400.0, 0.3)
+    assert nh.loading.platens == "rough" and el.loading.platens == "smooth"
+    for name in ("smoke/fem_homogeneous.yaml", "smoke/fem_imperfection.yaml"):
+        fe = cfg[name]
+        assert fe.material.kind == "dem" and fe.mesh.nx * fe.mesh.ny <= 6, name
+        assert fe.loading.max_axial_strain <= 0.01, name
+    demo = shipped("demo.yaml")["demo.yaml"]
     assert demo.generate.count >= 6  # select needs six distinct REVs
+    assert demo.dem_biaxial.labels == SIX and demo.fem_biaxial.material.kind == "linear_elastic"
+    assert demo.out == "results/demo"
 
 
 @pytest.mark.parametrize("text", ["", "# nothing but a comment\n", "---\n"])
