@@ -7,6 +7,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs/smoke"
@@ -110,10 +111,38 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
         toy += ["--set", kv]
     r = cli("demo", "--out", out, "-q", *toy)
     assert r.exit_code == 0, r.output
-    for name in ("revs.h5", "selected.h5", "dem_biaxial.h5", "fem_demo-fe-elastic.h5"):
-        assert (out / name).stat().st_size > 0, name
+    six = {"PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B"}
+    with h5py.File(out / "revs.h5") as f:
+        assert (f.attrs["kind"], f.attrs["status"]) == ("revs", "done")
+        assert len(f["summary"]) == 6 and len(f["revs"]) == 6
+    with h5py.File(out / "selected.h5") as f:
+        assert (f.attrs["kind"], f.attrs["status"]) == ("selected", "done")
+        assert set(f["revs"]) == six
+    with h5py.File(out / "dem_biaxial.h5") as f:
+        assert (f.attrs["kind"], f.attrs["status"]) == ("dem_biaxial", "done")
+        runs = f["runs"]
+        assert set(runs) == six
+        peaks = {k: float(runs[k].attrs["peak_q"]) for k in runs}
+        # the ranking names the extremes of the stored peaks
+        assert f.attrs["strong"] == max(peaks, key=peaks.get)
+        assert f.attrs["weak"] == min(peaks, key=peaks.get)
+        for k in runs:  # each test reached its final strain (sampled at the first step past it)
+            assert 0.004 - 1e-12 <= runs[k]["axial_strain"][-1] < 0.004 + 1e-5, k
+            assert runs[k].attrs["status"] == "ok"
+    with h5py.File(out / "fem_demo-fe-elastic.h5") as f:
+        assert (f.attrs["kind"], f.attrs["status"]) == ("fem_biaxial", "completed")
+        assert f["steps/axial_strain"][-1] == pytest.approx(0.002, rel=1e-9)
+        assert f["steps/axial_strain"][0] == 0.0
     figs = sorted(p.name for p in (out / "figures").iterdir())
     assert "dem_biaxial_strength.png" in figs and "fem_demo-fe-elastic_fields.png" in figs
+    assert all((out / "figures" / n).stat().st_size > 0 for n in figs)
     # a second demo into its own folder is allowed (it replaces its own output)
     r = cli("demo", "--out", out, "-q", *toy)
     assert r.exit_code == 0, r.output
+    # and never into a folder it did not make
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "keep.txt").write_text("mine")
+    r = cli("demo", "--out", other, "-q", *toy)
+    assert r.exit_code == 2 and "not a demo folder" in r.output
+    assert (other / "keep.txt").read_text() == "mine"
