@@ -184,12 +184,15 @@ class ProcessExecutor(Executor):
 
     def _rpc(self, op, args):
         for conn, a in zip(self.conns, args):
-            conn.send((op, a))
+            try:
+                conn.send((op, a))
+            except OSError:
+                raise WorkerError("a worker process died")
         out, errors = [], []
         for conn in self.conns:
             try:
                 tag, val = conn.recv()
-            except EOFError:
+            except (EOFError, OSError):
                 tag, val = "error", "a worker process died"
             (out if tag == "ok" else errors).append(val)
         if errors:

@@ -1,0 +1,19 @@
+# Checkerboard PFG specimen (paper Fig. 8-11): strong in the bottom-left element and every second.
+# Paper Table A.4: IN 1e-4, LE 2, PM 15e-6, ED 0.01, EF NA, to 8 % axial strain; 5 x 10 Q8 mesh,
+# 200 Gauss points of 400-disk REVs. Scale: about 1.2e12 particle-steps (SPEC §13): hours on
+# 2 cores (see `femdem bench`, paper_scale_estimate_h); move it to a cluster with the
+# executor block (kind: dask, cluster: {kind: slurm, ...}).
+name: checkerboard-PFG
+revs: results/paper/selected.h5
+ranking: results/paper/dem_biaxial.h5
+# [strong, weak] = [PF-B, PF-A] by our pure DEM peaks (configs/paper/dem_biaxial.yaml); the paper's
+# pairs may rank the other way (its weak: PF-B, CN-A, RS-A).
+pattern: {kind: checkerboard, labels: [PF-B, PF-A]}
+mesh: {width: 1.0, height: 2.0, nx: 5, ny: 10}
+material: {kind: dem}
+loading: {confining_pressure: 1.0, max_axial_strain: 0.08, platens: smooth}
+dem: {IN: 1.0e-4, LE: 2, min_iterations: 10000, max_iterations: 200000, f_dt: 0.1, integrator: verlet}
+fem: {tangent: {method: perturbation_averaged, PM: 1.5e-5, n_steps: 10},
+      ED: 0.01, EF: null, max_iterations: 25,
+      initial_step: 5.0e-4, min_step: 5.0e-5, max_step: 2.0e-3}
+executor: {kind: process, workers: 2}
