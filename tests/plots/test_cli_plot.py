@@ -66,3 +66,24 @@ def test_cli_plot_bad_input_exits_2_naming_the_file(biaxial_file, tmp_path, make
 def test_cli_plot_unknown_format_exits_2(biaxial_file, tmp_path):
     res, text = invoke(biaxial_file[0], "--out", tmp_path, "--format", "bmp")
     assert res.exit_code == 2 and "bmp" in text
+
+
+def test_cli_plot_two_inputs_with_one_name_keep_both_figure_sets(biaxial_file, tmp_path):
+    """plot a/x.h5 b/x.h5: each input's figures under its own name, none written over."""
+    from tests.plots.conftest import write_biaxial
+
+    a, b = tmp_path / "a" / "dem_biaxial.h5", tmp_path / "b" / "dem_biaxial.h5"
+    a.parent.mkdir()
+    b.parent.mkdir()
+    a.write_bytes(biaxial_file[0].read_bytes())
+    write_biaxial(b)
+    res, text = invoke(a, b, "--out", tmp_path / "figs")
+    assert res.exit_code == 0, text
+    listed = [Path(ln).name for ln in res.stdout.splitlines() if ln.strip()]
+    assert len(listed) == len(set(listed)) == 8  # 4 per input, all distinct
+    assert {n.split("_dem_biaxial_")[0] for n in listed} == {"a", "b"}
+    # the same file named twice is drawn once, under its plain name
+    res, text = invoke(a, a, "--out", tmp_path / "once")
+    assert res.exit_code == 0, text
+    assert sorted(p.name for p in (tmp_path / "once").iterdir())[0].startswith("dem_biaxial_")
+    assert len(list((tmp_path / "once").iterdir())) == 4
