@@ -242,3 +242,16 @@ def test_kill_and_resume_equals_uninterrupted(tmp_path, selected, fem_cfg):
         assert b.status == "completed"
         assert same_results(a, b) == [], mode
         assert not list(tmp_path.glob(f"{mode}.h5.tmp"))
+
+
+def test_an_unstable_rev_cuts_the_step_and_names_its_gauss_points(cli, tmp_path, selected):
+    out = tmp_path / "u.h5"
+    r = cli("fem-biaxial", SMOKE, "--revs", selected, "--out", out, "-q",
+            "--set", "dem.f_dt=2.0", "--set", "dem.allow_unstable=true")
+    assert r.exit_code == 1, r.output
+    res = read_fem(out)
+    assert res.status == "min_step_reached"
+    assert "material failure at Gauss point(s) [0, 1, 2, 3, 4" in res.cause
+    assert "REV " in res.cause and ("blow-up" in res.cause or "unstable" in res.cause)
+    assert "cannot be cut below min_step" in res.cause
+    assert res.n_steps == 1                       # nothing converged; the initial state is kept

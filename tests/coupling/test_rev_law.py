@@ -86,7 +86,7 @@ def test_commit_takes_only_the_last_trial(selected):
 
 
 def test_unstable_rev_is_a_failed_point_with_its_cause(selected):
-    law, st = dem_law(selected, ["CN-A", "CN-B"], f_dt=3.0)
+    law, st = dem_law(selected, ["CN-A", "CN-B"], f_dt=2.0)
     ev = law.evaluate(st, np.tile(np.diag([1e-3, -2e-3]), (2, 1, 1)))
     assert ev.failed.all()
     for cause in ev.stats["cause"]:
