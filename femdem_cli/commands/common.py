@@ -66,9 +66,9 @@ def guarded(fn: Callable) -> Callable:
         except Interrupted as exc:
             err_console.print(f"[bold red]interrupted:[/] {_line(exc)}", soft_wrap=True)
             raise typer.Exit(128 + exc.signum)
-        except KeyboardInterrupt as exc:  # before any file was opened: nothing to keep
+        except KeyboardInterrupt as exc:  # a runner that keeps no partial file, or before one
             code = 143 if isinstance(exc, Terminated) else 130
-            err_console.print("[bold red]interrupted[/] (nothing was written)")
+            err_console.print("[bold red]interrupted[/]")
             raise typer.Exit(code)
         except (OSError, MemoryError) as exc:
             if verbose:
