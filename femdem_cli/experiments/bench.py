@@ -5,7 +5,10 @@
 * ``batched_rev_steps_per_s`` (16 and 200 REVs, all cores, numba prange over REVs) and the
   ``parallel_efficiency`` = throughput on all threads / (threads x throughput on one);
 * ``fe_iteration_ms``: FE assembly + solve of the 5 x 10 mesh;
-* ``dem_biaxial_8pct_s``: wall time of one paper-size DEM biaxial test (IN 1e-4, to 8%).
+* ``dem_biaxial_8pct_s``: wall time of one paper-size DEM biaxial test (IN 1e-4, to 8%);
+* the coupled figures (``rev_call_ms``, ``fem_dem_iterations_per_s``,
+  ``paper_scale_estimate_h`` from a real 5 x 10 run, ``state_transfer``):
+  ``experiments/bench_coupled.py``.
 ``quick`` shrinks everything (100 disks, one repeat, 0.5% strain) for smoke tests.
 """
 
@@ -158,6 +161,11 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
     res["dem_biaxial_strain"] = strain
     res["dem_biaxial_8pct_s" if not quick else "dem_biaxial_s"] = r["wall_time"]
     res["dem_biaxial_steps"] = r["dem_steps"]
+    reporter.log("bench: coupled FEM x DEM run")
+    from femdem_cli.experiments.bench_coupled import run_coupled_bench
+
+    res.update(run_coupled_bench(st, mat, quick, reporter))
+    res["paper_scale_target_h"] = 2.0
     if out is not None:
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
