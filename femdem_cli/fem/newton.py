@@ -15,7 +15,8 @@ count linear solves, so the fastest possible step takes 2.
 
 A step fails on: no convergence in ``max_iterations``; NaN/inf; an inverted Gauss point
 (det ΔF ≤ 0); a singular K_ff; a material point reporting failure; a growing error (E_D rising
-``max_growth`` times in a row while above round-off, or E_D > ``blowup``). Nothing needs restoring on failure: the
+``max_growth`` times in a row, by ``growth_ratio`` overall, while above round-off, or
+E_D > ``blowup``). Nothing needs restoring on failure: the
 material map is pure and the committed states are untouched.
 
 Operator policies (``OPERATORS``), i.e. which C enters K:
@@ -149,6 +150,9 @@ class NewtonOptions:
     EF: float | None = None
     max_iterations: int = 25
     max_growth: int = 2
+    growth_ratio: float = 2.0      # ... and by this factor overall: a DEM stress carries
+                                   # relaxation noise, and E_D wobbling at its noise floor is
+                                   # not divergence (it ends on max_iterations instead)
     blowup: float = 1e2
     noise_floor: float = 1e-10     # E_D below this is round-off: its wobble is not divergence
 
@@ -246,8 +250,10 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
             return _fail(f"no convergence in {it} iterations (E_D={ed:.3g}, E_F={ef:.3g})",
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         eds = [x[0] for x in hist]
-        growing = len(eds) > opts.max_growth and ed > opts.noise_floor and all(
-            eds[-k] > eds[-k - 1] for k in range(1, opts.max_growth + 1))
+        window = eds[-opts.max_growth - 1:]
+        growing = (len(eds) > opts.max_growth and ed > opts.noise_floor
+                   and all(b > a for a, b in zip(window, window[1:]))
+                   and ed >= opts.growth_ratio * window[0])
         if growing or (len(eds) > 1 and ed > opts.blowup):
             return _fail(f"diverging Newton iterations (E_D={ed:.3g} at iteration {it})",
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)

@@ -116,6 +116,28 @@ class NaNLaw(LinearElastic):
         return ev
 
 
+class NoisyElastic(LinearElastic):
+    """The elastic stress plus a noise of fixed size 1e-7 P and an h-dependent sign — what a
+    relaxed REV does to Newton: E_D stalls at a floor and wobbles there."""
+
+    def evaluate(self, state, h):
+        ev = super().evaluate(state, h)
+        sign = np.sign(np.sin(1e9 * h.reshape(len(h), -1).sum(axis=1)))
+        ev.stress[:] += 1e-7 * sign[:, None, None] * np.eye(2)
+        return ev
+
+
+def test_noise_at_the_floor_is_not_divergence():
+    sim = sim_for("initial", NoisyElastic(400.0, 0.2), platens="rough",
+                  opts=NewtonOptions(ED=1e-12, max_iterations=25))
+    res = sim.attempt(1e-3)
+    eds = [e[0] for e in res.history]
+    assert not res.converged and "no convergence in 25 iterations" in res.cause
+    assert max(eds[3:]) < 1e-3                         # it did stall at a noise floor ...
+    assert any(all(b > a for a, b in zip(eds[i:i + 3], eds[i + 1:i + 3]))
+               for i in range(3, len(eds) - 2))        # ... rising three times in a row there
+
+
 @pytest.mark.parametrize("law,cause", [(SoftOperator(400.0, 0.2), "diverging"),
                                        (NaNLaw(400.0, 0.2), "NaN"),
                                        (BreakingElastic(400.0, 0.2, 1e-4), "material failure")])
