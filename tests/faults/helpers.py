@@ -142,3 +142,10 @@ def read_until(p: subprocess.Popen, marker: str, count: int, timeout: float = 12
         lines.append(line)
         seen += marker in line
     return lines
+
+
+def numba_threads(_=None) -> int:
+    """Run in a pool worker: how many threads numba would use there."""
+    import numba
+
+    return numba.get_num_threads()

@@ -45,3 +45,25 @@ def test_workers_die_when_the_parent_is_sigkilled(kind):
                 os.kill(k, signal.SIGKILL)
             except OSError:
                 pass
+
+
+AFTER = textwrap.dedent("""
+    import os, sys
+    from femdem_cli.parallel import pmap
+    from tests.faults.helpers import children, alive, numba_threads, wait_until
+    def workers():  # multiprocessing's resource tracker lives as long as we do, by design
+        return [c for c in children(os.getpid()) if alive(c)
+                and b"resource_tracker" not in open(f"/proc/{c}/cmdline", "rb").read()]
+    threads = pmap(numba_threads, range(4), sys.argv[1], 2)
+    # the pool and the cluster are gone once pmap returns (Client.close alone leaves them)
+    gone = wait_until(lambda: not workers(), 20)
+    print(sorted(set(threads)), gone, flush=True)
+""")
+
+
+@pytest.mark.parametrize("kind", ["process", "dask"])
+def test_workers_use_one_numba_thread_and_end_with_the_map(kind):
+    r = subprocess.run([sys.executable, "-c", AFTER, kind], capture_output=True, text=True,
+                       env=env(), cwd=ROOT, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split("\n")[-2] == "[1] True", r.stdout
