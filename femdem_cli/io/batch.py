@@ -58,7 +58,11 @@ class BatchFile:
         dest = Destination.open(out, inputs=inputs, overwrite=overwrite, resume=resume)
         try:
             if dest.resuming:
-                f = open_result(dest.work, kind, mode="a")
+                try:
+                    f = open_result(dest.work, kind, mode="a")
+                except InputError as exc:  # e.g. killed in the middle of writing to disk
+                    raise InputError(f"{exc}; it cannot be resumed: pass --overwrite to start "
+                                     "again") from None
                 if not same_experiment(str(f.attrs.get("config", "")), cfg):
                     f.close()
                     raise InputError(f"{dest.work}: was written with a different config; cannot "

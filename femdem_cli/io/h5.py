@@ -138,7 +138,7 @@ def _open_error(path: Path, exc: OSError) -> InputError:
     from femdem_cli.io.locks import describe, holder
 
     live = holder(path)
-    if live is not None:
+    if live is not None and live.get("pid") != os.getpid():  # not our own lock (resume)
         return InputError(f"{path}: is being written by {describe(live)}; read it when that "
                           "run has finished")
     if isinstance(exc, PermissionError) or not os.access(path, os.R_OK):

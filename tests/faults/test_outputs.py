@@ -187,3 +187,26 @@ def test_unreadable_input_exits_2(tmp_path, smoke_files):
         assert r.returncode == 2, r.stderr
         line = one_line(r.stderr)
         assert str(revs) in line and ("not readable" in line or "permission denied" in line)
+
+
+def test_resuming_a_damaged_file_says_to_start_again(cli, tmp_path, reference_revs):
+    out = tmp_path / "revs.h5"
+    data = reference_revs.read_bytes()
+    out.write_bytes(data[: len(data) // 2])
+    r = gen(cli, out, "--resume")
+    assert r.exit_code == 2
+    line = one_line(r.output)
+    assert line.startswith(f"error: {out}: not a readable HDF5 file") and "--overwrite" in line
+    assert out.read_bytes() == data[: len(data) // 2]  # left as it was, for the user to judge
+
+
+def test_resuming_with_another_config_is_refused(cli, tmp_path):
+    out = tmp_path / "revs.h5"
+    assert gen(cli, out, "-q").exit_code == 0
+    r = gen(cli, out, "--resume", "--set", "seed=99")
+    assert r.exit_code == 2 and "different config" in one_line(r.output)
+    # another executor is the same experiment: an already complete file is left as it is
+    before = out.read_bytes()
+    r = gen(cli, out, "--resume", "--set", "executor.kind=threads", "-j", "2")
+    assert r.exit_code == 0, r.output
+    assert out.read_bytes() == before
