@@ -5,7 +5,8 @@ Every executor splits the n points into contiguous chunks, one :class:`RevShard`
 offers the shard operations over all n points (arguments and results in point order):
 
 * ``serial``  – one shard in this process, one numba thread;
-* ``threads`` – one shard in this process, numba ``prange`` over its REVs on all threads;
+* ``threads`` – one shard in this process, numba ``prange`` over its REVs on ``workers``
+  threads;
 * ``process`` – one shard per spawned worker process (one numba thread each), resident: the
   driver sends strain increments and receives stresses (``resident=False`` instead ships the
   committed states with every call and takes the trial states back — kept to measure what
@@ -95,9 +96,9 @@ class Executor:
 class LocalExecutor(Executor):
     """serial or threads: one shard in this process."""
 
-    def __init__(self, states, material, point, threads: bool = False, shard_class=RevShard):
+    def __init__(self, states, material, point, threads: int = 0, shard_class=RevShard):
         super().__init__(states, material, point, 1)
-        self.kind = "threads" if threads else "serial"
+        self.kind = "threads" if threads > 1 else "serial"
         self.shard = shard_class(states, material, point, threads)
 
     def _call(self, op, args):
@@ -153,7 +154,7 @@ class ProcessExecutor(Executor):
                 child.close()
                 self.conns.append(parent)
                 self.procs.append(p)
-            self._call("init", [(shard_class, states[s], material, point, False)
+            self._call("init", [(shard_class, states[s], material, point, 0)
                                 for s in self.slices])
         except BaseException:
             self.close()
@@ -230,7 +231,7 @@ class DaskExecutor(Executor):
         try:
             self.client.wait_for_workers(1)
             names = sorted(self.client.scheduler_info()["workers"])
-            futs = [self.client.submit(shard_class, states[s], material, point, False, actor=True,
+            futs = [self.client.submit(shard_class, states[s], material, point, 0, actor=True,
                                        workers=[names[k % len(names)]], pure=False)
                     for k, s in enumerate(self.slices)]
             self.actors = [f.result() for f in futs]
@@ -269,9 +270,9 @@ def make_executor(kind: str, states: list[RevState], material: DemParams, point:
     """The executor of ``kind``; ``shard_class`` (default :class:`RevShard`) is what each
     shard is (tests put an analytic stand-in for the REV there)."""
     if kind == "serial" or (kind == "process" and workers <= 1):
-        return LocalExecutor(states, material, point, threads=False, shard_class=shard_class)
+        return LocalExecutor(states, material, point, threads=0, shard_class=shard_class)
     if kind == "threads":
-        return LocalExecutor(states, material, point, threads=True, shard_class=shard_class)
+        return LocalExecutor(states, material, point, threads=workers, shard_class=shard_class)
     if kind == "process":
         return ProcessExecutor(states, material, point, workers, resident=resident,
                                shard_class=shard_class)

@@ -37,7 +37,9 @@ class RevShard:
     """Committed and trial REVs of m Gauss points."""
 
     def __init__(self, states: list[RevState], material: DemParams, point: PointParams,
-                 threads: bool = False):
+                 threads: int = 0):
+        """``threads``: numba threads for the batch (0 or 1: one; the count is capped by
+        NUMBA_NUM_THREADS)."""
         self.committed = [st.copy() for st in states]
         self.trial: list[RevState] | None = None
         self.material = material
@@ -48,7 +50,8 @@ class RevShard:
 
     def _run(self, states: list[RevState], hs: np.ndarray):
         """rev_point_batch, with overflowing REVs grown and rerun alone."""
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS if self.threads else 1)
+        n = numba.config.NUMBA_NUM_THREADS
+        numba.set_num_threads(1 if not self.threads else min(n, int(self.threads)))
         sig, new, stats = rev_point_batch(states, hs, self.material, self.point)
         status = np.array([s.status for s in stats], np.int64)
         steps = np.array([s.steps for s in stats], np.int64)

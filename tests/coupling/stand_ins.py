@@ -18,7 +18,7 @@ class ElasticShard:
     """Same operations as RevShard, but each "REV" is σ_r = σ_committed + C : h_r (linear
     elastic, E = 400, ν = 0.2), starting at −I. No DEM steps."""
 
-    def __init__(self, states, material, point, threads=False):
+    def __init__(self, states, material, point, threads=0):
         self.n = len(states)
         self._states = list(states)
         self.c = isotropic_operator(*lame(E, NU))
