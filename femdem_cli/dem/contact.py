@@ -7,15 +7,20 @@ normal force, so the dashpot cannot open or close the friction cone). Being a sc
 contact frame, it rotates with the contact. Pairs that are not touching have their history
 reset to zero.
 
-The same loop accumulates the unsymmetrised Love-Weber sum ``sum f (x) l``, on request the
+The loop also accumulates the unsymmetrised Love-Weber sum ``sum f (x) l``, on request the
 affine cell stiffness used by the stress servo, and (only when ``measure`` is set) the
 per-grain statistics needed by the equilibrium criteria.
 
-Speed notes (this loop is most of the DEM cost): the grain data a pair reads is first copied
-into one array of 8 doubles per grain (one cache line, one base pointer: fewer registers
-spilled), forces are summed in registers while the first grain of the sorted pairs does not
-change, and FMA contraction is allowed (``fastmath`` without reassociation or no-NaN
-assumptions, so sums keep their order and instabilities still show as NaN).
+It runs in two passes (this is most of the DEM cost):
+
+1. :func:`pair_law`, over pairs, vectorised: it gathers the two grains' records, evaluates the
+   law branch-free (a pair that does not touch is masked, not skipped) and writes per-pair
+   results — no scatter, no reduction, so LLVM vectorises it (see ``codegen.py``: noalias
+   arguments, IEEE division, 512-bit vectors where the CPU has them);
+2. :func:`scatter`, over pairs, scalar: adds the per-pair forces to the grains (the first
+   grain's sum kept in registers while it does not change: pairs are sorted by it), in pair
+   order, as the single-pass loop it replaces did;
+3. the cell sums (Love-Weber, largest overlap, the servo's stiffness), vectorised reductions.
 """
 
 from __future__ import annotations
@@ -23,84 +28,46 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from femdem_cli.dem.codegen import FASTMATH, VECTOR_KERNEL
+from femdem_cli.dem.kernel_state import ST_CONTACTS, ST_ELASTIC, ST_OVERLAP, ST_SLIDING
+
 SLIDE_TOL = 1.0e-9  # a contact slides when |f_t| >= (1 - SLIDE_TOL) * mu * f_n
-FASTMATH = {"contract", "arcp", "nsz"}
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
-                 F, T, fl, stiff, want_stiff, measure, ncont, fmin, stats):
-    """One pass over the neighbour pairs.
+@njit(**VECTOR_KERNEL)
+def pair_law(rec, pi, pj, pri, prj, ft, cdamp, npair, h00, h01, h10, h11, L00, L01, L10, L11,
+             kn, kt, mu, dt, omax, full, pfx, pfy, plx, ply, pdl, pinvd, pfn):
+    """The contact law of every pair, one pass, no scatter; returns how many touching pairs
+    overlap by more than ``omax`` of their centre distance (an integer sum vectorises, a max
+    would not).
 
     Args:
-      s, v (n, 2): reduced positions, fluctuating velocities. w, r (n,): spins, radii.
-      hc, L (2, 2): cell matrix and velocity gradient.
-      pi, pj (cap,) uint32, ft (cap,), cdamp (cap,): pair indices (sorted by pi), tangential
-        force history, dashpot coefficient; first ``npair`` entries used.
-      F (n, 2), T (n,): overwritten with contact forces and torques.
-      fl (2, 2): overwritten with sum_c f_a l_b (force on j, branch i->j).
-      stiff (6,): with ``want_stiff``, the affine stiffness sums k (n_a l_a)^2 for xx, yy and
-        the shear term, then the dashpot sums c (n_a l_a)^2 for the same three (else zeros).
-      measure: also fill ncont (n,) contacts per grain, fmin (n,) smallest contact-force
-        magnitude per grain, stats[:2] = [contacts, sliding] and stats[3] the elastic energy
-        (normal and tangential springs); stats[2] (always) the largest overlap / centre distance.
+      rec (n, 8): per grain s_x, s_y, v_x, v_y, w (fluctuating spin), padding.
+      pi, pj (cap,) uint32, pri, prj (cap,): pair grains and their radii.
+      ft (cap,): tangential history, updated. cdamp (cap,): dashpot coefficients.
+      h00..h11, L00..L11: the cell matrix and the velocity gradient, entry by entry.
+      Outputs (cap,): force on j (pfx, pfy), branch vector i -> j, overlap (0 if not
+      touching); with ``full`` also 1 / distance and the normal force (what the stiffness sums
+      and the measuring pass read: skipped on plain steps).
 
-    Spins ``w`` are fluctuations about the affine spin (L_yx - L_xy)/2, as velocities are
-    about the affine velocity; the torque lever arms reach the contact point, r - delta/2.
+    Every array argument must be its own memory (they are marked noalias).
     """
-    n = s.shape[0]
-    # AoS copy of what a pair reads: one cache line per grain, one base pointer
-    P = np.empty((n, 8))
-    for a in range(n):
-        P[a, 0] = s[a, 0]
-        P[a, 1] = s[a, 1]
-        P[a, 2] = v[a, 0]
-        P[a, 3] = v[a, 1]
-        P[a, 4] = w[a]
-        P[a, 5] = r[a]
-        P[a, 6] = 0.0
-        P[a, 7] = 0.0
-    Q = np.zeros((n, 4))  # fx, fy, torque, padding
-    if measure:
-        for a in range(n):
-            ncont[a] = 0
-            fmin[a] = np.inf
-    # scalar accumulators: the compiler cannot keep array elements in registers (aliasing)
-    fl00 = fl01 = fl10 = fl11 = 0.0
-    k0 = k1 = k2 = c0 = c1 = c2 = 0.0
-    nc = 0
-    nslide = 0
-    maxov = 0.0
-    h00, h01, h10, h11 = hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1]
-    L00, L01, L10, L11 = L[0, 0], L[0, 1], L[1, 0], L[1, 1]
     wa = 0.5 * (L10 - L01)  # spin of the affine field
-    eel = 0.0
-    # pairs come sorted by i: grain i's force is summed in registers until i changes
-    cur = -1
-    ax = ay = at = 0.0
+    nbig = 0
     for k in range(npair):
         i = pi[k]
         j = pj[k]
-        if i != cur:
-            if cur >= 0:
-                Q[cur, 0] += ax
-                Q[cur, 1] += ay
-                Q[cur, 2] += at
-            cur = i
-            ax = ay = at = 0.0
-        dsx = P[j, 0] - P[i, 0]
-        dsy = P[j, 1] - P[i, 1]
+        dsx = rec[j, 0] - rec[i, 0]
+        dsy = rec[j, 1] - rec[i, 1]
         dsx -= np.rint(dsx)
         dsy -= np.rint(dsy)
         lx = h00 * dsx + h01 * dsy
         ly = h10 * dsx + h11 * dsy
         d2 = lx * lx + ly * ly
-        ri = P[i, 5]
-        rj = P[j, 5]
+        ri = pri[k]
+        rj = prj[k]
         R = ri + rj
-        if d2 >= R * R:
-            ft[k] = 0.0
-            continue
+        touch = d2 < R * R
         d = np.sqrt(d2)
         invd = 1.0 / d
         nx = lx * invd
@@ -110,91 +77,211 @@ def contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair, kn, kt, mu, dt,
         # spin: a pair turning rigidly with the cell does not slip (objectivity)
         ai = ri - 0.5 * delta
         aj = rj - 0.5 * delta
-        rw = ai * (P[i, 4] + wa) + aj * (P[j, 4] + wa)
-        vrx = P[j, 2] - P[i, 2] + L00 * lx + L01 * ly + rw * ny
-        vry = P[j, 3] - P[i, 3] + L10 * lx + L11 * ly - rw * nx
+        rw = ai * (rec[i, 4] + wa) + aj * (rec[j, 4] + wa)
+        vrx = rec[j, 2] - rec[i, 2] + L00 * lx + L01 * ly + rw * ny
+        vry = rec[j, 3] - rec[i, 3] + L10 * lx + L11 * ly - rw * nx
         vn = vrx * nx + vry * ny
         vt = vry * nx - vrx * ny
         fe = kn * delta
-        fn = fe - cdamp[k] * vn
-        if fn < 0.0:
-            fn = 0.0
-        f_t = ft[k] - kt * vt * dt
+        fn = max(fe - cdamp[k] * vn, 0.0)
         lim = mu * fe
-        slid = False
-        if f_t > lim:
-            f_t = lim
-            slid = True
-        elif f_t < -lim:
-            f_t = -lim
-            slid = True
+        f_t = min(max(ft[k] - kt * vt * dt, -lim), lim)
+        # masks, not branches: the loop stays one vector stream
+        fn = fn if touch else 0.0
+        f_t = f_t if touch else 0.0
         ft[k] = f_t
-        fx = fn * nx - f_t * ny
-        fy = fn * ny + f_t * nx
-        Q[j, 0] += fx
-        Q[j, 1] += fy
-        Q[j, 2] -= aj * f_t
+        pfx[k] = fn * nx - f_t * ny
+        pfy[k] = fn * ny + f_t * nx
+        plx[k] = lx
+        ply[k] = ly
+        pdl[k] = delta if touch else 0.0
+        if full:  # loop-invariant: LLVM unswitches it into two vector loops
+            pinvd[k] = invd
+            pfn[k] = fn
+        nbig += 1 if touch and delta * invd > omax else 0
+    return nbig
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl):
+    """Add the per-pair forces and torques of :func:`pair_law` to the grains, F (n, 2) and
+    T (n,), and make the Love-Weber sum fl (2, 2) = sum f_a l_b (force on j, branch i -> j).
+
+    Scalar (two pairs may share a grain). Pairs are sorted by i, so grain i's sum is kept in
+    registers until i changes. Every sum runs in pair order and the torques are formed here
+    from the lever arms (r - delta/2) and f_t as the single-pass loop did (a fused
+    multiply-subtract): the results are bitwise those of that loop, whatever the vector width.
+    """
+    n = F.shape[0]
+    for a in range(n):
+        F[a, 0] = 0.0
+        F[a, 1] = 0.0
+        T[a] = 0.0
+    fl00 = fl01 = fl10 = fl11 = 0.0
+    cur = -1
+    ax = ay = at = 0.0
+    for k in range(npair):
+        i = pi[k]
+        j = pj[k]
+        if i != cur:
+            if cur >= 0:
+                F[cur, 0] += ax
+                F[cur, 1] += ay
+                T[cur] += at
+            cur = i
+            ax = ay = at = 0.0
+        fx = pfx[k]
+        fy = pfy[k]
+        f_t = ft[k]
+        half = 0.5 * pdl[k]
+        F[j, 0] += fx
+        F[j, 1] += fy
+        T[j] -= (prj[k] - half) * f_t
         ax -= fx
         ay -= fy
-        at -= ai * f_t
+        at -= (pri[k] - half) * f_t
+        lx = plx[k]
+        ly = ply[k]
         fl00 += fx * lx
         fl01 += fx * ly
         fl10 += fy * lx
         fl11 += fy * ly
-        if want_stiff:
-            # affine stiffness sums (t = (-n_y, n_x)): kn (n_a l_b)^2 + kt (t_a l_b)^2
-            a0 = nx * lx
-            a0 *= a0
-            a1 = ny * ly
-            a1 *= a1
-            a2 = nx * ly
-            a2 *= a2
-            b0 = ny * lx
-            b0 *= b0
-            # (t_y l_y)^2 = (n_x l_y)^2 = a2 and (t_x l_y)^2 = (n_y l_y)^2 = a1
-            k0 += kn * a0 + kt * b0
-            k1 += kn * a1 + kt * a2
-            k2 += kn * a2 + kt * a1
-            c = cdamp[k]
-            c0 += c * a0
-            c1 += c * a1
-            c2 += c * a2
-        ov = delta * invd
-        if ov > maxov:
-            maxov = ov
-        if measure:
-            eel += 0.5 * fe * delta + (0.5 * f_t * f_t / kt if kt > 0.0 else 0.0)
-        if measure and (fn > 0.0 or f_t != 0.0):
+    if cur >= 0:
+        F[cur, 0] += ax
+        F[cur, 1] += ay
+        T[cur] += at
+    fl[0, 0] = fl00
+    fl[0, 1] = fl01
+    fl[1, 0] = fl10
+    fl[1, 1] = fl11
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def stiffness_sums(plx, ply, pdl, pinvd, cdamp, npair, kn, kt, out):
+    """The servo's affine stiffness sums over touching pairs, into out (6,): kn (n_a l_a)^2 +
+    kt (t_a l_a)^2 for xx, yy and the shear term, then c (n_a l_a)^2 for the same three
+    (in pair order, with the single-pass loop's arithmetic: bitwise its results)."""
+    k0 = k1 = k2 = c0 = c1 = c2 = 0.0
+    for k in range(npair):
+        if pdl[k] <= 0.0:
+            continue
+        lx = plx[k]
+        ly = ply[k]
+        invd = pinvd[k]
+        nx = lx * invd
+        ny = ly * invd
+        # t = (-n_y, n_x): kn (n_a l_b)^2 + kt (t_a l_b)^2, with (t_y l_y)^2 = (n_x l_y)^2 = a2
+        # and (t_x l_y)^2 = (n_y l_y)^2 = a1
+        a0 = nx * lx
+        a0 *= a0
+        a1 = ny * ly
+        a1 *= a1
+        a2 = nx * ly
+        a2 *= a2
+        b0 = ny * lx
+        b0 *= b0
+        k0 += kn * a0 + kt * b0
+        k1 += kn * a1 + kt * a2
+        k2 += kn * a2 + kt * a1
+        c = cdamp[k]
+        c0 += c * a0
+        c1 += c * a1
+        c2 += c * a2
+    out[0] = k0
+    out[1] = k1
+    out[2] = k2
+    out[3] = c0
+    out[4] = c1
+    out[5] = c2
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _measure(ks, npair, kn, kt, mu):
+    """Per-grain contact counts and smallest contact forces, contacts, sliding contacts and
+    the elastic energy, from the per-pair results (measuring steps only)."""
+    ncont, fmin, stats = ks.ncont, ks.fmin, ks.stats
+    pi, pj, ft, pdl, pfn, pfx, pfy = ks.pi, ks.pj, ks.ft, ks.pdl, ks.pfn, ks.pfx, ks.pfy
+    for a in range(ncont.shape[0]):
+        ncont[a] = 0
+        fmin[a] = np.inf
+    nc = 0
+    nslide = 0
+    eel = 0.0
+    maxov = 0.0
+    for k in range(npair):
+        delta = pdl[k]
+        if delta <= 0.0:
+            continue
+        maxov = max(maxov, delta * ks.pinvd[k])
+        f_t = ft[k]
+        fe = kn * delta
+        eel += 0.5 * fe * delta + (0.5 * f_t * f_t / kt if kt > 0.0 else 0.0)
+        if pfn[k] > 0.0 or f_t != 0.0:
+            lim = mu * fe
             nc += 1
-            if lim > 0.0 and (slid or abs(f_t) >= (1.0 - SLIDE_TOL) * lim):
+            if lim > 0.0 and abs(f_t) >= (1.0 - SLIDE_TOL) * lim:
                 nslide += 1
+            i = pi[k]
+            j = pj[k]
             ncont[i] += 1
             ncont[j] += 1
+            fx = pfx[k]
+            fy = pfy[k]
             fm = np.sqrt(fx * fx + fy * fy)
             if fm < fmin[i]:
                 fmin[i] = fm
             if fm < fmin[j]:
                 fmin[j] = fm
-    if cur >= 0:
-        Q[cur, 0] += ax
-        Q[cur, 1] += ay
-        Q[cur, 2] += at
-    for a in range(n):
-        F[a, 0] = Q[a, 0]
-        F[a, 1] = Q[a, 1]
-        T[a] = Q[a, 2]
-    fl[0, 0] = fl00
-    fl[0, 1] = fl01
-    fl[1, 0] = fl10
-    fl[1, 1] = fl11
-    stiff[0] = k0
-    stiff[1] = k1
-    stiff[2] = k2
-    stiff[3] = c0
-    stiff[4] = c1
-    stiff[5] = c2
-    stats[2] = maxov
+    stats[ST_CONTACTS] = nc
+    stats[ST_SLIDING] = nslide
+    stats[ST_ELASTIC] = eel
+    stats[ST_OVERLAP] = maxov
+
+
+@njit(cache=True, nogil=True)
+def gather_records(ks):
+    """Copy what a pair reads of each grain into ks.rec (n, 8): one cache line per grain."""
+    rec, s, v, w = ks.rec, ks.s, ks.v, ks.w
+    for a in range(s.shape[0]):
+        rec[a, 0] = s[a, 0]
+        rec[a, 1] = s[a, 1]
+        rec[a, 2] = v[a, 0]
+        rec[a, 3] = v[a, 1]
+        rec[a, 4] = w[a]
+
+
+@njit(cache=True, nogil=True)
+def contact_loop(ks, L, kn, kt, mu, dt, omax, want_stiff, measure):
+    """One force evaluation of the kernel state ``ks`` under the velocity gradient L (2, 2):
+    :func:`gather_records` then :func:`contact_forces` (see there)."""
+    gather_records(ks)
+    return contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure)
+
+
+@njit(cache=True, nogil=True)
+def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure):
+    """One force evaluation from the grain records ks.rec (which must be current).
+
+    Overwrites ks.F, ks.T, ks.fl, ks.stiff (the servo's sums only with ``want_stiff``, else
+    zeros) and, with ``measure``, ks.ncont, ks.fmin and ks.stats. Updates the tangential history
+    ks.ft. Returns the number of pairs overlapping by more than ``omax`` of their distance.
+
+    Spins are fluctuations about the affine spin (L_yx - L_xy)/2, as velocities are about the
+    affine velocity; the torque lever arms reach the contact point, r - delta/2.
+    """
+    hc = ks.hc
+    npair = ks.npair[0]
+    full = want_stiff or measure
+    nbig = pair_law(ks.rec, ks.pi, ks.pj, ks.pri, ks.prj, ks.ft, ks.cdamp, npair,
+                    hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1], L[0, 0], L[0, 1], L[1, 0], L[1, 1],
+                    kn, kt, mu, dt, omax, full, ks.pfx, ks.pfy, ks.plx, ks.ply, ks.pdl,
+                    ks.pinvd, ks.pfn)
+    scatter(ks.pi, ks.pj, ks.pfx, ks.pfy, ks.plx, ks.ply, ks.pri, ks.prj, ks.pdl, ks.ft, npair,
+            ks.F, ks.T, ks.fl)
+    if want_stiff:
+        stiffness_sums(ks.plx, ks.ply, ks.pdl, ks.pinvd, ks.cdamp, npair, kn, kt, ks.stiff)
+    else:
+        ks.stiff[:] = 0.0
     if measure:
-        stats[0] = nc
-        stats[1] = nslide
-        stats[3] = eel
+        _measure(ks, npair, kn, kt, mu)
+    return nbig

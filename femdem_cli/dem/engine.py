@@ -1,8 +1,7 @@
-"""One DEM time step over a packed REV state, and the status codes every kernel returns.
+"""One DEM time step over a REV's kernel state, and the status codes every kernel returns.
 
-The state travels through numba as a tuple of arrays (structure of arrays, see
-:func:`femdem_cli.dem.state.RevState.pack`); scalar parameters as one float array ``prm``
-indexed by the constants below.
+The state travels through numba as one named tuple (``kernel_state.KernelState``); scalar
+parameters as one float array ``prm`` indexed by the constants below.
 """
 
 from __future__ import annotations
@@ -11,9 +10,9 @@ import numpy as np
 from numba import njit
 
 from femdem_cli.dem.cell import area, inverse, wrap
-from femdem_cli.dem.contact import contact_loop
-from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog
-from femdem_cli.dem.neighbours import affine_reach, reach_used, rebuild
+from femdem_cli.dem.contact import contact_forces, gather_records
+from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog, max_of
+from femdem_cli.dem.neighbours import MIN_IMAGE_LOST, affine_reach, reach_used, rebuild
 
 # prm indices
 KN, KT, MU, ALPHA, DT, SKIN, INTEG, REACH, PRESSURE, DMEAN, OVERLAP_MAX, ESTAR_MAX = range(12)
@@ -26,6 +25,7 @@ NOT_FINITE = 2
 OVERLAP_BLOWUP = 3
 KINETIC_BLOWUP = 4
 ENERGY_GROWTH = 5
+MIN_IMAGE = 6
 STATUS_TEXT = {
     OK: "ok",
     PAIR_OVERFLOW: "neighbour list capacity exceeded",
@@ -33,49 +33,58 @@ STATUS_TEXT = {
     OVERLAP_BLOWUP: "overlap blow-up (unstable time step or too fast loading)",
     KINETIC_BLOWUP: "kinetic energy blow-up (unstable time step or too fast loading)",
     ENERGY_GROWTH: "mechanical energy grows in a fixed cell (unstable time step)",
+    MIN_IMAGE: "cell too sheared for the minimum image (2 r_max + skin >= half a cell height)",
 }
 
 
 @njit(cache=True)
-def force_rebuild(st, prm):
+def force_rebuild(ks, prm):
     """Rebuild the neighbour list now (at the start of every kernel call); returns a status."""
-    (s, v, w, acc, jerk, wacc, wjerk, F, T, r, m, inv_m, inv_I, hc, pi, pj, ft, cdamp, npair,
-     s_ref, hc_ref, fl, stiff, ncont, fmin, stats, hinv) = st
-    np_ = rebuild(s, r, m, hc, prm[SKIN], prm[KN], prm[ALPHA], pi, pj, ft, cdamp, npair[0])
+    np_ = rebuild(ks, prm[SKIN], prm[REACH], prm[KN], prm[ALPHA])
+    if np_ == MIN_IMAGE_LOST:
+        return MIN_IMAGE
     if np_ < 0:
         return PAIR_OVERFLOW
-    npair[0] = np_
-    s_ref[:, :] = s
-    hc_ref[:, :] = hc
+    ks.npair[0] = np_
+    ks.s_ref[:, :] = ks.s
+    ks.hc_ref[:, :] = ks.hc
+    # the grain records are otherwise written by the leapfrog; a kernel call (which starts
+    # here) may follow changes made from Python
+    gather_records(ks)
     return OK
 
 
 @njit(cache=True)
-def step(st, prm, L, measure, want_stiff):
+def step(ks, prm, L, measure, want_stiff):
     """Advance one time step with cell velocity gradient L (2, 2); returns a status code.
 
     Forces are evaluated at the step's start (with ``measure`` the per-grain statistics too),
     then particles are integrated, wrapped, the cell is moved by ``dt*L@hc`` and the neighbour
     list is rebuilt when the skin is used up. ``want_stiff``: also the servo's stiffness sums.
     """
-    (s, v, w, acc, jerk, wacc, wjerk, F, T, r, m, inv_m, inv_I, hc, pi, pj, ft, cdamp, npair,
-     s_ref, hc_ref, fl, stiff, ncont, fmin, stats, hinv) = st
+    s, v, w, hc, hinv = ks.s, ks.v, ks.w, ks.hc, ks.hinv
     dt = prm[DT]
     gear = int(prm[INTEG]) == GEAR3
     inverse(hc, hinv)
     if gear:
-        gear_predict(s, v, w, acc, jerk, wacc, wjerk, hinv, dt)
-    contact_loop(s, v, w, r, hc, L, pi, pj, ft, cdamp, npair[0], prm[KN], prm[KT], prm[MU], dt,
-                 F, T, fl, stiff, want_stiff, measure, ncont, fmin, stats)
+        gear_predict(s, v, w, ks.acc, ks.jerk, ks.wacc, ks.wjerk, hinv, dt)
+        gather_records(ks)
+    # leapfrog: the records were written by the last step's drift or by the last rebuild
+    nbig = contact_forces(ks, L, prm[KN], prm[KT], prm[MU], dt, prm[OVERLAP_MAX], want_stiff,
+                          measure)
+    fl = ks.fl
     if not np.isfinite(fl[0, 0] + fl[1, 1] + fl[0, 1] + fl[1, 0]):
         return NOT_FINITE
-    if stats[2] > prm[OVERLAP_MAX]:
+    if nbig > 0:
         return OVERLAP_BLOWUP
     if gear:
-        gear_correct(s, v, w, acc, jerk, wacc, wjerk, F, T, inv_m, inv_I, hinv, dt)
+        gear_correct(s, v, w, ks.acc, ks.jerk, ks.wacc, ks.wjerk, ks.F, ks.T, ks.inv_m,
+                     ks.inv_I, hinv, dt)
         wrap(s)
     else:
-        dmax2 = leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt)
+        leapfrog(s, v, w, ks.F, ks.T, ks.inv_m, ks.inv_I, hinv, hc, ks.s_ref, dt, ks.rec,
+                 ks.disp2)
+        dmax2 = max_of(ks.disp2)
     h00 = hc[0, 0] + dt * (L[0, 0] * hc[0, 0] + L[0, 1] * hc[1, 0])
     h01 = hc[0, 1] + dt * (L[0, 0] * hc[0, 1] + L[0, 1] * hc[1, 1])
     h10 = hc[1, 0] + dt * (L[1, 0] * hc[0, 0] + L[1, 1] * hc[1, 0])
@@ -85,38 +94,33 @@ def step(st, prm, L, measure, want_stiff):
     hc[1, 0] = h10
     hc[1, 1] = h11
     if gear:
-        used = reach_used(s, s_ref, hc, hc_ref, prm[REACH])
+        used = reach_used(s, ks.s_ref, hc, ks.hc_ref, prm[REACH])
     else:
-        used = 2.0 * np.sqrt(dmax2) + affine_reach(hc, hc_ref, prm[REACH])
+        used = 2.0 * np.sqrt(dmax2) + affine_reach(hc, ks.hc_ref, prm[REACH])
     if used > prm[SKIN]:
-        return force_rebuild(st, prm)
+        return force_rebuild(ks, prm)
     return OK
 
 
 @njit(cache=True)
-def stress_of(st, out):
+def stress_of(ks, out):
     """Homogenised Cauchy stress of the last force evaluation, tension positive, into out (2, 2)."""
-    fl = st[21]
-    hc = st[13]
-    a = area(hc)
+    fl = ks.fl
+    a = area(ks.hc)
     for i in range(2):
         for j in range(2):
             out[i, j] = -fl[i, j] / a
 
 
 @njit(cache=True)
-def kinetic_estar(st, prm):
+def kinetic_estar(ks, prm):
     """Kinetic energies of the last measured step, in units of P d^2 per grain.
 
     Returns (E*, n_c, E_all): E* = sum(m v^2/2 + I w^2/2) / (n_c P d^2) over the n_c grains
     with a contact (infinite when no grain has one: a gas is no equilibrium), and E_all the
     same over all grains (what a blow-up check needs: rattlers and flying grains included).
     """
-    v = st[1]
-    w = st[2]
-    m = st[10]
-    inv_I = st[12]
-    ncont = st[23]
+    v, w, m, inv_I, ncont = ks.v, ks.w, ks.m, ks.inv_I, ks.ncont
     e = 0.0
     e_all = 0.0
     nc = 0

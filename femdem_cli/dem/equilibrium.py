@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from femdem_cli.dem.engine import DMEAN, PRESSURE, kinetic_estar
+from femdem_cli.dem.kernel_state import ST_CONTACTS, ST_ELASTIC, ST_SLIDING
 
 # level -> (max E*, max sliding fraction, max single-contact fraction, max force ratio)
 LEVELS = np.array([
@@ -31,17 +32,17 @@ CRITERIA = ("kinetic_energy", "sliding_fraction", "single_contact_fraction", "fo
             "contacts", "grains_in_contact", "rattlers", "kinetic_energy_all",
             "mechanical_energy")
 N_CRIT = len(CRITERIA)
+# criteria indices (the order of CRITERIA)
+(C_KINETIC, C_SLIDING, C_SINGLE, C_RATIO, C_CONTACTS, C_GRAINS, C_RATTLERS, C_KINETIC_ALL,
+ C_MECHANICAL) = range(N_CRIT)
 
 
 @njit(cache=True)
-def criteria(st, prm, out):
-    """Fill out (N_CRIT,) from the last measured step."""
-    F = st[7]
-    ncont = st[23]
-    fmin = st[24]
-    stats = st[25]
+def criteria(ks, prm, out):
+    """Fill out (N_CRIT,) from the last measured step of kernel state ks."""
+    F, ncont, fmin, stats = ks.F, ks.ncont, ks.fmin, ks.stats
     n = F.shape[0]
-    estar, nc_grains, e_all = kinetic_estar(st, prm)
+    estar, nc_grains, e_all = kinetic_estar(ks, prm)
     single = 0
     ratio = 0.0
     for i in range(n):
@@ -56,24 +57,24 @@ def criteria(st, prm, out):
                 q = np.inf
             if q > ratio:
                 ratio = q
-    ncontacts = stats[0]
-    out[0] = estar
-    out[1] = stats[1] / ncontacts if ncontacts > 0 else 0.0
-    out[2] = single / n
-    out[3] = ratio
-    out[4] = ncontacts
-    out[5] = nc_grains
-    out[6] = n - nc_grains
-    out[7] = e_all
-    out[8] = e_all + stats[3] / (n * prm[PRESSURE] * prm[DMEAN] ** 2)
+    ncontacts = stats[ST_CONTACTS]
+    out[C_KINETIC] = estar
+    out[C_SLIDING] = stats[ST_SLIDING] / ncontacts if ncontacts > 0 else 0.0
+    out[C_SINGLE] = single / n
+    out[C_RATIO] = ratio
+    out[C_CONTACTS] = ncontacts
+    out[C_GRAINS] = nc_grains
+    out[C_RATTLERS] = n - nc_grains
+    out[C_KINETIC_ALL] = e_all
+    out[C_MECHANICAL] = e_all + stats[ST_ELASTIC] / (n * prm[PRESSURE] * prm[DMEAN] ** 2)
 
 
 @njit(cache=True)
 def level_met(crit, level):
     """True when the criteria meet equilibrium level 0..5 (Table I)."""
     lim = LEVELS[level]
-    return (crit[0] <= lim[0] and crit[1] <= lim[1] and crit[2] <= lim[2]
-            and crit[3] <= lim[3])
+    return (crit[C_KINETIC] <= lim[0] and crit[C_SLIDING] <= lim[1]
+            and crit[C_SINGLE] <= lim[2] and crit[C_RATIO] <= lim[3])
 
 
 def criteria_dict(crit: np.ndarray) -> dict:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from femdem_cli.dem.cell import image_norm2
+from femdem_cli.dem.codegen import VECTOR_KERNEL
 
 LEAPFROG = 0
 GEAR3 = 1
@@ -25,36 +25,74 @@ G0 = 1.0 / 6.0
 G1 = 5.0 / 6.0
 
 
-@njit(cache=True)
-def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt):
+@njit(cache=True, nogil=True)
+def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt, rec, disp2):
     """Kick velocities by dt*F/m, drift positions by dt*v, wrap them into [0, 1).
 
-    Fused with the neighbour-list bookkeeping (one pass over the grains): returns the largest
-    squared displacement since ``s_ref`` (n, 2), measured in the cell ``hc``.
+    Fused with what the next step needs: the grain records rec (n, 8) of the contact law
+    (s, v, w) and disp2 (n,), the squared displacement of each grain since ``s_ref`` (n, 2),
+    measured in the cell ``hc``, for the neighbour-list check. Shapes: s, v, F, s_ref (n, 2);
+    w, T, inv_m, inv_I (n,); hinv, hc (2, 2).
     """
-    dmax = 0.0
-    for i in range(s.shape[0]):
-        vx = v[i, 0] + dt * F[i, 0] * inv_m[i]
-        vy = v[i, 1] + dt * F[i, 1] * inv_m[i]
-        v[i, 0] = vx
-        v[i, 1] = vy
-        w[i] += dt * T[i] * inv_I[i]
-        sx = s[i, 0] + dt * (hinv[0, 0] * vx + hinv[0, 1] * vy)
-        sy = s[i, 1] + dt * (hinv[1, 0] * vx + hinv[1, 1] * vy)
-        if sx < 0.0 or sx >= 1.0:
-            sx -= np.floor(sx)
-            if sx >= 1.0:  # floor of a tiny negative number rounds up to 1
-                sx = 0.0
-        if sy < 0.0 or sy >= 1.0:
-            sy -= np.floor(sy)
-            if sy >= 1.0:
-                sy = 0.0
-        s[i, 0] = sx
-        s[i, 1] = sy
-        d2 = image_norm2(sx - s_ref[i, 0], sy - s_ref[i, 1], hc)
-        if d2 > dmax:
-            dmax = d2
-    return dmax
+    n = s.shape[0]
+    # flat views: constant strides the vectoriser can see (a 2-D array's are run-time values)
+    _leapfrog_flat(s.reshape(2 * n), v.reshape(2 * n), w, F.reshape(2 * n), T, inv_m, inv_I,
+                   hinv[0, 0], hinv[0, 1], hinv[1, 0], hinv[1, 1],
+                   hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1], s_ref.reshape(2 * n), dt,
+                   rec.reshape(8 * n), disp2)
+
+
+# no FMA contraction here (the integrators never had it): trajectories stay bitwise those of the
+# scalar loop this replaces
+@njit(**dict(VECTOR_KERNEL, fastmath=False))
+def _leapfrog_flat(s, v, w, F, T, inv_m, inv_I, h00, h01, h10, h11, c00, c01, c10, c11,
+                   s_ref, dt, rec, disp2):
+    """:func:`leapfrog` over flat arrays (grain i at 2i, 2i + 1; its record at 8i...8i + 4),
+    branch-free so that it vectorises. Every array argument must be its own memory (noalias)."""
+    for i in range(w.shape[0]):
+        vx = v[2 * i] + dt * F[2 * i] * inv_m[i]
+        vy = v[2 * i + 1] + dt * F[2 * i + 1] * inv_m[i]
+        v[2 * i] = vx
+        v[2 * i + 1] = vy
+        wi = w[i] + dt * T[i] * inv_I[i]
+        w[i] = wi
+        sx = s[2 * i] + dt * (h00 * vx + h01 * vy)
+        sy = s[2 * i + 1] + dt * (h10 * vx + h11 * vy)
+        # x - floor(x) leaves [0, 1) untouched; the floor of a tiny negative number can round
+        # the result up to 1
+        sx -= np.floor(sx)
+        sy -= np.floor(sy)
+        sx = 0.0 if sx >= 1.0 else sx
+        sy = 0.0 if sy >= 1.0 else sy
+        s[2 * i] = sx
+        s[2 * i + 1] = sy
+        rec[8 * i] = sx
+        rec[8 * i + 1] = sy
+        rec[8 * i + 2] = vx
+        rec[8 * i + 3] = vy
+        rec[8 * i + 4] = wi
+        dx = sx - s_ref[2 * i]
+        dy = sy - s_ref[2 * i + 1]
+        dx -= np.rint(dx)
+        dy -= np.rint(dy)
+        ux = c00 * dx + c01 * dy
+        uy = c10 * dx + c11 * dy
+        disp2[i] = ux * ux + uy * uy
+
+
+@njit(cache=True, nogil=True)
+def max_of(x):
+    """Largest entry of x (n,) >= 0 (0 when empty). Non-negative doubles order as their bit
+    patterns do, so the max runs over an int64 view: integer compares (1-cycle latency)
+    instead of a float max chain (4 cycles), exact, and a NaN (a large pattern) still comes out."""
+    b = x.view(np.int64)
+    m = 0
+    at = -1
+    for i in range(b.shape[0]):
+        if b[i] > m:
+            m = b[i]
+            at = i
+    return x[at] if at >= 0 else 0.0
 
 
 @njit(cache=True)

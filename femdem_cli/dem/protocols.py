@@ -1,6 +1,7 @@
 """Time-loop kernels: each runs a whole loading or relaxation phase inside numba.
 
-Every kernel takes the packed state ``st`` and parameters ``prm`` (see ``engine``), mutates the
+Every kernel takes the kernel state ``ks`` (``kernel_state.KernelState``) and parameters ``prm``
+(see ``engine``), mutates the
 state in place and returns ``(status, steps)`` plus what it measured in output arrays. Phases:
 ``shake`` (fixed cell, until every grain has travelled a distance), ``compress`` (isotropic
 strain rate until a mean pressure), ``relax`` (servo on chosen components or a fixed cell, until
@@ -17,24 +18,25 @@ from numba import njit
 
 from femdem_cli.dem.contact import contact_loop
 from femdem_cli.dem.engine import (DT, ENERGY_GROWTH, ESTAR_MAX, KINETIC_BLOWUP, KN, KT, MU, OK,
-                                   PRESSURE, force_rebuild, step, stress_of)
-from femdem_cli.dem.equilibrium import N_CRIT, criteria, level_met
+                                   OVERLAP_MAX, PRESSURE, force_rebuild, step, stress_of)
+from femdem_cli.dem.equilibrium import (C_KINETIC_ALL, C_MECHANICAL, N_CRIT, criteria,
+                                        level_met)
 from femdem_cli.dem.servo import servo_rates
 from femdem_cli.dem.cell import area
 
 
 @njit(cache=True, nogil=True)
-def shake(st, prm, target, travelled, max_steps):
+def shake(ks, prm, target, travelled, max_steps):
     """Fixed cell; run until travelled[i] >= target[i] for every grain (or max_steps)."""
-    status = force_rebuild(st, prm)
+    status = force_rebuild(ks, prm)
     if status != OK:
         return status, 0
-    v = st[1]
+    v = ks.v
     dt = prm[DT]
     L = np.zeros((2, 2))
     n = v.shape[0]
     for k in range(max_steps):
-        status = step(st, prm, L, False, False)
+        status = step(ks, prm, L, False, False)
         if status != OK:
             return status, k + 1
         done = True
@@ -48,12 +50,12 @@ def shake(st, prm, target, travelled, max_steps):
 
 
 @njit(cache=True, nogil=True)
-def compress(st, prm, rate, p_target, max_steps):
+def compress(ks, prm, rate, p_target, max_steps):
     """Isotropic strain rate -rate on xx and yy (no shear) until mean pressure >= p_target.
 
     Returns (status, steps, reached).
     """
-    status = force_rebuild(st, prm)
+    status = force_rebuild(ks, prm)
     if status != OK:
         return status, 0, False
     L = np.zeros((2, 2))
@@ -61,17 +63,17 @@ def compress(st, prm, rate, p_target, max_steps):
     L[1, 1] = -rate
     sig = np.zeros((2, 2))
     for k in range(max_steps):
-        status = step(st, prm, L, False, False)
+        status = step(ks, prm, L, False, False)
         if status != OK:
             return status, k + 1, False
-        stress_of(st, sig)
+        stress_of(ks, sig)
         if -0.5 * (sig[0, 0] + sig[1, 1]) >= p_target:
             return OK, k + 1, True
     return OK, max_steps, False
 
 
 @njit(cache=True, nogil=True)
-def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps,
+def relax(ks, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps,
           check_every, stress_tol, crit, sig):
     """Relax to an equilibrium level; servo the masked components to ``target`` meanwhile.
 
@@ -79,7 +81,7 @@ def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
     ends when the level is met and every controlled component is within ``stress_tol * P``.
     Fills crit (N_CRIT,) and sig (2, 2) from the last check. Returns (status, steps, reached).
     """
-    status = force_rebuild(st, prm)
+    status = force_rebuild(ks, prm)
     if status != OK:
         return status, 0, False
     L = np.zeros((2, 2))
@@ -87,31 +89,31 @@ def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
     dt = prm[DT]
     P = prm[PRESSURE]
     servo = mask.sum() > 0
-    hc = st[13]
-    stiff = st[22]
+    hc = ks.hc
+    stiff = ks.stiff
     energy = -1.0
     for k in range(max_steps):
         check = (k + 1) >= min_steps and ((k + 1 - min_steps) % check_every == 0)
         if servo and k > 0:  # the first step has no force evaluation to servo on yet
-            stress_of(st, sig)
+            stress_of(ks, sig)
             servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
         if check:
             # criteria and stress are judged with the cell held fixed: no dashpot answer
             # to the servo's own rate in the stress that is compared with the target
             L[:, :] = 0.0
-        status = step(st, prm, L, check, servo)
+        status = step(ks, prm, L, check, servo)
         if status != OK:
             return status, k + 1, False
         if check:
-            criteria(st, prm, crit)
-            if crit[7] > prm[ESTAR_MAX]:
+            criteria(ks, prm, crit)
+            if crit[C_KINETIC_ALL] > prm[ESTAR_MAX]:
                 return KINETIC_BLOWUP, k + 1, False
             # in a fixed cell no work enters: dissipation only lowers the energy, and the
             # leapfrog's energy error is far below 1% (0.07% at f_dt 0.1 without damping)
-            if not servo and energy > 0.0 and crit[8] > 1.01 * energy:
+            if not servo and energy > 0.0 and crit[C_MECHANICAL] > 1.01 * energy:
                 return ENERGY_GROWTH, k + 1, False
-            energy = crit[8]
-            stress_of(st, sig)
+            energy = crit[C_MECHANICAL]
+            stress_of(ks, sig)
             ok = level_met(crit, level)
             if ok and servo:
                 comps = ((0, 0), (1, 1), (0, 1), (1, 0))
@@ -126,16 +128,16 @@ def relax(st, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
 
 
 @njit(cache=True, nogil=True)
-def apply_h(st, prm, h, n_steps):
+def apply_h(ks, prm, h, n_steps):
     """Apply the displacement-gradient increment h (2, 2) over n_steps at a constant rate.
 
     The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0.
     Returns (status, steps).
     """
-    status = force_rebuild(st, prm)
+    status = force_rebuild(ks, prm)
     if status != OK:
         return status, 0
-    hc = st[13]
+    hc = ks.hc
     dt = prm[DT]
     hc0 = hc.copy()
     dH = np.zeros((2, 2))  # h @ hc0, written out: no BLAS call or allocation per step
@@ -150,7 +152,7 @@ def apply_h(st, prm, h, n_steps):
         for a in range(2):
             L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
             L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
-        status = step(st, prm, L, False, False)
+        status = step(ks, prm, L, False, False)
         if status != OK:
             return status, k + 1
         f = (k + 1.0) / n_steps
@@ -164,7 +166,7 @@ def apply_h(st, prm, h, n_steps):
 
 
 @njit(cache=True, nogil=True)
-def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_strain,
+def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_strain,
             sample_every, samples, servo_err):
     """Biaxial compression: L_yy = -rate, L_xy = L_yx = 0, lateral servo or constant area.
 
@@ -175,11 +177,11 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     axial strain of the max.
     Returns (status, steps, n_samples).
     """
-    status = force_rebuild(st, prm)
+    status = force_rebuild(ks, prm)
     if status != OK:
         return status, 0, 0
-    hc = st[13]
-    stiff = st[22]
+    hc = ks.hc
+    stiff = ks.stiff
     dt = prm[DT]
     H0 = hc[1, 1]
     L = np.zeros((2, 2))
@@ -195,7 +197,7 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     crit = np.zeros(N_CRIT)
     cap = samples.shape[0]
     # sample 0 is the REV at rest (eps_a = 0, sigma = -sigma0 I), before any rate is imposed
-    status = measure(st, prm, crit, sig)
+    status = measure(ks, prm, crit, sig)
     if status != OK:
         return status, 0, 0
     samples[0, 0] = 0.0
@@ -217,15 +219,15 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
         if eps > max_strain + 0.5 * rate * dt or ns >= cap and eps >= next_sample:
             break
         take = eps >= next_sample - 1e-12 and ns < cap
-        stress_of(st, sig)
+        stress_of(ks, sig)
         if not constant_volume and k > 0:
             servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
         a_start = area(hc)
-        status = step(st, prm, L, take, not constant_volume)
+        status = step(ks, prm, L, take, not constant_volume)
         if status != OK:
             return status, k + 1, ns
         k += 1
-        stress_of(st, sig)
+        stress_of(ks, sig)
         if k > 1:
             e = abs(sig[0, 0] - sigma_lat) / abs(sigma_lat)
             if e > err_max:
@@ -233,8 +235,8 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
                 err_at = eps
             err_sum += e
         if take:
-            criteria(st, prm, crit)
-            if crit[7] > prm[ESTAR_MAX]:
+            criteria(ks, prm, crit)
+            if crit[C_KINETIC_ALL] > prm[ESTAR_MAX]:
                 return KINETIC_BLOWUP, k, ns
             samples[ns, 0] = eps
             samples[ns, 1] = sig[0, 0]
@@ -254,21 +256,18 @@ def biaxial(st, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
 
 
 @njit(cache=True, nogil=True)
-def measure(st, prm, crit, sig):
+def measure(ks, prm, crit, sig):
     """Evaluate forces, stress and criteria of the current state without moving it.
 
     The tangential history is restored, so measuring twice gives the same answer.
     """
-    status = force_rebuild(st, prm)
+    status = force_rebuild(ks, prm)
     if status != OK:
         return status
-    ft = st[16]
-    keep = ft.copy()
+    keep = ks.ft.copy()
     L = np.zeros((2, 2))
-    contact_loop(st[0], st[1], st[2], st[9], st[13], L, st[14], st[15], ft, st[17],
-                 st[18][0], prm[KN], prm[KT], prm[MU], prm[DT], st[7], st[8], st[21], st[22],
-                 True, True, st[23], st[24], st[25])
-    ft[:] = keep
-    criteria(st, prm, crit)
-    stress_of(st, sig)
+    contact_loop(ks, L, prm[KN], prm[KT], prm[MU], prm[DT], prm[OVERLAP_MAX], True, True)
+    ks.ft[:] = keep
+    criteria(ks, prm, crit)
+    stress_of(ks, sig)
     return OK

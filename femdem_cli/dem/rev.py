@@ -21,6 +21,7 @@ from numba import njit, prange
 
 from femdem_cli.dem import engine, protocols
 from femdem_cli.dem.equilibrium import N_CRIT, criteria_dict
+from femdem_cli.dem.kernel_state import kernel_state
 from femdem_cli.dem.prepare import inertial_rate
 from femdem_cli.dem.state import DemParams, Packed, RevState, prm_array
 
@@ -104,19 +105,9 @@ def _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff,
         a0, a1 = off[b], off[b + 1]
         p0, p1 = poff[b], poff[b + 1]
         g0, g1 = goff[b], goff[b + 1]
-        rb = r[a0:a1]
-        m = density * np.pi * rb ** 2
-        inv_m = 1.0 / m
-        inv_I = 1.0 / (0.5 * m * rb ** 2)
-        n = a1 - a0
-        sb = s[a0:a1]
-        hcb = hc[b]
-        npb = npair[b:b + 1]
-        st = (sb, v[a0:a1], w[a0:a1], acc[g0:g1], jerk[g0:g1], wacc[g0:g1], wjerk[g0:g1],
-              np.zeros((n, 2)), np.zeros(n), rb, m, inv_m, inv_I, hcb,
-              pi[p0:p1], pj[p0:p1], ft[p0:p1], np.zeros(p1 - p0), npb,
-              sb.copy(), hcb.copy(), np.zeros((2, 2)), np.zeros(6),
-              np.zeros(n, np.int64), np.zeros(n), np.zeros(4), np.zeros((2, 2)))
+        st = kernel_state(s[a0:a1], v[a0:a1], w[a0:a1], acc[g0:g1], jerk[g0:g1], wacc[g0:g1],
+                          wjerk[g0:g1], r[a0:a1], hc[b], pi[p0:p1], pj[p0:p1], ft[p0:p1],
+                          npair[b:b + 1], density)
         status, k1, k2, reached = _point(st, prm_all[b], h_all[b], n_strain[b], level,
                                          min_relax[b], max_relax, check_every, crit_all[b],
                                          sig_all[b])

@@ -15,6 +15,7 @@ import numpy as np
 
 from femdem_cli.dem import engine
 from femdem_cli.dem.integrators import INTEGRATORS
+from femdem_cli.dem.kernel_state import kernel_state
 
 PAIR_CAPACITY_PER_GRAIN = 8  # Verlet pairs per grain: dense packings need about 3
 # unsigned pair indices: the compiled contact loop then skips negative-index wraparound (-5%)
@@ -153,9 +154,11 @@ def prm_array(st: RevState, p: DemParams) -> np.ndarray:
 
 
 class Packed:
-    """The numba view of a RevState: a tuple of arrays plus the derived ones.
+    """The numba view of a RevState: its kernel state (``kernel_state.KernelState``, views of
+    the state's arrays plus derived and scratch arrays) and the parameter array.
 
-    Build it, run kernels on ``.st``, then call :meth:`sync` to copy the pair count back.
+    Build it, run kernels on ``.st`` (also ``.ks``), then call :meth:`sync` to copy the pair
+    count back.
     """
 
     def __init__(self, state: RevState, p: DemParams):
@@ -164,24 +167,18 @@ class Packed:
                              ("wacc", (state.n,)), ("wjerk", (state.n,))):
                 if getattr(state, k) is None:
                     setattr(state, k, np.zeros(shape))
-        n = state.n
-        r = state.radius
-        m = p.density * np.pi * r ** 2
-        inertia = 0.5 * m * r ** 2
         self.state = state
         self.prm = prm_array(state, p)
-        dummy2 = np.zeros((0, 2))
-        dummy1 = np.zeros(0)
         self.npair = np.array([state.npair], dtype=np.int64)
-        self.st = (state.s, state.v, state.w,
-                   state.acc if state.acc is not None else dummy2,
-                   state.jerk if state.jerk is not None else dummy2,
-                   state.wacc if state.wacc is not None else dummy1,
-                   state.wjerk if state.wjerk is not None else dummy1,
-                   np.zeros((n, 2)), np.zeros(n), r, m, 1.0 / m, 1.0 / inertia,
-                   state.hc, state.pi, state.pj, state.ft, np.zeros(len(state.pi)), self.npair,
-                   state.s.copy(), state.hc.copy(), np.zeros((2, 2)), np.zeros(6),
-                   np.zeros(n, np.int64), np.zeros(n), np.zeros(4), np.zeros((2, 2)))
+        # leapfrog: one empty array per Gear field (each field its own memory, see kernel_state)
+        gear = [getattr(state, k) if getattr(state, k) is not None else np.zeros(shape)
+                for k, shape in (("acc", (0, 2)), ("jerk", (0, 2)), ("wacc", 0), ("wjerk", 0))]
+        self.st = kernel_state(state.s, state.v, state.w, *gear, state.radius, state.hc,
+                               state.pi, state.pj, state.ft, self.npair, p.density)
+
+    @property
+    def ks(self):
+        return self.st
 
     @property
     def dt(self) -> float:

@@ -31,13 +31,15 @@ def step(pk: Packed, L: np.ndarray, measure: bool = False) -> int:
     return engine.step(pk.st, pk.prm, L, *[kw[a] for a in _STEP_ARGS[3:]])
 
 
-def contact_loop(**kw):
-    """contact_loop with arguments by name; ``want_stiff`` (when the kernel has it) on."""
+def contact_loop(ks, **kw):
+    """contact_loop of kernel state ``ks`` with the other arguments by name; ``want_stiff``
+    (when the kernel has it) on, the overlap limit (when it has one) the default's."""
     from femdem_cli.dem.contact import contact_loop as kernel
 
     names = tuple(inspect.signature(kernel.py_func).parameters)
     kw.setdefault("want_stiff", True)
-    return kernel(*[kw[a] for a in names])
+    kw.setdefault("omax", DemParams().overlap_max)
+    return kernel(ks, *[kw[a] for a in names[1:]])
 
 
 def params(**kw) -> DemParams:
@@ -155,7 +157,7 @@ def measure(st: RevState, p: DemParams):
     sig = np.zeros((2, 2))
     assert protocols.measure(pk.st, pk.prm, crit, sig) == engine.OK
     new = pk.sync()
-    return pk.st[7].copy(), pk.st[8].copy(), sig, crit, new
+    return pk.ks.F.copy(), pk.ks.T.copy(), sig, crit, new
 
 
 # ---- the smoke population ------------------------------------------------------------------

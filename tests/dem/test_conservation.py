@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from femdem_cli.dem import engine
+from femdem_cli.dem.kernel_state import ST_SLIDING
 from femdem_cli.dem.state import Packed, time_step
 
 from .conftest import KN, elastic_energy, gas, params, step
@@ -44,7 +45,7 @@ def test_momentum_conserved_dense_friction_damping(dense):
     for k in range(3000):
         assert step(pk, L, k % 100 == 0) == engine.OK
         if k % 100 == 0:
-            slid += int(pk.st[25][1])
+            slid += int(pk.ks.stats[ST_SLIDING])
         worst = max(worst, float(np.abs(total_momentum(st) - p0).max()))
     assert slid > 0  # friction really was exercised
     # round-off: each step adds ~1e-16 relative of the sum of |F| dt; after 3000 steps the

@@ -11,43 +11,36 @@ import numpy as np
 import pytest
 
 from femdem_cli.dem import engine
-from femdem_cli.dem.state import Packed
+from femdem_cli.dem.kernel_state import ST_CONTACTS, ST_SLIDING
+from femdem_cli.dem.state import Packed, RevState
 
-from .conftest import KN, contact_loop, pair_geometry, step
+from .conftest import KN, contact_loop, pair_geometry, params, step
 
 
 class Pair:
-    """Two disks along x in a 10 x 10 cell, i at the left, overlap delta, one pair slot;
+    """Two disks along x in a 10 x 10 cell, i at the left, overlap delta, one pair;
     contact_loop called directly (no motion), so every increment is exact arithmetic."""
 
     def __init__(self, delta=0.01, r=(0.5, 0.5), mu=0.5, kt=KN, dt=1e-3, damping=0.0):
         self.r = np.array(r, dtype=float)
         d = self.r.sum() - delta
         self.hc = np.diag([10.0, 10.0])
-        self.s = np.array([[0.4, 0.5], [0.4 + d / 10.0, 0.5]])
-        self.v = np.zeros((2, 2))
-        self.w = np.zeros(2)
-        self.pi = np.array([0], np.int32)
-        self.pj = np.array([1], np.int32)
-        self.ft = np.zeros(1)
-        m = np.pi * self.r ** 2
-        self.cdamp = np.array([2.0 * damping * np.sqrt(KN * m[0] * m[1] / m.sum())])
+        s = np.array([[0.4, 0.5], [0.4 + d / 10.0, 0.5]])
+        self.state = RevState.new(self.r, s, self.hc)
+        self.pk = Packed(self.state, params(kt=kt, friction=mu, damping=damping))
+        assert engine.force_rebuild(self.pk.ks, self.pk.prm) == engine.OK
+        assert self.pk.npair[0] == 1
+        ks = self.pk.ks
+        self.s, self.v, self.w, self.ft, self.cdamp = ks.s, ks.v, ks.w, ks.ft, ks.cdamp
+        self.F, self.T, self.fl, self.stiff, self.stats = ks.F, ks.T, ks.fl, ks.stiff, ks.stats
+        self.ncont, self.fmin = ks.ncont, ks.fmin
+        self.pi, self.pj = ks.pi[:1], ks.pj[:1]
         self.mu, self.kt, self.dt = mu, kt, dt
-        self.F = np.zeros((2, 2))
-        self.T = np.zeros(2)
-        self.fl = np.zeros((2, 2))
-        self.stiff = np.zeros(6)
-        self.ncont = np.zeros(2, np.int64)
-        self.fmin = np.zeros(2)
-        self.stats = np.zeros(4)
-        self.delta = float(pair_geometry(self.s, self.hc, self.r, self.pi, self.pj)[2][0])
+        self.delta = float(pair_geometry(s, self.hc, self.r, self.pi, self.pj)[2][0])
 
     def call(self, L=None):
         L = np.zeros((2, 2)) if L is None else L
-        contact_loop(s=self.s, v=self.v, w=self.w, r=self.r, hc=self.hc, L=L, pi=self.pi,
-                     pj=self.pj, ft=self.ft, cdamp=self.cdamp, npair=1, kn=KN, kt=self.kt,
-                     mu=self.mu, dt=self.dt, F=self.F, T=self.T, fl=self.fl, stiff=self.stiff,
-                     measure=True, ncont=self.ncont, fmin=self.fmin, stats=self.stats)
+        contact_loop(self.pk.ks, L=L, kn=KN, kt=self.kt, mu=self.mu, dt=self.dt, measure=True)
         return self.ft[0]
 
 
@@ -189,9 +182,9 @@ def test_coulomb_cap_holds_in_a_sheared_dense_packing(dense):
         assert np.all(np.abs(ft) <= lim * (1.0 + 1e-12) + slack)
         assert np.all(np.abs(ft[delta <= 0.0]) <= slack)  # no history on an open pair
         slide = (delta > 0.0) & (np.abs(ft) >= (1.0 - 1e-9) * lim) & (lim > 0.0)
-        assert abs(int(pk.st[25][1]) - int(slide.sum())) <= 0, k
+        assert abs(int(pk.ks.stats[ST_SLIDING]) - int(slide.sum())) <= 0, k
         sliding_seen = max(sliding_seen, int(slide.sum()))
-    print("sliding", sliding_seen, "of", int(pk.st[25][0]))
+    print("sliding", sliding_seen, "of", int(pk.ks.stats[ST_CONTACTS]))
     # shearing by far more than mu delta / d makes many contacts slide (measured: up to 25 of
     # the ~64 contacts at once)
     assert sliding_seen >= 5
