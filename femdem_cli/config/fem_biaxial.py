@@ -101,7 +101,7 @@ class TangentConfig(StrictModel):
 
 class FemConfig(StrictModel):
     tangent: TangentConfig = TangentConfig()
-    ED: PosFloat = 0.01
+    ED: Optional[PosFloat] = 0.01
     EF: Optional[PosFloat] = None
     max_iterations: Annotated[int, Field(ge=1, le=10000)] = 25
     initial_step: PosFloat = 5.0e-4
@@ -110,6 +110,8 @@ class FemConfig(StrictModel):
 
     @model_validator(mode="after")
     def _steps(self):
+        if self.ED is None and self.EF is None:
+            raise ValueError("fem: ED and EF cannot both be null (Newton needs a criterion)")
         if not self.min_step <= self.initial_step <= self.max_step:
             raise ValueError("fem: need min_step <= initial_step <= max_step "
                              f"(got {self.min_step}, {self.initial_step}, {self.max_step})")

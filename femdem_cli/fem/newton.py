@@ -9,7 +9,8 @@ One step (top displacement increment Δ) from the committed state:
    total h, assemble R, test convergence, else solve K_ff δu = −R_f and update.
 
 Convergence (paper App. A.2), tested after each evaluation so the accepted displacement and
-the accepted stresses belong together: E_D = ‖δu_f‖/‖Δu_f‖ ≤ ED (δu the last correction) and,
+the accepted stresses belong together: E_D = ‖δu_f‖/‖Δu_f‖ ≤ ED (δu the last correction;
+unless ED is None, the paper's "NA") and,
 unless EF is None, E_F = ‖R_f‖/‖R_c‖ ≤ EF (R_c the reactions at constrained dofs). Iterations
 count linear solves, so the fastest possible step takes 2.
 
@@ -146,7 +147,7 @@ class StepController:
 
 @dataclass
 class NewtonOptions:
-    ED: float = 0.01
+    ED: float | None = 0.01
     EF: float | None = None
     max_iterations: int = 25
     max_growth: int = 2
@@ -243,7 +244,7 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
         tf += time.perf_counter() - t0
         if not (np.isfinite(ed) and np.isfinite(ef)):
             return _fail("NaN or inf in the residual", du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
-        if ed <= opts.ED and (opts.EF is None or ef <= opts.EF):
+        if (opts.ED is None or ed <= opts.ED) and (opts.EF is None or ef <= opts.EF):
             return StepResult(True, "", du.reshape(nn, 2), ev, r, h, kin.dv.ravel(), c_used,
                               it, ed, ef, hist, tm, tf)
         if it >= opts.max_iterations:

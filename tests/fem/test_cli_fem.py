@@ -96,6 +96,7 @@ def test_default_out_and_refusal_to_overwrite(tmp_path, monkeypatch):
     ({"pattern": {"kind": "spiral"}}, "pattern.kind"),
     ({"mesh.nz": 3}, "mesh.nz"),
     ({"fem.min_step": 1e-3}, "min_step"),
+    ({"fem.ED": None, "fem.EF": None}, "ED and EF cannot both be null"),
     ({"material": {"kind": "neo_hookean", "E": 1.0, "nu": 0.3}}, "material.E"),
 ])
 def test_bad_mesh_pattern_or_range_exits_2_naming_the_key(tmp_path, changes, key):

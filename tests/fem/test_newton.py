@@ -165,3 +165,11 @@ def test_unconvergeable_step_ends_with_min_step_reached_and_valid_file(tmp_path)
     assert res.steps["step_cuts"].sum() >= 4               # 1e-3 -> ... -> 5e-5 at least
     assert res.fields["displacement"].shape == (len(ea), 181, 2)
     assert np.all(np.isnan(res.fields["gp_cn"]))
+
+
+def test_force_criterion_alone():
+    # ED None (the paper's "NA" on the displacement side): E_F alone decides
+    sim = sim_for("initial", NoisyElastic(400.0, 0.2), platens="rough",
+                  opts=NewtonOptions(ED=None, EF=1e-4, max_iterations=25))
+    res = sim.attempt(1e-3)
+    assert res.converged and res.EF <= 1e-4 and res.ED > 1e-9
