@@ -158,10 +158,11 @@ def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl):
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
 def stiffness_sums(plx, ply, pdl, pinvd, cdamp, npair, kn, kt, out):
-    """The servo's affine stiffness sums over touching pairs, into out (6,): kn (n_a l_a)^2 +
-    kt (t_a l_a)^2 for xx, yy and the shear term, then c (n_a l_a)^2 for the same three
-    (in pair order, with the single-pass loop's arithmetic: bitwise its results)."""
-    k0 = k1 = k2 = c0 = c1 = c2 = 0.0
+    """The servo's affine stiffness sums over touching pairs, into out (7,), for a component ab
+    driven by L_ab: kn (n_a l_b)^2 + kt (t_a l_b)^2 for xx, yy, xy (slots 0-2), the dashpot sums
+    c (n_a l_b)^2 for xx, yy and the shear pair (3-5; equal for xy and yx), and yx (slot 6).
+    In pair order, with the single-pass loop's arithmetic (bitwise its results)."""
+    k0 = k1 = k2 = k3 = c0 = c1 = c2 = 0.0
     for k in range(npair):
         if pdl[k] <= 0.0:
             continue
@@ -183,6 +184,7 @@ def stiffness_sums(plx, ply, pdl, pinvd, cdamp, npair, kn, kt, out):
         k0 += kn * a0 + kt * b0
         k1 += kn * a1 + kt * a2
         k2 += kn * a2 + kt * a1
+        k3 += kn * b0 + kt * a0  # yx: (n_y l_x)^2 and (t_y l_x)^2 = (n_x l_x)^2
         c = cdamp[k]
         c0 += c * a0
         c1 += c * a1
@@ -193,6 +195,7 @@ def stiffness_sums(plx, ply, pdl, pinvd, cdamp, npair, kn, kt, out):
     out[3] = c0
     out[4] = c1
     out[5] = c2
+    out[6] = k3
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)

@@ -43,7 +43,7 @@ FIELDS = (
     "hc_ref",   # (2, 2) cell at the last rebuild
     "hinv",     # (2, 2) inverse cell (scratch)
     "fl",       # (2, 2) sum_c f_a l_b of the last evaluation (force on j, branch i -> j)
-    "stiff",    # (6,) servo stiffness sums: k (n_a l_a)^2 for xx, yy, shear; then c (...)^2
+    "stiff",    # (7,) servo stiffness sums: k for xx, yy, xy; c for xx, yy, shear; k for yx
     "stats",    # (N_STATS,) see the ST_* indices
     # pairs (first npair[0] slots used, sorted by (pi, pj), pi < pj)
     "pi",       # (cap,) uint32
@@ -70,6 +70,7 @@ ST_SLIDING = 1    # of which sliding (measuring steps)
 ST_OVERLAP = 2    # largest overlap / centre distance (measuring steps)
 ST_ELASTIC = 3    # elastic energy of the normal and tangential springs (measuring steps)
 N_STATS = 4
+N_STIFF = 7  # see contact.stiffness_sums
 
 
 @njit(cache=True)
@@ -89,7 +90,7 @@ def kernel_state(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, dens
         s, v, w, acc, jerk, wacc, wjerk, r, m, inv_m, inv_I,
         np.zeros((n, 2)), np.zeros(n), np.zeros(n, np.int64), np.zeros(n), s.copy(),
         np.zeros((n, 8)), np.zeros(n),
-        hc, hc.copy(), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(6), np.zeros(N_STATS),
+        hc, hc.copy(), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(N_STIFF), np.zeros(N_STATS),
         pi, pj, ft, np.zeros(cap), np.zeros(cap), np.zeros(cap), npair,
         np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap),
         np.zeros(cap), np.zeros(cap))

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 from numba import njit
 
-# component index -> (row, col, stiffness slot)
-_COMP = ((0, 0, 0), (1, 1, 1), (0, 1, 2), (1, 0, 2))
+# component index -> (row, col, spring stiffness slot, dashpot slot) of contact.stiffness_sums;
+# yx has its own spring sum (its tangential term differs from xy's), the dashpot sum is shared
+_COMP = ((0, 0, 0, 3), (1, 1, 1, 4), (0, 1, 2, 5), (1, 0, 6, 5))
 
 
 @njit(cache=True)
@@ -22,7 +23,8 @@ def servo_rates(sig, stiff, area_, mask, target, gain, ki, max_rate, dt, integ, 
     """Set L[a, b] for the servo-controlled components.
 
     Args:
-      sig (2, 2): current stress. stiff (6,): contact-loop stiffness and dashpot sums; area_: cell area.
+      sig (2, 2): current stress. stiff (7,): contact-loop stiffness and dashpot sums
+        (``contact.stiffness_sums``); area_: cell area.
       mask (4,) int: controlled components in the order xx, yy, xy, yx.
       target (2, 2): target stress. gain, ki: proportional and integral gains per step.
       max_rate: cap on |L_ab|. integ (4,): integral state (strain units), updated.
@@ -31,8 +33,8 @@ def servo_rates(sig, stiff, area_, mask, target, gain, ki, max_rate, dt, integ, 
     for c in range(4):
         if mask[c] == 0:
             continue
-        a, b, k = _COMP[c]
-        K = (stiff[k] + stiff[k + 3] / dt) / area_
+        a, b, k, kc = _COMP[c]
+        K = (stiff[k] + stiff[kc] / dt) / area_
         err = target[a, b] - sig[a, b]
         if K > 0.0:
             de = err / K
