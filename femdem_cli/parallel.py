@@ -71,7 +71,12 @@ def die_with_parent() -> None:
 
 def worker_init() -> None:
     """Initializer of every worker process: one numba thread, die with the parent, and leave
-    Ctrl-C to the parent (which stops the pool itself and records what finished)."""
+    Ctrl-C to the parent (which stops the pool itself and records what finished).
+
+    A no-op outside a multiprocessing child, so that calling it in the main process by mistake
+    (a dask LocalCluster's nannies live there) cannot tie the user's session to its shell."""
+    if mp.parent_process() is None:
+        return
     _limit_threads()
     die_with_parent()
     try:
@@ -98,8 +103,8 @@ def _dask_client(address: str | None, cluster: dict | None, workers: int):
         return Client(c), c
     c = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, **cluster)
     client = Client(c)
-    # the nannies and the workers they start die with us (a SIGKILLed parent included)
-    client.run(worker_init, nanny=True)
+    # the worker processes die with us (a SIGKILLed parent included); their nannies are
+    # objects of this process, not processes of their own
     client.run(worker_init)
     return client, c
 
