@@ -15,8 +15,9 @@ in the run's executor; the state the FE holds is a small mapping::
 An h that is not finite, inverts the cell (det(I + h) ≤ 0), or stretches it by more than
 ``H_MAX`` in one load step fails that point at once, with its cause, before any DEM runs.
 
-How C is computed (``how``): ``perturbation`` (forward differences of magnitude PM, four extra
-REV runs per point from the state the operator is asked at, relaxed to LE like every call),
+How C is computed (``how``): ``perturbation`` (forward differences of magnitude PM, three
+extra REV runs per point from the state the operator is asked at, relaxed to LE like every
+call),
 ``contact_stiffness`` or ``condensed`` (from the contact list, ``dem/stiffness.py``). When it is
 asked for is the Newton policy's business (``fem/newton.py``).
 """
@@ -38,7 +39,7 @@ from femdem_cli.fem.material import Evaluation, State
 # is going to reject: the step is cut instead.
 H_MAX = 0.05
 HOWS = ("perturbation", "contact_stiffness", "condensed")
-_BASIS = np.eye(4).reshape(4, 2, 2)
+_SYM = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 0.0], [0.0, 1.0]], [[0.0, 0.5], [0.5, 0.0]]])
 
 
 class DemLaw:
@@ -156,24 +157,28 @@ class DemLaw:
 
     def tangent(self, state: State, h: np.ndarray) -> np.ndarray:
         at = self._at(state, h)
-        if self.how != "perturbation":
-            which = "committed" if at is state else "trial"
+        which = "committed" if at is state else "trial"
+        if self.how == "perturbation":
+            c_r = self._perturbed(state, h, at, which)
+        else:
             c_r = self.executor.operator(which, self.how == "condensed")
-            return operator_to_global(c_r, at["stress_rev"], at["rotation"])
+        return operator_to_global(c_r, at["stress_rev"], at["rotation"])
+
+    def _perturbed(self, state: State, h: np.ndarray, at: State, which: str) -> np.ndarray:
+        """C_r (n, 4, 4) in the REV frames by forward differences: three runs per point from
+        the committed REV with the stretch of h plus PM times a symmetric basis stretch. The
+        REV never sees a rotation (``frames``), so C_r acts on sym(h_r) alone and a fourth run
+        would only repeat the shear one; the spin of the prestress is added analytically
+        (``operator_to_global``)."""
         n = h.shape[0]
-        hp = (h[:, None] + self.PM * _BASIS[None]).reshape(4 * n, 2, 2)
-        h_r, rot, failed, _ = self._guard(hp, np.repeat(state["rotation"], 4, axis=0))
-        c = np.empty((n, 4, 4))
-        ok = ~failed.reshape(n, 4).any(axis=1)
-        res = self.executor.perturb(np.where(failed[:, None, None], 0.0, h_r).reshape(n, 4, 2, 2))
+        base = np.zeros((n, 2, 2)) if at is state else to_rev_frame(h, state["rotation"])[0]
+        res = self.executor.perturb(base[:, None] + self.PM * _SYM[None])
         self._count(res["steps"])
-        ok &= (res["status"] == engine.OK).all(axis=1)
-        sig = to_global(res["stress"].reshape(4 * n, 2, 2), rot).reshape(n, 4, 4)
-        c[:] = np.swapaxes(sig - at["stress"].reshape(n, 1, 4), 1, 2) / self.PM
+        d = ((res["stress"] - at["stress_rev"][:, None]) / self.PM).reshape(n, 3, 4)
+        c_r = np.stack([d[:, 0], d[:, 2], d[:, 2], d[:, 1]], axis=2)
+        ok = (res["status"] == engine.OK).all(axis=1)
         if not ok.all():
             # an REV that cannot be perturbed gets its condensed operator (counted, reported)
             self.tangent_fallbacks += int(np.sum(~ok))
-            which = "committed" if at is state else "trial"
-            c_r = self.executor.operator(which, True)
-            c[~ok] = operator_to_global(c_r, at["stress_rev"], at["rotation"])[~ok]
-        return c
+            c_r[~ok] = self.executor.operator(which, True)[~ok]
+        return c_r

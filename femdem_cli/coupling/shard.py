@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from femdem_cli.dem import engine
-from femdem_cli.dem.rev import PointParams, rev_point, rev_point_batch
+from femdem_cli.dem.rev import PointParams, rev_point_batch
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.dem.stiffness import contact_operator
 
@@ -62,7 +62,10 @@ class RevShard:
             for _ in range(MAX_GROWTH):
                 st = _grown(st)
                 self.growths += 1
-                s1, n1, p1 = rev_point(st, hs[b], self.material, self.point)
+                # the same batched kernel as every other call, so the bits do not depend
+                # on whether an REV overflowed
+                s1, (n1,), (p1,) = rev_point_batch([st], hs[b:b + 1], self.material, self.point)
+                s1 = s1[0]
                 steps[b] += p1.steps
                 if p1.status != engine.PAIR_OVERFLOW:
                     break
