@@ -96,9 +96,27 @@ def test_bench_quick_writes_json(cli, tmp_path):
     r = cli("bench", "--quick", "--out", out, "-q")
     assert r.exit_code == 0, r.output
     res = json.loads(out.read_text())
-    for key in ("dem_step_us", "batched_rev_steps_per_s", "parallel_efficiency", "fe_iteration_ms"):
-        assert res[key] > 0
     assert res["machine"]["cores"] >= 1
+    # every DEM key of SPEC 13 present, in its range (never a timing against a target)
+    for key in ("dem_step_us", "batched_rev_steps_per_s", "batched_rev_steps_per_s_4",
+                "batched_rev_steps_per_s_4_1thread", "single_rev_steps_per_s_1thread",
+                "fe_iteration_ms"):
+        assert 0 < res[key] < 1e9, key
+    assert res["dem_step_us"] < 1e5
+    assert 0 < res["parallel_efficiency"] <= 1.5 and res["parallel_efficiency_target"] == 0.9
+    assert 0 < res["batch_cost_ratio"] < 10 and res["batch_cost_ratio_target"] == 1.1
+    assert res["dem_step_target_us"] == 6.0 and res["threads"] >= 1
+    assert set(res["dem_step_us_by_n"]) == {"100", "400"}          # the REV and its 2 x 2 tiling
+    per = res["dem_step_ns_per_particle_by_n"]
+    for n, us in res["dem_step_us_by_n"].items():
+        assert us > 0 and per[n] == pytest.approx(1e3 * us / int(n))
+    assert res["dem_step_per_particle_ratio"] == pytest.approx(per["400"] / per["100"])
+    assert res["dem_step_per_particle_ratio_target"] == 1.5
+    assert 0 < res["rev_state_bytes"] <= res["rev_state_target_bytes"] == 100_000
+    assert res["rev_contacts_pairs"] > res["n_particles"]           # a dense packing
+    for key in ("load_average_before", "load_average_after", "load_average_end"):
+        assert len(res[key]) == 3 and all(x >= 0 for x in res[key]), key
+    assert res["dem_biaxial_s"] > 0 and res["dem_biaxial_steps"] > 0
 
 
 def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):

@@ -2,8 +2,15 @@
 
 * ``dem_step_us``: microseconds per DEM step of one dense 400-disk REV with mu = 0.5 being
   sheared, one thread, the time loop inside numba;
+* ``dem_step_us_by_n``: the same for 400, 1600 and 6400 disks (the 400-disk REV tiled 2 x 2
+  and 4 x 4: the same packing, so the same contacts per grain) and
+  ``dem_step_ns_per_particle_by_n`` / ``dem_step_per_particle_ratio`` (largest over 400);
 * ``batched_rev_steps_per_s`` (16 and 200 REVs, all cores, numba prange over REVs) and the
   ``parallel_efficiency`` = throughput on all threads / (threads x throughput on one);
+  ``batch_cost_ratio_200``: one thread's cost per REV-step of the 200-REV batch over that of
+  the same call on one REV;
+* ``load_average_before`` / ``_after``: os.getloadavg() around the DEM figures (a figure taken
+  while other processes held the cores is recognisable: efficiency halves then);
 * ``fe_iteration_ms``: FE assembly + solve of the 5 x 10 mesh;
 * ``dem_biaxial_8pct_s``: wall time of one paper-size DEM biaxial test (IN 1e-4, to 8%);
 * the coupled figures (``rev_call_ms``, ``fem_dem_iterations_per_s``,
@@ -52,15 +59,18 @@ def bench_rev(n: int, seed: int = 2016) -> tuple[RevState, DemParams]:
     return st, mat
 
 
-def dem_step_us(st: RevState, mat: DemParams, steps: int, repeats: int) -> float:
+def dem_step_us(st: RevState, mat: DemParams, steps: int, repeats: int,
+                shear_per_step: float = 5.0e-8) -> float:
     """Median microseconds per step while shearing at a constant rate (numba, one thread)."""
     times = []
-    h = np.array([[0.0, 1.0e-3], [0.0, 0.0]])
+    h = np.array([[0.0, shear_per_step * steps], [0.0, 0.0]])
     numba.set_num_threads(1)
     for r in range(repeats + 1):
         pk = Packed(st.copy(), mat)
         t0 = time.perf_counter()
-        protocols.apply_h(pk.st, pk.prm, h, steps)
+        status, _ = protocols.apply_h(pk.st, pk.prm, h, steps)
+        if status != 0:
+            raise RuntimeError(f"bench: the sheared REV failed: status {status}")
         if r > 0:  # the first run warms up (and compiles when the cache is cold)
             times.append((time.perf_counter() - t0) / steps * 1e6)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
@@ -120,20 +130,62 @@ def paper_fem_dem_estimate(st: RevState, mat: DemParams, threads: int, efficienc
             "fem_dem_paper_target_h": 2.0}
 
 
-def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT) -> dict:
-    from femdem_cli.config.dem_biaxial import DemBiaxialConfig
-    from femdem_cli.experiments.bench_fe import bench_fe
-    from femdem_cli.experiments.dem_biaxial import biaxial_one
+def tiled(st: RevState, k: int) -> RevState:
+    """The periodic REV repeated k x k times (k^2 n grains, the cell k times larger)."""
+    shifts = np.array([(a, b) for a in range(k) for b in range(k)], dtype=float)
+    s = ((st.s[None, :, :] + shifts[:, None, :]) / k).reshape(-1, 2)
+    out = RevState.new(np.tile(st.radius, k * k), s, k * st.hc)
+    out.v[:] = np.tile(st.v, (k * k, 1))
+    out.w[:] = np.tile(st.w, k * k)
+    return out
 
-    n = 100 if quick else 400
-    repeats = 1 if quick else 5
-    res: dict = {"machine": _machine(), "quick": quick, "n_particles": n}
-    reporter.log(f"bench: preparing a {n}-disk REV")
-    st, mat = bench_rev(n)
+
+def dem_step_by_n(st: RevState, mat: DemParams, tiles: tuple[int, ...], steps: int,
+                  repeats: int) -> dict:
+    """dem_step_us of the REV tiled k x k for each k: {n: us}, ns per particle-step, ratio."""
+    by_n, per_particle = {}, {}
+    for k in tiles:
+        big = tiled(st, k)
+        us = dem_step_us(big, mat, max(200, steps // (k * k)), repeats)
+        by_n[str(big.n)] = us
+        per_particle[str(big.n)] = 1e3 * us / big.n
+    first, last = per_particle[str(st.n * tiles[0] ** 2)], per_particle[str(st.n * tiles[-1] ** 2)]
+    return {"dem_step_us_by_n": by_n, "dem_step_ns_per_particle_by_n": per_particle,
+            "dem_step_per_particle_ratio": last / first, "dem_step_per_particle_ratio_target": 1.5}
+
+
+def single_rev_throughput(st: RevState, mat: DemParams, steps: int, repeats: int) -> float:
+    """REV-steps per second of rev_point on one thread with the batch bench's point settings."""
+    from femdem_cli.dem.rev import rev_point
+
+    point = PointParams(IN=1e-4, LE=5, min_iterations=steps, max_iterations=steps // 2,
+                        check_every=max(1, steps // 4))
+    h = 1e-5 * np.random.default_rng(0).standard_normal((2, 2))
+    numba.set_num_threads(1)
+    rates = []
+    try:
+        for r in range(repeats + 1):
+            t0 = time.perf_counter()
+            _, _, stats = rev_point(st, h, mat, point)
+            wall = time.perf_counter() - t0
+            if r > 0:
+                rates.append(stats.steps / wall)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return float(np.median(rates))
+
+
+def dem_keys(st: RevState, mat: DemParams, quick: bool, repeats: int,
+             reporter: Reporter = SILENT) -> dict:
+    """The DEM engine's figures of SPEC 13 (step time, scaling with n, batches)."""
+    res: dict = {"load_average_before": list(os.getloadavg())}
     res["rev_contacts_pairs"] = int(Packed(st.copy(), mat).npair[0])
     reporter.log("bench: DEM step")
     res["dem_step_us"] = dem_step_us(st, mat, 2000 if quick else 20000, repeats)
     res["dem_step_target_us"] = 6.0
+    reporter.log("bench: DEM step against the number of grains")
+    res.update(dem_step_by_n(st, mat, (1, 2) if quick else (1, 2, 4), 2000 if quick else 20000,
+                             repeats))
     threads = numba.config.NUMBA_NUM_THREADS
     res["threads"] = threads
     for batch in ((4,) if quick else (16, 200)):
@@ -147,8 +199,29 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
     big = 4 if quick else 200
     res["batched_rev_steps_per_s"] = res[f"batched_rev_steps_per_s_{big}"]
     res["parallel_efficiency"] = res[f"parallel_efficiency_{big}"]
+    res["parallel_efficiency_target"] = 0.9
+    single = single_rev_throughput(st, mat, 200 if quick else 400, repeats)
+    res["single_rev_steps_per_s_1thread"] = single
+    res["batch_cost_ratio"] = single / res[f"batched_rev_steps_per_s_{big}_1thread"]
+    res["batch_cost_ratio_target"] = 1.1
     res["rev_state_bytes"] = int(sum(a.nbytes for a in st.to_arrays().values()))
     res["rev_state_target_bytes"] = 100_000
+    res["load_average_after"] = list(os.getloadavg())
+    return res
+
+
+def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT) -> dict:
+    from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+    from femdem_cli.experiments.bench_fe import bench_fe
+    from femdem_cli.experiments.dem_biaxial import biaxial_one
+
+    n = 100 if quick else 400
+    repeats = 1 if quick else 5
+    res: dict = {"machine": _machine(), "quick": quick, "n_particles": n}
+    reporter.log(f"bench: preparing a {n}-disk REV")
+    st, mat = bench_rev(n)
+    res.update(dem_keys(st, mat, quick, repeats, reporter))
+    threads = res["threads"]
     reporter.log("bench: REV point operation")
     res.update(paper_fem_dem_estimate(st, mat, threads, res["parallel_efficiency"], quick))
     reporter.log("bench: FE iteration")
@@ -166,6 +239,7 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
 
     res.update(run_coupled_bench(st, mat, quick, reporter))
     res["paper_scale_target_h"] = 2.0
+    res["load_average_end"] = list(os.getloadavg())
     if out is not None:
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
