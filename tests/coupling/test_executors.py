@@ -99,3 +99,26 @@ def test_slurm_job_script_from_the_executor_block():
     assert "#SBATCH -t 02:00:00" in script
     assert "#SBATCH -A geomech" in script
     assert "--nthreads" in script or "--nworkers" in script
+
+
+def test_dask_scheduler_address_is_used_and_left_running(revs):
+    """executor.address: the run uses an existing scheduler and leaves its cluster alone."""
+    from dask.distributed import Client, LocalCluster
+
+    states, mat = revs
+    ref_ex = make_executor("serial", states, mat, FAST)
+    try:
+        ref = exercise(ref_ex, len(states))
+    finally:
+        ref_ex.close()
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster:
+        ex = make_executor("dask", states, mat, FAST, 2, address=cluster.scheduler_address)
+        try:
+            got = exercise(ex, len(states))
+        finally:
+            ex.close()
+        with Client(cluster.scheduler_address) as c:
+            assert len(c.scheduler_info()["workers"]) == 2      # still there after our close
+    for a, b in zip(ref, got):
+        for k in a:
+            assert np.array_equal(a[k], b[k]), k
