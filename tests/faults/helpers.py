@@ -74,8 +74,9 @@ def kill(p: subprocess.Popen, sig=signal.SIGKILL) -> None:
     p.communicate(timeout=60)
 
 
-# Attributes that differ between any two runs of the same thing (clock, command line).
-VOLATILE = ("command_line",)
+# Attributes that differ between any two runs of the same thing: the command line, and the
+# commit (a reference made at the start of a session may predate a commit made meanwhile).
+VOLATILE = ("command_line", "git_commit")
 
 
 def _config_sans_executor(text) -> bytes:
