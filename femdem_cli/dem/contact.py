@@ -103,9 +103,10 @@ def pair_law(rec, pi, pj, pri, prj, ft, cdamp, npair, h00, h01, h10, h11, L00, L
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
-def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl):
+def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl, sums):
     """Add the per-pair forces and torques of :func:`pair_law` to the grains, F (n, 2) and
-    T (n,), and make the Love-Weber sum fl (2, 2) = sum f_a l_b (force on j, branch i -> j).
+    T (n,), and with ``sums`` make the Love-Weber sum fl (2, 2) = sum f_a l_b (force on j,
+    branch i -> j); without, fl is set to NaN (no stale stress can pass for a current one).
 
     Scalar (two pairs may share a grain). Pairs are sorted by i, so grain i's sum is kept in
     registers until i changes. Every sum runs in pair order and the torques are formed here
@@ -117,6 +118,10 @@ def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl):
         F[a, 0] = 0.0
         F[a, 1] = 0.0
         T[a] = 0.0
+    if not sums:
+        _scatter_forces(pi, pj, pfx, pfy, pri, prj, pdl, ft, npair, F, T)
+        fl[:, :] = np.nan
+        return
     fl00 = fl01 = fl10 = fl11 = 0.0
     cur = -1
     ax = ay = at = 0.0
@@ -154,6 +159,48 @@ def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl):
     fl[0, 1] = fl01
     fl[1, 0] = fl10
     fl[1, 1] = fl11
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _scatter_forces(pi, pj, pfx, pfy, pri, prj, pdl, ft, npair, F, T):
+    """:func:`scatter` without the Love-Weber sums (their 4-cycle add chains cost ~1 us a step
+    on 1000 pairs): for the steps on which no stress is read."""
+    cur = -1
+    ax = ay = at = 0.0
+    for k in range(npair):
+        i = pi[k]
+        j = pj[k]
+        if i != cur:
+            if cur >= 0:
+                F[cur, 0] += ax
+                F[cur, 1] += ay
+                T[cur] += at
+            cur = i
+            ax = ay = at = 0.0
+        fx = pfx[k]
+        fy = pfy[k]
+        f_t = ft[k]
+        half = 0.5 * pdl[k]
+        F[j, 0] += fx
+        F[j, 1] += fy
+        T[j] -= (prj[k] - half) * f_t
+        ax -= fx
+        ay -= fy
+        at -= (pri[k] - half) * f_t
+    if cur >= 0:
+        F[cur, 0] += ax
+        F[cur, 1] += ay
+        T[cur] += at
+
+
+@njit(**dict(VECTOR_KERNEL, fastmath=FASTMATH | {"reassoc"}))
+def finite_sum(x):
+    """Sum of x (m,), in any order (reassociation lets it vectorise): only its finiteness is
+    used — a NaN or an infinity anywhere makes it non-finite whatever the order."""
+    t = 0.0
+    for i in range(x.shape[0]):
+        t += x[i]
+    return t
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
@@ -256,17 +303,18 @@ def gather_records(ks):
 @njit(cache=True, nogil=True)
 def contact_loop(ks, L, kn, kt, mu, dt, omax, want_stiff, measure):
     """One force evaluation of the kernel state ``ks`` under the velocity gradient L (2, 2):
-    :func:`gather_records` then :func:`contact_forces` (see there)."""
+    :func:`gather_records` then :func:`contact_forces` (see there), the stress sums made."""
     gather_records(ks)
-    return contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure)
+    return contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, True)
 
 
 @njit(cache=True, nogil=True)
-def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure):
+def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, want_stress):
     """One force evaluation from the grain records ks.rec (which must be current).
 
-    Overwrites ks.F, ks.T, ks.fl, ks.stiff (the servo's sums only with ``want_stiff``, else
-    zeros) and, with ``measure``, ks.ncont, ks.fmin and ks.stats. Updates the tangential history
+    Overwrites ks.F, ks.T, ks.fl (the Love-Weber sum with ``want_stress`` or ``measure``, else
+    NaN), ks.stiff (the servo's sums only with ``want_stiff``, else zeros) and, with
+    ``measure``, ks.ncont, ks.fmin and ks.stats. Updates the tangential history
     ks.ft. Returns the number of pairs overlapping by more than ``omax`` of their distance.
 
     Spins are fluctuations about the affine spin (L_yx - L_xy)/2, as velocities are about the
@@ -279,8 +327,9 @@ def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure):
                     hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1], L[0, 0], L[0, 1], L[1, 0], L[1, 1],
                     kn, kt, mu, dt, omax, full, ks.pfx, ks.pfy, ks.plx, ks.ply, ks.pdl,
                     ks.pinvd, ks.pfn)
+    sums = want_stress or measure
     scatter(ks.pi, ks.pj, ks.pfx, ks.pfy, ks.plx, ks.ply, ks.pri, ks.prj, ks.pdl, ks.ft, npair,
-            ks.F, ks.T, ks.fl)
+            ks.F, ks.T, ks.fl, sums)
     if want_stiff:
         stiffness_sums(ks.plx, ks.ply, ks.pdl, ks.pinvd, ks.cdamp, npair, kn, kt, ks.stiff)
     else:

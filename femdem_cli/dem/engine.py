@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from femdem_cli.dem.cell import area, inverse, wrap
-from femdem_cli.dem.contact import contact_forces, gather_records
+from femdem_cli.dem.contact import contact_forces, finite_sum, gather_records
 from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog, max_of
 from femdem_cli.dem.neighbours import MIN_IMAGE_LOST, affine_reach, reach_used, rebuild
 
@@ -55,12 +55,13 @@ def force_rebuild(ks, prm):
 
 
 @njit(cache=True)
-def step(ks, prm, L, measure, want_stiff):
+def step(ks, prm, L, measure, want_stiff, want_stress):
     """Advance one time step with cell velocity gradient L (2, 2); returns a status code.
 
     Forces are evaluated at the step's start (with ``measure`` the per-grain statistics too),
     then particles are integrated, wrapped, the cell is moved by ``dt*L@hc`` and the neighbour
-    list is rebuilt when the skin is used up. ``want_stiff``: also the servo's stiffness sums.
+    list is rebuilt when the skin is used up. ``want_stiff``: also the servo's stiffness sums;
+    ``want_stress``: also the stress sums (``stress_of`` reads them; else they are NaN).
     """
     s, v, w, hc, hinv = ks.s, ks.v, ks.w, ks.hc, ks.hinv
     dt = prm[DT]
@@ -71,9 +72,15 @@ def step(ks, prm, L, measure, want_stiff):
         gather_records(ks)
     # leapfrog: the records were written by the last step's drift or by the last rebuild
     nbig = contact_forces(ks, L, prm[KN], prm[KT], prm[MU], dt, prm[OVERLAP_MAX], want_stiff,
-                          measure)
+                          measure, want_stress)
     fl = ks.fl
-    if not np.isfinite(fl[0, 0] + fl[1, 1] + fl[0, 1] + fl[1, 0]):
+    if want_stress or measure:
+        # the sum over every pair of f (x) l: NaN or inf in any force or branch vector
+        if not np.isfinite(fl[0, 0] + fl[1, 1] + fl[0, 1] + fl[1, 0]):
+            return NOT_FINITE
+    elif not np.isfinite(finite_sum(ks.F.reshape(2 * ks.F.shape[0]))):
+        # without the stress sums: a force of a blow-up is infinite or NaN (positions, hence
+        # branch vectors, only become NaN through such a force)
         return NOT_FINITE
     if nbig > 0:
         return OVERLAP_BLOWUP

@@ -36,7 +36,7 @@ def shake(ks, prm, target, travelled, max_steps):
     L = np.zeros((2, 2))
     n = v.shape[0]
     for k in range(max_steps):
-        status = step(ks, prm, L, False, False)
+        status = step(ks, prm, L, False, False, False)
         if status != OK:
             return status, k + 1
         done = True
@@ -63,7 +63,7 @@ def compress(ks, prm, rate, p_target, max_steps):
     L[1, 1] = -rate
     sig = np.zeros((2, 2))
     for k in range(max_steps):
-        status = step(ks, prm, L, False, False)
+        status = step(ks, prm, L, False, False, True)
         if status != OK:
             return status, k + 1, False
         stress_of(ks, sig)
@@ -101,7 +101,7 @@ def relax(ks, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
             # criteria and stress are judged with the cell held fixed: no dashpot answer
             # to the servo's own rate in the stress that is compared with the target
             L[:, :] = 0.0
-        status = step(ks, prm, L, check, servo)
+        status = step(ks, prm, L, check, servo, servo)
         if status != OK:
             return status, k + 1, False
         if check:
@@ -152,7 +152,7 @@ def apply_h(ks, prm, h, n_steps):
         for a in range(2):
             L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
             L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
-        status = step(ks, prm, L, False, False)
+        status = step(ks, prm, L, False, False, False)
         if status != OK:
             return status, k + 1
         f = (k + 1.0) / n_steps
@@ -223,7 +223,7 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
         if not constant_volume and k > 0:
             servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
         a_start = area(hc)
-        status = step(ks, prm, L, take, not constant_volume)
+        status = step(ks, prm, L, take, not constant_volume, True)
         if status != OK:
             return status, k + 1, ns
         k += 1

@@ -25,9 +25,7 @@ _STEP_ARGS = tuple(inspect.signature(engine.step.py_func).parameters)
 
 def step(pk: Packed, L: np.ndarray, measure: bool = False) -> int:
     """One engine step of a packed state (no servo stiffness sums needed by the tests)."""
-    kw = {"measure": measure}
-    if "want_stiff" in _STEP_ARGS:
-        kw["want_stiff"] = False
+    kw = {"measure": measure, "want_stiff": False, "want_stress": True}
     return engine.step(pk.st, pk.prm, L, *[kw[a] for a in _STEP_ARGS[3:]])
 
 
