@@ -56,11 +56,13 @@ def test_generate_revs_sigkilled_then_resumed_equals_uninterrupted(tmp_path, ref
     assert not out.with_name("revs.h5.lock").exists()
 
 
-@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_generate_revs_interrupted_says_so_and_resumes(tmp_path, reference_revs, sig, code):
+# SIGINT to a process pool (stopped at once, workers included), SIGTERM to a serial run
+@pytest.mark.parametrize("sig,code,executor", [(signal.SIGINT, 130, ["--set", "executor.kind=process", "-j", "2"]),
+                                               (signal.SIGTERM, 143, [])])
+def test_generate_revs_interrupted_says_so_and_resumes(tmp_path, reference_revs, sig, code,
+                                                       executor):
     out = tmp_path / "revs.h5"
-    args = ["generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), "--set",
-            "executor.kind=process", "-j", "2"]
+    args = ["generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), *executor]
     rc, err = kill_after(args, "rev ", 1, 0.0, sig)
     assert rc == code, err
     last = err.strip().splitlines()[-1]
