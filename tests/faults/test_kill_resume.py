@@ -119,3 +119,18 @@ def test_killed_overwrite_leaves_the_old_result_whole(tmp_path, reference_revs):
     assert not part.exists()
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "done" and f.attrs["seed"] == 8 and len(f["revs"]) == 6
+
+
+@pytest.mark.parametrize("seed", [5])
+def test_generate_revs_sigkilled_at_a_random_instant(tmp_path, reference_revs, seed):
+    """Not only between REVs: any moment from start-up to the end (before the file exists,
+    while a REV is being written, during the summary); resuming always gives the same file."""
+    out = tmp_path / "revs.h5"
+    args = ["generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN)]
+    p = femdem(*args)
+    time.sleep(random.Random(seed).uniform(0.5, 6.0))
+    p.send_signal(signal.SIGKILL)
+    p.communicate(timeout=60)
+    done = run(*args, "--resume")
+    assert done.returncode == 0, done.stderr
+    assert_same_file(out, reference_revs)
