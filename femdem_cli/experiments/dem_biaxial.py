@@ -25,8 +25,8 @@ from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.io.batch import BatchFile
 from femdem_cli.io.dem_biaxial_file import write_run, write_summary
-from femdem_cli.io.h5 import check_writable
-from femdem_cli.io.revs_file import TMP, load_revs
+from femdem_cli.io.h5 import TMP, check_writable
+from femdem_cli.io.revs_file import load_revs
 from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
@@ -179,9 +179,7 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
             pmap(biaxial_one, todo, ex.kind, ex.workers, reporter, "dem-biaxial", ex.address,
                  ex.cluster, info=lambda r: f"{r['label']}: peak {r['peak_q']:.3f} ({r['status']})",
                  on_result=lambda i, r: b.write(lambda f: _write_item(f, r, meta[r["label"]])))
-        box: list = []
-        b.finish(lambda f: box.extend(_finish(f, order)))
-        runs = box
+        runs = b.finish(lambda f: _finish(f, order))
     bad = [r for r in runs if r["status"] != "ok"]
     if bad:
         raise RunFailed(f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in bad))

@@ -12,7 +12,8 @@ from femdem_cli.dem.state import DemParams
 from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import RunFailed
 from femdem_cli.io.batch import BatchFile
-from femdem_cli.io.revs_file import TMP, write_rev, write_summary
+from femdem_cli.io.h5 import TMP
+from femdem_cli.io.revs_file import write_rev, write_summary
 from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
@@ -116,9 +117,7 @@ def run_generate(cfg: GenerateConfig, out: Path, *, overwrite: bool = False,
                  info=lambda r: (f"rev {r['k']}: PF {r['measures']['pf']:.4f} CN {r['measures']['cn']:.3f}"
                                  if "error" not in r else f"rev {r['k']}: {r['error']}"),
                  on_result=lambda i, r: b.write(lambda f: _write_item(f, r, mat)))
-            box = {}
-            b.finish(lambda f: box.update(_finish(f)))
-            stats = box
+            stats = b.finish(_finish)
         failures = str(b.f.attrs.get("failures", ""))
     if stats.get("failed", 0):
         raise RunFailed(f"{out}: {stats['failed']} of {cfg.count} REVs failed (the file holds the "

@@ -6,7 +6,7 @@ Used by ``generate-revs`` (one REV per item) and ``dem-biaxial`` (one test per i
         if not b.complete:
             todo = [k for k in tasks if name(k) not in b.done("revs")]
             pmap(..., on_result=lambda i, r: b.write(lambda f: write_item(f, r)))
-            b.finish(lambda f: write_summary(f))   # from the file, in name order
+            stats = b.finish(summarise)            # from the file, in name order
     # outside: RunFailed when items failed (the file says which)
 
 * Fresh: the file is created with provenance and ``status = running``; each item is written
@@ -24,7 +24,7 @@ Used by ``generate-revs`` (one REV per item) and ``dem-biaxial`` (one test per i
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import h5py
 from pydantic import BaseModel
@@ -32,7 +32,7 @@ from pydantic import BaseModel
 from femdem_cli import interrupts
 from femdem_cli.config.base import dump_config, same_experiment
 from femdem_cli.errors import InputError, Interrupted
-from femdem_cli.io.h5 import create, open_result, write_provenance
+from femdem_cli.io.h5 import TMP, create, open_result, write_provenance
 from femdem_cli.io.outputs import Destination
 
 INCOMPLETE = ("running", "interrupted", "error")
@@ -82,8 +82,6 @@ class BatchFile:
         return cls(dest, f, groups)
 
     def done(self, group: str) -> set[str]:
-        from femdem_cli.io.revs_file import TMP
-
         return {n for n in self.f[group] if not n.startswith(TMP)}
 
     def write(self, fn: Callable[[h5py.File], None]) -> None:
@@ -92,12 +90,14 @@ class BatchFile:
             fn(self.f)
             self.f.flush()
 
-    def finish(self, fn: Callable[[h5py.File], None]) -> None:
-        """Write the summaries and the final status (``fn`` sets ``status``)."""
+    def finish(self, fn: Callable[[h5py.File], Any]) -> Any:
+        """Write the summaries and the final status (``fn`` sets ``status``); returns what
+        ``fn`` returns."""
         with interrupts.deferred():
-            fn(self.f)
+            out = fn(self.f)
             self.f.flush()
         self.complete = True
+        return out
 
     def _mark(self, status: str, cause: str) -> None:
         try:

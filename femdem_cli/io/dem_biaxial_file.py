@@ -16,8 +16,7 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import dataset, open_result, reading
-from femdem_cli.io.revs_file import TMP
+from femdem_cli.io.h5 import TMP, dataset, open_result, reading
 
 CURVES = ("axial_strain", "q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction",
           "kinetic_energy")

@@ -23,6 +23,9 @@ from femdem_cli.errors import InputError
 
 SCHEMA = "femdem/1"
 KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")
+# prefix of a group being written: renamed to its final name once complete, so a group with a
+# final name is whole (a kill mid-write leaves only a TMP group, which a resume removes)
+TMP = ".tmp-"
 # HDF5 1.8 format: checksummed superblock and object headers (so a damaged attribute is an
 # error, not a wrong value), and, unlike the 1.10 format, no "open for writing" flag that would
 # make a file whose writer was killed unopenable (resume needs to reopen it)

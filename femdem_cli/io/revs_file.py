@@ -23,9 +23,8 @@ import numpy as np
 
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import dataset, open_result, reading
+from femdem_cli.io.h5 import TMP, dataset, open_result, reading
 
-TMP = ".tmp-"  # prefix of a group being written
 INCOMPLETE = ("running", "interrupted", "error")  # statuses of a file still to be finished
 
 REV_ATTRS = ("pf", "cn", "rs", "rattlers", "friction", "kn", "kt", "damping", "density",

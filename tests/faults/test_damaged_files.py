@@ -7,12 +7,10 @@ from __future__ import annotations
 
 import json
 import random
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 from tests.faults.conftest import SMOKE
 from tests.faults.helpers import ROOT, env
