@@ -101,6 +101,8 @@ def _dask_client(address: str | None, cluster: dict | None, workers: int):
         c = SLURMCluster(**cluster)
         c.scale(workers)
         return Client(c), c
+    # a cancelled task (Ctrl-C) is expected here, not worth a warning per worker on stderr
+    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
     c = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, **cluster)
     client = Client(c)
     # the worker processes die with us (a SIGKILLed parent included); their nannies are

@@ -8,6 +8,7 @@ line and the wall times differ between any two runs).
 
 from __future__ import annotations
 
+import os
 import random
 import signal
 import time
@@ -26,12 +27,17 @@ def status(path) -> str:
         return str(f.attrs["status"])
 
 
-def kill_after(args, marker: str, after: int, delay: float, sig) -> tuple[int, str]:
-    """Start ``femdem ARGS``, wait for ``after`` finished items and ``delay`` s, send ``sig``."""
+def kill_after(args, marker: str, after: int, delay: float, sig,
+               group: bool = False) -> tuple[int, str]:
+    """Start ``femdem ARGS``, wait for ``after`` finished items and ``delay`` s, send ``sig``
+    (to the whole process group, workers included, as a terminal's Ctrl-C does, if ``group``)."""
     p = femdem(*args)
     read_until(p, marker, after)
     time.sleep(delay)
-    p.send_signal(sig)
+    if group:
+        os.killpg(p.pid, sig)
+    else:
+        p.send_signal(sig)
     _, err = p.communicate(timeout=120)
     return p.returncode, err
 
@@ -56,17 +62,21 @@ def test_generate_revs_sigkilled_then_resumed_equals_uninterrupted(tmp_path, ref
     assert not out.with_name("revs.h5.lock").exists()
 
 
-# SIGINT to a process pool (stopped at once, workers included), SIGTERM to a serial run
-@pytest.mark.parametrize("sig,code,executor", [(signal.SIGINT, 130, ["--set", "executor.kind=process", "-j", "2"]),
-                                               (signal.SIGTERM, 143, [])])
+# SIGINT to a process pool (stopped at once, workers included), SIGTERM to a serial run,
+# Ctrl-C as a terminal sends it (to every process of the group) to a dask cluster
+@pytest.mark.parametrize("sig,code,executor,group", [
+    (signal.SIGINT, 130, ["--set", "executor.kind=process", "-j", "2"], False),
+    (signal.SIGTERM, 143, [], False),
+    (signal.SIGINT, 130, ["--set", "executor.kind=dask", "-j", "2"], True)])
 def test_generate_revs_interrupted_says_so_and_resumes(tmp_path, reference_revs, sig, code,
-                                                       executor):
+                                                       executor, group):
     out = tmp_path / "revs.h5"
     args = ["generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), *executor]
-    rc, err = kill_after(args, "rev ", 1, 0.0, sig)
+    rc, err = kill_after(args, "rev ", 1, 0.0, sig, group)
     assert rc == code, err
-    last = err.strip().splitlines()[-1]
-    assert last.startswith("interrupted:") and "--resume" in last and "Traceback" not in err
+    said = [ln for ln in err.strip().splitlines() if not ln.startswith("generate-revs:")]
+    assert len(said) == 1, err  # one line, no worker's warning, no traceback
+    assert said[0].startswith("interrupted:") and "--resume" in said[0]
     assert status(out) == "interrupted"
     done = run("generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), "--resume")
     assert done.returncode == 0, done.stderr
