@@ -79,8 +79,16 @@ def write_summary(f: h5py.File, rows: list[tuple]) -> None:
     dataset(f, "summary", np.array(rows, dtype=SUMMARY_DTYPE))
 
 
+def _status(f: h5py.File) -> str:
+    status = f.attrs.get("status", "")
+    return status.decode() if isinstance(status, bytes) else str(status)
+
+
 def read_summary(f: h5py.File) -> np.ndarray:
     if "summary" not in f:
+        if _status(f) in INCOMPLETE:  # written at the end: a killed or running population
+            raise InputError(f"{f.filename}: is unfinished (status {_status(f)}), so it has no "
+                             "/summary yet; continue it with `femdem generate-revs ... --resume`")
         raise InputError(f"{f.filename}: has no /summary table (truncated file?)")
     return f["summary"][()]
 
@@ -93,8 +101,7 @@ def rev_names(f: h5py.File) -> list[str]:
 
 def check_complete(f: h5py.File) -> None:
     """Refuse a population still being written or left unfinished (select, tests need it whole)."""
-    status = f.attrs.get("status", "")
-    status = status.decode() if isinstance(status, bytes) else str(status)
+    status = _status(f)
     if status in INCOMPLETE:
         raise InputError(f"{f.filename}: is unfinished (status {status}); continue it with "
                          "`femdem generate-revs ... --resume` first")

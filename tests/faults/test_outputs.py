@@ -88,13 +88,17 @@ def test_select_replaces_file_and_tables_together(cli, tmp_path, smoke_files):
     assert not list(tmp_path.glob("*.part")) and not list(tmp_path.glob("*.lock"))
 
 
-def test_select_refuses_an_unfinished_population(cli, tmp_path, smoke_files):
+def test_select_and_plot_refuse_an_unfinished_population(cli, tmp_path, smoke_files):
     revs = tmp_path / "revs.h5"
     shutil.copy(smoke_files[0], revs)
     with h5py.File(revs, "a") as f:
         f.attrs["status"] = "running"
+        del f["summary"]  # as a killed run leaves it: the summary is written last
     r = cli("select", revs, "--out", tmp_path / "s.h5")
     assert r.exit_code == 2 and "unfinished (status running)" in one_line(r.output)
+    r = cli("plot", revs, "--out", tmp_path / "figs")
+    assert r.exit_code == 2 and "unfinished (status running)" in one_line(r.output)
+    assert "--resume" in r.output
 
 
 def test_a_file_being_written_is_refused_naming_the_run(cli, tmp_path):
