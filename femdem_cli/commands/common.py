@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import sys
 import traceback
 from pathlib import Path
 from typing import Callable, List, Optional
@@ -53,6 +54,8 @@ def guarded(fn: Callable) -> Callable:
     def wrapper(*args, **kwargs):
         verbose = bool(kwargs.get("verbose"))
         interrupts.install()
+        if not verbose:  # h5py reports failed closes of a broken file this way: not to a user
+            sys.unraisablehook = lambda unraisable: None
         try:
             return fn(*args, **kwargs)
         except typer.Exit:

@@ -23,6 +23,7 @@ Used by ``generate-revs`` (one REV per item) and ``dem-biaxial`` (one test per i
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Callable
 
@@ -31,11 +32,27 @@ from pydantic import BaseModel
 
 from femdem_cli import interrupts
 from femdem_cli.config.base import dump_config, same_experiment
-from femdem_cli.errors import InputError, Interrupted
+from femdem_cli.errors import InputError, Interrupted, RunFailed
 from femdem_cli.io.h5 import TMP, create, open_result, write_provenance
 from femdem_cli.io.outputs import Destination
 
 INCOMPLETE = ("running", "interrupted", "error")
+MIN_FREE = 4 * 2**20  # bytes kept free beyond the next item (summaries, HDF5 metadata)
+
+
+def _free(folder: Path) -> int | None:
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+def _size(p: Path) -> int:
+    try:
+        return os.path.getsize(p)
+    except OSError:
+        return 0
 
 
 def _status(f: h5py.File) -> str:
@@ -50,6 +67,7 @@ class BatchFile:
         self.groups = groups
         self.complete = dest.resuming and _status(f) not in INCOMPLETE
         self.resumed_with = sum(len(self.done(g)) for g in groups) if dest.resuming else 0
+        self._last_growth = 0  # bytes the largest item so far added to the file
 
     @classmethod
     def open(cls, out: Path | str, kind: str, cfg: BaseModel, *, seed: int | None = None,
@@ -57,6 +75,10 @@ class BatchFile:
              groups: tuple[str, ...] = ()) -> "BatchFile":
         dest = Destination.open(out, inputs=inputs, overwrite=overwrite, resume=resume)
         try:
+            free = _free(dest.work.parent)
+            if free is not None and free < MIN_FREE:
+                raise InputError(f"{out}: only {free / 2**20:.1f} MiB left on its disk (at least "
+                                 f"{MIN_FREE / 2**20:.0f} MiB needed to start)")
             if dest.resuming:
                 try:
                     f = open_result(dest.work, kind, mode="a")
@@ -84,11 +106,32 @@ class BatchFile:
     def done(self, group: str) -> set[str]:
         return {n for n in self.f[group] if not n.startswith(TMP)}
 
+    def _room(self) -> None:
+        """Stop cleanly before an item that the disk may not hold: HDF5 hitting a full disk in
+        the middle of a write can leave the whole file unreadable (and crash at exit)."""
+        free = _free(self.dest.work.parent)
+        if free is None:
+            return
+        need = 2 * self._last_growth + MIN_FREE
+        if free < need:
+            kept = sum(len(self.done(g)) for g in self.groups)
+            raise RunFailed(f"{self.dest.work}: {free / 2**20:.1f} MiB left on its disk, about "
+                            f"{need / 2**20:.1f} MiB needed for the next item; stopped with "
+                            f"{kept} finished item(s) kept: free some space and rerun with "
+                            "--resume")
+
     def write(self, fn: Callable[[h5py.File], None]) -> None:
         """Write one finished item (no signal can cut it in half) and flush it to disk."""
+        self._room()
+        before = _size(self.dest.work)
         with interrupts.deferred():
-            fn(self.f)
-            self.f.flush()
+            try:
+                fn(self.f)
+                self.f.flush()
+            except RuntimeError as exc:  # h5py's word for a failed write (disk full, I/O error)
+                raise OSError(f"{self.dest.work}: writing failed: "
+                              f"{str(exc).splitlines()[0] if str(exc) else 'HDF5 error'}") from None
+        self._last_growth = max(self._last_growth, _size(self.dest.work) - before)
 
     def finish(self, fn: Callable[[h5py.File], Any]) -> Any:
         """Write the summaries and the final status (``fn`` sets ``status``); returns what

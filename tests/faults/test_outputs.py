@@ -214,3 +214,39 @@ def test_resuming_with_another_config_is_refused(cli, tmp_path):
     r = gen(cli, out, "--resume", "--set", "executor.kind=threads", "-j", "2")
     assert r.exit_code == 0, r.output
     assert out.read_bytes() == before
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 4.2 MiB filesystem (tmpfs; needs the right to mount, else the test is skipped)."""
+    d = tmp_path / "small"
+    d.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4300k", "tmpfs", str(d)],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {r.stderr.strip()}")
+    try:
+        yield d
+    finally:
+        subprocess.run(["umount", str(d)], capture_output=True)
+
+
+def test_a_full_disk_stops_the_run_cleanly_and_resume_continues(small_disk, tmp_path):
+    out = small_disk / "r.h5"
+    args = ["generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), "--set", "count=8",
+            "--set", "n_particles=40"]
+    r = run(*args, "-q")
+    assert r.returncode == 1
+    line = one_line(r.stderr)
+    assert line.startswith(f"run failed: {out}:") and "MiB left on its disk" in line
+    with h5py.File(out, "r") as f:  # every finished REV kept, readable, and it says why
+        assert f.attrs["status"] == "error" and "left on its disk" in f.attrs["status_cause"]
+        kept = len(f["revs"])
+    assert 1 <= kept < 8
+    # room again (the file moves to a bigger disk): --resume continues from the kept REVs
+    big = tmp_path / "r.h5"
+    shutil.copy(out, big)
+    r = run(*args[:3], big, *args[4:], "--resume", "-q")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(big, "r") as f:
+        assert f.attrs["status"] == "done" and len(f["revs"]) == 8
