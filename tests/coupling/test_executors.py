@@ -92,7 +92,6 @@ def test_a_worker_exception_is_raised_in_the_driver(revs):
 
 
 def test_slurm_job_script_from_the_executor_block():
-    pytest.importorskip("dask_jobqueue")
     script = slurm_job_script({"kind": "slurm", "cores": 4, "memory": "8GB", "queue": "compute",
                                "walltime": "02:00:00", "account": "geomech"})
     assert "#SBATCH -p compute" in script
