@@ -14,6 +14,7 @@ from femdem_cli.config.revs import GenerateConfig
 from femdem_cli.errors import InputError
 from femdem_cli.experiments.generate import run_generate
 from femdem_cli.experiments.select import run_select
+from femdem_cli.io.h5 import reseal
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["count=3", "n_particles=24", "preparation.shake_diameters=5",
@@ -72,6 +73,7 @@ def test_select_leaves_out_revs_not_in_equilibrium(tmp_path):
         summ = f["summary"][()]
         summ["equilibrium"][ids.index(victim)] = False
         f["summary"][...] = summ
+        reseal(f["summary"])  # a deliberate edit, not damage (which readers refuse)
     again = {r["id"] for r in run_select(src, tmp_path / "b.h5")}
     assert victim not in again and len(again) == 6
     with h5py.File(tmp_path / "b.h5") as f:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from femdem_cli import interrupts
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.dem import engine, protocols
 from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT, coordination_number
@@ -64,7 +65,8 @@ def biaxial_one(task: tuple) -> dict:
     cfg = DemBiaxialConfig.model_validate(cfg_dict)
     mat = DemParams(**mat_dict).with_(f_dt=cfg.dem.f_dt, integrator=cfg.dem.integrator)
     st = RevState.from_arrays(arrays)
-    warm_up(mat.integrator)
+    with interrupts.deferred():  # a Ctrl-C inside numba's compiler can crash the process
+        warm_up(mat.integrator)
     t0 = time.perf_counter()
     pk = Packed(st, mat)
     rate = inertial_rate(cfg.IN, st.mean_diameter(), mat.density, mat.pressure)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from femdem_cli import interrupts
 from femdem_cli.config.revs import GenerateConfig
 from femdem_cli.dem.prepare import Preparation, measures, prepare
 from femdem_cli.dem.state import DemParams
@@ -39,7 +40,8 @@ def generate_one(task: tuple[int, int, int, dict]) -> dict:
     cfg = GenerateConfig.model_validate(cfg_dict)
     rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(count)[k])
     mat = material(cfg)
-    warm_up(mat.integrator)
+    with interrupts.deferred():  # a Ctrl-C inside numba's compiler can crash the process
+        warm_up(mat.integrator)
     try:
         state, info, stages = prepare(rng, preparation(cfg), mat)
         meas = measures(state, mat.with_(friction=0.0))

@@ -12,6 +12,7 @@ import contextlib
 import os
 import subprocess
 import sys
+import zlib
 from importlib import metadata
 from pathlib import Path
 
@@ -28,7 +29,7 @@ KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")
 TMP = ".tmp-"
 # HDF5 1.8 format: checksummed superblock and object headers (so a damaged attribute is an
 # error, not a wrong value), and, unlike the 1.10 format, no "open for writing" flag that would
-# make a file whose writer was killed unopenable (resume needs to reopen it)
+# make a file whose writer was killed unopenable (resume needs to reopen it). Data: see dataset()
 LIBVER = ("v108", "v108")
 
 
@@ -37,14 +38,28 @@ def create(path: Path | str) -> h5py.File:
     return h5py.File(path, "w", libver=LIBVER)
 
 
+CRC = "crc32"  # attribute of a dataset: zlib.crc32 of its bytes as written
+
+
+def _crc(data: np.ndarray) -> int:
+    return zlib.crc32(np.ascontiguousarray(data).tobytes())
+
+
 def dataset(parent: h5py.Group, name: str, data, **kw) -> h5py.Dataset:
-    """A dataset with a Fletcher-32 checksum, so flipped bytes in its data fail to read
-    instead of reading as other numbers (scalars and empty arrays cannot carry one)."""
+    """A dataset with the CRC-32 of its bytes as an attribute, so flipped bytes in its data are
+    found on reading (:func:`verify`) instead of reading as other numbers. (HDF5's own Fletcher-32
+    filter needs chunked storage, which costs about 2 KB of index per small dataset in the
+    1.8 format: four times the size of a REV; the attribute sits in the checksummed header.)"""
     data = np.asarray(data)
-    if data.ndim >= 1 and data.size > 0 and data.dtype.kind != "O":
-        kw.setdefault("fletcher32", True)
-        kw.setdefault("chunks", True)
-    return parent.create_dataset(name, data=data, **kw)
+    ds = parent.create_dataset(name, data=data, **kw)
+    if data.dtype.kind != "O":
+        ds.attrs[CRC] = np.uint32(_crc(data))
+    return ds
+
+
+def reseal(ds: h5py.Dataset) -> None:
+    """Record the checksum of a dataset edited in place (a deliberate change, not damage)."""
+    ds.attrs[CRC] = np.uint32(_crc(np.asarray(ds[()])))
 
 
 def _git_commit() -> str:
@@ -123,8 +138,12 @@ def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None
         f = create(dest.work)
         try:
             write_provenance(f, kind, config_text, seed)
-            yield f
-            f.close()
+            try:
+                yield f
+                f.close()
+            except RuntimeError as exc:  # h5py's word for a failed write (disk full, I/O)
+                raise OSError(f"{dest.work}: writing failed: "
+                              f"{str(exc).splitlines()[0] if str(exc) else 'HDF5 error'}") from None
             for side, text in (side_texts or {}).items():
                 dest.side(side).write_text(text)
             dest.commit()
@@ -159,9 +178,11 @@ def verify(f: h5py.File, path: Path) -> None:
     the checksums of the format) is reported on opening, not as wrong numbers later or not at
     all (a reader that uses only part of a file would otherwise accept a damaged one)."""
     def visit(name, obj):
-        dict(obj.attrs.items())
+        attrs = dict(obj.attrs.items())
         if isinstance(obj, h5py.Dataset):
-            obj[()]
+            data = obj[()]
+            if CRC in attrs and _crc(np.asarray(data)) != int(attrs[CRC]):
+                raise InputError(f"{path}: {obj.name} does not match its checksum (damaged file)")
 
     with reading(path, "it"):
         dict(f.attrs.items())

@@ -218,10 +218,10 @@ def test_resuming_with_another_config_is_refused(cli, tmp_path):
 
 @pytest.fixture
 def small_disk(tmp_path):
-    """A 4.2 MiB filesystem (tmpfs; needs the right to mount, else the test is skipped)."""
+    """A 4.05 MiB filesystem (tmpfs; needs the right to mount, else the test is skipped)."""
     d = tmp_path / "small"
     d.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4300k", "tmpfs", str(d)],
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4150k", "tmpfs", str(d)],
                        capture_output=True, text=True)
     if r.returncode != 0:
         pytest.skip(f"cannot mount a small tmpfs here: {r.stderr.strip()}")
