@@ -22,11 +22,11 @@ backend and worker count gives bitwise the same numbers (tested).
 from __future__ import annotations
 
 import multiprocessing as mp
-import traceback
 
 import numpy as np
 
 from femdem_cli.coupling.shard import RevShard
+from femdem_cli.coupling.worker import serve
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.dem.state import DemParams, RevState
 
@@ -107,32 +107,6 @@ class LocalExecutor(Executor):
 
 # ---- worker processes -----------------------------------------------------------------------
 
-def _serve(conn) -> None:
-    """A worker's loop: build a shard, then run the operations it is sent until told to stop."""
-    from femdem_cli.parallel import worker_init
-
-    worker_init()
-    shard = None
-    while True:
-        try:
-            op, args = conn.recv()
-        except EOFError:
-            return
-        if op == "stop":
-            conn.send(("ok", None))
-            return
-        try:
-            if op == "init":
-                cls, rest = args[0], args[1:]
-                shard = cls(*rest)
-                out = None
-            else:
-                out = getattr(shard, op)(*args)
-            conn.send(("ok", out))
-        except Exception:  # the driver raises it as an internal error, with the worker's trace
-            conn.send(("error", traceback.format_exc()))
-
-
 class WorkerError(RuntimeError):
     """An exception inside a worker (a bug): its traceback is the message."""
 
@@ -149,7 +123,7 @@ class ProcessExecutor(Executor):
         try:
             for _ in self.slices:
                 parent, child = ctx.Pipe()
-                p = ctx.Process(target=_serve, args=(child,), daemon=True)
+                p = ctx.Process(target=serve, args=(child,), daemon=True)
                 p.start()
                 child.close()
                 self.conns.append(parent)
