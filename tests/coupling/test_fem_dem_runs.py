@@ -148,16 +148,20 @@ def test_overwrite_replaces_only_when_finished(tmp_path, fem_cfg):
         run_fem_biaxial(cfg, out)
 
 
-def _spawned_workers() -> set[int]:
-    """PIDs of live multiprocessing spawn workers on this machine."""
+def _spawned_workers(orphans_only: bool = False) -> set[int]:
+    """PIDs of live multiprocessing spawn workers on this machine (with ``orphans_only``,
+    those whose parent is gone: reparented to init; other runs' workers keep their parent)."""
     from pathlib import Path
 
     out = set()
     for d in Path("/proc").iterdir():
         try:
             if d.name.isdigit() and b"spawn_main" in (d / "cmdline").read_bytes():
-                out.add(int(d.name))
-        except OSError:
+                stat = (d / "stat").read_text()
+                ppid = int(stat[stat.rindex(")") + 2:].split()[1])
+                if not orphans_only or ppid == 1:
+                    out.add(int(d.name))
+        except (OSError, ValueError):
             pass
     return out
 
@@ -168,7 +172,7 @@ def _orphans_gone(before: set[int], wait_s: float = 5.0) -> bool:
 
     deadline = time.monotonic() + wait_s
     while time.monotonic() < deadline:
-        if not (_spawned_workers() - before):
+        if not (_spawned_workers(orphans_only=True) - before):
             return True
         time.sleep(0.2)
     return False
