@@ -58,14 +58,28 @@ def test_rev_point_pure_and_cell_exact(smoke_revs):
     assert stats.steps_strain == n
 
 
-def test_rev_point_compression_raises_pressure(smoke_revs):
-    # physics sanity: an isotropic compression of 1e-3 raises the mean pressure
+@pytest.mark.parametrize("eps", [1e-4, 1e-3])
+def test_rev_point_compression_follows_the_contact_stiffness(smoke_revs, eps):
+    """An isotropic compression h = -eps I raises the mean pressure by the REV's bulk stiffness.
+    The statically condensed contact operator (dem/stiffness.py) is the exact tangent of the
+    contact network: measured on the six smoke REVs the secant rise matches it to 0.1 % at
+    eps 1e-4 and to 0.1-1.6 % at 1e-3 (new contacts form); 3 % bounds that. The affine
+    (Voigt) operator ignores the grains' relaxation and is an upper bound (measured 7-11 %
+    stiffer)."""
+    from femdem_cli.dem.stiffness import contact_operator
+
     name, st, mat, attrs = smoke_revs[1]
-    sig0 = attrs["stress"]
-    p0 = -0.5 * np.trace(sig0)
-    sig, _, stats = rev_point(st, -1e-3 * np.eye(2), mat, QUICK)
+    p0 = -0.5 * np.trace(attrs["stress"])
+    sig, _, stats = rev_point(st, -eps * np.eye(2), mat, QUICK)
     assert stats.ok
-    assert -0.5 * np.trace(sig) > p0 + 0.05   # contact stiffness ~ k_n: dp ~ O(0.1-1) here
+    dp = -0.5 * np.trace(sig) - p0
+
+    def bulk(c):  # dp / eps of dp = -tr(C : h) / 2 with h = -eps I
+        return 0.5 * (c[0, 0] + c[0, 3] + c[3, 0] + c[3, 3])
+
+    secant = dp / eps
+    assert secant == pytest.approx(bulk(contact_operator(st, mat, condensed=True)), rel=0.03)
+    assert secant < bulk(contact_operator(st, mat, condensed=False))
 
 
 def test_rev_point_objective_under_rigid_rotation(smoke_revs):
