@@ -13,7 +13,8 @@
   while other processes held the cores is recognisable: efficiency halves then);
 * ``fe_iteration_ms``: FE assembly + solve of the 5 x 10 mesh;
 * ``dem_biaxial_8pct_s``: wall time of one paper-size DEM biaxial test (IN 1e-4, to 8%);
-* the coupled figures (``rev_call_ms``, ``fem_dem_iterations_per_s``,
+* ``rev_call_ms``: the REV call of ``paper_fem_dem_estimate`` in ms; the coupled figures
+  (``fem_dem_iterations_per_s``,
   ``paper_scale_estimate_h`` from a real 5 x 10 run, ``state_transfer``):
   ``experiments/bench_coupled.py``.
 ``quick`` shrinks everything (100 disks, one repeat, 0.5% strain) for smoke tests.
@@ -77,26 +78,36 @@ def dem_step_us(st: RevState, mat: DemParams, steps: int, repeats: int,
     return float(np.median(times))
 
 
-def batched_throughput(st: RevState, mat: DemParams, batch: int, steps: int, threads: int,
-                       repeats: int) -> float:
-    """REV-steps per second of rev_point_batch on ``threads`` numba threads."""
-    point = PointParams(IN=1e-4, LE=5, min_iterations=steps, max_iterations=steps // 2,
-                        check_every=max(1, steps // 4))
-    states = [st] * batch
-    rng = np.random.default_rng(0)
-    hs = 1e-5 * rng.standard_normal((batch, 2, 2))
+def _steps_per_s(run, threads: int, repeats: int) -> float:
+    """Median REV-steps per second of ``run()`` (-> its total steps) on ``threads`` numba
+    threads, over ``repeats`` timed calls after a warm one."""
     numba.set_num_threads(threads)
     rates = []
     try:
         for r in range(repeats + 1):
             t0 = time.perf_counter()
-            _, _, stats = rev_point_batch(states, hs, mat, point)
+            steps = run()
             wall = time.perf_counter() - t0
             if r > 0:
-                rates.append(sum(s.steps for s in stats) / wall)
+                rates.append(steps / wall)
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return float(np.median(rates))
+
+
+def _throughput_point(steps: int) -> PointParams:
+    return PointParams(IN=1e-4, LE=5, min_iterations=steps, max_iterations=steps // 2,
+                       check_every=max(1, steps // 4))
+
+
+def batched_throughput(st: RevState, mat: DemParams, batch: int, steps: int, threads: int,
+                       repeats: int) -> float:
+    """REV-steps per second of rev_point_batch on ``threads`` numba threads."""
+    point = _throughput_point(steps)
+    states = [st] * batch
+    hs = 1e-5 * np.random.default_rng(0).standard_normal((batch, 2, 2))
+    return _steps_per_s(lambda: sum(s.steps for s in rev_point_batch(states, hs, mat, point)[2]),
+                        threads, repeats)
 
 
 def paper_fem_dem_estimate(st: RevState, mat: DemParams, threads: int, efficiency: float,
@@ -158,21 +169,9 @@ def single_rev_throughput(st: RevState, mat: DemParams, steps: int, repeats: int
     """REV-steps per second of rev_point on one thread with the batch bench's point settings."""
     from femdem_cli.dem.rev import rev_point
 
-    point = PointParams(IN=1e-4, LE=5, min_iterations=steps, max_iterations=steps // 2,
-                        check_every=max(1, steps // 4))
+    point = _throughput_point(steps)
     h = 1e-5 * np.random.default_rng(0).standard_normal((2, 2))
-    numba.set_num_threads(1)
-    rates = []
-    try:
-        for r in range(repeats + 1):
-            t0 = time.perf_counter()
-            _, _, stats = rev_point(st, h, mat, point)
-            wall = time.perf_counter() - t0
-            if r > 0:
-                rates.append(stats.steps / wall)
-    finally:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    return float(np.median(rates))
+    return _steps_per_s(lambda: rev_point(st, h, mat, point)[2].steps, 1, repeats)
 
 
 def dem_keys(st: RevState, mat: DemParams, quick: bool, repeats: int,
@@ -238,6 +237,7 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
     from femdem_cli.experiments.bench_coupled import run_coupled_bench
 
     res.update(run_coupled_bench(st, mat, quick, reporter))
+    res["rev_call_ms"] = 1e3 * res["rev_call_s"]   # the REV call timed above, in ms
     res["paper_scale_target_h"] = 2.0
     res["load_average_end"] = list(os.getloadavg())
     if out is not None:

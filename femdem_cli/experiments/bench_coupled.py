@@ -1,7 +1,5 @@
 """The coupled figures of ``femdem bench`` (SPEC §13): a real FEM×DEM run of the paper's size.
 
-* ``rev_call_ms``: one REV point call at the paper's settings (IN 1e-4, LE 2, 10 000 minimum
-  iterations), median of repeats, one thread;
 * ``fem_dem_iterations_per_s`` and ``fem_dem_particle_steps_per_s``: a couple of load steps of
   the 5 × 10 mesh (200 Gauss points, each a copy of the bench REV) on all cores with the
   default executor (process, resident REVs), tangent runs included;
@@ -22,7 +20,7 @@ import numpy as np
 from femdem_cli.coupling.executors import make_executor
 from femdem_cli.coupling.rev_law import DemLaw
 from femdem_cli.dem.prepare import measures
-from femdem_cli.dem.rev import PointParams, rev_point
+from femdem_cli.dem.rev import PointParams
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.fem.biaxial import BiaxialSimulation
 from femdem_cli.fem.mesh import rectangle_mesh
@@ -30,20 +28,6 @@ from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
 from femdem_cli.progress import SILENT, Reporter
 
 PAPER_PARTICLE_STEPS = 1.2e12   # SPEC §13: 200 Gauss points × 400 disks × ~1 500 calls × ~1e4
-
-
-def rev_call_ms(st: RevState, mat: DemParams, point: PointParams, repeats: int) -> float:
-    import numba
-
-    numba.set_num_threads(1)
-    h = np.array([[2e-4, 0.0], [0.0, -5e-4]])
-    rev_point(st, h, mat, point)                      # compiled and warm
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        rev_point(st, h, mat, point)
-        times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times))
 
 
 def _law(st, mat, point, workers, resident=True) -> DemLaw:
@@ -98,8 +82,6 @@ def run_coupled_bench(st: RevState, mat: DemParams, quick: bool = False,
     point = (PointParams(IN=1e-3, LE=1, min_iterations=500, max_iterations=20000) if quick
              else PointParams(IN=1e-4, LE=2, min_iterations=10_000, max_iterations=200_000))
     res: dict = {}
-    res["rev_call_ms"] = rev_call_ms(st, mat, point, 1 if quick else 5)
-    reporter.log(f"rev_call_ms {res['rev_call_ms']:.1f}")
     nx, ny = (1, 2) if quick else (5, 10)
     run = coupled_run(st, mat, point, workers, nx, ny, 1 if quick else 2)
     rate = run["particle_steps"] / run["wall_s"]

@@ -29,6 +29,7 @@ lock (``io/locks.py``) was left by a killed run and is reported as ``interrupted
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,8 +88,6 @@ class FemWriter:
     def append(self, scalars: dict, fields: dict, checkpoint: dict) -> float:
         """Add one row and the checkpoint of the same state; write the file. Returns the
         seconds the write took (stored as the row's io_time at the next write)."""
-        import time
-
         for k in STEP_KEYS:
             self.rows[k].append(float(scalars.get(k, 0.0)))
         for k in FIELD_KEYS:

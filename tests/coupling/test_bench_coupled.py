@@ -21,7 +21,6 @@ def test_quick_coupled_bench(selected):
     assert np.isclose(res["fem_dem_particle_steps_per_s"], rate)
     assert np.isclose(res["paper_scale_estimate_h"], PAPER_PARTICLE_STEPS / rate / 3600)
     assert np.isclose(res["fem_dem_iterations_per_s"], run["iterations"] / run["wall_s"])
-    assert 0 < res["rev_call_ms"] < 1e4
     tr = res["state_transfer"]
     assert tr["resident_s"] > 0 and tr["shipped_s"] > 0
     assert np.isclose(tr["shipping_overhead"], tr["shipped_s"] / tr["resident_s"] - 1)

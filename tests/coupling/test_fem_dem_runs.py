@@ -16,7 +16,7 @@ import yaml
 from femdem_cli.errors import InputError
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.io.fem_file import read_fem
-from femdem_cli.io.locks import OutputLock
+from femdem_cli.io.locks import OutputLock, holder
 
 from .conftest import SMOKE, same_results, smoke_dict
 
@@ -39,8 +39,8 @@ def test_smoke_fem_dem_rises_from_equilibrium(cli, tmp_path, selected):
     assert ea[-1] == pytest.approx(0.004, rel=1e-9)
     assert q[1] > 0.1 and q[-1] > q[1]          # loading raises the deviator
     assert np.all(res.steps["dem_steps"][1:] > 0)
-    # 8 Gauss points of 40 grains, each call at least min_iterations steps
-    assert np.all(res.steps["dem_steps"][1:] >= 8 * 40 * 500 * res.steps["iterations"][1:] / 2)
+    # every iterate evaluates 8 Gauss points of 40 grains, each call at least min_iterations
+    assert np.all(res.steps["dem_steps"][1:] >= 8 * 40 * 500 * res.steps["iterations"][1:])
     assert np.all(np.isfinite(res.fields["gp_cn"][1:])) and res.fields["gp_cn"][1:].min() > 2
     assert np.all(res.steps["material_time"][1:] > 0) and np.all(res.steps["fe_time"][1:] > 0)
     assert res.attrs["dem_steps_total"] == pytest.approx(np.sum(res.steps["dem_steps"]))
@@ -110,7 +110,7 @@ def test_a_file_being_written_is_refused_and_left_untouched(cli, tmp_path, selec
         r = cli("fem-biaxial", SMOKE, "--revs", selected, "--out", out, "--overwrite", *short)
         assert r.exit_code == 2 and "is being written by run PID" in r.output
         assert f"PID {os.getpid()}" in r.output
-        assert "being written by run PID" in read_fem(out).cause or read_fem(out).status == "completed"
+        assert holder(out)["pid"] == os.getpid()      # readers see who writes it
     assert out.read_bytes() == before
 
 
