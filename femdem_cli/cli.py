@@ -19,7 +19,7 @@ except ImportError:  # pragma: no cover - Typer on the installed Click
 from femdem_cli.commands.common import app, err_console
 
 COMMANDS = ("generate_revs", "select", "show_config", "demo", "bench", "dem_biaxial",
-            "fem_biaxial", "plot")
+            "fem_biaxial", "sweep", "plot")
 
 for _name in COMMANDS:
     importlib.import_module(f"femdem_cli.commands.{_name}")

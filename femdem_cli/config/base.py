@@ -85,7 +85,7 @@ def _line_map(node: yaml.Node, source: str, prefix: tuple = (), out: dict | None
     return out
 
 
-def _set_dotted(data: dict, key: str, value: Any) -> None:
+def set_dotted(data: dict, key: str, value: Any) -> None:
     parts = key.split(".")
     cur = data
     for p in parts[:-1]:
@@ -149,8 +149,9 @@ def _error_line(loc: tuple, lines: dict) -> int | None:
 
 
 def validate(model: type[M], data: dict, source: str, lines: dict | None = None,
-             overridden: dict | None = None) -> M:
-    """Validate ``data`` against ``model``; report the first errors as ``source:line: key: msg``."""
+             overridden: dict | None = None, override_source: str = "--set") -> M:
+    """Validate ``data`` against ``model``; report the first errors as ``source:line: key: msg``
+    (``override_source key=value: key: msg`` for a key that came from ``overridden``)."""
     lines = lines or {}
     overridden = overridden or {}
     try:
@@ -164,7 +165,7 @@ def validate(model: type[M], data: dict, source: str, lines: dict | None = None,
             msg = msg.removeprefix("Value error, ")  # pydantic's wrapper says nothing to a user
             over = next((k for k in overridden if key == k or key.startswith(k + ".")), None)
             if over is not None:
-                msgs.append(f"--set {over}={overridden[over]!r}: {key}: {msg}")
+                msgs.append(f"{override_source} {over}={overridden[over]!r}: {key}: {msg}")
             else:
                 line = _error_line(loc, lines)
                 where = f"{source}:{line}" if line else source
@@ -184,7 +185,7 @@ def load_config(path: Path | str, model: type[M], overrides: list[str] | None = 
                          "default, to run the defaults on purpose")
     overridden = {}
     for key, value in parse_overrides(overrides or []):
-        _set_dotted(data, key, value)
+        set_dotted(data, key, value)
         overridden[key] = value
     return validate(model, data, str(path), lines, overridden)
 

@@ -10,13 +10,17 @@ def model_for(kind: str | None, data: dict):
     from femdem_cli.config.demo import DemoConfig
     from femdem_cli.config.fem_biaxial import FemBiaxialConfig
     from femdem_cli.config.revs import GenerateConfig
+    from femdem_cli.config.sweep import SweepConfig
 
     models = {"generate-revs": GenerateConfig, "dem-biaxial": DemBiaxialConfig,
-              "fem-biaxial": FemBiaxialConfig, "demo": DemoConfig}
+              "fem-biaxial": FemBiaxialConfig, "demo": DemoConfig,
+              "sweep": SweepConfig}
     if kind is not None:
         if kind not in models:
             raise InputError(f"--kind {kind}: expected one of {', '.join(models)}")
         return models[kind]
+    if "experiment" in data and "base" in data:
+        return models["sweep"]
     if "generate" in data:
         return models["demo"]
     if "count" in data or "n_particles" in data:

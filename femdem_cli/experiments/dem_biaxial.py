@@ -108,7 +108,8 @@ def biaxial_one(task: tuple) -> dict:
 
 
 RESULT_ATTRS = ("peak_q", "strain_at_peak", "residual_q", "wall_time", "dem_steps",
-                "lateral_error_max", "lateral_error_mean", "status", "cause", "settled")
+                "particle_steps", "lateral_error_max", "lateral_error_mean", "status", "cause",
+                "settled")
 
 
 def _write_item(f, r: dict, meta: dict) -> None:

@@ -1,0 +1,11 @@
+# What the paper's 10 000-step minimum of DEM per REV call buys (Table A.4 uses it): FEM×DEM on
+# RS-A with dem.min_iterations from 10 000 down to 0 (LE 2 alone ends each call), to 2 %,
+# 5 x 10 mesh of 400-disk REVs. Reference: the paper's 10 000. Scale: up to 3e11
+# particle-steps a run (the 10 000 run); the reduced version is what was measured.
+name: min-iterations-RS-A
+experiment: fem-biaxial
+base: ../../paper/fem_homogeneous_RS-A.yaml
+set: {loading.max_axial_strain: 0.02}
+grid:
+  dem.min_iterations: [10000, 3000, 1000, 300, 0]
+reference: min_iterations=10000

@@ -1,0 +1,36 @@
+"""``femdem sweep CONFIG``: a base experiment over overrides, cost against error (SPEC §10)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, VerboseOpt,
+                                        WorkersOpt, app, guarded, resolve_out)
+from femdem_cli.config.base import load_config
+from femdem_cli.config.sweep import SweepConfig
+from femdem_cli.progress import Reporter
+
+
+@app.command("sweep")
+@guarded
+def sweep(
+    config: Path = typer.Argument(..., help="sweep YAML config (a base experiment and overrides)."),
+    out: Optional[str] = OutStrOpt,
+    overwrite: bool = OverwriteOpt,
+    resume: bool = ResumeOpt,
+    workers: Optional[int] = WorkersOpt,
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+) -> None:
+    """Run every run of a sweep; writes sweep.h5 (costs, errors, Pareto front) and each run's
+    own result in <stem>.runs/. A run that fails is recorded with its cause and the sweep goes
+    on; --resume skips the runs already recorded."""
+    from femdem_cli.experiments.sweep import run_sweep
+
+    cfg = load_config(config, SweepConfig)
+    path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5")
+    run_sweep(cfg, path, config_path=config, overwrite=overwrite, resume=resume,
+              workers=workers, reporter=Reporter(quiet=quiet, verbose=verbose))

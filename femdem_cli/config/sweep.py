@@ -1,0 +1,94 @@
+"""Config of ``femdem sweep`` (SPEC §10): one base experiment run over overrides of dotted keys.
+
+::
+
+    name: tableA1-RS-A
+    experiment: fem-biaxial            # or dem-biaxial
+    base: ../paper/fem_homogeneous_RS-A.yaml   # path (relative to this file) or the config inline
+    set: {loading.max_axial_strain: 0.02}      # applied to every run
+    grid: {dem.IN: [1.0e-4, 5.0e-4], dem.LE: [1, 2]}   # every combination ...
+    runs:                                      # ... and/or explicit runs
+      - {name: coarse, set: {dem.IN: 1.0e-3}}
+    reference: {name: reference, set: {dem.IN: 2.0e-5, dem.LE: 3}}   # or the name of a run
+
+Run names: an explicit run's ``name``; a grid point's is ``key=value`` of each swept key (the
+key's last dotted part when that is unambiguous) joined by ``,``. A reference given as overrides
+that equal a run's is that run (it is not run twice).
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Dict, List, Literal, Optional, Union
+
+from pydantic import Field, field_validator, model_validator
+
+from femdem_cli.config.base import StrictModel
+
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=,-]*")
+
+
+def _dotted(keys) -> None:
+    for k in keys:
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", str(k)):
+            raise ValueError(f"{k!r} is not a dotted config key (e.g. dem.IN)")
+
+
+class RunSpec(StrictModel):
+    name: str
+    set: Dict[str, Any] = {}
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if not NAME.fullmatch(v):
+            raise ValueError("a run name is letters, digits and . _ + = , - (it names a file)")
+        return v
+
+    @field_validator("set")
+    @classmethod
+    def _keys(cls, v: dict) -> dict:
+        _dotted(v)
+        return v
+
+
+class SweepConfig(StrictModel):
+    name: str
+    experiment: Literal["dem-biaxial", "fem-biaxial"]
+    base: Union[str, Dict[str, Any]] = Field(..., description="base config: a path relative to "
+                                                              "this file, or the config inline")
+    set: Dict[str, Any] = {}
+    grid: Dict[str, List[Any]] = {}
+    runs: List[RunSpec] = []
+    reference: Union[str, RunSpec]
+    label: Optional[str] = Field(None, description="dem-biaxial: the REV whose curve is compared "
+                                                   "(default: the base's only label)")
+    keep_results: bool = Field(True, description="keep each run's own result file beside "
+                                                 "sweep.h5 (in <stem>.runs/)")
+
+    @field_validator("name")
+    @classmethod
+    def _sweep_name(cls, v: str) -> str:
+        if not NAME.fullmatch(v):
+            raise ValueError("name must be letters, digits and . _ + = , -")
+        return v
+
+    @field_validator("set", "grid")
+    @classmethod
+    def _keys(cls, v: dict) -> dict:
+        _dotted(v)
+        return v
+
+    @field_validator("grid")
+    @classmethod
+    def _values(cls, v: dict) -> dict:
+        for k, vals in v.items():
+            if not vals:
+                raise ValueError(f"grid.{k}: give at least one value")
+        return v
+
+    @model_validator(mode="after")
+    def _some_runs(self):
+        if not self.grid and not self.runs:
+            raise ValueError("a sweep needs `grid` or `runs` (or both)")
+        return self

@@ -1,0 +1,352 @@
+"""Runner of ``femdem sweep``: a base experiment over overrides, each run costed and compared.
+
+Decisions (SPEC §10–11 leave them open):
+
+* Runs go one after another, the reference first (so every later run's error is known as it
+  finishes); each run uses its own config's executor, so a run is as parallel as alone.
+* Every run's config is built and validated before anything runs: a bad override is exit 2
+  naming the run and the key, not a failure an hour in.
+* A run that stops with a status (DEM instability, Newton divergence, minimum step) is a
+  recorded result of the sweep, as a crash inside one is (status ``error``, its cause): the
+  sweep carries on. Only bad input, a signal or a failure of the machine stops it. The sweep
+  exits 1 when its reference did not finish (no error can be measured), else 0.
+* Each run writes its own result file in ``<stem>.runs/`` beside sweep.h5, so every figure of
+  a single run can be drawn from a sweep; ``--resume`` skips recorded runs and resumes the one
+  that was in flight from its own file. A sweep that replaces an older one (``--overwrite``)
+  works in ``<name>.part`` and ``<name>.runs`` and replaces both only once finished.
+* Costs come from the run's own file (which survives a resume): wall time, DEM particle-steps
+  (grains × time steps, tangent runs included), Newton iterations and step cuts.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import shutil
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+import yaml
+
+from femdem_cli.config.base import read_yaml, set_dotted, validate
+from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+from femdem_cli.config.sweep import RunSpec, SweepConfig
+from femdem_cli.errors import InputError, RunFailed
+from femdem_cli.experiments.sweep_metrics import curve_error, pareto_front
+from femdem_cli.io.batch import BatchFile
+from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
+from femdem_cli.progress import SILENT, Reporter
+
+MODELS = {"dem-biaxial": DemBiaxialConfig, "fem-biaxial": FemBiaxialConfig}
+FINISHED = {"dem-biaxial": "ok", "fem-biaxial": "completed"}
+
+
+@dataclass
+class Run:
+    index: int
+    name: str
+    overrides: dict     # the run's own dotted overrides (the sweep's `set` not included)
+    config: object      # the validated experiment config
+    reference: bool = False
+
+
+def _fmt(v) -> str:
+    return format(v, "g") if isinstance(v, float) else str(v)
+
+
+def _grid_names(keys: list[str]) -> list[str]:
+    """Each key's last dotted part, or the whole key where two keys share that part."""
+    short = [k.rsplit(".", 1)[-1] for k in keys]
+    return [s if short.count(s) == 1 else k for s, k in zip(short, keys)]
+
+
+def _specs(cfg: SweepConfig) -> list[RunSpec]:
+    specs = [RunSpec(name=",".join(f"{n}={_fmt(v)}".replace("/", "|") for n, v in
+                                   zip(_grid_names(list(cfg.grid)), combo)),
+                     set=dict(zip(cfg.grid, combo)))
+             for combo in itertools.product(*cfg.grid.values())] if cfg.grid else []
+    return specs + list(cfg.runs)
+
+
+def base_data(cfg: SweepConfig, config_path: Path | None) -> tuple[dict, str]:
+    """The base experiment as a mapping and where it came from (for error messages)."""
+    if isinstance(cfg.base, dict):
+        return copy.deepcopy(cfg.base), f"{config_path or 'sweep'}: base"
+    folder = Path(config_path).parent if config_path is not None else Path(".")
+    path = folder / cfg.base
+    data, _ = read_yaml(path)
+    if not data:
+        raise InputError(f"{path}: the base config of the sweep is empty")
+    return data, str(path)
+
+
+def plan(cfg: SweepConfig, config_path: Path | None = None,
+         workers: int | None = None) -> tuple[list[Run], dict]:
+    """The runs of a sweep, reference first, each config validated; and the resolved base.
+
+    ``workers`` (``-j``) sets every run's ``executor.workers``.
+    """
+    base, source = base_data(cfg, config_path)
+    model = MODELS[cfg.experiment]
+    common = dict(cfg.set)
+    if workers is not None:
+        common["executor.workers"] = workers
+    specs = _specs(cfg)
+    ref = cfg.reference
+    if isinstance(ref, str):
+        if ref not in [s.name for s in specs]:
+            raise InputError(f"reference: {ref!r} is not one of the runs "
+                             f"({', '.join(s.name for s in specs[:6])}...)")
+        ref_name = ref
+    else:
+        same = next((s for s in specs if s.set == ref.set), None)
+        if same is not None:
+            ref_name = same.name
+        else:
+            specs = [ref] + specs
+            ref_name = ref.name
+    names = [s.name for s in specs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"runs: names given twice: {', '.join(dup)}")
+    specs.sort(key=lambda s: s.name != ref_name)  # reference first, the rest in given order
+    runs = []
+    for i, spec in enumerate(specs):
+        data = copy.deepcopy(base)
+        over = {**common, **spec.set}
+        for key, value in over.items():
+            set_dotted(data, key, value)
+        if cfg.experiment == "dem-biaxial":
+            data["labels"] = [_dem_label(cfg, data, source)]
+        where = f"{config_path or 'sweep'}: run {spec.name}:"
+        conf = validate(model, data, f"{source} (run {spec.name})", None, over, where)
+        runs.append(Run(i, spec.name, dict(spec.set), conf, spec.name == ref_name))
+    return runs, base
+
+
+def _dem_label(cfg: SweepConfig, data: dict, source: str) -> str:
+    labels = data.get("labels")
+    if cfg.label is not None:
+        return cfg.label
+    if isinstance(labels, list) and len(labels) == 1:
+        return str(labels[0])
+    raise InputError(f"{source}: a dem-biaxial sweep compares one REV's curve: give `label:` "
+                     f"in the sweep config (the base tests {labels or 'every REV'})")
+
+
+def runs_folder(work: Path) -> Path:
+    """Where the runs' own files go: ``sweep.runs`` beside ``sweep.h5``, ``sweep.h5.runs``
+    beside the ``sweep.h5.part`` of an overwrite."""
+    return work.with_suffix(".runs")
+
+
+# ------------------------------------------------------------------------------ one run
+def _read_fem_run(path: Path) -> dict:
+    from femdem_cli.io.fem_file import read_fem
+
+    r = read_fem(path, fields=False)
+    s = r.steps
+    ea, q = np.asarray(s["axial_strain"], float), np.asarray(s["q_over_p"], float)
+    return {"status": r.status, "cause": r.cause or "", "axial_strain": ea, "q_over_p": q,
+            "wall_time": float(np.sum(s["wall_time"])), "dem_steps": float(np.sum(s["dem_steps"])),
+            "iterations": int(np.sum(s["iterations"])), "step_cuts": int(np.sum(s["step_cuts"]))}
+
+
+def _read_dem_run(path: Path, label: str) -> dict:
+    from femdem_cli.io.h5 import open_result
+
+    with open_result(path, "dem_biaxial") as f:
+        for group in ("runs", "failures"):
+            if group in f and label in f[group]:
+                g = f[group][label]
+                a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+                curves = group == "runs"
+                ea = g["axial_strain"][()] if curves else np.zeros(0)
+                q = g["q_over_p"][()] if curves else np.zeros(0)
+                return {"status": str(a["status"]), "cause": str(a.get("cause", "")),
+                        "axial_strain": ea, "q_over_p": q, "wall_time": float(a["wall_time"]),
+                        "dem_steps": float(a.get("particle_steps", np.nan)),
+                        "iterations": 0, "step_cuts": 0}
+    raise InputError(f"{path}: holds no test of {label}")
+
+
+def _finished_file(path: Path, experiment: str) -> bool:
+    """Whether a run's own file already holds its end (a kill came after the run finished and
+    before the sweep recorded it)."""
+    if not path.exists():
+        return False
+    try:
+        with h5py.File(path, "r") as f:
+            status = f.attrs.get("status", "")
+    except OSError:
+        return False
+    status = status.decode() if isinstance(status, bytes) else str(status)
+    return status not in ("running", "interrupted", "error")
+
+
+def run_one(run: Run, experiment: str, path: Path, reporter: Reporter) -> dict:
+    """Run (or resume, or just read) one run's experiment into ``path``; its record."""
+    from femdem_cli.experiments.dem_biaxial import run_dem_biaxial
+    from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+
+    label = run.config.labels[0] if experiment == "dem-biaxial" else None
+    if not _finished_file(path, experiment):
+        resume = path.exists()
+        try:
+            if experiment == "fem-biaxial":
+                run_fem_biaxial(run.config, path, resume=resume, reporter=reporter)
+            else:
+                run_dem_biaxial(run.config, path, resume=resume, reporter=reporter)
+        except RunFailed:
+            pass  # the run's file records why; the sweep records it in turn
+        except (InputError, KeyboardInterrupt, OSError, MemoryError):
+            raise
+        except Exception as exc:  # a crash inside one run is that run's result
+            reporter.debug(traceback.format_exc())
+            return _failed_record(run, "error", f"{type(exc).__name__}: {exc}", path)
+    rec = _read_fem_run(path) if experiment == "fem-biaxial" else _read_dem_run(path, label)
+    return _complete(run, rec, path, experiment)
+
+
+def _failed_record(run: Run, status: str, cause: str, path: Path) -> dict:
+    rec = {"status": status, "cause": " ".join(cause.split()), "axial_strain": np.zeros(0),
+           "q_over_p": np.zeros(0), "wall_time": np.nan, "dem_steps": np.nan, "iterations": 0,
+           "step_cuts": 0}
+    return _complete(run, rec, path, None)
+
+
+def _complete(run: Run, rec: dict, path: Path, experiment: str | None) -> dict:
+    q, ea = rec["q_over_p"], rec["axial_strain"]
+    finite = np.isfinite(q)
+    rec.update(index=run.index, overrides=yaml.safe_dump(run.overrides, sort_keys=False),
+               finished=experiment is not None and rec["status"] == FINISHED[experiment],
+               peak_q=float(np.max(q[finite])) if finite.any() else np.nan,
+               reached_strain=float(np.max(ea)) if len(ea) else np.nan,
+               result=f"{path.parent.name}/{path.name}")
+    return rec
+
+
+# ------------------------------------------------------------------------------ summary
+def summary_rows(runs: list[Run], records: dict[str, dict]) -> list[dict]:
+    """One row per run (SPEC §11) from the recorded runs: errors against the reference, Pareto."""
+    ref = next(r for r in runs if r.reference)
+    rr = records[ref.name]
+    rows = []
+    for r in runs:
+        rec = records[r.name]
+        if rec["finished"] and rr["finished"]:
+            rms, peak, common = curve_error(rr["axial_strain"], rr["q_over_p"],
+                                            rec["axial_strain"], rec["q_over_p"])
+        else:
+            rms = peak = common = np.nan
+        rows.append({"name": r.name, "status": rec["status"], "cause": rec["cause"],
+                     "reference": r.reference, "wall_time": rec["wall_time"],
+                     "dem_steps": rec["dem_steps"], "iterations": rec["iterations"],
+                     "step_cuts": rec["step_cuts"], "error_rms": rms, "error_peak": peak,
+                     "pareto": False, "peak_q": rec["peak_q"],
+                     "reached_strain": rec["reached_strain"], "common_strain": common,
+                     "finished": rec["finished"]})
+    front = pareto_front([x["dem_steps"] for x in rows], [x["error_rms"] for x in rows],
+                         [x["finished"] for x in rows])
+    for x, p in zip(rows, front):
+        x["pareto"] = bool(p)
+    return rows
+
+
+def _finish(f: h5py.File, runs: list[Run]) -> list[dict]:
+    records = finished_runs(f)
+    rows = summary_rows(runs, records)
+    write_summary(f, rows)
+    ref = next(r for r in rows if r["reference"])
+    if records[ref["name"]]["finished"]:
+        f.attrs["status"], f.attrs["status_cause"] = "completed", ""
+    else:
+        f.attrs["status"] = "failed"
+        f.attrs["status_cause"] = (f"reference run {ref['name']} did not finish "
+                                   f"({ref['status']}: {ref['cause']}): no error measured")
+    return rows
+
+
+def run_sweep(cfg: SweepConfig, out: Path, *, config_path: Path | None = None,
+              overwrite: bool = False, resume: bool = False, workers: int | None = None,
+              reporter: Reporter = SILENT) -> list[dict]:
+    """Run the sweep into ``out`` (sweep.h5); returns the summary rows. Raises RunFailed (file
+    complete) when the reference did not finish."""
+    out = Path(out)
+    runs, base = plan(cfg, config_path, workers)
+    stored = cfg.model_copy(update={"base": base})  # a resume checks the base's numbers too
+    inputs = [getattr(r.config, k, None) for r in runs for k in ("revs", "ranking")]
+    with BatchFile.open(out, "sweep", stored, overwrite=overwrite, resume=resume,
+                        inputs=[p for p in inputs if p is not None], groups=("runs",)) as b:
+        folder = runs_folder(b.dest.work)
+        if not b.dest.resuming:
+            b.f.attrs["experiment"] = cfg.experiment
+            b.f.attrs["reference"] = next(r.name for r in runs if r.reference)
+            b.f.attrs["keys"] = yaml.safe_dump(sorted({k for r in runs for k in r.overrides}))
+            if folder.exists() and b.dest.work == out and any(folder.iterdir()):
+                raise InputError(f"{folder}: exists without its sweep file; remove it or choose "
+                                 "another --out")
+            shutil.rmtree(folder, ignore_errors=True)  # a .part's folder left by a killed overwrite
+        folder.mkdir(parents=True, exist_ok=True)
+        if not b.complete:
+            done = b.done("runs")
+            if done:
+                reporter.log(f"resuming {b.dest.work}: {len(done)} of {len(runs)} runs recorded")
+            ref_rec = finished_runs(b.f).get(runs[0].name)
+            for run in runs:
+                if run.name in done:
+                    continue
+                path = folder / f"{run.index:03d}.h5"
+                reporter.log(f"[bold]sweep {cfg.name}[/]: run {run.index + 1}/{len(runs)} "
+                             f"{run.name}" + (" (reference)" if run.reference else ""))
+                t0 = time.perf_counter()
+                rec = run_one(run, cfg.experiment, path, reporter)
+                if not np.isfinite(rec["wall_time"]):
+                    rec["wall_time"] = time.perf_counter() - t0
+                b.write(lambda f: write_run(f, run.name, rec))
+                if run.reference:
+                    ref_rec = rec
+                reporter.log(_line(run, rec, ref_rec))
+                if not cfg.keep_results:
+                    path.unlink(missing_ok=True)
+        rows = b.finish(lambda f: _finish(f, runs))
+    if b.dest.work != out:  # an overwrite: the runs' files replace the old ones now
+        final = runs_folder(out)
+        shutil.rmtree(final, ignore_errors=True)
+        folder.rename(final)
+    reporter.summary(summary_markdown(rows, cfg.name, out))
+    ref = next(r for r in rows if r["reference"])
+    if not ref["finished"]:
+        raise RunFailed(f"{out}: reference run {ref['name']} did not finish "
+                        f"({ref['status']}: {ref['cause']}); the other runs are recorded")
+    return rows
+
+
+def _line(run: Run, rec: dict, ref_rec: dict | None) -> str:
+    text = (f"  {run.name}: {rec['status']}, {rec['wall_time']:.1f} s, "
+            f"{rec['dem_steps']:.3g} particle-steps")
+    if not rec["finished"]:
+        return text + f" ({rec['cause']})"
+    if ref_rec is not None and ref_rec["finished"] and not run.reference:
+        rms, peak, _ = curve_error(ref_rec["axial_strain"], ref_rec["q_over_p"],
+                                   rec["axial_strain"], rec["q_over_p"])
+        text += f", error rms {rms:.3g} peak {peak:.3g}"
+    return text
+
+
+def summary_markdown(rows: list[dict], name: str, out: Path) -> str:
+    lines = [f"sweep {name} -> {out}",
+             "| run | status | wall s | particle-steps | Newton it. | cuts | error rms | "
+             "error peak | peak q/σ0 | Pareto |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        status = r["status"] + (f" ({r['cause']})" if not r["finished"] and r["cause"] else "")
+        lines.append(f"| {r['name']}{' (ref)' if r['reference'] else ''} | {status} | "
+                     f"{r['wall_time']:.1f} | {r['dem_steps']:.3g} | {r['iterations']} | "
+                     f"{r['step_cuts']} | {r['error_rms']:.3g} | {r['error_peak']:.3g} | "
+                     f"{r['peak_q']:.4g} | {'*' if r['pareto'] else ''} |")
+    return "\n".join(lines)
