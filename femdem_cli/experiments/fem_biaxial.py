@@ -38,8 +38,9 @@ from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
 from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_labels
-from femdem_cli.io.fem_file import FemWriter, read_fem, write_xdmf
+from femdem_cli.io.fem_file import FemWriter, read_fem
 from femdem_cli.io.outputs import Destination
+from femdem_cli.io.xdmf import write_xdmf, xdmf_paths
 from femdem_cli.progress import SILENT, Reporter
 
 TANGENT_POLICY = {
@@ -144,8 +145,9 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
         finally:
             sim.law.close()
         try:
-            write_xdmf(dest.side(out.with_suffix(".xdmf")), out.name, writer.n_rows,
-                       sim.mesh.n_nodes, sim.mesh.n_elements)
+            xml, data = xdmf_paths(out)
+            data_tmp = dest.side(data)           # renamed before the XML that reads it
+            write_xdmf(dest.side(xml), data_tmp, writer.mesh, writer.rows, data.name)
         except OSError:
             pass
         dest.commit()        # finished (completed or stopped with its cause): it replaces

@@ -22,8 +22,8 @@ write (the final one included).
 
 Root attributes ``status`` (running, completed, min_step_reached, interrupted, error) and
 ``status_cause`` say how it ended; a file that says ``running`` while no live run holds its
-lock (``io/locks.py``) was left by a killed run and is reported as ``interrupted``. An XDMF sidecar
-(fem_<name>.xdmf) lets ParaView open the mesh and nodal fields.
+lock (``io/locks.py``) was left by a killed run and is reported as ``interrupted``. The XDMF sidecar
+(fem_<name>.xdmf + fem_<name>.xdmf.h5, ``io/xdmf.py``) lets ParaView show the mesh and fields.
 """
 
 from __future__ import annotations
@@ -190,29 +190,3 @@ def read_checkpoint(path: Path | str) -> dict:
         f["checkpoint"].visititems(lambda k, v: out.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
         return out
 
-
-def write_xdmf(out: Path, name: str, n_steps: int, n_nodes: int, n_elements: int) -> Path:
-    """XDMF 3 sidecar ``out`` of the result file ``name`` (beside it): Quadrilateral_8 mesh +
-    nodal displacement per step (as a temporal series)."""
-    grids = []
-    for k in range(n_steps):
-        grids.append(f"""      <Grid Name="step{k}" GridType="Uniform">
-        <Time Value="{k}"/>
-        <Topology TopologyType="Quadrilateral_8" NumberOfElements="{n_elements}">
-          <DataItem Dimensions="{n_elements} 8" NumberType="Int" Precision="8" Format="HDF">{name}:/mesh/elements</DataItem>
-        </Topology>
-        <Geometry GeometryType="XY">
-          <DataItem Dimensions="{n_nodes} 2" NumberType="Float" Precision="8" Format="HDF">{name}:/mesh/nodes</DataItem>
-        </Geometry>
-        <Attribute Name="displacement" AttributeType="Vector" Center="Node">
-          <DataItem ItemType="HyperSlab" Dimensions="{n_nodes} 2" Type="HyperSlab">
-            <DataItem Dimensions="3 3" Format="XML">{k} 0 0  1 1 1  1 {n_nodes} 2</DataItem>
-            <DataItem Dimensions="{n_steps} {n_nodes} 2" NumberType="Float" Precision="8" Format="HDF">{name}:/fields/displacement</DataItem>
-          </DataItem>
-        </Attribute>
-      </Grid>""")
-    text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n'
-            '    <Grid Name="fem" GridType="Collection" CollectionType="Temporal">\n'
-            + "\n".join(grids) + "\n    </Grid>\n  </Domain>\n</Xdmf>\n")
-    Path(out).write_text(text)
-    return Path(out)
