@@ -4,7 +4,15 @@
 registered for it in :data:`PLOTTERS`. A plotter is ``fn(path, **options) -> [(name, item)]``
 where an item is a matplotlib Figure (saved as ``<stem>_<name>.<fmt>``) or a text table (written
 as ``<stem>_<name>``, the name carrying its extension); it ignores options it does not know.
-Adding a kind is one module and one line in :data:`PLOTTERS`.
+Adding a kind is one module and one line in :data:`PLOTTERS` (and one in :data:`CHECKS` where
+only reading the file finds what is wrong with it).
+
+Given several files, :func:`femdem_cli.plots.compare.compare_items` then draws the figures and
+tables across them, after every per-file one, named without a stem: ``compare_fig6_<label>``
+(FEM×DEM against pure DEM), ``compare_fig7_homogeneous``, ``compare_fig9-12_<stem>`` (an
+inhomogeneous run with its homogeneous counterparts and its maps) and ``compare_table6.md/.csv``
+(see that module for when each is drawn). A sweep.h5 gives ``<stem>_pareto``, ``_failures``,
+``_curves`` and ``_table.md/.csv`` (:mod:`.sweep`).
 
 ``<stem>`` is the file's stem, lengthened by its parent folders where two inputs share a stem
 (``a/x.h5 b/x.h5`` give ``a_x_*`` and ``b_x_*``), so no input's figures replace another's. Each
@@ -21,16 +29,29 @@ from matplotlib.figure import Figure
 
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import KINDS, open_result, reading
+from femdem_cli.io.dem_biaxial_file import read_runs
+from femdem_cli.io.fem_file import read_fem
+from femdem_cli.io.sweep_file import read_sweep
 from femdem_cli.plots import style
+from femdem_cli.plots.compare import compare_items
 from femdem_cli.plots.dem_biaxial import plot_dem_biaxial
 from femdem_cli.plots.fem_biaxial import plot_fem_biaxial
 from femdem_cli.plots.revs import plot_revs
+from femdem_cli.plots.sweep import plot_sweep
 
 PLOTTERS: dict[str, Callable] = {
     "revs": plot_revs,
     "selected": plot_revs,
     "dem_biaxial": plot_dem_biaxial,
     "fem_biaxial": plot_fem_biaxial,
+    "sweep": plot_sweep,
+}
+# reads that find what the kind alone does not (a sweep without its summary yet, a truncated
+# run) before anything is drawn; each raises a one-line InputError naming the file
+CHECKS: dict[str, Callable] = {
+    "dem_biaxial": read_runs,
+    "fem_biaxial": lambda path: read_fem(path, fields=False),
+    "sweep": read_sweep,
 }
 
 
@@ -94,14 +115,24 @@ def plot_files(paths, out_dir, fmt: str = "png", **options) -> list[Path]:
     kinds = dict(zip(paths, [kind_of(p) for p in paths]))  # every input checked first
     paths = _unique(paths)
     kinds = [kinds[p] for p in paths]
+    for path, kind in zip(paths, kinds):
+        if kind in CHECKS:
+            CHECKS[kind](path)
     out_dir = Path(out_dir)
     _out_folder(out_dir)
+    names = stems(paths)
     written = []
-    for path, kind, stem in zip(paths, kinds, stems(paths)):
-        with reading(path, "its results"):
-            items = PLOTTERS[kind](path, **options)
+
+    def save(items, prefix: str) -> None:
         for name, item in items:
-            target = out_dir / (f"{stem}_{name}.{fmt}" if isinstance(item, Figure) else f"{stem}_{name}")
+            target = out_dir / (f"{prefix}{name}.{fmt}" if isinstance(item, Figure)
+                                else f"{prefix}{name}")
             _save(target, item, fmt)
             written.append(target)
+
+    for path, kind, stem in zip(paths, kinds, names):
+        with reading(path, "its results"):
+            save(PLOTTERS[kind](path, **options), f"{stem}_")
+    if len(paths) > 1:
+        save(compare_items(list(zip(paths, kinds, names)), **options), "")
     return written

@@ -16,6 +16,8 @@ REV pattern map and cumulative deviatoric strain maps on the deformed mesh.
   **mean of its four Gauss-point values** (Gauss point g = 4e + k, :mod:`femdem_cli.fem.mesh`).
   Element means rather than a smoothed field: they are the stored values, with no interpolation
   that could blur or invent a shear band one element wide. The panels share one colour scale.
+* ``localisation``: Rice's indicator on the deformed mesh at the first step where a Gauss point
+  loses ellipticity (:mod:`.localisation`), with its minimum against ε_a.
 
 Options (others are ignored): ``steps=[k, ...]`` rows to map (negative counts from the end),
 ``strains=[ε_a, ...]`` the rows nearest to those axial strains (added to ``steps``),
@@ -36,9 +38,10 @@ from matplotlib.patches import Patch
 from femdem_cli.errors import InputError
 from femdem_cli.io.fem_file import FemResult, read_fem
 from femdem_cli.plots import style
+from femdem_cli.plots.localisation import localisation_figure
+from femdem_cli.plots.mesh_maps import (  # noqa: F401  (BOUNDARY_ORDER: re-exported)
+    BOUNDARY_ORDER, element_means, element_outlines, label_colours, mesh_axes)
 
-# Q8 nodes in the order met walking around the element boundary (corners 0-3, mid-sides 4-7)
-BOUNDARY_ORDER = np.array([0, 4, 1, 5, 2, 6, 3, 7])
 CMAP = "viridis"
 DEV_STRAIN = "cumulative deviatoric strain ε_d"
 ITERATIONS = "Newton iterations per step"
@@ -46,27 +49,7 @@ STEP_SIZE = "step size Δ (top-displacement increment)"
 CUT_COLOUR = "#c0392b"
 
 
-# ---------------------------------------------------------------------------- geometry, data
-def element_outlines(nodes: np.ndarray, elements: np.ndarray,
-                     displacement: np.ndarray | None = None, scale: float = 1.0) -> np.ndarray:
-    """(ne, 8, 2) polygon vertices of each Q8 element, in boundary order, in the configuration
-    nodes + scale·displacement (the reference one without displacement)."""
-    x = np.asarray(nodes, dtype=float)
-    if displacement is not None:
-        x = x + scale * np.asarray(displacement, dtype=float)
-    return x[np.asarray(elements)[:, BOUNDARY_ORDER]]
-
-
-def element_means(gp_values: np.ndarray, n_elements: int) -> np.ndarray:
-    """Mean of each element's four Gauss-point values (Gauss point g = 4e + k)."""
-    return np.asarray(gp_values, dtype=float).reshape(n_elements, 4).mean(axis=1)
-
-
-def label_colours(labels) -> dict:
-    """label → colour, labels in the paper's order (others alphabetically after)."""
-    return {lab: style.colour(lab, k) for k, lab in enumerate(style.ordered(set(labels)))}
-
-
+# ------------------------------------------------------------------------------------ data
 def chosen_steps(result: FemResult, steps=None, strains=None) -> list[int]:
     """Rows to map: ``steps`` (negative from the end) and the rows nearest to ``strains``;
     the last row when neither is given. Sorted, without repeats."""
@@ -94,16 +77,6 @@ def _fem_settings(result: FemResult) -> dict:
 
 def _status_note(result: FemResult) -> str:
     return "" if result.status == "completed" else f" [{result.status}]"
-
-
-def _mesh_axes(ax, outlines: np.ndarray) -> None:
-    ax.set_aspect("equal")
-    lo, hi = outlines.reshape(-1, 2).min(axis=0), outlines.reshape(-1, 2).max(axis=0)
-    pad = 0.04 * float(np.max(hi - lo))
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
 
 
 # ---------------------------------------------------------------------------------- figures
@@ -172,25 +145,32 @@ def convergence_figure(result: FemResult) -> Figure:
     return fig
 
 
-def pattern_figure(result: FemResult) -> Figure:
-    """REV label of each element on the undeformed mesh (paper Fig. 8)."""
+def draw_pattern(fig, ax, result: FemResult) -> None:
+    """The REV label of each element on the undeformed mesh into ``ax``, legend on ``fig`` (a
+    Figure or SubFigure)."""
     labels = [str(lab) for lab in result.mesh["element_rev"]]
     colours = label_colours(labels)
     outlines = element_outlines(result.mesh["nodes"], result.mesh["elements"])
-    fig, (ax,) = style.panels(1, width=4.4, height=4.6)
     ax.add_collection(PolyCollection(outlines, facecolors=[colours[lab] for lab in labels],
                                      edgecolors="k", linewidths=0.6, gid="elements"))
-    _mesh_axes(ax, outlines)
+    mesh_axes(ax, outlines)
     ax.set_title(f"REV pattern ({len(labels)} elements)", fontsize=10)
     counts = {lab: labels.count(lab) for lab in colours}
     handles = [Patch(facecolor=c, edgecolor="k", label=f"{lab} ({counts[lab]})")
                for lab, c in colours.items()]
     fig.legend(handles=handles, loc="outside right center", fontsize=8)
+
+
+def pattern_figure(result: FemResult) -> Figure:
+    """REV label of each element on the undeformed mesh (paper Fig. 8)."""
+    fig, (ax,) = style.panels(1, width=4.4, height=4.6)
+    draw_pattern(fig, ax, result)
     return fig
 
 
-def fields_figure(result: FemResult, rows: list[int], deformation_scale: float = 1.0) -> Figure:
-    """Cumulative deviatoric strain (element means) on the deformed mesh, one panel per row."""
+def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: float = 1.0) -> list:
+    """Cumulative deviatoric strain (element means) on the deformed mesh, one panel per row,
+    drawn into ``fig`` (a Figure or SubFigure: its suptitle and colour bar); returns the axes."""
     if "gp_dev_strain" not in result.fields or "displacement" not in result.fields:
         raise InputError(f"{result.path}: has no gp_dev_strain/displacement fields to map")
     nodes, elements = result.mesh["nodes"], result.mesh["elements"]
@@ -201,7 +181,7 @@ def fields_figure(result: FemResult, rows: list[int], deformation_scale: float =
     if vmax <= vmin:
         vmax = vmin + 1e-12
     norm = Normalize(vmin=vmin, vmax=vmax)
-    fig, axes = style.panels(len(rows), width=3.2, height=4.6)
+    axes = list(fig.subplots(1, len(rows), squeeze=False)[0])
     ref = element_outlines(nodes, elements)
     ea = np.asarray(result.steps["axial_strain"], dtype=float)
     coll = None
@@ -213,7 +193,7 @@ def fields_figure(result: FemResult, rows: list[int], deformation_scale: float =
         coll = PolyCollection(outlines, array=v, cmap=CMAP, norm=norm, edgecolors="0.2",
                               linewidths=0.3, gid="elements")
         ax.add_collection(coll)
-        _mesh_axes(ax, np.concatenate([outlines, ref]))
+        mesh_axes(ax, np.concatenate([outlines, ref]))
         ax.set_title(f"step {k}, ε_a = {ea[k]:.4g}", fontsize=10)
     for ax in axes[1:]:
         ax.set_ylabel("")
@@ -222,6 +202,13 @@ def fields_figure(result: FemResult, rows: list[int], deformation_scale: float =
         title += f", displacement ×{deformation_scale:g}"
     fig.suptitle(title + _status_note(result), fontsize=10)
     fig.colorbar(coll, ax=axes, label=DEV_STRAIN, shrink=0.9)
+    return axes
+
+
+def fields_figure(result: FemResult, rows: list[int], deformation_scale: float = 1.0) -> Figure:
+    """Cumulative deviatoric strain (element means) on the deformed mesh, one panel per row."""
+    fig = Figure(figsize=(3.2 * len(rows), 4.6), layout="constrained")
+    draw_fields(fig, result, rows, deformation_scale)
     return fig
 
 
@@ -230,7 +217,10 @@ def plot_fem_biaxial(path: Path, steps: list[int] | None = None,
                      **_) -> list[tuple[str, Figure]]:
     result = read_fem(path)
     rows = chosen_steps(result, steps, strains)
-    return [("response", response_figure(result)),
-            ("convergence", convergence_figure(result)),
-            ("pattern", pattern_figure(result)),
-            ("fields", fields_figure(result, rows, float(deformation_scale)))]
+    items = [("response", response_figure(result)),
+             ("convergence", convergence_figure(result)),
+             ("pattern", pattern_figure(result)),
+             ("fields", fields_figure(result, rows, float(deformation_scale)))]
+    if "gp_localisation" in result.fields:  # every file of this schema; older ones lack it
+        items.append(("localisation", localisation_figure(result, float(deformation_scale))))
+    return items

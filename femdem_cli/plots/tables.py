@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv as _csv
+import io
 import math
 
 from femdem_cli.plots import style
@@ -44,17 +46,27 @@ def biaxial_rows(runs: list[dict], ranking: dict | None = None) -> list[dict]:
     return rows
 
 
-def markdown(rows: list[dict], columns=BIAXIAL_COLUMNS, header=BIAXIAL_HEADER) -> str:
-    def cell(v):
-        return f"{v:.4f}" if isinstance(v, float) else str(v)
+def markdown(rows: list[dict], columns=BIAXIAL_COLUMNS, header=BIAXIAL_HEADER,
+             formats: dict | None = None, default: str = ".4f") -> str:
+    """A Markdown table; a float is written with ``formats[column]`` (else ``default``), NaN
+    as "—" (not measured); a ``|`` in a value (sweep run names may hold one) is escaped."""
+    formats = formats or {}
+
+    def cell(c, v):
+        if isinstance(v, float):
+            return "—" if math.isnan(v) else format(v, formats.get(c, default))
+        return str(v).replace("|", "\\|")
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(cell(row[c]) for c in columns) + " |" for row in rows]
+    lines += ["| " + " | ".join(cell(c, row[c]) for c in columns) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
 
 def csv(rows: list[dict], columns=BIAXIAL_COLUMNS) -> str:
+    """CSV (quoted only where a value holds a comma or a quote), floats to 10 digits."""
     def cell(v):
         return f"{v:.10g}" if isinstance(v, float) else str(v)
-    lines = [",".join(columns)]
-    lines += [",".join(cell(row[c]) for c in columns) for row in rows]
-    return "\n".join(lines) + "\n"
+    out = io.StringIO()
+    w = _csv.writer(out, lineterminator="\n")
+    w.writerow(columns)
+    w.writerows([cell(row[c]) for c in columns] for row in rows)
+    return out.getvalue()

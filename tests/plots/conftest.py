@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -96,3 +97,143 @@ def peaks() -> dict:
 def biaxial_file(tmp_path) -> tuple[Path, list[dict]]:
     path = tmp_path / "dem_biaxial.h5"
     return path, write_biaxial(path)
+
+
+# ------------------------------------------------------------------ synthetic fem_biaxial files
+FEM_NX, FEM_NY, FEM_W, FEM_H, FEM_NU = 5, 10, 1.0, 2.0, 0.25
+
+
+def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
+              material: str = "dem", peak: float = 1.5, e_peak: float = 0.02, n: int = 17,
+              weak: str | None = None, wall_per_step: float = 1.0,
+              dem_per_step: float = 1.0e6, iterations: int = 3,
+              loss: tuple[int, int] | None = None, status: str = "completed") -> Path:
+    """A fem_biaxial.h5 written with FemWriter, without running anything: a 5 x 10 mesh whose
+    element e carries ``labels[e]`` (a single string: every element), q/σ0 of
+    :func:`synthetic_run`, an affine deformation, a deviatoric strain growing with ε_a (4× in
+    the elements of label ``weak``), constant per-step costs, and Rice's indicator
+    positive everywhere except, with ``loss=(row, gauss_point)``, -1 at that point from that
+    row on. The stored config names ``material.kind`` (what the Fig. 6 matching reads)."""
+    from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
+    from femdem_cli.io.fem_file import FemWriter
+
+    mesh = rectangle_mesh(FEM_W, FEM_H, FEM_NX, FEM_NY)
+    ne = mesh.n_elements
+    labels = np.array([labels] * ne if isinstance(labels, str) else list(labels), dtype=object)
+    config = {"name": name, "pattern": {"kind": pattern, "labels": sorted(set(labels))},
+              "material": {"kind": material},
+              "mesh": {"width": FEM_W, "height": FEM_H, "nx": FEM_NX, "ny": FEM_NY},
+              "fem": {"max_iterations": 25, "min_step": 5.0e-5, "max_step": 2.0e-3}}
+    import yaml
+
+    w = FemWriter(path, yaml.safe_dump(config, sort_keys=False), nodes=mesh.nodes,
+                  elements=mesh.elements, gauss_points=gauss_point_coordinates(mesh),
+                  element_rev=labels)
+    curves, _ = synthetic_run(peak, e_peak, n=n)
+    ea = curves["axial_strain"]
+    max_strain = float(ea[-1])
+    weak = np.repeat(labels == weak, 4)
+    x, y = mesh.nodes[:, 0], mesh.nodes[:, 1]
+    for k in range(n):
+        first = k == 0
+        u = np.column_stack([FEM_NU * ea[k] * (x - FEM_W / 2), -ea[k] * y])
+        dev = ea[k] * np.where(weak, 4.0, 1.0)
+        loc = np.full(4 * ne, 1.0e4 * (1.0 - 0.5 * ea[k] / max_strain))
+        if loss is not None and k >= loss[0]:
+            loc[loss[1]] = -1.0
+        w.append({"axial_strain": ea[k], "q_over_p": curves["q_over_p"][k],
+                  "volumetric_strain": curves["volumetric_strain"][k],
+                  "iterations": 0 if first else iterations,
+                  "step_size": 0.0 if first else max_strain * FEM_H / (n - 1),
+                  "wall_time": 0.0 if first else wall_per_step,
+                  "dem_steps": 0.0 if first else dem_per_step},
+                 {"displacement": u, "gp_stress": np.zeros((4 * ne, 2, 2)), "gp_dev_strain": dev,
+                  "gp_cn": np.full(4 * ne, 4.0), "gp_localisation": loc}, {})
+    w.finish(status, "" if status == "completed" else "stopped for the test")
+    return path
+
+
+@pytest.fixture
+def make_fem():
+    """``make_fem(path, labels, name=..., ...)``: a synthetic fem_biaxial.h5 (see write_fem)."""
+    return write_fem
+
+
+# ------------------------------------------------------------------------ synthetic sweep.h5
+# (name, overrides, status, cause, dem_steps, wall_time, peak q/σ0): the reference first, a
+# 2 x 2 grid over dem.IN x dem.LE with one Newton failure, and an explicit run that crashed
+# before it had a cost (dem.LE left at the base value)
+SWEEP_RUNS = [
+    ("IN=0.0001,LE=4", {"dem.IN": 1.0e-4, "dem.LE": 4}, "completed", "", 8.0e9, 100.0, 1.50),
+    ("IN=0.0001,LE=2", {"dem.IN": 1.0e-4, "dem.LE": 2}, "completed", "", 6.0e9, 81.0, 1.47),
+    ("IN=0.001,LE=4", {"dem.IN": 1.0e-3, "dem.LE": 4}, "completed", "", 2.0e9, 30.0, 1.35),
+    ("IN=0.001,LE=2", {"dem.IN": 1.0e-3, "dem.LE": 2}, "min_step_reached",
+     "step size 4.9e-05 below fem.min_step 5e-05: Newton did not converge in 25 iterations "
+     "(error growing)", 1.0e9, 12.0, 1.20),
+    ("coarse", {"dem.IN": 1.0e-2}, "error", "FloatingPointError: overflow in the contact forces",
+     math.nan, 0.5, math.nan),
+]
+
+
+def write_sweep(path: Path, runs=SWEEP_RUNS, keys=("dem.IN", "dem.LE"),
+                experiment: str = "fem-biaxial") -> dict:
+    """A sweep.h5 laid out as io/sweep_file describes (the reference: the first run). Curves
+    are :func:`synthetic_run` shapes of each run's peak; a failed run's curve stops at 3/4 of
+    the reference's strain; a run without a peak has none. Errors and the Pareto front come
+    from sweep_metrics, as the runner computes them. Returns {name: summary row}."""
+    import yaml
+
+    from femdem_cli.experiments.sweep_metrics import curve_error, pareto_front
+    from femdem_cli.io import sweep_file
+    from femdem_cli.io.h5 import create
+
+    finished_status = {"fem-biaxial": "completed", "dem-biaxial": "ok"}[experiment]
+    records = {}
+    for i, (name, over, status, cause, dem, wall, peak) in enumerate(runs):
+        if math.isnan(peak):
+            ea = q = np.zeros(0)
+        else:
+            c, _ = synthetic_run(peak, 0.02, n=81)
+            keep = len(c["axial_strain"]) if status == finished_status else 61
+            ea, q = c["axial_strain"][:keep], c["q_over_p"][:keep]
+        records[name] = {"index": i, "overrides": yaml.safe_dump(over, sort_keys=False),
+                         "status": status, "cause": cause, "finished": status == finished_status,
+                         "wall_time": wall, "dem_steps": dem, "iterations": 40 + i,
+                         "step_cuts": 0 if status == finished_status else 3,
+                         "peak_q": float(q.max()) if len(q) else math.nan,
+                         "reached_strain": float(ea.max()) if len(ea) else math.nan,
+                         "result": f"sweep.runs/{i:03d}.h5", "axial_strain": ea, "q_over_p": q}
+    ref = records[runs[0][0]]
+    rows = []
+    for name, rec in records.items():
+        if rec["finished"]:
+            rms, pk, common = curve_error(ref["axial_strain"], ref["q_over_p"],
+                                          rec["axial_strain"], rec["q_over_p"])
+        else:
+            rms = pk = common = math.nan
+        rows.append({"name": name, "status": rec["status"], "cause": rec["cause"],
+                     "reference": name == runs[0][0], "wall_time": rec["wall_time"],
+                     "dem_steps": rec["dem_steps"], "iterations": rec["iterations"],
+                     "step_cuts": rec["step_cuts"], "error_rms": rms, "error_peak": pk,
+                     "pareto": False, "peak_q": rec["peak_q"],
+                     "reached_strain": rec["reached_strain"], "common_strain": common})
+    front = pareto_front([r["dem_steps"] for r in rows], [r["error_rms"] for r in rows],
+                         [records[r["name"]]["finished"] for r in rows])
+    for r, on in zip(rows, front):
+        r["pareto"] = bool(on)
+    config = yaml.safe_dump({"name": path.stem, "experiment": experiment})
+    with create(path) as f:
+        write_provenance(f, "sweep", config, status="completed")
+        f.attrs["experiment"] = experiment
+        f.attrs["reference"] = runs[0][0]
+        f.attrs["keys"] = yaml.safe_dump(list(keys))
+        for name, rec in records.items():
+            sweep_file.write_run(f, name, rec)
+        sweep_file.write_summary(f, rows)
+    return {r["name"]: r for r in rows}
+
+
+@pytest.fixture
+def make_sweep():
+    """``make_sweep(path, runs=SWEEP_RUNS, keys=..., experiment=...)``: see write_sweep."""
+    return write_sweep

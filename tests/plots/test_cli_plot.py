@@ -42,7 +42,8 @@ def foreign(path: Path) -> Path:
     return path
 
 
-def unplottable(path: Path) -> Path:
+def unfinished_sweep(path: Path) -> Path:
+    """A sweep.h5 whose runner was killed before its summary: its kind alone does not say so."""
     with h5py.File(path, "w") as f:
         write_provenance(f, "sweep")
     return path
@@ -51,7 +52,7 @@ def unplottable(path: Path) -> Path:
 @pytest.mark.parametrize("make,message", [
     (lambda tmp, good: truncated(tmp / "cut.h5", good), "truncated"),
     (lambda tmp, good: foreign(tmp / "other.h5"), "not a femdem result file"),
-    (lambda tmp, good: unplottable(tmp / "sweep.h5"), "no figures"),
+    (lambda tmp, good: unfinished_sweep(tmp / "sweep.h5"), "has no /summary yet"),
     (lambda tmp, good: tmp / "absent.h5", "not found"),
 ])
 def test_cli_plot_bad_input_exits_2_naming_the_file(biaxial_file, tmp_path, make, message):
@@ -61,6 +62,21 @@ def test_cli_plot_bad_input_exits_2_naming_the_file(biaxial_file, tmp_path, make
     assert res.exit_code == 2, text
     assert bad.name in text and message in text
     assert not (tmp_path / "figs").exists()
+
+
+def test_cli_plot_passes_map_options(biaxial_file, tmp_path, monkeypatch):
+    """--strain/--step (repeatable, negative steps too) and --deformation-scale reach the
+    plotters as strains/steps/deformation_scale."""
+    import femdem_cli.plots
+
+    seen = {}
+    monkeypatch.setattr(femdem_cli.plots, "plot_files",
+                        lambda files, out, **kw: seen.update(kw) or [])
+    res, text = invoke(biaxial_file[0], "--out", tmp_path, "--strain", "0.0035", "--strain",
+                       "0.08", "--step", "-1", "--deformation-scale", "5")
+    assert res.exit_code == 0, text
+    assert seen["strains"] == [0.0035, 0.08] and seen["steps"] == [-1]
+    assert seen["deformation_scale"] == 5.0 and seen["revs"] is None
 
 
 def test_cli_plot_unknown_format_exits_2(biaxial_file, tmp_path):

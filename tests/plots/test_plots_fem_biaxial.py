@@ -23,6 +23,7 @@ from femdem_cli.plots import PLOTTERS, plot_files, style  # noqa: E402
 from femdem_cli.plots.fem_biaxial import (  # noqa: E402
     BOUNDARY_ORDER, convergence_figure, fields_figure, pattern_figure, plot_fem_biaxial,
     response_figure)
+from femdem_cli.plots.localisation import first_loss, localisation_figure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 NX, NY, W, H = 5, 10, 1.0, 2.0
@@ -212,10 +213,53 @@ def test_fields_chosen_steps_share_a_scale(fem_files):
         plot_fem_biaxial(path, steps=[99])
 
 
+def test_localisation_elastic_never_lost(fem_files):
+    """Linear elastic, ν = 0.2: the acoustic tensor stays positive definite at every step, so
+    the last step is mapped and the title says ellipticity was never lost."""
+    r = read_fem(fem_files["homogeneous"])
+    assert first_loss(r.fields["gp_localisation"]) is None
+    assert np.all(r.fields["gp_localisation"] > 0)
+    fig = localisation_figure(r)
+    a, b = fig.axes[:2]  # map, curve (then the colour bar)
+    assert "never lost" in a.get_title() and f"last step {r.n_steps - 1}" in a.get_title()
+    (coll,) = gid(a, "elements")
+    np.testing.assert_allclose(coll.get_array(),
+                               r.fields["gp_localisation"][-1].reshape(-1, 4).min(axis=1))
+    assert not gid(a, "lost")
+    (line,) = curves(b)
+    np.testing.assert_allclose(line.get_ydata(), r.fields["gp_localisation"].min(axis=1))
+
+
+def test_localisation_maps_first_loss(fem_copy):
+    """A Gauss point planted ≤ 0 from step 4 on (and another from step 6): step 4 is mapped,
+    its element alone outlined, coloured by the minimum of its four Gauss points."""
+    with h5py.File(fem_copy, "r+") as f:
+        loc = f["fields/gp_localisation"][()]
+        loc[4:, 4 * 17 + 2] = -3.0
+        loc[6:, 4 * 30 + 1] = -1.0
+        f["fields/gp_localisation"][...] = loc
+    r = read_fem(fem_copy)
+    assert first_loss(r.fields["gp_localisation"]) == 4
+    fig = localisation_figure(r)
+    a, b = fig.axes[:2]
+    assert a.get_title().startswith("(a) first loss of ellipticity: step 4,")
+    assert "1 of 200 Gauss points" in a.get_title()
+    (coll,) = gid(a, "elements")
+    values = coll.get_array()
+    assert values[17] == -3.0 and np.all(np.delete(values, 17) > 0)
+    assert coll.norm.vcenter == 0.0  # red below 0, blue above, whatever the range
+    (lost,) = gid(a, "lost")
+    x = r.mesh["nodes"] + r.fields["displacement"][4]
+    np.testing.assert_allclose(polygons(lost), x[r.mesh["elements"][[17]][:, BOUNDARY_ORDER]])
+    (mark,) = [ln for ln in b.lines if ln.get_gid() == "step"]
+    assert mark.get_xdata()[0] == pytest.approx(r.steps["axial_strain"][4])
+
+
 def test_plot_files_names(fem_files, tmp_path):
     written = plot_files([fem_files["checkerboard"]], tmp_path, fmt="svg")
     assert [p.name for p in written] == [f"checker_{n}.svg" for n in
-                                         ("response", "convergence", "pattern", "fields")]
+                                         ("response", "convergence", "pattern", "fields",
+                                          "localisation")]
 
 
 def test_cli_plot_fem_file(fem_files, tmp_path):
@@ -224,5 +268,5 @@ def test_cli_plot_fem_file(fem_files, tmp_path):
     assert res.exit_code == 0, res.output
     listed = [Path(ln) for ln in res.stdout.splitlines() if ln.strip()]
     assert sorted(p.name for p in listed) == sorted(
-        f"fem_{n}.png" for n in ("response", "convergence", "pattern", "fields"))
+        f"fem_{n}.png" for n in ("response", "convergence", "pattern", "fields", "localisation"))
     assert all(p.parent == out and p.stat().st_size > 0 for p in listed)

@@ -1,0 +1,275 @@
+"""Figures and tables across the files given to one ``plot`` (paper Figs. 6, 7, 9–12, Table VI).
+
+:func:`compare_items` is called by :func:`femdem_cli.plots.plot_files` after the per-file
+figures, with every fem_biaxial and dem_biaxial input. What it draws (``<stem>``: the input's
+distinct name, as the per-file figures use it):
+
+* ``compare_fig6_<label>`` (Fig. 6): each **homogeneous FEM×DEM run** — a fem_biaxial file
+  whose ``/mesh/element_rev`` holds one label and whose stored config has ``material.kind: dem``
+  (the config model's default when the key is absent) — against the pure DEM test of the same
+  label in every dem_biaxial input holding one; q/σ0 (a) and ε_v (b) against ε_a, curves with
+  gids ``fem`` and ``dem``. ``<label>_<stem>`` where two such runs share a label.
+* ``compare_fig7_homogeneous`` (Fig. 7): every homogeneous FEM×DEM run together (two or more),
+  one curve per run (gid: its stem) in the paper's colour of its label, q/σ0 and ε_v.
+* ``compare_fig9-12_<stem>`` (Figs. 9–12): each **inhomogeneous run** (more than one label:
+  checkerboard, random, imperfection, map) with its **homogeneous counterparts**: the
+  homogeneous runs among the inputs, of the same material kind, whose label is in its pattern.
+  Left: q/σ0 and ε_v against ε_a (the inhomogeneous run black, gid ``inhomogeneous``; each
+  counterpart in its label's colour, gid ``homogeneous``); middle: its REV pattern; right: the
+  cumulative deviatoric strain on the deformed mesh at the rows the ``steps``/``strains``
+  options choose (default the last), as the per-file ``fields`` figure draws them. Drawn only
+  when it has a counterpart (alone it is the per-file figures). The paper puts the checkerboard
+  and the random specimen of a pair in one panel; here each has its own figure.
+* ``compare_table6.md`` / ``.csv`` (Table VI): for each inhomogeneous run and each counterpart,
+  a block of two rows: the counterpart (100 %) and the run, with wall time, DEM particle-steps
+  (sum of ``/steps/dem_steps``), Newton iterations and step cuts, each also relative to the
+  counterpart's, the axial strain reached and the status.
+
+Costs are read from the per-step rows (they survive an interrupted or resumed run), falling
+back to the root ``*_total`` attributes of a file without them. Nothing is drawn for inputs that
+do not make a pair, so a plot of unrelated files adds no comparison.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from matplotlib.figure import Figure
+
+from femdem_cli.io.dem_biaxial_file import read_runs
+from femdem_cli.io.fem_file import FemResult, read_fem
+from femdem_cli.plots import style, tables
+from femdem_cli.plots.fem_biaxial import chosen_steps, draw_fields, draw_pattern
+
+INHOMOGENEOUS_COLOUR = "k"
+DEM_COLOUR = "0.45"
+DEM_STYLES = ("-", ":", "-.", "--")
+
+
+@dataclass
+class FemRun:
+    result: FemResult
+    stem: str
+    name: str          # the stored config's name (else the stem)
+    labels: list       # distinct element labels, paper order first
+    material: str
+    pattern: str
+
+    @property
+    def homogeneous(self) -> bool:
+        return len(self.labels) == 1
+
+
+def _config(result: FemResult) -> dict:
+    try:
+        cfg = yaml.safe_load(str(result.attrs.get("config", ""))) or {}
+        return cfg if isinstance(cfg, dict) else {}
+    except yaml.YAMLError:
+        return {}
+
+
+def fem_run(path: Path, stem: str) -> FemRun:
+    result = read_fem(path)
+    cfg = _config(result)
+    labels = style.ordered({str(lab) for lab in result.mesh["element_rev"]})
+    material = str((cfg.get("material") or {}).get("kind", "dem"))
+    pattern = str((cfg.get("pattern") or {}).get("kind",
+                                                 "homogeneous" if len(labels) == 1 else "map"))
+    return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern)
+
+
+def counterparts(run: FemRun, runs: list[FemRun]) -> list[FemRun]:
+    """The homogeneous runs of ``run``'s material whose label is in its pattern."""
+    found = [h for h in runs if h.homogeneous and h.material == run.material
+             and h.labels[0] in run.labels]
+    return sorted(found, key=lambda h: (run.labels.index(h.labels[0]), h.stem))
+
+
+def safe(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._+=-]+", "_", text)
+
+
+def _arrays(run: FemRun):
+    s = run.result.steps
+    return (np.asarray(s["axial_strain"], float), np.asarray(s["q_over_p"], float),
+            np.asarray(s["volumetric_strain"], float))
+
+
+def _status(run: FemRun) -> str:
+    return "" if run.result.status == "completed" else f" [{run.result.status}]"
+
+
+def _response_axes(a, b) -> None:
+    a.set_ylabel(style.two_lines(style.DEVIATOR))
+    b.set_ylabel(style.two_lines(style.VOLUMETRIC))
+    b.axhline(0.0, color="0.6", lw=0.6)
+    for ax in (a, b):
+        ax.set_xlabel(style.AXIAL_STRAIN)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+
+
+# ---------------------------------------------------------------------------------- Fig. 6
+def fig6(run: FemRun, dem: list[tuple[str, dict]]) -> Figure:
+    """A homogeneous FEM×DEM run against the pure DEM tests of its label ((stem, run) pairs)."""
+    label = run.labels[0]
+    ea, q, ev = _arrays(run)
+    fig, (a, b) = style.panels(2)
+    for ax, y in ((a, q), (b, ev)):
+        ax.plot(ea, y, color=style.colour(label), lw=2.0,
+                label=f"FEM×DEM {run.name}{_status(run)}", gid="fem")
+    for n, (stem, d) in enumerate(dem):
+        tag = f"pure DEM {label}" + (f" ({stem})" if len(dem) > 1 else "")
+        for ax, key in ((a, "q_over_p"), (b, "volumetric_strain")):
+            ax.plot(d["axial_strain"], d[key], color=DEM_COLOUR, lw=1.0,
+                    ls=DEM_STYLES[n % len(DEM_STYLES)], label=tag, gid="dem")
+    a.set_title(f"(a) {label}: FEM×DEM against pure DEM", fontsize=10)
+    b.set_title("(b) volumetric strain", fontsize=10)
+    _response_axes(a, b)
+    return fig
+
+
+# ---------------------------------------------------------------------------------- Fig. 7
+def fig7(runs: list[FemRun]) -> Figure:
+    """Every homogeneous FEM×DEM run together, in label order."""
+    order = style.ordered({r.labels[0] for r in runs})
+    runs = sorted(runs, key=lambda r: (order.index(r.labels[0]), r.stem))
+    shared = {lab for lab in (r.labels[0] for r in runs)
+              if sum(h.labels[0] == lab for h in runs) > 1}
+    fig, (a, b) = style.panels(2)
+    for k, r in enumerate(runs):
+        lab = r.labels[0]
+        text = (f"{lab} ({r.name})" if lab in shared else lab) + _status(r)
+        ea, q, ev = _arrays(r)
+        # a label met twice (two runs of one REV) gets distinct fallback colours
+        colour = style.FALLBACK[k % len(style.FALLBACK)] if lab in shared else style.colour(lab, k)
+        for ax, y in ((a, q), (b, ev)):
+            ax.plot(ea, y, color=colour, ls="-" if lab in shared else style.linestyle(lab),
+                    lw=1.5, label=text, gid=r.stem)
+    a.set_title(f"(a) homogeneous FEM×DEM specimens ({len(runs)})", fontsize=10)
+    b.set_title("(b) volumetric strain", fontsize=10)
+    _response_axes(a, b)
+    return fig
+
+
+# ------------------------------------------------------------------------------ Figs. 9–12
+def fig9_12(run: FemRun, homs: list[FemRun], rows: list[int],
+            deformation_scale: float = 1.0) -> Figure:
+    """An inhomogeneous run with its homogeneous counterparts, its pattern and its maps."""
+    fig = Figure(figsize=(4.4 + 4.0 + 3.0 * len(rows), 6.4), layout="constrained")
+    left, middle, right = fig.subfigures(1, 3, width_ratios=[4.4, 4.0, 3.0 * len(rows)])
+    a, b = left.subplots(2, 1, sharex=True)
+    ea, q, ev = _arrays(run)
+    for ax, y in ((a, q), (b, ev)):
+        ax.plot(ea, y, color=INHOMOGENEOUS_COLOUR, lw=2.0,
+                label=f"{run.name} ({run.pattern}){_status(run)}", gid="inhomogeneous")
+    for k, h in enumerate(homs):
+        lab = h.labels[0]
+        hea, hq, hev = _arrays(h)
+        for ax, y in ((a, hq), (b, hev)):
+            ax.plot(hea, y, color=style.colour(lab, k), ls=style.linestyle(lab), lw=1.2,
+                    label=f"homogeneous {lab}{_status(h)}", gid="homogeneous")
+    _response_axes(a, b)
+    b.get_legend().remove()  # the same curves as (a), one legend is enough
+    a.set_xlabel("")
+    a.set_title(f"(a) {run.name} and its homogeneous specimens", fontsize=10)
+    (p,) = middle.subplots(1, 1, squeeze=False)[0]
+    draw_pattern(middle, p, run.result)
+    p.set_title(f"(b) REV pattern: {run.pattern}", fontsize=10)
+    draw_fields(right, run.result, rows, deformation_scale)
+    return fig
+
+
+# ------------------------------------------------------------------------------- Table VI
+TABLE6_COLUMNS = ("comparison", "specimen", "pattern", "revs", "status", "axial_strain",
+                  "wall_time", "time_cost_pct", "dem_steps", "dem_steps_pct", "iterations",
+                  "iterations_pct", "step_cuts")
+TABLE6_HEADER = ("comparison", "specimen", "pattern", "REVs", "status", "ε_a reached",
+                 "wall time [s]", "time cost [%]", "DEM particle-steps", "particle-steps [%]",
+                 "Newton iterations", "iterations [%]", "step cuts")
+TABLE6_FORMATS = {"axial_strain": ".4g", "wall_time": ".3g", "time_cost_pct": ".3g",
+                  "dem_steps": ".4g", "dem_steps_pct": ".3g", "iterations_pct": ".3g"}
+
+
+def costs(run: FemRun) -> dict:
+    """Wall time, DEM particle-steps, Newton iterations, step cuts and strain reached."""
+    s, attrs = run.result.steps, run.result.attrs
+
+    def total(key, attr):
+        if key in s:
+            return float(np.sum(s[key]))
+        return float(attrs.get(attr, math.nan))
+    ea = np.asarray(s["axial_strain"], float)
+    return {"wall_time": total("wall_time", "wall_time_total"),
+            "dem_steps": total("dem_steps", "dem_steps_total"),
+            "iterations": total("iterations", "newton_iterations_total"),
+            "step_cuts": total("step_cuts", "step_cuts_total"),
+            "axial_strain": float(np.nanmax(ea)) if len(ea) else math.nan}
+
+
+def _pct(x: float, ref: float) -> float:
+    return 100.0 * x / ref if ref and math.isfinite(ref) and math.isfinite(x) else math.nan
+
+
+def _count(x: float):
+    return int(x) if math.isfinite(x) else ""
+
+
+def table6_rows(pairs: list[tuple[FemRun, list[FemRun]]]) -> list[dict]:
+    rows = []
+    for run, homs in pairs:
+        mine = costs(run)
+        for h in homs:
+            ref = costs(h)
+            for r, c in ((h, ref), (run, mine)):
+                rows.append({"comparison": f"{run.name} vs {h.name}", "specimen": r.name,
+                             "pattern": r.pattern, "revs": "/".join(r.labels),
+                             "status": r.result.status, "axial_strain": c["axial_strain"],
+                             "wall_time": c["wall_time"],
+                             "time_cost_pct": _pct(c["wall_time"], ref["wall_time"]),
+                             "dem_steps": c["dem_steps"],
+                             "dem_steps_pct": _pct(c["dem_steps"], ref["dem_steps"]),
+                             "iterations": _count(c["iterations"]),
+                             "iterations_pct": _pct(c["iterations"], ref["iterations"]),
+                             "step_cuts": _count(c["step_cuts"])})
+    return rows
+
+
+TABLE6_NOTE = ("\nTime cost of each run relative to the homogeneous specimen of its comparison "
+               "(= 100 %), as paper Table VI. Compare runs that reached the same axial strain: "
+               "one that stopped early (status other than completed) cost less for doing less.\n")
+
+
+# ------------------------------------------------------------------------------ entry point
+def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
+                  deformation_scale: float = 1.0, **_) -> list[tuple[str, Figure | str]]:
+    """Cross-file figures and tables of ``inputs`` ((path, kind, stem) of every input)."""
+    fem = [fem_run(p, stem) for p, kind, stem in inputs if kind == "fem_biaxial"]
+    dem = [(stem, read_runs(p)) for p, kind, stem in inputs if kind == "dem_biaxial"]
+    items: list[tuple[str, Figure | str]] = []
+    homs = [r for r in fem if r.homogeneous and r.material == "dem"]
+    for r in homs:
+        lab = r.labels[0]
+        tests = [(stem, d) for stem, runs in dem for d in runs if d["label"] == lab]
+        if tests:
+            twin = sum(h.labels[0] == lab for h in homs) > 1
+            items.append((f"compare_fig6_{safe(lab)}" + (f"_{r.stem}" if twin else ""),
+                          fig6(r, tests)))
+    if len(homs) > 1:
+        items.append(("compare_fig7_homogeneous", fig7(homs)))
+    pairs = [(r, counterparts(r, fem)) for r in fem if not r.homogeneous]
+    pairs = [(r, hs) for r, hs in pairs if hs]
+    for r, hs in pairs:
+        rows = chosen_steps(r.result, steps, strains)
+        items.append((f"compare_fig9-12_{r.stem}", fig9_12(r, hs, rows, float(deformation_scale))))
+    if pairs:
+        rows = table6_rows(pairs)
+        items.append(("compare_table6.md", tables.markdown(rows, TABLE6_COLUMNS, TABLE6_HEADER,
+                                                          TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
+        items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
+    return items

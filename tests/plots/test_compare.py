@@ -1,0 +1,176 @@
+"""Figures across files (paper Figs. 6, 7, 9-12, Table VI) from synthetic fem_biaxial files
+(conftest.write_fem: FemWriter files with known curves, costs and fields, no run)."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+
+from femdem_cli.fem.patterns import build_pattern
+from femdem_cli.io.dem_biaxial_file import read_runs
+from femdem_cli.io.fem_file import read_fem
+from femdem_cli.plots import PLOTTERS, plot_files, style
+from femdem_cli.plots.compare import compare_items
+from tests.plots.conftest import write_biaxial, write_fem
+
+NX, NY = 5, 10
+IMP_ELEMENT = 3 * NX + 1  # element (ix, iy) = (1, 3): row-major, ix fastest
+
+
+def lines(ax, gid=None):
+    return [ln for ln in ax.lines if gid is None or ln.get_gid() == gid]
+
+
+@pytest.fixture(scope="session")
+def cng(tmp_path_factory):
+    """The paper's CNG set: homogeneous CN-A (weak) and CN-B, a checkerboard, the IMP specimen
+    (one CN-A element, 68 % of CN-B's wall time per step as in Table VI), an unrelated PF-A run,
+    a linear elastic 'CN-A' run, and the pure DEM tests."""
+    d = tmp_path_factory.mktemp("compare")
+    make_fem = write_fem
+    files = {
+        "dem": d / "dem_biaxial.h5",
+        "CN-A": make_fem(d / "fem_CN-A.h5", "CN-A", name="homogeneous-CN-A", peak=1.25),
+        "CN-B": make_fem(d / "fem_CN-B.h5", "CN-B", name="homogeneous-CN-B", peak=1.7,
+                         e_peak=0.025, dem_per_step=2.0e6),
+        "PF-A": make_fem(d / "fem_PF-A.h5", "PF-A", name="homogeneous-PF-A", peak=1.6),
+        "checker": make_fem(d / "fem_C-CNG.h5",
+                            build_pattern("checkerboard", NX, NY, ["CN-B", "CN-A"]),
+                            name="checkerboard-CNG", pattern="checkerboard", weak="CN-A",
+                            peak=1.3),
+        "imp": make_fem(d / "fem_IMP.h5",
+                        build_pattern("imperfection", NX, NY, ["CN-B", "CN-A"], element=[1, 3]),
+                        name="imperfection-IMP", pattern="imperfection", weak="CN-A",
+                        peak=1.65, wall_per_step=0.68, dem_per_step=1.5e6, iterations=2),
+        "elastic": make_fem(d / "fem_elastic.h5", "CN-A", name="elastic-CN-A",
+                            material="linear_elastic"),
+    }
+    write_biaxial(files["dem"])
+    return files
+
+
+def items_of(files, keys, **options):
+    inputs = [(files[k], "dem_biaxial" if k == "dem" else "fem_biaxial", files[k].stem)
+              for k in keys]
+    return dict(compare_items(inputs, **options))
+
+
+def test_fig6_fem_dem_against_pure_dem_per_label(cng):
+    items = items_of(cng, ["dem", "CN-A", "CN-B", "elastic"])
+    figs6 = sorted(k for k in items if k.startswith("compare_fig6_"))
+    # the elastic run has label CN-A too, but it is no FEM×DEM run: one figure per DEM run
+    assert figs6 == ["compare_fig6_CN-A", "compare_fig6_CN-B"]
+    dem = {r["label"]: r for r in read_runs(cng["dem"])}
+    fem = read_fem(cng["CN-A"])
+    fig = items["compare_fig6_CN-A"]
+    assert len(fig.axes) == 2
+    for ax, key in zip(fig.axes, ("q_over_p", "volumetric_strain")):
+        (f,), (d,) = lines(ax, "fem"), lines(ax, "dem")
+        np.testing.assert_array_equal(f.get_xdata(), fem.steps["axial_strain"])
+        np.testing.assert_array_equal(f.get_ydata(), fem.steps[key])
+        np.testing.assert_array_equal(d.get_xdata(), dem["CN-A"]["axial_strain"])
+        np.testing.assert_array_equal(d.get_ydata(), dem["CN-A"][key])
+        assert f.get_label() == "FEM×DEM homogeneous-CN-A" and d.get_label() == "pure DEM CN-A"
+        assert to_rgba(f.get_color()) == to_rgba(style.COLOURS["CN-A"])
+        assert ax.get_xlabel() == style.AXIAL_STRAIN
+    assert fig.axes[0].get_title().startswith("(a) CN-A")
+    # no DEM file, or a DEM file without the label: no Fig. 6
+    assert not any(k.startswith("compare_fig6") for k in items_of(cng, ["CN-A", "CN-B"]))
+
+
+def test_fig7_all_homogeneous_in_paper_order(cng):
+    items = items_of(cng, ["CN-B", "PF-A", "CN-A", "elastic"])
+    fig = items["compare_fig7_homogeneous"]
+    assert len(fig.axes) == 2
+    for ax in fig.axes:
+        got = [(ln.get_label(), ln.get_gid()) for ln in lines(ax)
+               if not ln.get_label().startswith("_")]
+        assert got == [("PF-A", "fem_PF-A"), ("CN-A", "fem_CN-A"), ("CN-B", "fem_CN-B")]
+        for ln in lines(ax):
+            if ln.get_label() in style.COLOURS:
+                assert to_rgba(ln.get_color()) == to_rgba(style.COLOURS[ln.get_label()])
+    assert "(3)" in fig.axes[0].get_title()
+    # one homogeneous run alone is its own response figure: no Fig. 7
+    assert "compare_fig7_homogeneous" not in items_of(cng, ["CN-A", "dem"])
+
+
+def test_fig9_12_inhomogeneous_with_counterparts_and_maps(cng):
+    items = items_of(cng, ["CN-A", "CN-B", "PF-A", "elastic", "imp"], strains=[0.0035, 0.08])
+    fig = items["compare_fig9-12_fem_IMP"]
+    left, middle, right = fig.subfigs
+    a, b = left.axes
+    for ax in (a, b):
+        (inh,) = lines(ax, "inhomogeneous")
+        assert inh.get_label() == "imperfection-IMP (imperfection)"
+        # PF-A is not in the pattern, the elastic 'CN-A' is another material; the counterparts
+        # in the paper's label order
+        assert [ln.get_label() for ln in lines(ax, "homogeneous")] == [
+            "homogeneous CN-A", "homogeneous CN-B"]
+    imp = read_fem(cng["imp"])
+    np.testing.assert_array_equal(inh.get_ydata(), imp.steps["volumetric_strain"])
+    # (b) the pattern: one CN-A element at (1, 3)
+    (p,) = middle.axes
+    assert p.get_title() == "(b) REV pattern: imperfection"
+    legend = sorted(h.get_label() for h in middle.legends[0].legend_handles)
+    assert legend == ["CN-A (1)", "CN-B (49)"]
+    # maps at the rows nearest to 0.35 % and 8 %, the weak element strained 4x its neighbours
+    ea = imp.steps["axial_strain"]
+    rows = sorted({int(np.argmin(abs(ea - e))) for e in (0.0035, 0.08)})
+    maps = [ax for ax in right.axes
+            if ax.collections and ax.collections[-1].get_gid() == "elements"]
+    assert len(maps) == len(rows) == 2
+    for ax, k in zip(maps, rows):
+        assert ax.get_title().startswith(f"step {k},")
+        v = ax.collections[-1].get_array()
+        assert v[IMP_ELEMENT] == pytest.approx(4 * ea[k])
+        np.testing.assert_allclose(np.delete(v, IMP_ELEMENT), ea[k])
+    # the checkerboard too; an inhomogeneous run without counterparts draws nothing
+    assert "compare_fig9-12_fem_C-CNG" in items_of(cng, ["checker", "CN-A"])
+    assert not any(k.startswith("compare_fig9-12") for k in items_of(cng, ["checker", "PF-A"]))
+
+
+def test_table6_relative_cost_of_imp(cng):
+    items = items_of(cng, ["CN-B", "imp", "CN-A"])
+    rows = list(csv.DictReader(io.StringIO(items["compare_table6.csv"])))
+    # a block of two rows per counterpart, the counterpart first at 100 %
+    assert [(r["comparison"], r["specimen"]) for r in rows] == [
+        ("imperfection-IMP vs homogeneous-CN-A", "homogeneous-CN-A"),
+        ("imperfection-IMP vs homogeneous-CN-A", "imperfection-IMP"),
+        ("imperfection-IMP vs homogeneous-CN-B", "homogeneous-CN-B"),
+        ("imperfection-IMP vs homogeneous-CN-B", "imperfection-IMP")]
+    n = read_fem(cng["imp"]).n_steps - 1  # steps after the initial row
+    cna, imp_a, cnb, imp_b = rows
+    for r in (cnb, cna):
+        assert float(r["time_cost_pct"]) == 100 and float(r["dem_steps_pct"]) == 100
+    # IMP: 0.68 s a step against 1 s, 1.5e6 particle-steps against CN-B's 2e6 and CN-A's 1e6
+    assert float(imp_b["wall_time"]) == pytest.approx(0.68 * n)
+    assert float(imp_b["time_cost_pct"]) == pytest.approx(68.0)
+    assert float(imp_b["dem_steps_pct"]) == pytest.approx(75.0)
+    assert float(imp_a["dem_steps_pct"]) == pytest.approx(150.0)
+    assert int(imp_b["iterations"]) == 2 * n and float(imp_b["iterations_pct"]) == pytest.approx(
+        100.0 * 2 / 3)
+    assert imp_b["pattern"] == "imperfection" and imp_b["revs"] == "CN-A/CN-B"
+    assert {r["status"] for r in rows} == {"completed"}
+    assert float(imp_b["axial_strain"]) == pytest.approx(0.08)
+    md = items["compare_table6.md"]
+    assert "| time cost [%] |" in md.splitlines()[0]
+    assert "| imperfection-IMP | imperfection | CN-A/CN-B | completed | 0.08 | 10.9 | 68 |" in md
+    # no inhomogeneous run with a counterpart: no table
+    assert "compare_table6.md" not in items_of(cng, ["CN-A", "CN-B"])
+
+
+def test_plot_files_adds_comparisons_after_the_per_file_figures(cng, tmp_path, monkeypatch):
+    # the per-file figures (tested in test_plots_fem_biaxial) stubbed: this is the wiring
+    monkeypatch.setitem(PLOTTERS, "fem_biaxial", lambda path, **_: [("stub.md", "stub\n")])
+    out = tmp_path / "figs"
+    written = [p.name for p in plot_files([cng["CN-A"], cng["imp"]], out, strains=[0.0035])]
+    assert written == ["fem_CN-A_stub.md", "fem_IMP_stub.md", "compare_fig9-12_fem_IMP.png",
+                       "compare_table6.md", "compare_table6.csv"]
+    assert all((out / n).stat().st_size > 0 for n in written)
+    assert (out / "compare_fig9-12_fem_IMP.png").read_bytes()[:4] == b"\x89PNG"
+    # a single file: no comparison
+    assert plot_files([cng["imp"]], tmp_path / "one") == [tmp_path / "one" / "fem_IMP_stub.md"]
