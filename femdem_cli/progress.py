@@ -11,6 +11,7 @@ import sys
 import time
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 
@@ -29,6 +30,11 @@ class Reporter:
     def log(self, msg: str) -> None:
         if not self.quiet:
             self.console.print(msg, soft_wrap=True)
+
+    def warn(self, msg: str) -> None:
+        """A warning: shown even when quiet (it says the config asks for work it cannot use)."""
+        if self.enabled:
+            self.console.print(f"[yellow]warning:[/] {escape(msg)}", soft_wrap=True)
 
     def debug(self, msg: str) -> None:
         if self.verbose:

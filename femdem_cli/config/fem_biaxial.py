@@ -118,6 +118,13 @@ class FemConfig(StrictModel):
         return self
 
 
+class ScaleConfig(StrictModel):
+    """What the specimen stands for in grains (optional): lets the tool check that the REVs
+    fit the mesh (experiments/advice.py)."""
+    grain_diameter: Optional[PosFloat] = Field(None, description="mean grain diameter in "
+                                               "mesh length units")
+
+
 class FemBiaxialConfig(StrictModel):
     name: str
     revs: Optional[Path] = None
@@ -129,6 +136,7 @@ class FemBiaxialConfig(StrictModel):
     dem: DemConfig = DemConfig()
     fem: FemConfig = FemConfig()
     executor: Executor = Executor()
+    scale: ScaleConfig = ScaleConfig()
 
     @field_validator("name")
     @classmethod

@@ -57,6 +57,8 @@ class DemLaw:
         self.how, self.PM = how, float(PM)
         self.executor: Executor | None = None
         self.particle_steps = 0.0
+        self.forced_particle_steps = 0.0   # of those, steps only dem.min_iterations asked for
+        self.rev_calls = 0
         self.not_equilibrium_calls = 0
         self.tangent_fallbacks = 0
         self._token = 0
@@ -122,9 +124,13 @@ class DemLaw:
                         "(the step is cut instead of running the REV)")
         return h_r, rot, cause != "", cause
 
-    def _count(self, steps: np.ndarray) -> None:
-        self.particle_steps += float(np.sum(self.executor.grains.reshape(
-            (-1,) + (1,) * (steps.ndim - 1)) * steps))
+    def _count(self, res: dict) -> None:
+        """Add a call's DEM work (grains x steps) to the running totals."""
+        steps = res["steps"]
+        grains = self.executor.grains.reshape((-1,) + (1,) * (steps.ndim - 1))
+        self.particle_steps += float(np.sum(grains * steps))
+        self.forced_particle_steps += float(np.sum(grains * res["forced"]))
+        self.rev_calls += int(steps.size)
 
     def evaluate(self, state: State, h: np.ndarray) -> Evaluation:
         n = h.shape[0]
@@ -132,7 +138,7 @@ class DemLaw:
         if failed.any():
             return Evaluation(np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
         res = self.executor.evaluate(h_r)
-        self._count(res["steps"])
+        self._count(res)
         bad = res["status"] != engine.OK
         for i in np.nonzero(bad)[0]:
             cause[i] = f"REV {engine.STATUS_TEXT.get(int(res['status'][i]), 'failed')}"
@@ -173,7 +179,7 @@ class DemLaw:
         n = h.shape[0]
         base = np.zeros((n, 2, 2)) if at is state else to_rev_frame(h, state["rotation"])[0]
         res = self.executor.perturb(base[:, None] + self.PM * _SYM[None])
-        self._count(res["steps"])
+        self._count(res)
         d = ((res["stress"] - at["stress_rev"][:, None]) / self.PM).reshape(n, 3, 4)
         c_r = np.stack([d[:, 0], d[:, 2], d[:, 2], d[:, 1]], axis=2)
         ok = (res["status"] == engine.OK).all(axis=1)

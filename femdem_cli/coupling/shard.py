@@ -57,6 +57,7 @@ class RevShard:
         steps = np.array([s.steps for s in stats], np.int64)
         reached = np.array([s.equilibrium_reached for s in stats])
         cn = np.array([_cn(s.criteria) for s in stats])
+        forced = np.array([self._forced(s) for s in stats], np.int64)
         for b in np.nonzero(status == engine.PAIR_OVERFLOW)[0]:
             st = states[b]
             for _ in range(MAX_GROWTH):
@@ -71,13 +72,24 @@ class RevShard:
                     break
             sig[b], new[b] = s1, n1
             status[b], reached[b], cn[b] = p1.status, p1.equilibrium_reached, _cn(p1.criteria)
-        return sig, new, status, steps, reached, cn
+            forced[b] = self._forced(p1)
+        return sig, new, status, steps, reached, cn, forced
+
+    def _forced(self, s) -> int:
+        """Relaxation steps that only ``min_iterations`` asked for: those past the first
+        possible check of a call that was in equilibrium at its first check (0 when the call
+        needed more than the minimum)."""
+        min_relax = max(1, self.point.min_iterations - s.steps_strain)
+        if not s.equilibrium_reached or s.steps_relax > min_relax:
+            return 0
+        return max(0, min_relax - self.point.check_every)
 
     def evaluate(self, hs: np.ndarray) -> dict:
         """Run every REV from its committed state with its h (m, 2, 2); keep the trials."""
-        sig, new, status, steps, reached, cn = self._run(self.committed, hs)
+        sig, new, status, steps, reached, cn, forced = self._run(self.committed, hs)
         self.trial = new
-        return {"stress": sig, "status": status, "steps": steps, "reached": reached, "cn": cn}
+        return {"stress": sig, "status": status, "steps": steps, "reached": reached, "cn": cn,
+                "forced": forced}
 
     def commit(self) -> None:
         if self.trial is None:
@@ -88,9 +100,9 @@ class RevShard:
         """Stresses of k runs per REV from the committed states, hs (m, k, 2, 2); nothing kept."""
         m, k = hs.shape[:2]
         states = [self.committed[b] for b in range(m) for _ in range(k)]
-        sig, _, status, steps, _, _ = self._run(states, hs.reshape(m * k, 2, 2))
+        sig, _, status, steps, _, _, forced = self._run(states, hs.reshape(m * k, 2, 2))
         return {"stress": sig.reshape(m, k, 2, 2), "status": status.reshape(m, k),
-                "steps": steps.reshape(m, k)}
+                "steps": steps.reshape(m, k), "forced": forced.reshape(m, k)}
 
     def operator(self, which: str, condensed: bool) -> np.ndarray:
         """Contact-list operators (m, 4, 4) of the committed or the trial REVs."""

@@ -31,6 +31,7 @@ import numpy as np
 from femdem_cli.config.base import dump_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import InputError, RunFailed
+from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
 from femdem_cli.fem.biaxial import BiaxialSimulation, StepRecord
 from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.materials_elastic import LinearElastic, lame
@@ -141,7 +142,8 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
                 return "completed"
         sim = build_simulation(cfg, law)
         try:
-            status, cause, writer = _run(cfg, sim, dest.work, config_text, dest.resuming, reporter)
+            status, cause, writer = _run(cfg, sim, dest.work, config_text, dest.resuming,
+                                         reporter, _config_warnings(cfg, sim.law, reporter))
         finally:
             sim.law.close()
         try:
@@ -165,8 +167,18 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     return status
 
 
+def _config_warnings(cfg: FemBiaxialConfig, law: GaussPointLaw, reporter: Reporter) -> list[str]:
+    """advice.py's warnings for this config and its REVs, shown as they are found."""
+    revs = getattr(law, "revs", None) or {}
+    grains = max((st.n for st in revs.values()), default=None)
+    found = fem_config_warnings(cfg, grains)
+    for w in found:
+        reporter.warn(w)
+    return found
+
+
 def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text: str,
-         continuing: bool, reporter: Reporter) -> tuple[str, str, FemWriter]:
+         continuing: bool, reporter: Reporter, warnings: list[str]) -> tuple[str, str, FemWriter]:
     mesh = sim.mesh
     target = cfg.loading.max_axial_strain * mesh.height
     if continuing:
@@ -188,6 +200,11 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
 
             def on_step(rec: StepRecord) -> None:
                 writer.append(rec.scalars, _fields(rec), sim.checkpoint())
+                if not any(w.startswith("dem.min_iterations") for w in warnings):
+                    w = min_iterations_warning(cfg, law)
+                    if w is not None:
+                        reporter.warn(w)
+                        warnings.append(w)
                 s = rec.scalars
                 now = int(1000 * sim.top_displacement / target + 1e-9)
                 advance(now - done[0], f"step {rec.step} ea={s['axial_strain']:.4g} "
@@ -215,5 +232,7 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
                   dem_not_equilibrium_total=int(np.sum(steps["dem_not_equilibrium"])),
                   operator_policy=sim.policy.kind,
                   tangent_calls_this_invocation=sim.policy.tangent_calls,
-                  tangent_fallbacks_this_invocation=int(getattr(law, "tangent_fallbacks", 0)))
+                  tangent_fallbacks_this_invocation=int(getattr(law, "tangent_fallbacks", 0)),
+                  forced_dem_steps_this_invocation=float(getattr(law, "forced_particle_steps", 0)),
+                  warnings="\n".join(warnings))
     return status, cause, writer

@@ -34,7 +34,8 @@ class ElasticShard:
         self.trial = self._sig(hs)
         m = hs.shape[0]
         return {"stress": self.trial.copy(), "status": np.zeros(m, np.int64),
-                "steps": np.zeros(m, np.int64), "reached": np.ones(m, bool), "cn": np.zeros(m)}
+                "steps": np.zeros(m, np.int64), "reached": np.ones(m, bool), "cn": np.zeros(m),
+                "forced": np.zeros(m, np.int64)}
 
     def commit(self):
         self.committed, self.trial = self.trial, None
@@ -43,7 +44,7 @@ class ElasticShard:
         m, k = hs.shape[:2]
         sig = (self.committed[:, None] + (self.c @ hs.reshape(m, k, 4, 1)).reshape(m, k, 2, 2))
         return {"stress": sig, "status": np.zeros((m, k), np.int64),
-                "steps": np.zeros((m, k), np.int64)}
+                "steps": np.zeros((m, k), np.int64), "forced": np.zeros((m, k), np.int64)}
 
     def operator(self, which, condensed):
         return np.tile(self.c, (self.n, 1, 1))

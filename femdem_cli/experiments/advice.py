@@ -1,0 +1,93 @@
+"""Model no more than a scene needs: warnings for work a config asks for that cannot change its
+answer, or that its answer cannot resolve. Each threshold is a measurement (docs/scale.md):
+
+* ``pm``: a perturbed tangent divides a stress change by PM. Two calls that both end "in
+  equilibrium" differ by up to NOISE = 4e-6 σ0 (the largest of the six paper REVs at LE 1–3,
+  at rest and after 0.2 % compression; ``benchmarks/stress_noise.py``) and the REVs' axial
+  stiffness is at least E_MIN = 700 σ0, so a PM below 10 NOISE / E_MIN ≈ 6e-8 measures noise.
+* ``min_iterations`` (at run time): the share of the DEM steps that only ``dem.min_iterations``
+  asked for — relaxation past the first equilibrium check of calls that were in equilibrium
+  there. The same benchmark ends a load step's call at its first check and after the paper's
+  10 000 steps: the REV stresses differ by at most 4.3e-5 σ0 (q/σ0 resolution of a
+  FEM×DEM curve: 1e-2); the min_iterations sweep measures the effect on the global curve.
+  It warns once, after the first converged step, when that share is at least half.
+* ``sampling`` (dem-biaxial): a ``sample_every`` below the axial strain of one DEM time step
+  samples every step at most: finer sampling cannot be kept.
+* ``scale`` (``scale.grain_diameter`` given): an REV wider than half an element (the share of
+  one of its 2 × 2 Gauss points) is not a material point of that mesh — the mesh cannot
+  resolve it; and when the REVs hold more grains in all than a direct DEM of the specimen
+  would, FEM×DEM models more than the scene.
+"""
+
+from __future__ import annotations
+
+import math
+
+NOISE = 4.0e-6
+E_MIN = 700.0
+PM_FLOOR = 10 * NOISE / E_MIN
+FORCED_SHARE = 0.5
+STEP_DRIFT = 4.3e-5
+PERTURBATION = ("perturbation_averaged", "perturbation_every_step",
+                "perturbation_every_iteration", "elastic")
+
+
+def fem_config_warnings(cfg, rev_grains: int | None = None, rev_pf: float | None = None) -> list[str]:
+    """Warnings a fem-biaxial config earns before it runs. ``rev_grains`` / ``rev_pf``: the
+    REVs' largest grain count and their mean packing fraction (for the scale check)."""
+    out = []
+    if cfg.material.kind != "dem":
+        return out
+    t = cfg.fem.tangent
+    if t.method in PERTURBATION and t.PM < PM_FLOOR:
+        out.append(f"fem.tangent.PM = {t.PM:g}: a perturbation this small moves an REV's stress "
+                   f"by about {t.PM * E_MIN:.1g} σ0, within ten times the stress noise of REVs "
+                   f"in equilibrium ({NOISE:g} σ0): the tangent would be noise; use PM >= "
+                   f"{PM_FLOOR:.0e} (the paper's 1.5e-5 is far above)")
+    d = getattr(getattr(cfg, "scale", None), "grain_diameter", None)
+    if d is not None and rev_grains:
+        out += _scale_warnings(cfg, d, rev_grains, rev_pf or 0.85)
+    return out
+
+
+def _scale_warnings(cfg, d: float, grains: int, pf: float) -> list[str]:
+    m = cfg.mesh
+    grain_area = math.pi * d * d / 4.0          # grains of mean diameter d (SPEC §4 scaling)
+    rev_side = math.sqrt(grains * grain_area / pf)
+    point = 0.5 * min(m.width / m.nx, m.height / m.ny)
+    out = []
+    if rev_side > point:
+        out.append(f"scale: an REV of {grains} grains of diameter {d:g} is {rev_side:.3g} wide, "
+                   f"more than the {point:.3g} a Gauss point of the {m.nx} x {m.ny} mesh stands "
+                   "for: the mesh cannot resolve the REV (no scale separation); refine the "
+                   "scale assumption or use fewer elements")
+    direct = pf * m.width * m.height / grain_area
+    total = 4 * m.nx * m.ny * grains
+    if total > direct:
+        out.append(f"scale: the {4 * m.nx * m.ny} REVs hold {total} grains, more than the "
+                   f"{direct:.0f} a direct DEM of the {m.width:g} x {m.height:g} specimen "
+                   "would: FEM×DEM models more than this scene needs")
+    return out
+
+
+def min_iterations_warning(cfg, law) -> str | None:
+    """After a converged step: the warning about ``dem.min_iterations``, if it is due."""
+    total = float(getattr(law, "particle_steps", 0.0))
+    forced = float(getattr(law, "forced_particle_steps", 0.0))
+    if total <= 0 or forced < FORCED_SHARE * total:
+        return None
+    return (f"dem.min_iterations = {cfg.dem.min_iterations}: {forced / total:.0%} of the DEM "
+            f"steps so far ({getattr(law, 'rev_calls', 0)} REV calls) were relaxation only the "
+            f"minimum asked for: the calls were in equilibrium (LE {cfg.dem.LE}) at their first "
+            f"check. Ending a call there moved REV stresses by at most {STEP_DRIFT:g} σ0 "
+            "(docs/scale.md, with the min_iterations sweep's effect on q/σ0); a lower "
+            "dem.min_iterations would cost about that much less")
+
+
+def sampling_warning(sample_every: float, strain_per_step: float) -> str | None:
+    """dem-biaxial: ``sample_every`` finer than one DEM time step's axial strain."""
+    if sample_every >= strain_per_step:
+        return None
+    return (f"sample_every = {sample_every:g} is below the axial strain of one DEM time step "
+            f"({strain_per_step:.3g}): a curve keeps at most one sample a step, so it holds no "
+            "more points than sample_every = {:.3g} would give".format(strain_per_step))
