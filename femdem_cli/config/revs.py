@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, Optional
 
 from pydantic import Field
 
@@ -19,6 +19,9 @@ class PreparationConfig(StrictModel):
     check_every: int = Field(100, ge=1)
     stress_tolerance: float = Field(1.0e-3, gt=0, description="|sigma_ii + P| <= this * P")
     servo_gain: float = Field(0.2, gt=0, le=1.0)
+    friction: Optional[float] = Field(
+        None, ge=0, description="Coulomb coefficient during compaction and hold; None or 0: "
+        "frictionless as in the paper (the REV keeps dem.friction as its test friction)")
 
 
 class GenerateConfig(StrictModel):

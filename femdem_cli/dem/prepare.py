@@ -7,7 +7,8 @@ servo hold at the confining pressure.
    cell until every grain has travelled ``shake_diameters`` of its own diameters (Fig. 3b),
    then all velocities zeroed. The rms speed is chosen so that a head-on collision overlaps
    by about 1% of a mean diameter: fast enough to shake, far from the stability limit;
-3. isotropic strain-controlled compaction, no friction, damping on, zero shear rate, at the
+3. isotropic strain-controlled compaction, no friction (or ``friction``, a study option: see
+   docs/pf_question.md), damping on, zero shear rate, at the
    rate of the preparation inertial number until the mean pressure reaches P; then
    sigma_xx = sigma_yy = -P held by the servo (shear strain still fixed) until equilibrium
    level LE and |sigma_ii + P| <= stress_tolerance * P (Fig. 3c).
@@ -39,6 +40,7 @@ class Preparation:
     check_every: int = 100
     stress_tolerance: float = 1.0e-3
     servo_gain: float = 0.2
+    friction: float | None = None  # Coulomb coefficient of compaction and hold; None: 0 (paper)
 
 
 def draw_radii(rng: np.random.Generator, n: int, ratio: float, distribution: str) -> np.ndarray:
@@ -110,7 +112,9 @@ def prepare(rng: np.random.Generator, prep: Preparation, material: DemParams,
     for k in ("acc", "jerk", "wacc", "wjerk"):  # gear3: the shaking's derivatives are stale
         if getattr(st, k) is not None:
             getattr(st, k)[:] = 0.0
-    prep_p = material.with_(friction=0.0)
+    # the paper compacts frictionless (section 3.2); a friction here gives looser packings and
+    # its tangential history stays in the stored state (docs/pf_question.md)
+    prep_p = material.with_(friction=prep.friction or 0.0)
     pk = Packed(st, prep_p)
     rate = inertial_rate(prep.IN, dmean, material.density, material.pressure)
     # area can shrink by e^{-2 eps}; compaction from the grid needs |eps| < ~0.4

@@ -1,0 +1,11 @@
+# Table III PF question (docs/pf_question.md): (b) narrower size range r_max/r_min = 1.5 (the paper states R_max/R_min = 2.5).
+# The first 10 of the paper population (SeedSequence(2016).spawn(k), same for any count).
+count: 10
+n_particles: 400
+seed: 2016
+radius_ratio: 1.5
+distribution: uniform
+pressure: 1.0
+dem: {kappa: 1000, kt_over_kn: 1.0, friction: 0.5, damping: 0.95, density: 1.0, f_dt: 0.1, integrator: verlet}
+preparation: {shake_diameters: 100, IN: 1.0e-3, LE: 2}
+executor: {kind: serial, workers: 1}
