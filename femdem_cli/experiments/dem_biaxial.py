@@ -23,12 +23,11 @@ from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT, coordination_number
 from femdem_cli.dem.prepare import inertial_rate
 from femdem_cli.dem.state import DemParams, Packed, RevState
 from femdem_cli.dem.warmup import warm_up
-from femdem_cli.errors import InputError, RunFailed
-from femdem_cli.io.batch import BatchFile
+from femdem_cli.errors import InputError
+from femdem_cli.experiments.runner import BatchRun, run_batch
 from femdem_cli.io.dem_biaxial_file import write_run, write_summary
 from femdem_cli.io.h5 import TMP, check_writable
 from femdem_cli.io.revs_file import load_revs
-from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
 RESIDUAL_WINDOW = 0.02
@@ -112,15 +111,15 @@ RESULT_ATTRS = ("peak_q", "strain_at_peak", "residual_q", "wall_time", "dem_step
                 "settled")
 
 
-def _write_item(f, r: dict, meta: dict) -> None:
+def _write_item(f, label: str, r: dict, meta: dict) -> None:
     attrs = {k: r[k] for k in RESULT_ATTRS}
     attrs.update(meta)
     if r["curves"] is None:  # failed before two samples: its cause is all there is to keep
-        g = f["failures"].require_group(r["label"])
+        g = f["failures"].require_group(label)
         for k, v in attrs.items():
             g.attrs[k] = v
         return
-    write_run(f["runs"], r["label"], r["curves"], attrs)
+    write_run(f["runs"], label, r["curves"], attrs)
 
 
 def _finish(f, order: list[str]) -> list[dict]:
@@ -169,24 +168,19 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
         meta[label] = {"rev_pf": float(attrs.get("pf", np.nan)), "rev_cn": float(attrs.get("cn", np.nan)),
                        "rev_rs": float(attrs.get("rs", np.nan))}
     order = list(tasks)
-    ex = cfg.executor
-    with BatchFile.open(out, "dem_biaxial", cfg, overwrite=overwrite, resume=resume,
-                        inputs=[src], groups=("runs", "failures")) as b:
-        if not b.dest.resuming:
-            b.f.attrs["source"] = str(src)
-        if not b.complete:
-            done = b.done("runs") | b.done("failures")
-            todo = [tasks[label] for label in order if label not in done]
-            if done:
-                reporter.log(f"resuming {b.dest.work}: {len(done)} of {len(order)} tests done")
-            pmap(biaxial_one, todo, ex.kind, ex.workers, reporter, "dem-biaxial", ex.address,
-                 ex.cluster, info=lambda r: f"{r['label']}: peak {r['peak_q']:.3f} ({r['status']})",
-                 on_result=lambda i, r: b.write(lambda f: _write_item(f, r, meta[r["label"]])))
-        runs = b.finish(lambda f: _finish(f, order))
-    bad = [r for r in runs if r["status"] != "ok"]
-    if bad:
-        raise RunFailed(f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in bad))
-    return runs
+
+    def failure(f, runs: list[dict]) -> str | None:
+        bad = [r for r in runs if r["status"] != "ok"]
+        return f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in bad) if bad else None
+
+    spec = BatchRun(
+        kind="dem_biaxial", cfg=cfg, inputs=(src,), groups=("runs", "failures"),
+        attrs={"source": str(src)}, items=tasks, work=biaxial_one,
+        write=lambda f, label, r: _write_item(f, label, r, meta[label]),
+        summarise=lambda f: _finish(f, order), failure=failure, executor=cfg.executor,
+        title="dem-biaxial", noun="tests done",
+        info=lambda r: f"{r['label']}: peak {r['peak_q']:.3f} ({r['status']})")
+    return run_batch(spec, out, overwrite=overwrite, resume=resume, reporter=reporter)
 
 
 def summary_markdown(runs: list[dict]) -> str:

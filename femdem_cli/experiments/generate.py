@@ -11,11 +11,9 @@ from femdem_cli.config.revs import GenerateConfig
 from femdem_cli.dem.prepare import Preparation, measures, prepare
 from femdem_cli.dem.state import DemParams
 from femdem_cli.dem.warmup import warm_up
-from femdem_cli.errors import RunFailed
-from femdem_cli.io.batch import BatchFile
+from femdem_cli.experiments.runner import BatchRun, run_batch
 from femdem_cli.io.h5 import TMP
 from femdem_cli.io.revs_file import write_rev, write_summary
-from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
 
@@ -63,8 +61,7 @@ def _rev_attrs(r: dict, mat: DemParams) -> dict:
     return attrs
 
 
-def _write_item(f, r: dict, mat: DemParams) -> None:
-    name = f"{r['k']:03d}"
+def _write_item(f, name: str, r: dict, mat: DemParams) -> None:
     if "error" in r:
         g = f["failures"].require_group(name)
         g.attrs["error"] = r["error"]
@@ -100,31 +97,29 @@ def run_generate(cfg: GenerateConfig, out: Path, *, overwrite: bool = False,
     """Generate ``cfg.count`` REVs into ``out``, each written as it finishes; returns the
     summary statistics. ``resume`` continues an interrupted file, skipping finished REVs."""
     out = Path(out)
-    ex = cfg.executor
     cfg_dict = cfg.model_dump(mode="json")
     mat = material(cfg)
-    with BatchFile.open(out, "revs", cfg, seed=cfg.seed, overwrite=overwrite, resume=resume,
-                        groups=("revs", "failures")) as b:
-        if b.complete:
-            stats = {k[5:]: v for k, v in b.f.attrs.items() if k.startswith("stat_")}
-            reporter.log(f"{out}: already complete")
-        else:
-            done = b.done("revs") | b.done("failures")
-            tasks = [(k, cfg.seed, cfg.count, cfg_dict) for k in range(cfg.count)
-                     if f"{k:03d}" not in done]
-            if done:
-                reporter.log(f"resuming {b.dest.work}: {len(done)} of {cfg.count} REVs done")
-            pmap(generate_one, tasks, ex.kind, ex.workers, reporter, "generate-revs",
-                 ex.address, ex.cluster,
-                 info=lambda r: (f"rev {r['k']}: PF {r['measures']['pf']:.4f} CN {r['measures']['cn']:.3f}"
-                                 if "error" not in r else f"rev {r['k']}: {r['error']}"),
-                 on_result=lambda i, r: b.write(lambda f: _write_item(f, r, mat)))
-            stats = b.finish(_finish)
-        failures = str(b.f.attrs.get("failures", ""))
-    if stats.get("failed", 0):
-        raise RunFailed(f"{out}: {stats['failed']} of {cfg.count} REVs failed (the file holds the "
-                        f"others): " + "; ".join(failures.split("; ")[:3]))
-    return stats
+
+    def recall(f) -> dict:
+        reporter.log(f"{out}: already complete")
+        return {k[5:]: v for k, v in f.attrs.items() if k.startswith("stat_")}
+
+    def failure(f, stats: dict) -> str | None:
+        if not stats.get("failed", 0):
+            return None
+        failures = str(f.attrs.get("failures", ""))
+        return (f"{out}: {stats['failed']} of {cfg.count} REVs failed (the file holds the "
+                f"others): " + "; ".join(failures.split("; ")[:3]))
+
+    spec = BatchRun(
+        kind="revs", cfg=cfg, seed=cfg.seed, groups=("revs", "failures"),
+        items={f"{k:03d}": (k, cfg.seed, cfg.count, cfg_dict) for k in range(cfg.count)},
+        work=generate_one, write=lambda f, name, r: _write_item(f, name, r, mat),
+        summarise=_finish, recall=recall, failure=failure, executor=cfg.executor,
+        title="generate-revs", noun="REVs done",
+        info=lambda r: (f"rev {r['k']}: PF {r['measures']['pf']:.4f} CN {r['measures']['cn']:.3f}"
+                        if "error" not in r else f"rev {r['k']}: {r['error']}"))
+    return run_batch(spec, out, overwrite=overwrite, resume=resume, reporter=reporter)
 
 
 def summary_stats(rows: list[tuple]) -> dict:
