@@ -107,6 +107,9 @@ class FemConfig(StrictModel):
     initial_step: PosFloat = 5.0e-4
     min_step: PosFloat = 5.0e-5
     max_step: PosFloat = 2.0e-3
+    acceleration: Literal["none", "aitken"] = Field(
+        "none", description="relax modified-Newton corrections (aitken: Irons-Tuck factor; "
+                            "fem/newton.py) so a frozen tangent can pass the peak")
 
     @model_validator(mode="after")
     def _steps(self):

@@ -103,7 +103,8 @@ def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) ->
     mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
     labels = element_labels(cfg)
     policy = TangentPolicy(TANGENT_POLICY[f.tangent.method], f.tangent.n_steps)
-    newton = NewtonOptions(ED=f.ED, EF=f.EF, max_iterations=f.max_iterations)
+    newton = NewtonOptions(ED=f.ED, EF=f.EF, max_iterations=f.max_iterations,
+                           acceleration=f.acceleration)
     ctrl = StepController(f.initial_step, f.min_step, f.max_step,
                           easy_iterations=max(3, f.max_iterations // 4))
     law = make_law(cfg, labels) if law is None else law

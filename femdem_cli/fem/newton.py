@@ -20,6 +20,16 @@ A step fails on: no convergence in ``max_iterations``; NaN/inf; an inverted Gaus
 E_D > ``blowup``). Nothing needs restoring on failure: the
 material map is pure and the committed states are untouched.
 
+Acceleration (``NewtonOptions.acceleration``): ``none`` applies each correction δu = −K⁻¹R
+whole (the paper's scheme). ``aitken`` relaxes it, u += ω_k δu_k, with the Irons–Tuck (vector
+Aitken Δ²) factor ω_k = −ω_{k−1} δu_{k−1}·(δu_k − δu_{k−1}) / |δu_k − δu_{k−1}|², ω_1 = 1,
+|ω| ≤ ``OMEGA_MAX``. A modified Newton whose operator is stiffer than the material converges
+linearly at the rate 1 − K_true/K_used, which tends to 1 at a peak of strength (K_true → 0)
+and exceeds 1 past it (K_true < 0): it stalls there whatever the step size. On one stiffness
+direction Aitken's ω is K_used/K_true exactly (negative past the peak), so the relaxed
+iteration converges in two corrections. E_D is measured on the unrelaxed correction δu, so a
+small ω cannot fake convergence.
+
 Operator policies (``OPERATORS``), i.e. which C enters K:
 
 * ``exact``        – the law's tangent at every iterate (full Newton; quadratic for an exact law);
@@ -42,6 +52,8 @@ from femdem_cli.fem.boundary import BiaxialBC
 from femdem_cli.fem.material import Evaluation, GaussPointLaw, State
 
 OPERATORS = ("exact", "initial", "every_step", "averaged_first_n")
+ACCELERATIONS = ("none", "aitken")
+OMEGA_MAX = 50.0
 
 
 class TangentPolicy:
@@ -156,6 +168,7 @@ class NewtonOptions:
                                    # not divergence (it ends on max_iterations instead)
     blowup: float = 1e2
     noise_floor: float = 1e-10     # E_D below this is round-off: its wobble is not divergence
+    acceleration: str = "none"     # "aitken": relax each correction (see module docstring)
 
 
 @dataclass
@@ -215,6 +228,7 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
     tf += time.perf_counter() - t0
     it, hist, c_used = 1, [], c_step
     ed = ef = np.nan
+    prev, omega = None, 1.0   # last unrelaxed correction and its relaxation factor (aitken)
 
     while True:
         t0 = time.perf_counter()
@@ -267,6 +281,13 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
             d = spla.splu(asm.free_matrix(ke)).solve(-r[free])
         except RuntimeError as exc:
             return _fail(f"singular stiffness ({exc})", du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
-        du[free] += d
+        if opts.acceleration == "aitken":
+            if prev is not None:
+                dd = d - prev
+                den = float(dd @ dd)
+                if den > 0.0:
+                    omega = float(np.clip(-omega * float(prev @ dd) / den, -OMEGA_MAX, OMEGA_MAX))
+            prev = d.copy()
+        du[free] += omega * d
         it += 1
         tf += time.perf_counter() - t0

@@ -173,3 +173,46 @@ def test_force_criterion_alone():
                   opts=NewtonOptions(ED=None, EF=1e-4, max_iterations=25))
     res = sim.attempt(1e-3)
     assert res.converged and res.EF <= 1e-4 and res.ED > 1e-9
+
+
+class StiffTangent(LinearElastic):
+    """A linear elastic law whose tangent is ``factor`` times its true stiffness: a modified
+    Newton on it converges linearly at the rate 1 - 1/factor (stalls as factor grows, as a
+    frozen tangent does at the peak of strength), and diverges for factor < 1/2 (the operator
+    is softer than half the material, like a positive operator on a softening one but the
+    other side of it)."""
+
+    def __init__(self, E, nu, factor):
+        super().__init__(E, nu)
+        self.factor = factor
+
+    def tangent(self, state, h):
+        return self.factor * super().tangent(state, h)
+
+
+def _iterations(factor, acceleration, ed=1e-8):
+    sim = sim_for("initial", StiffTangent(400.0, 0.3, factor), platens="rough",
+                  opts=NewtonOptions(ED=ed, EF=None, max_iterations=200,
+                                     acceleration=acceleration), step=(2e-3, 1e-4, 2e-3))
+    res = sim.attempt(2e-3)
+    return res.converged, res.iterations
+
+
+@pytest.mark.parametrize("factor, at_least", [(2.0, 10), (5.0, 25), (20.0, 90)])
+def test_aitken_turns_a_stalling_modified_newton_into_a_fast_one(factor, at_least):
+    ok, plain = _iterations(factor, "none")
+    ok_a, fast = _iterations(factor, "aitken")
+    # the material part of the operator is `factor` times too stiff (the geometric and follower
+    # parts are exact), so the plain iteration contracts by at most 1 - 1/factor: measured 13,
+    # 32 and 105 iterations to E_D 1e-8, growing like 1/log(1 - 1/factor); Aitken's factor
+    # absorbs the scale and converges in 4 whatever it is
+    assert ok and plain >= at_least
+    assert ok_a and fast <= 4
+
+
+def test_aitken_converges_where_the_operator_makes_plain_newton_diverge():
+    # operator at 0.4 of the material's stiffness: plain corrections overshoot by 1/0.4 - 1 = 1.5
+    # and grow (a detected divergence); Aitken's factor is 0.4
+    ok, _ = _iterations(0.4, "none")
+    ok_a, fast = _iterations(0.4, "aitken")
+    assert not ok and ok_a and fast <= 5   # measured 5
