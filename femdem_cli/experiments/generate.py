@@ -29,7 +29,8 @@ def preparation(cfg: GenerateConfig) -> Preparation:
                        distribution=cfg.distribution, shake_diameters=p.shake_diameters,
                        IN=p.IN, LE=p.LE, min_iterations=p.min_iterations,
                        max_iterations=p.max_iterations, check_every=p.check_every,
-                       stress_tolerance=p.stress_tolerance, servo_gain=p.servo_gain)
+                       stress_tolerance=p.stress_tolerance, servo_gain=p.servo_gain,
+                       friction=p.friction)
 
 
 def generate_one(task: tuple[int, int, int, dict]) -> dict:
@@ -42,7 +43,8 @@ def generate_one(task: tuple[int, int, int, dict]) -> dict:
         warm_up(mat.integrator)
     try:
         state, info, stages = prepare(rng, preparation(cfg), mat)
-        meas = measures(state, mat.with_(friction=0.0))
+        # measured with the friction the REV was prepared under (its tangential forces count)
+        meas = measures(state, mat.with_(friction=cfg.preparation.friction or 0.0))
     except RuntimeError as exc:
         return {"k": k, "error": str(exc)}
     return {"k": k, "state": state, "info": info, "stages": stages, "measures": meas}

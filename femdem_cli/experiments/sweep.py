@@ -38,7 +38,7 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import RunSpec, SweepConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.sweep_metrics import curve_error, pareto_front
-from femdem_cli.io.batch import BatchFile
+from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
 from femdem_cli.progress import SILENT, Reporter
 
@@ -276,55 +276,70 @@ def run_sweep(cfg: SweepConfig, out: Path, *, config_path: Path | None = None,
               overwrite: bool = False, resume: bool = False, workers: int | None = None,
               reporter: Reporter = SILENT) -> list[dict]:
     """Run the sweep into ``out`` (sweep.h5); returns the summary rows. Raises RunFailed (file
-    complete) when the reference did not finish."""
+    complete) when the reference did not finish. One item of :func:`run_batch` per run."""
     out = Path(out)
     runs, base = plan(cfg, config_path, workers)
+    by_name = {r.name: r for r in runs}
     stored = cfg.model_copy(update={"base": base})  # a resume checks the base's numbers too
-    inputs = [getattr(r.config, k, None) for r in runs for k in ("revs", "ranking")]
-    with BatchFile.open(out, "sweep", stored, overwrite=overwrite, resume=resume,
-                        inputs=[p for p in inputs if p is not None], groups=("runs",)) as b:
+    inputs = {getattr(r.config, k, None) for r in runs for k in ("revs", "ranking")} - {None}
+    where: dict = {}       # the runs' folder, known once the destination is open
+    ref_rec: dict = {}
+
+    def on_open(b) -> None:
         folder = runs_folder(b.dest.work)
         if not b.dest.resuming:
-            b.f.attrs["experiment"] = cfg.experiment
-            b.f.attrs["reference"] = next(r.name for r in runs if r.reference)
-            b.f.attrs["keys"] = yaml.safe_dump(sorted({k for r in runs for k in r.overrides}))
             if folder.exists() and b.dest.work == out and any(folder.iterdir()):
                 raise InputError(f"{folder}: exists without its sweep file; remove it or choose "
                                  "another --out")
-            shutil.rmtree(folder, ignore_errors=True)  # a .part's folder left by a killed overwrite
+            shutil.rmtree(folder, ignore_errors=True)  # a .part's folder of a killed overwrite
         folder.mkdir(parents=True, exist_ok=True)
-        if not b.complete:
-            done = b.done("runs")
-            if done:
-                reporter.log(f"resuming {b.dest.work}: {len(done)} of {len(runs)} runs recorded")
-            ref_rec = finished_runs(b.f).get(runs[0].name)
-            for run in runs:
-                if run.name in done:
-                    continue
-                path = folder / f"{run.index:03d}.h5"
-                reporter.log(f"[bold]sweep {cfg.name}[/]: run {run.index + 1}/{len(runs)} "
-                             f"{run.name}" + (" (reference)" if run.reference else ""))
-                t0 = time.perf_counter()
-                rec = run_one(run, cfg.experiment, path, reporter)
-                if not np.isfinite(rec["wall_time"]):
-                    rec["wall_time"] = time.perf_counter() - t0
-                b.write(lambda f: write_run(f, run.name, rec))
-                if run.reference:
-                    ref_rec = rec
-                reporter.log(_line(run, rec, ref_rec))
-                if not cfg.keep_results:
-                    path.unlink(missing_ok=True)
-        rows = b.finish(lambda f: _finish(f, runs))
-    if b.dest.work != out:  # an overwrite: the runs' files replace the old ones now
-        final = runs_folder(out)
-        shutil.rmtree(final, ignore_errors=True)
-        folder.rename(final)
-    reporter.summary(summary_markdown(rows, cfg.name, out))
-    ref = next(r for r in rows if r["reference"])
-    if not ref["finished"]:
-        raise RunFailed(f"{out}: reference run {ref['name']} did not finish "
-                        f"({ref['status']}: {ref['cause']}); the other runs are recorded")
-    return rows
+        where["folder"] = folder
+        ref_rec.update(finished_runs(b.f).get(runs[0].name) or {})
+
+    def work(run: Run) -> dict:
+        t0 = time.perf_counter()
+        rec = run_one(run, cfg.experiment, where["folder"] / f"{run.index:03d}.h5", reporter)
+        if not np.isfinite(rec["wall_time"]):
+            rec["wall_time"] = time.perf_counter() - t0
+        return rec
+
+    def started(name: str) -> None:
+        run = by_name[name]
+        reporter.log(f"[bold]sweep {cfg.name}[/]: run {run.index + 1}/{len(runs)} {name}"
+                     + (" (reference)" if run.reference else ""))
+
+    def done(name: str, rec: dict) -> None:
+        run = by_name[name]
+        if run.reference:
+            ref_rec.update(rec)
+        reporter.log(_line(run, rec, ref_rec or None))
+        if not cfg.keep_results:
+            (where["folder"] / f"{run.index:03d}.h5").unlink(missing_ok=True)
+
+    def closed(b, rows: list[dict]) -> None:
+        if b.dest.work != out:  # an overwrite: the runs' files replace the old ones now
+            final = runs_folder(out)
+            shutil.rmtree(final, ignore_errors=True)
+            where["folder"].rename(final)
+        reporter.summary(summary_markdown(rows, cfg.name, out))
+
+    def failure(f, rows: list[dict]) -> str | None:
+        ref = next(r for r in rows if r["reference"])
+        if ref["finished"]:
+            return None
+        return (f"{out}: reference run {ref['name']} did not finish ({ref['status']}: "
+                f"{ref['cause']}); the other runs are recorded")
+
+    spec = BatchRun(
+        kind="sweep", cfg=stored, items=by_name, work=work,
+        write=lambda f, name, rec: write_run(f, name, rec),
+        summarise=lambda f: _finish(f, runs), groups=("runs",), executor=SERIAL, title=None,
+        noun="runs recorded", inputs=tuple(inputs),
+        attrs={"experiment": cfg.experiment, "reference": runs[0].name,
+               "keys": yaml.safe_dump(sorted({k for r in runs for k in r.overrides}))},
+        failure=failure, on_open=on_open, on_item_start=started, on_item_done=done,
+        on_closed=closed)
+    return run_batch(spec, out, overwrite=overwrite, resume=resume, reporter=reporter)
 
 
 def _line(run: Run, rec: dict, ref_rec: dict | None) -> str:
