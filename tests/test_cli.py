@@ -125,7 +125,12 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
     for kv in ("generate.count=6", "generate.n_particles=24",
                "generate.preparation.shake_diameters=5", "generate.executor.kind=serial",
                "dem_biaxial.max_axial_strain=0.004", "dem_biaxial.sample_every=0.001",
-               "dem_biaxial.executor.kind=serial", "fem_biaxial.loading.max_axial_strain=0.002"):
+               "dem_biaxial.executor.kind=serial",
+               "fem_homogeneous.loading.max_axial_strain=0.002",
+               "fem_homogeneous.executor.kind=serial",
+               "fem_imperfection.loading.max_axial_strain=0.002",
+               "fem_imperfection.executor.kind=serial",
+               "sweep.set={loading.max_axial_strain: 0.002, executor.kind: serial}"):
         toy += ["--set", kv]
     r = cli("demo", "--out", out, "-q", *toy)
     assert r.exit_code == 0, r.output
@@ -144,18 +149,30 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
         # the ranking names the extremes of the stored peaks
         assert f.attrs["strong"] == max(peaks, key=peaks.get)
         assert f.attrs["weak"] == min(peaks, key=peaks.get)
+        weak, strong = f.attrs["weak"], f.attrs["strong"]
         for k in runs:
             # each test ran to its final strain 0.4%; its last sample is at most one sample
             # interval (0.1%) short of it (protocols.biaxial may end at 0.4% before sampling it)
             assert 0.003 - 1e-12 <= runs[k]["axial_strain"][-1] < 0.004 + 1e-5, k
             assert len(runs[k]["axial_strain"]) in (4, 5), k
             assert runs[k].attrs["status"] == "ok"
-    with h5py.File(out / "fem_demo-fe-elastic.h5") as f:
-        assert (f.attrs["kind"], f.attrs["status"]) == ("fem_biaxial", "completed")
-        assert f["steps/axial_strain"][-1] == pytest.approx(0.002, rel=1e-9)
-        assert f["steps/axial_strain"][0] == 0.0
+    # FEM×DEM on the demo's own REVs: the weak one everywhere, and one weak element in strong
+    for name, labels in (("demo-homogeneous", {weak}), ("demo-imperfection", {weak, strong})):
+        with h5py.File(out / f"fem_{name}.h5") as f:
+            assert (f.attrs["kind"], f.attrs["status"]) == ("fem_biaxial", "completed"), name
+            assert f["steps/axial_strain"][-1] == pytest.approx(0.002, rel=1e-9)
+            assert {s.decode() for s in f["mesh/element_rev"][()]} == labels
+            assert f.attrs["dem_steps_total"] > 0
+    with h5py.File(out / "sweep.h5") as f:
+        assert (f.attrs["kind"], f.attrs["status"]) == ("sweep", "completed")
+        assert [r.decode() for r in f["summary"]["name"]] == ["reference", "min_iterations=0",
+                                                              "min_iterations=1000"]
     figs = sorted(p.name for p in (out / "figures").iterdir())
-    assert "dem_biaxial_strength.png" in figs and "fem_demo-fe-elastic_fields.png" in figs
+    for name in ("dem_biaxial_strength.png", "fem_demo-imperfection_fields.png",
+                 "compare_fig9-12_fem_demo-imperfection.png", "sweep_pareto.png",
+                 "sweep_failures.png"):
+        assert name in figs, name
+    assert any(n.startswith("compare_fig6_") for n in figs)
     assert all((out / "figures" / n).stat().st_size > 0 for n in figs)
     # a second demo into its own folder is allowed (it replaces its own output)
     r = cli("demo", "--out", out, "-q", *toy)

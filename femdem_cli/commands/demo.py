@@ -23,7 +23,8 @@ def builtin_demo_config() -> Path:
 def demo(config: Optional[Path] = typer.Argument(None, help="demo config (default: the built-in one)"),
          out: Optional[Path] = OutOpt, set_: Optional[List[str]] = SetOpt,
          quiet: bool = QuietOpt, verbose: bool = VerboseOpt):
-    """Run generate-revs -> select -> dem-biaxial -> fem-biaxial (FE alone) -> plot at toy size."""
+    """Run generate-revs -> select -> dem-biaxial -> FEM×DEM (homogeneous, one weak element) ->
+    a small sweep -> plot, at toy size; prints where the figures are."""
     from femdem_cli.experiments.demo import run_demo
 
     cfg = load_config(config or builtin_demo_config(), DemoConfig, list(set_ or []))

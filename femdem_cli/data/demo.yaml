@@ -1,5 +1,10 @@
-# femdem demo: the pipeline at toy size (a few minutes on a laptop).
-# generate-revs -> select -> dem-biaxial -> fem-biaxial (FE half alone) -> plot, under `out`.
+# femdem demo: the whole pipeline at toy size, under `out`: generate-revs -> select ->
+# dem-biaxial -> FEM×DEM biaxial tests (a homogeneous specimen of the weak REV; a strong
+# specimen with one weak element) -> a min_iterations sweep -> plot.
+# Scale: 8 REVs of 100 disks; six pure DEM tests to 4 %; FEM×DEM homogeneous on a 1 x 2 mesh (8
+# Gauss points) and with one weak element on a 2 x 4 mesh (32), to 1.2 %; a 3-run sweep on a
+# 1 x 2 mesh to 1 %. FEM×DEM numerics as the paper configs' (E_F 0.005 alone, aitken) but
+# IN 1e-3 and no minimum of relaxation steps. Measured on 2 cores: see README (demo).
 out: results/demo
 generate:
   count: 8
@@ -9,21 +14,51 @@ generate:
   distribution: uniform
   pressure: 1.0
   dem: {kappa: 1000, kt_over_kn: 1.0, friction: 0.5, damping: 0.95, density: 1.0, f_dt: 0.1, integrator: verlet}
-  preparation: {shake_diameters: 100, IN: 1.0e-3, LE: 2}
+  preparation: {shake_diameters: 50, IN: 1.0e-3, LE: 2, min_iterations: 5000}
   executor: {kind: process, workers: 2}
 dem_biaxial:
   labels: [PF-A, PF-B, CN-A, CN-B, RS-A, RS-B]
-  IN: 2.0e-4
-  max_axial_strain: 0.06
+  IN: 1.0e-3
+  max_axial_strain: 0.04
   sample_every: 5.0e-4
   lateral: constant_stress
   executor: {kind: process, workers: 2}
-fem_biaxial:                     # the FE half alone, on a verification material (no DEM)
-  name: demo-fe-elastic
-  mesh: {width: 1.0, height: 2.0, nx: 5, ny: 10}
-  pattern: {kind: homogeneous, labels: [elastic]}
-  material: {kind: linear_elastic, E: 400.0, nu: 0.2}
-  loading: {confining_pressure: 1.0, max_axial_strain: 0.01, platens: smooth}
-  fem: {tangent: {method: perturbation_averaged, n_steps: 10}, ED: 0.01, EF: 0.02, max_iterations: 25,
-        initial_step: 5.0e-4, min_step: 5.0e-5, max_step: 2.0e-3}
-  executor: {kind: serial, workers: 1}
+fem_homogeneous:
+  name: demo-homogeneous
+  mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}
+  pattern: {kind: homogeneous, labels: [weak]}
+  material: {kind: dem}
+  loading: {confining_pressure: 1.0, max_axial_strain: 0.012, platens: smooth}
+  # min_iterations 0: every call ends at its first equilibrium check (docs/scale.md)
+  dem: {IN: 1.0e-3, LE: 2, min_iterations: 0, max_iterations: 50000, f_dt: 0.1, integrator: verlet}
+  fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.005,
+        max_iterations: 25, initial_step: 1.0e-3, min_step: 1.0e-4, max_step: 4.0e-3,
+        acceleration: aitken}
+  executor: {kind: process, workers: 2}
+fem_imperfection:
+  name: demo-imperfection
+  mesh: {width: 1.0, height: 2.0, nx: 2, ny: 4}
+  pattern: {kind: imperfection, labels: [strong, weak], element: [0, 1]}
+  material: {kind: dem}
+  loading: {confining_pressure: 1.0, max_axial_strain: 0.012, platens: smooth}
+  dem: {IN: 1.0e-3, LE: 2, min_iterations: 0, max_iterations: 50000, f_dt: 0.1, integrator: verlet}
+  fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.005,
+        max_iterations: 25, initial_step: 1.0e-3, min_step: 1.0e-4, max_step: 4.0e-3,
+        acceleration: aitken}
+  executor: {kind: process, workers: 2}
+sweep:
+  name: demo-min-iterations
+  experiment: fem-biaxial
+  base:
+    name: demo-sweep
+    mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}
+    pattern: {kind: homogeneous, labels: [weak]}
+    material: {kind: dem}
+    loading: {confining_pressure: 1.0, max_axial_strain: 0.01, platens: smooth}
+    dem: {IN: 1.0e-3, LE: 2, min_iterations: 0, max_iterations: 50000, f_dt: 0.1, integrator: verlet}
+    fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.005,
+          max_iterations: 25, initial_step: 1.0e-3, min_step: 1.0e-4, max_step: 4.0e-3,
+          acceleration: aitken}
+    executor: {kind: process, workers: 2}
+  grid: {dem.min_iterations: [0, 1000]}
+  reference: {name: reference, set: {dem.min_iterations: 3000}}

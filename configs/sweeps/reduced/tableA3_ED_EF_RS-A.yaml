@@ -1,16 +1,17 @@
 # REDUCED (what docs/reproduction.md ran): a 1 x 2 mesh of 8 Gauss points instead of 5 x 10
 # (a homogeneous specimen with smooth platens deforms uniformly until it localises, so the
-# global response is the same at 1/25 of the cost).
+# global response is the same at 1/25 of the cost), and to 4 % instead of 8 %.
 # Paper Table A.3 on RS-A: precision E_D|E_F = 0.01|NA (LPC) against 0.01|0.02 (HPC), to 8 %
-# axial strain, 5 x 10 mesh of 400-disk REVs; also E_F alone (our addition: E_F is the
-# criterion that REV stress noise cannot stall, see docs/reproduction.md).
+# axial strain, 5 x 10 mesh of 400-disk REVs; and E_F alone, the shipped configs' criterion
+# (ours: at the peak REV stresses jump with the iterate's strain and hold E_D above 0.01 at any
+# step size, while E_F's floor is 1e-3; docs/reproduction.md). Reference: E_F alone at 0.005.
 # Scale: 3 runs of about 1.2e12 particle-steps: hours each on 2 cores.
 name: tableA3-RS-A-reduced
 experiment: fem-biaxial
 base: ../../paper/fem_homogeneous_RS-A.yaml
-set: {mesh.nx: 1, mesh.ny: 2}
+set: {mesh.nx: 1, mesh.ny: 2, loading.max_axial_strain: 0.04}
 runs:
   - {name: LPC, set: {fem.ED: 0.01, fem.EF: null}}
   - {name: HPC, set: {fem.ED: 0.01, fem.EF: 0.02}}
-  - {name: EF-only, set: {fem.ED: null, fem.EF: 0.02}}
-reference: HPC
+  - {name: EF-0.02, set: {fem.ED: null, fem.EF: 0.02}}
+reference: {name: EF-0.005, set: {fem.ED: null, fem.EF: 0.005}}

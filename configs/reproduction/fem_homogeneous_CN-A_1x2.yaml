@@ -1,0 +1,19 @@
+# REPRODUCTION run (docs/reproduction.md, Fig. 6): homogeneous CN-A with the paper's numerics
+# (Table A.4) on a 1 x 2 mesh instead of 5 x 10 (a homogeneous specimen deforms uniformly until it
+# localises: the same global response at 1/25 of the cost), to 2.5 % instead of 8 %.
+name: repro-homogeneous-CN-A-1x2
+revs: results/paper/selected.h5
+ranking: results/paper/dem_biaxial.h5
+pattern: {kind: homogeneous, labels: [CN-A]}
+mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}
+material: {kind: dem}
+loading: {confining_pressure: 1.0, max_axial_strain: 0.025, platens: smooth}
+dem: {IN: 1.0e-4, LE: 2, min_iterations: 10000, max_iterations: 200000, f_dt: 0.1, integrator: verlet}
+fem: {tangent: {method: perturbation_averaged, PM: 1.5e-5, n_steps: 10},
+      # ours, not Table A.4's ED 0.01 | EF NA: at the peak an REV's stress answers the
+      # iterate's strain by jumps (slip events) that keep E_D above 0.01 whatever the step
+      # (measured: every run stopped there at the minimum step); E_F's floor is 1e-3
+      ED: null, EF: 0.005, max_iterations: 25,
+      initial_step: 5.0e-4, min_step: 5.0e-5, max_step: 2.0e-3,
+      acceleration: aitken}   # ours too: relaxed corrections (fem/newton.py)
+executor: {kind: process, workers: 2}
