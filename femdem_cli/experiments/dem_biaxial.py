@@ -168,6 +168,9 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
         meta[label] = {"rev_pf": float(attrs.get("pf", np.nan)), "rev_cn": float(attrs.get("cn", np.nan)),
                        "rev_rs": float(attrs.get("rs", np.nan))}
     order = list(tasks)
+    warnings = _sampling_warnings(cfg, loaded)
+    for w in warnings:
+        reporter.warn(w)
 
     def failure(f, runs: list[dict]) -> str | None:
         bad = [r for r in runs if r["status"] != "ok"]
@@ -175,12 +178,26 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
 
     spec = BatchRun(
         kind="dem_biaxial", cfg=cfg, inputs=(src,), groups=("runs", "failures"),
-        attrs={"source": str(src)}, items=tasks, work=biaxial_one,
+        attrs={"source": str(src), "warnings": "\n".join(warnings)}, items=tasks,
+        work=biaxial_one,
         write=lambda f, label, r: _write_item(f, label, r, meta[label]),
         summarise=lambda f: _finish(f, order), failure=failure, executor=cfg.executor,
         title="dem-biaxial", noun="tests done",
         info=lambda r: f"{r['label']}: peak {r['peak_q']:.3f} ({r['status']})")
     return run_batch(spec, out, overwrite=overwrite, resume=resume, reporter=reporter)
+
+
+def _sampling_warnings(cfg: DemBiaxialConfig, loaded) -> list[str]:
+    """advice.sampling_warning for the REV with the largest strain per time step."""
+    from femdem_cli.experiments.advice import sampling_warning
+
+    per_step = 0.0
+    for _, st, mat, _ in loaded:
+        m = mat.with_(f_dt=cfg.dem.f_dt, integrator=cfg.dem.integrator)
+        rate = inertial_rate(cfg.IN, st.mean_diameter(), m.density, m.pressure)
+        per_step = max(per_step, rate * Packed(st, m).dt)
+    w = sampling_warning(cfg.sample_every, per_step) if per_step > 0 else None
+    return [w] if w else []
 
 
 def summary_markdown(runs: list[dict]) -> str:

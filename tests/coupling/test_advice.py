@@ -79,3 +79,15 @@ def test_min_iterations_warning_on_real_runs(tmp_path, fem_cfg, minimum, fires):
     assert bool(forced > 0.5 * total) is fires
     if not fires:
         assert forced == 0
+
+
+@pytest.mark.parametrize("sample_every, fires", [(1e-8, True), (2e-4, False)])
+def test_sampling_warning_on_a_real_dem_biaxial(tmp_path, selected, sample_every, fires):
+    """At IN 1e-3 a 40-disk smoke REV strains by about 1e-6 a time step: 1e-8 is finer."""
+    from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+    from femdem_cli.experiments.dem_biaxial import run_dem_biaxial
+
+    cfg = load_config(ROOT / "configs/smoke/dem_biaxial.yaml", DemBiaxialConfig,
+                      ["labels=[PF-A]", "max_axial_strain=0.0005", f"sample_every={sample_every}"])
+    run_dem_biaxial(cfg, tmp_path / "b.h5", revs=selected)
+    assert ("sample_every = 1e-08" in _warnings(tmp_path / "b.h5")) is fires
