@@ -15,10 +15,10 @@ unless EF is None, E_F = ‖R_f‖/‖R_c‖ ≤ EF (R_c the reactions at constr
 count linear solves, so the fastest possible step takes 2.
 
 A step fails on: no convergence in ``max_iterations``; NaN/inf; an inverted Gauss point
-(det ΔF ≤ 0); a singular K_ff; a material point reporting failure; a growing error (E_D rising
-``max_growth`` times in a row, by ``growth_ratio`` overall, while above round-off, or
-E_D > ``blowup``). Nothing needs restoring on failure: the
-material map is pure and the committed states are untouched.
+(det ΔF ≤ 0); a singular K_ff; a material point reporting failure; a growing error (E_D, or
+E_F when E_F alone decides convergence, rising ``max_growth`` times in a row, by
+``growth_ratio`` overall, while above round-off, or E_D > ``blowup``). Nothing needs
+restoring on failure: the material map is pure and the committed states are untouched.
 
 Acceleration (``NewtonOptions.acceleration``): ``none`` applies each correction δu = −K⁻¹R
 whole (the paper's scheme). ``aitken`` relaxes it, u += ω_k δu_k, with the Irons–Tuck (vector
@@ -264,13 +264,17 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
         if it >= opts.max_iterations:
             return _fail(f"no convergence in {it} iterations (E_D={ed:.3g}, E_F={ef:.3g})",
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
-        eds = [x[0] for x in hist]
-        window = eds[-opts.max_growth - 1:]
-        growing = (len(eds) > opts.max_growth and ed > opts.noise_floor
+        # divergence is judged on the criterion in use: with E_F alone, E_D's wobble where an
+        # REV's stress jumps with the iterate is not divergence while the forces balance better
+        col = 0 if opts.ED is not None else 1
+        errs = [x[col] for x in hist]
+        window = errs[-opts.max_growth - 1:]
+        growing = (len(errs) > opts.max_growth and errs[-1] > opts.noise_floor
                    and all(b > a for a, b in zip(window, window[1:]))
-                   and ed >= opts.growth_ratio * window[0])
-        if growing or (len(eds) > 1 and ed > opts.blowup):
-            return _fail(f"diverging Newton iterations (E_D={ed:.3g} at iteration {it})",
+                   and errs[-1] >= opts.growth_ratio * window[0])
+        if growing or (len(errs) > 1 and ed > opts.blowup):
+            return _fail(f"diverging Newton iterations (E_D={ed:.3g}, E_F={ef:.3g} at "
+                         f"iteration {it})",
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         t0 = time.perf_counter()
         c_used = policy.iterate_operator(law, committed, h, c_step)
