@@ -126,11 +126,13 @@ def test_paper_configs_hold_the_papers_values():
     assert bx.lateral == "constant_stress" and bx.revs == "results/paper/selected.h5"
     fems = {k: v for k, v in cfg.items() if k.startswith("paper/fem_")}
     assert len(fems) >= 13
-    for name, fe in fems.items():  # paper Table A.4
+    for name, fe in fems.items():  # paper Table A.4 but the convergence criterion
         assert fe.material.kind == "dem", name
         assert (fe.mesh.nx, fe.mesh.ny, fe.mesh.width, fe.mesh.height) == (5, 10, 1.0, 2.0), name
-        assert (fe.dem.IN, fe.dem.LE, fe.fem.tangent.PM, fe.fem.ED, fe.fem.EF) == \
-            (1.0e-4, 2, 1.5e-5, 0.01, None), name
+        assert (fe.dem.IN, fe.dem.LE, fe.fem.tangent.PM, fe.dem.min_iterations) == \
+            (1.0e-4, 2, 1.5e-5, 10000), name
+        # ours (docs/reproduction.md): E_D 0.01 stalls at the peak; E_F alone, relaxed corrections
+        assert (fe.fem.ED, fe.fem.EF, fe.fem.acceleration) == (None, 0.005, "aitken"), name
         assert fe.loading.max_axial_strain == 0.08 and fe.loading.confining_pressure == 1.0, name
         kind = name.removeprefix("paper/fem_").removesuffix(".yaml").split("_")[0]
         assert fe.pattern.kind == kind, name
@@ -157,8 +159,13 @@ def test_smoke_and_demo_configs_are_toy_sized():
         assert fe.loading.max_axial_strain <= 0.01, name
     demo = shipped("demo.yaml")["demo.yaml"]
     assert demo.generate.count >= 6  # select needs six distinct REVs
-    assert demo.dem_biaxial.labels == SIX and demo.fem_biaxial.material.kind == "linear_elastic"
-    assert demo.out == "results/demo"
+    assert demo.dem_biaxial.labels == SIX and demo.out == "results/demo"
+    # FEM×DEM on the demo's REVs: the weak one alone, and one weak element in the strong one
+    assert demo.fem_homogeneous.pattern.labels == ["weak"]
+    assert demo.fem_imperfection.pattern.labels == ["strong", "weak"]
+    for fe in (demo.fem_homogeneous, demo.fem_imperfection):
+        assert fe.material.kind == "dem" and fe.mesh.nx * fe.mesh.ny <= 8
+    assert demo.sweep.experiment == "fem-biaxial" and isinstance(demo.sweep.base, dict)
 
 
 @pytest.mark.parametrize("text", ["", "# nothing but a comment\n", "---\n"])
@@ -213,3 +220,16 @@ def test_booleans_stay_accepted_where_a_boolean_is_meant(tmp_path):
     assert load_config(bx, DemBiaxialConfig, ["executor.workers=3"]).executor.workers == 3
     with pytest.raises(InputError, match="labels"):  # a list of labels of booleans
         load_config(bx, DemBiaxialConfig, ["labels=[yes]"])
+
+
+def test_every_shipped_config_states_its_scale():
+    """'Model no more than a scene needs': a config says what it costs before anyone runs it."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    paths = sorted(root.glob("configs/**/*.yaml"))
+    assert len(paths) > 50
+    missing = [str(p.relative_to(root)) for p in paths
+               if not any(line.startswith("#") and "Scale:" in line
+                          for line in p.read_text().splitlines())]
+    assert missing == []

@@ -1,5 +1,6 @@
 # Table III PF question (docs/pf_question.md): (a) friction mu = 0.2 during compaction and hold (test friction stays 0.5).
 # The first 10 of the paper population (SeedSequence(2016).spawn(k), same for any count).
+# Scale: 10 REVs x 400 disks (6 for the slow variants): about 10 s an REV on one core.
 count: 10
 n_particles: 400
 seed: 2016

@@ -2,6 +2,7 @@
 # instead of 5 x 10, to 3 % instead of 8 %, and dem.min_iterations 0 instead of 10 000 (each REV call
 # ends at its first equilibrium check: docs/scale.md and the min_iterations sweep measured what the
 # minimum buys). Everything else is the paper's (Table A.4) but the convergence criterion (see fem).
+# Scale: 72 Gauss points x 400 disks to 3 %: a few 1e10 particle-steps; wall time measured in docs/reproduction.md.
 name: repro-homogeneous-CN-B-3x6
 revs: results/paper/selected.h5
 ranking: results/paper/dem_biaxial.h5

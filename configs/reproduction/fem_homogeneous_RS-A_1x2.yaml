@@ -1,6 +1,7 @@
 # REPRODUCTION run (docs/reproduction.md, Fig. 6): homogeneous RS-A with the paper's numerics
 # (Table A.4) on a 1 x 2 mesh instead of 5 x 10 (a homogeneous specimen deforms uniformly until it
 # localises: the same global response at 1/25 of the cost), to 2.5 % instead of 8 %.
+# Scale: 8 Gauss points x 400 disks to 2.5 %: about 2e10 particle-steps; wall time measured in docs/reproduction.md.
 name: repro-homogeneous-RS-A-1x2
 revs: results/paper/selected.h5
 ranking: results/paper/dem_biaxial.h5

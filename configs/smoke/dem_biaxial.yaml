@@ -1,4 +1,5 @@
 # Toy-size biaxial test for tests and CI: fast loading, 1% strain.
+# Scale: 2 tests of 40 disks to 1 % (about 1e6 particle-steps each): well under a second each.
 revs: results/smoke/selected.h5
 labels: [PF-A, CN-B]
 IN: 1.0e-3

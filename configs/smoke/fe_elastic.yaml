@@ -1,5 +1,6 @@
 # Finite-element biaxial test with a linear elastic verification law (no DEM): seconds.
 # E is of the order of a 400-disk REV's initial modulus at kappa = 1000 (a few hundred P).
+# Scale: no DEM; a 5 x 10 mesh, a few steps: about a second.
 name: smoke-fe-elastic
 mesh: {width: 1.0, height: 2.0, nx: 5, ny: 10}
 pattern: {kind: homogeneous, labels: [elastic]}

@@ -1,4 +1,5 @@
 # Finite-strain check: compressible neo-Hookean law, rough platens (barrelling), full Newton.
+# Scale: no DEM; a 5 x 10 mesh, a few steps: about a second.
 name: smoke-fe-neo-hookean
 mesh: {width: 1.0, height: 2.0, nx: 5, ny: 10}
 pattern: {kind: checkerboard, labels: [strong, weak]}

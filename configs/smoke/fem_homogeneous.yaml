@@ -3,6 +3,7 @@
 #   femdem generate-revs configs/smoke/revs.yaml --out results/smoke/revs.h5
 #   femdem select results/smoke/revs.h5 --out results/smoke/selected.h5
 #   femdem fem-biaxial configs/smoke/fem_homogeneous.yaml --revs results/smoke/selected.h5
+# Scale: 8 Gauss points x 40 disks to 0.4 %: about 1.5e7 particle-steps, a few seconds.
 name: smoke-homogeneous
 revs: results/smoke/selected.h5
 mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}

@@ -4,6 +4,7 @@
 #   femdem generate-revs configs/smoke/revs.yaml --out results/smoke/revs.h5
 #   femdem select results/smoke/revs.h5 --out results/smoke/selected.h5
 #   femdem fem-biaxial configs/smoke/fem_imperfection.yaml --revs results/smoke/selected.h5
+# Scale: 24 Gauss points x 40 disks to 0.4 %: about 5e7 particle-steps, seconds.
 name: smoke-imperfection
 revs: results/smoke/selected.h5
 mesh: {width: 1.0, height: 2.0, nx: 2, ny: 3}

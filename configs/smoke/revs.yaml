@@ -1,4 +1,5 @@
 # A handful of small assemblies for tests and CI.
+# Scale: 6 REVs x 40 disks: seconds once numba has compiled (a cold cache adds a minute or two).
 count: 6
 n_particles: 40
 seed: 7
