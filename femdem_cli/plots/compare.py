@@ -49,6 +49,7 @@ from femdem_cli.plots.fem_biaxial import chosen_steps, draw_fields, draw_pattern
 INHOMOGENEOUS_COLOUR = "k"
 DEM_COLOUR = "0.45"
 DEM_STYLES = ("-", ":", "-.", "--")
+PANEL_IN = 4.2  # style.panels' default panel width
 
 
 @dataclass
@@ -104,14 +105,16 @@ def _status(run: FemRun) -> str:
     return "" if run.result.status == "completed" else f" [{run.result.status}]"
 
 
-def _response_axes(a, b) -> None:
+def _response_axes(fig, a, b, ncols: int = 2) -> None:
+    """Labels and grid of the q/σ0 (a) and ε_v (b) panels; both draw the same curves, so one
+    legend under ``fig`` names them (inside, it hid the curves of a short run)."""
     a.set_ylabel(style.two_lines(style.DEVIATOR))
     b.set_ylabel(style.two_lines(style.VOLUMETRIC))
     b.axhline(0.0, color="0.6", lw=0.6)
     for ax in (a, b):
         ax.set_xlabel(style.AXIAL_STRAIN)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+    style.legend_below(fig, a, ncols)
 
 
 # ---------------------------------------------------------------------------------- Fig. 6
@@ -128,9 +131,10 @@ def fig6(run: FemRun, dem: list[tuple[str, dict]]) -> Figure:
         for ax, key in ((a, "q_over_p"), (b, "volumetric_strain")):
             ax.plot(d["axial_strain"], d[key], color=DEM_COLOUR, lw=1.0,
                     ls=DEM_STYLES[n % len(DEM_STYLES)], label=tag, gid="dem")
-    a.set_title(f"(a) {label}: FEM×DEM against pure DEM", fontsize=10)
+    a.set_title(style.wrap(f"(a) {label}: FEM×DEM against pure DEM",
+                           PANEL_IN - style.AXIS_LABELS_IN), fontsize=10)
     b.set_title("(b) volumetric strain", fontsize=10)
-    _response_axes(a, b)
+    _response_axes(fig, a, b)
     return fig
 
 
@@ -153,16 +157,36 @@ def fig7(runs: list[FemRun]) -> Figure:
                     lw=1.5, label=text, gid=r.stem)
     a.set_title(f"(a) homogeneous FEM×DEM specimens ({len(runs)})", fontsize=10)
     b.set_title("(b) volumetric strain", fontsize=10)
-    _response_axes(a, b)
+    _response_axes(fig, a, b, ncols=3)
     return fig
 
 
 # ------------------------------------------------------------------------------ Figs. 9–12
+FIG9_HEIGHT = 6.4
+RESPONSE_IN = 4.4   # the q/σ0 and ε_v column
+LEGEND_IN = 1.1     # the pattern's label legend
+COLORBAR_IN = 1.3   # the maps' colour bar and its label
+MESH_MIN_IN, MESH_MAX_IN = 2.4, 5.0
+
+
+def _mesh_width(result: FemResult, height: float) -> float:
+    """Width [in] of one mesh panel ``height`` tall (less titles and tick labels), clamped:
+    a tall specimen gets a narrow panel rather than a map shrunk into a wide one."""
+    xy = np.asarray(result.mesh["nodes"], float)
+    span = xy.max(axis=0) - xy.min(axis=0)
+    aspect = float(span[0] / span[1]) if span[1] > 0 else 1.0
+    return min(max((height - 2.0) * aspect + 0.9, MESH_MIN_IN), MESH_MAX_IN)
+
+
 def fig9_12(run: FemRun, homs: list[FemRun], rows: list[int],
             deformation_scale: float = 1.0) -> Figure:
     """An inhomogeneous run with its homogeneous counterparts, its pattern and its maps."""
-    fig = Figure(figsize=(4.4 + 4.0 + 3.0 * len(rows), 6.4), layout="constrained")
-    left, middle, right = fig.subfigures(1, 3, width_ratios=[4.4, 4.0, 3.0 * len(rows)])
+    # mesh panels as tall as the response column (aspect ratio kept), the pattern and each
+    # map equally wide: the pattern's legend and the maps' colour bar get their own room
+    width = _mesh_width(run.result, FIG9_HEIGHT)
+    widths = [RESPONSE_IN, width + LEGEND_IN, width * len(rows) + COLORBAR_IN]
+    fig = Figure(figsize=(sum(widths), FIG9_HEIGHT), layout="constrained")
+    left, middle, right = fig.subfigures(1, 3, width_ratios=widths, wspace=0.02)
     a, b = left.subplots(2, 1, sharex=True)
     ea, q, ev = _arrays(run)
     for ax, y in ((a, q), (b, ev)):
@@ -174,14 +198,20 @@ def fig9_12(run: FemRun, homs: list[FemRun], rows: list[int],
         for ax, y in ((a, hq), (b, hev)):
             ax.plot(hea, y, color=style.colour(lab, k), ls=style.linestyle(lab), lw=1.2,
                     label=f"homogeneous {lab}{_status(h)}", gid="homogeneous")
-    _response_axes(a, b)
-    b.get_legend().remove()  # the same curves as (a), one legend is enough
+    _response_axes(left, a, b, ncols=1)
     a.set_xlabel("")
-    a.set_title(f"(a) {run.name} and its homogeneous specimens", fontsize=10)
+    a.set_title(style.wrap(f"(a) {run.name} and its homogeneous specimens",
+                           RESPONSE_IN - style.AXIS_LABELS_IN),
+                fontsize=10)
     (p,) = middle.subplots(1, 1, squeeze=False)[0]
     draw_pattern(middle, p, run.result)
-    p.set_title(f"(b) REV pattern: {run.pattern}", fontsize=10)
-    draw_fields(right, run.result, rows, deformation_scale)
+    # centred on its axes, with the legend's room to the right
+    p.set_title(style.wrap(f"(b) REV pattern: {run.pattern}", width), fontsize=10)
+    maps = draw_fields(right, run.result, rows, deformation_scale)
+    # the maps' title is one long line: wrapped to their width, else cut at the figure edge
+    right.suptitle(style.wrap(right.get_suptitle(), widths[2], 10), fontsize=10)
+    for ax in maps:
+        ax.set_title(ax.get_title(), fontsize=9)
     return fig
 
 

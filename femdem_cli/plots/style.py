@@ -6,6 +6,8 @@ stress is tension-positive in files, but q and ε_a are reported compression-pos
 
 from __future__ import annotations
 
+import textwrap
+
 import matplotlib
 
 matplotlib.use("Agg")  # files only, never a display (CI, SLURM, ssh)
@@ -30,6 +32,10 @@ LINESTYLES = {"A": "-", "B": "--"}
 FALLBACK = ("#7d3c98", "#b9770e", "#566573", "#117a65", "#a04000", "#283747")
 
 FORMATS = ("png", "pdf", "svg")
+LEGEND_FONTSIZE = 7
+# DejaVu Sans: about 0.55 em a letter, 0.64 a digit; the width a title is wrapped to
+CHAR_EM = 0.62
+AXIS_LABELS_IN = 1.0  # of a panel's width, its y label and tick labels: no room for a title
 DPI = 150
 
 
@@ -66,3 +72,19 @@ def panels(n: int, width: float = 4.2, height: float = 3.6) -> tuple[Figure, lis
     fig = Figure(figsize=(width * n, height), layout="constrained")
     axes = fig.subplots(1, n, squeeze=False)[0]
     return fig, list(axes)
+
+
+def wrap(text: str, width_in: float, fontsize: float = 10) -> str:
+    """``text`` with each line wrapped to fit ``width_in`` inches at ``fontsize`` points: a
+    title wider than its figure is clipped at the edges, constrained layout cannot shrink it."""
+    chars = max(20, int(width_in * 72 / (CHAR_EM * fontsize)))
+    return "\n".join(textwrap.fill(line, chars, break_on_hyphens=False) or line
+                     for line in text.split("\n"))
+
+
+def legend_below(fig, ax, ncols: int = 1) -> None:
+    """One legend of ``ax``'s curves under ``fig`` (a Figure or SubFigure), off the data."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", fontsize=LEGEND_FONTSIZE,
+                   ncols=max(1, min(ncols, len(handles))), frameon=False)

@@ -32,6 +32,7 @@ experiment's own success status), else when its status is one of :data:`FINISHED
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,8 @@ COST_LABELS = {"dem_steps": "cost: DEM particle-steps (grains × time steps)",
                "wall_time": "cost: wall time [s]"}
 COST_WORDS = {"dem_steps": "particle-steps", "wall_time": "wall time (no run has particle-steps)"}
 ERROR_LABEL = "error: RMS of q/σ0 − the reference's\n(over the common ε_a range)"
+TITLE_FONTSIZE = 9
+CAUSE_CHARS = 120  # a sweep's stop cause in a figure title; the tables give it in full
 
 
 # ------------------------------------------------------------------------------------ data
@@ -107,12 +110,23 @@ def _name(sweep: dict) -> str:
         return sweep["path"].stem
 
 
-def _title(sweep: dict) -> str:
+def _title(sweep: dict, cause_chars: int | None = None) -> str:
+    """Name, experiment, reference and the stop cause of an unfinished sweep (abbreviated to
+    ``cause_chars`` where given: a figure's title, not its table)."""
     a = sweep["attrs"]
     name = _name(sweep)
     status = str(a.get("status", ""))
-    note = f" [{status}: {a.get('status_cause', '')}]" if status not in ("completed", "") else ""
+    cause = str(a.get("status_cause", ""))
+    if cause_chars:  # cut at a word: a number cut short reads as another number
+        cause = textwrap.shorten(cause, cause_chars, placeholder=" …")
+    note = f" [{status}: {cause}]" if status not in ("completed", "") else ""
     return f"sweep {name} ({a.get('experiment', '?')}), reference {a.get('reference', '?')}{note}"
+
+
+def _title_width(fig) -> float:
+    """Width [in] an axes title of a one-panel figure may take: centred on the axes, which sit
+    right of the y labels, it reaches the right edge before it fills the figure."""
+    return fig.get_figwidth() - style.AXIS_LABELS_IN
 
 
 # ---------------------------------------------------------------------------------- pareto
@@ -175,16 +189,16 @@ def pareto_figure(sweep: dict) -> Figure:
     ax.set_xlabel(COST_LABELS[key])
     ax.set_ylabel(ERROR_LABEL)
     nocost = [f"{rows[i]['name']} ({rows[i]['status']})" for i in np.flatnonzero(bad & ~mark)]
-    title = _title(sweep)
+    title = _title(sweep, CAUSE_CHARS)
     if key == "wall_time":
         title += "\nno DEM particle-steps: cost is wall time, front over wall time"
     if not point.any():
         title += "\nno error measured (no finished run with an error)"
     if nocost:
         title += "\nwithout a cost: " + ", ".join(nocost)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(style.wrap(title, _title_width(fig), TITLE_FONTSIZE), fontsize=TITLE_FONTSIZE)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper right")
+    style.legend_below(fig, ax, ncols=2)  # inside, it covered runs and their labels
     return fig
 
 
@@ -286,7 +300,8 @@ def failures_figure(sweep: dict) -> Figure:
     fig.legend(handles=handles, loc="outside right center", fontsize=7)
     what = ("runs (no swept keys)" if not keys else "runs (too many combinations to facet)") \
         if as_list else " × ".join(keys[:2])
-    fig.suptitle(f"{_title(sweep)}\nsuccess / failure: {what}", fontsize=9)
+    fig.suptitle(style.wrap(f"{_title(sweep, CAUSE_CHARS)}\nsuccess / failure: {what}", width,
+                            TITLE_FONTSIZE), fontsize=TITLE_FONTSIZE)
     return fig
 
 
@@ -311,13 +326,13 @@ def curves_figure(sweep: dict) -> Figure:
         ax.plot(rec["axial_strain"], rec["q_over_p"], gid=r["name"], **kw)
     ax.set_xlabel(style.AXIAL_STRAIN)
     ax.set_ylabel(style.two_lines(style.DEVIATOR))
-    title = _title(sweep)
+    title = _title(sweep, CAUSE_CHARS)
     if missing:
         title += "\nno curve: " + ", ".join(missing)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(style.wrap(title, _title_width(fig), TITLE_FONTSIZE), fontsize=TITLE_FONTSIZE)
     ax.grid(alpha=0.3)
     if ax.lines:
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=style.LEGEND_FONTSIZE, loc="best")
     return fig
 
 

@@ -237,3 +237,28 @@ def write_sweep(path: Path, runs=SWEEP_RUNS, keys=("dem.IN", "dem.LE"),
 def make_sweep():
     """``make_sweep(path, runs=SWEEP_RUNS, keys=..., experiment=...)``: see write_sweep."""
     return write_sweep
+
+
+def clipped_texts(fig) -> list[str]:
+    """Titles, suptitles, axis labels and legend entries of ``fig`` (and its subfigures) that
+    reach past the figure's edges once drawn (1 px slack): what a reader would see cut."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    figs = [fig, *fig.subfigs]
+    texts = [f._suptitle for f in figs if f._suptitle is not None]
+    texts += [t for f in figs for leg in f.legends for t in leg.get_texts()]
+    for ax in fig.axes:
+        texts += [ax.title, ax.xaxis.label, ax.yaxis.label]
+        if ax.get_legend() is not None:
+            texts += ax.get_legend().get_texts()
+    box = fig.bbox
+    out = []
+    for t in texts:
+        if not t.get_visible() or not t.get_text():
+            continue
+        e = t.get_window_extent(renderer)
+        if e.x0 < box.x0 - 1 or e.x1 > box.x1 + 1 or e.y0 < box.y0 - 1 or e.y1 > box.y1 + 1:
+            out.append(t.get_text())
+    return out

@@ -15,7 +15,7 @@ from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import read_fem
 from femdem_cli.plots import PLOTTERS, plot_files, style
 from femdem_cli.plots.compare import compare_items
-from tests.plots.conftest import write_biaxial, write_fem
+from tests.plots.conftest import clipped_texts, write_biaxial, write_fem
 
 NX, NY = 5, 10
 IMP_ELEMENT = 3 * NX + 1  # element (ix, iy) = (1, 3): row-major, ix fastest
@@ -78,6 +78,7 @@ def test_fig6_fem_dem_against_pure_dem_per_label(cng):
         assert to_rgba(f.get_color()) == to_rgba(style.COLOURS["CN-A"])
         assert ax.get_xlabel() == style.AXIAL_STRAIN
     assert fig.axes[0].get_title().startswith("(a) CN-A")
+    assert clipped_texts(fig) == []
     # no DEM file, or a DEM file without the label: no Fig. 6
     assert not any(k.startswith("compare_fig6") for k in items_of(cng, ["CN-A", "CN-B"]))
 
@@ -128,6 +129,10 @@ def test_fig9_12_inhomogeneous_with_counterparts_and_maps(cng):
         v = ax.collections[-1].get_array()
         assert v[IMP_ELEMENT] == pytest.approx(4 * ea[k])
         np.testing.assert_allclose(np.delete(v, IMP_ELEMENT), ea[k])
+    # readable at its size: no title (the maps' long one wrapped) or legend entry cut off
+    assert clipped_texts(fig) == []
+    one = items_of(cng, ["CN-A", "imp"])["compare_fig9-12_fem_IMP"]  # one map: a narrow column
+    assert clipped_texts(one) == [] and "\n" in one.subfigs[2].get_suptitle()
     # the checkerboard too; an inhomogeneous run without counterparts draws nothing
     assert "compare_fig9-12_fem_C-CNG" in items_of(cng, ["checker", "CN-A"])
     assert not any(k.startswith("compare_fig9-12") for k in items_of(cng, ["checker", "PF-A"]))

@@ -19,7 +19,7 @@ from femdem_cli.io.sweep_file import read_sweep
 from femdem_cli.plots import PLOTTERS
 from femdem_cli.plots.sweep import (
     STATUS_COLOURS, curves_figure, failures_figure, pareto_figure, plot_sweep, tables_of)
-from tests.plots.conftest import SWEEP_RUNS
+from tests.plots.conftest import SWEEP_RUNS, clipped_texts
 
 REF, FAILED, CRASHED = "IN=0.0001,LE=4", "IN=0.001,LE=2", "coarse"
 
@@ -197,3 +197,19 @@ def test_cli_plot_sweep_writes_figures_and_tables(sweep, tmp_path):
     assert listed == sorted(f"tableA1_{n}" for n in ("pareto.pdf", "failures.pdf", "curves.pdf",
                                                      "table.md", "table.csv"))
     assert all((out / n).stat().st_size > 0 for n in listed)
+
+
+def test_long_sweep_cause_shortened_in_figures_whole_in_table(sweep):
+    sw, _ = sweep
+    cause = ("reference run IN=0.0001,LE=4 did not finish (min_step_reached: step 8 at axial "
+             "strain 0.0059082: no convergence in 25 iterations (E_D=0.0583, E_F=0.0121 > "
+             "0.005) after 6 cuts of the step size)")
+    sw["attrs"].update(status="failed", status_cause=cause)
+    for fig in (pareto_figure(sw), failures_figure(sw), curves_figure(sw)):
+        assert clipped_texts(fig) == []
+        title = fig.get_suptitle() or fig.axes[0].get_title()
+        flat = " ".join(title.split())
+        assert "[failed: reference run IN=0.0001,LE=4 did not finish" in flat
+        assert "…]" in flat and "after 6 cuts" not in flat  # cut at a word, marked
+    md, text = tables_of(sw)
+    assert cause in md
