@@ -39,6 +39,7 @@ from femdem_cli.plots.fem_biaxial import plot_fem_biaxial
 from femdem_cli.plots.revs import plot_revs
 from femdem_cli.plots.sweep import plot_sweep
 
+SIDECAR = ".xdmf.h5"
 PLOTTERS: dict[str, Callable] = {
     "revs": plot_revs,
     "selected": plot_revs,
@@ -111,7 +112,9 @@ def plot_files(paths, out_dir, fmt: str = "png", **options) -> list[Path]:
     """
     if fmt not in style.FORMATS:
         raise InputError(f"unknown figure format {fmt!r} (choose from {', '.join(style.FORMATS)})")
-    paths = [Path(p) for p in paths]
+    given = [Path(p) for p in paths]
+    # an XDMF's data file (fem_x.xdmf.h5) sits beside its result: `plot results/*.h5` skips it
+    paths = [p for p in given if not p.name.endswith(SIDECAR)] or given
     kinds = dict(zip(paths, [kind_of(p) for p in paths]))  # every input checked first
     paths = _unique(paths)
     kinds = [kinds[p] for p in paths]

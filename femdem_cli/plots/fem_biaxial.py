@@ -200,7 +200,8 @@ def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: floa
     title = DEV_STRAIN + " (element means of the 4 Gauss points)"
     if deformation_scale != 1.0:
         title += f", displacement ×{deformation_scale:g}"
-    fig.suptitle(title + _status_note(result), fontsize=10)
+    width = fig.get_figwidth() if hasattr(fig, "get_figwidth") else 3.2 * len(rows)  # SubFigure
+    fig.suptitle(style.wrap(title + _status_note(result), width), fontsize=10)
     fig.colorbar(coll, ax=axes, label=DEV_STRAIN, shrink=0.9)
     return axes
 

@@ -103,3 +103,18 @@ def test_cli_plot_two_inputs_with_one_name_keep_both_figure_sets(biaxial_file, t
     assert res.exit_code == 0, text
     assert sorted(p.name for p in (tmp_path / "once").iterdir())[0].startswith("dem_biaxial_")
     assert len(list((tmp_path / "once").iterdir())) == 4
+
+
+def test_plot_a_folder_glob_skips_the_xdmf_data_files(tmp_path, make_fem):
+    """`femdem plot results/*.h5` also matches fem_x.xdmf.h5 (ParaView's data beside a result):
+    it is skipped, not refused as a foreign file."""
+    from femdem_cli.io.xdmf import write_xdmf_for
+    from femdem_cli.plots import plot_files
+
+    fem = make_fem(tmp_path / "fem_a.h5", "CN-A", name="a")
+    write_xdmf_for(fem)
+    side = tmp_path / "fem_a.xdmf.h5"
+    assert side.is_file()
+    written = plot_files(sorted(tmp_path.glob("*.h5")), tmp_path / "figs")
+    assert written and all(p.name.startswith("fem_a_") for p in written)
+    assert not any("xdmf" in p.name for p in written)
