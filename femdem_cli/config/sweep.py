@@ -28,6 +28,12 @@ from femdem_cli.config.base import StrictModel
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=,-]*")
 
 
+def _name(v: str) -> str:
+    if not NAME.fullmatch(v):
+        raise ValueError("a name is letters, digits and . _ + = , - (it names a file or group)")
+    return v
+
+
 def _dotted(keys) -> None:
     for k in keys:
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", str(k)):
@@ -38,12 +44,7 @@ class RunSpec(StrictModel):
     name: str
     set: Dict[str, Any] = {}
 
-    @field_validator("name")
-    @classmethod
-    def _name(cls, v: str) -> str:
-        if not NAME.fullmatch(v):
-            raise ValueError("a run name is letters, digits and . _ + = , - (it names a file)")
-        return v
+    _check_name = field_validator("name")(classmethod(lambda cls, v: _name(v)))
 
     @field_validator("set")
     @classmethod
@@ -66,12 +67,7 @@ class SweepConfig(StrictModel):
     keep_results: bool = Field(True, description="keep each run's own result file beside "
                                                  "sweep.h5 (in <stem>.runs/)")
 
-    @field_validator("name")
-    @classmethod
-    def _sweep_name(cls, v: str) -> str:
-        if not NAME.fullmatch(v):
-            raise ValueError("name must be letters, digits and . _ + = , -")
-        return v
+    _check_name = field_validator("name")(classmethod(lambda cls, v: _name(v)))
 
     @field_validator("set", "grid")
     @classmethod
