@@ -191,3 +191,22 @@ def test_shipped_sweep_configs_plan(tmp_path):
         runs, _ = sweep_mod.plan(cfg, p)
         assert sum(r.reference for r in runs) == 1, p
         assert len({r.name for r in runs}) == len(runs)
+
+
+def test_a_run_that_stopped_early_is_compared_as_far_as_it_went():
+    ea = np.linspace(0, 0.01, 11)
+    rec = lambda status, n, off: {"status": status, "cause": "", "finished": status == "completed",
+                                 "axial_strain": ea[:n], "q_over_p": 100 * ea[:n] + off,
+                                 "wall_time": 1.0, "dem_steps": 10.0, "iterations": 1,
+                                 "step_cuts": 0, "peak_q": 1.0, "reached_strain": ea[n - 1]}
+    runs = [sweep_mod.Run(0, "ref", {}, None, True), sweep_mod.Run(1, "short", {}, None),
+            sweep_mod.Run(2, "none", {}, None)]
+    records = {"ref": rec("min_step_reached", 9, 0.0), "short": rec("min_step_reached", 5, 0.02),
+               "none": {**rec("failed", 1, 0.0), "axial_strain": np.zeros(0),
+                        "q_over_p": np.zeros(0)}}
+    rows = {r["name"]: r for r in sweep_mod.summary_rows(runs, records)}
+    assert rows["ref"]["error_rms"] == 0.0 and rows["ref"]["common_strain"] == pytest.approx(0.008)
+    assert rows["short"]["error_rms"] == pytest.approx(0.02)
+    assert rows["short"]["common_strain"] == pytest.approx(0.004)
+    assert np.isnan(rows["none"]["error_rms"])
+    assert not any(r["pareto"] for r in rows.values())   # none finished

@@ -8,8 +8,11 @@ Decisions (SPEC §10–11 leave them open):
   naming the run and the key, not a failure an hour in.
 * A run that stops with a status (DEM instability, Newton divergence, minimum step) is a
   recorded result of the sweep, as a crash inside one is (status ``error``, its cause): the
-  sweep carries on. Only bad input, a signal or a failure of the machine stops it. The sweep
-  exits 1 when its reference did not finish (no error can be measured), else 0.
+  sweep carries on. Only bad input, a signal or a failure of the machine stops it.
+* Errors are measured over the strain range both curves reached, so a run (or a reference)
+  that stopped early at the minimum step is compared as far as it went (``common_strain``
+  says how far); SPEC §11's NaN is for a run with no curve. Only finished runs compete for
+  the Pareto front. The sweep exits 1 when its reference has no curve, else 0.
 * Each run writes its own result file in ``<stem>.runs/`` beside sweep.h5, so every figure of
   a single run can be drawn from a sweep; ``--resume`` skips recorded runs and resumes the one
   that was in flight from its own file. A sweep that replaces an older one (``--overwrite``)
@@ -239,11 +242,11 @@ def summary_rows(runs: list[Run], records: dict[str, dict]) -> list[dict]:
     rows = []
     for r in runs:
         rec = records[r.name]
-        if rec["finished"] and rr["finished"]:
-            rms, peak, common = curve_error(rr["axial_strain"], rr["q_over_p"],
-                                            rec["axial_strain"], rec["q_over_p"])
-        else:
-            rms = peak = common = np.nan
+        # a run that stopped early (minimum step) is compared over the range it reached; one
+        # with no curve (it failed at once, or crashed) has NaN errors; only finished runs
+        # compete for the Pareto front
+        rms, peak, common = curve_error(rr["axial_strain"], rr["q_over_p"],
+                                        rec["axial_strain"], rec["q_over_p"])
         rows.append({"name": r.name, "status": rec["status"], "cause": rec["cause"],
                      "reference": r.reference, "wall_time": rec["wall_time"],
                      "dem_steps": rec["dem_steps"], "iterations": rec["iterations"],
@@ -265,9 +268,14 @@ def _finish(f: h5py.File, runs: list[Run]) -> list[dict]:
     ref = next(r for r in rows if r["reference"])
     if records[ref["name"]]["finished"]:
         f.attrs["status"], f.attrs["status_cause"] = "completed", ""
+    elif np.isfinite(ref["reached_strain"]) and len(records[ref["name"]]["axial_strain"]) > 1:
+        f.attrs["status"] = "completed"
+        f.attrs["status_cause"] = (f"reference run {ref['name']} stopped at axial strain "
+                                   f"{ref['reached_strain']:.4g} ({ref['status']}): errors cover "
+                                   "the range it reached")
     else:
         f.attrs["status"] = "failed"
-        f.attrs["status_cause"] = (f"reference run {ref['name']} did not finish "
+        f.attrs["status_cause"] = (f"reference run {ref['name']} has no curve "
                                    f"({ref['status']}: {ref['cause']}): no error measured")
     return rows
 
@@ -324,11 +332,11 @@ def run_sweep(cfg: SweepConfig, out: Path, *, config_path: Path | None = None,
         reporter.summary(summary_markdown(rows, cfg.name, out))
 
     def failure(f, rows: list[dict]) -> str | None:
-        ref = next(r for r in rows if r["reference"])
-        if ref["finished"]:
+        if f.attrs["status"] != "failed":
+            if f.attrs["status_cause"]:
+                reporter.warn(str(f.attrs["status_cause"]))
             return None
-        return (f"{out}: reference run {ref['name']} did not finish ({ref['status']}: "
-                f"{ref['cause']}); the other runs are recorded")
+        return f"{out}: {f.attrs['status_cause']}; the other runs are recorded"
 
     spec = BatchRun(
         kind="sweep", cfg=stored, items=by_name, work=work,

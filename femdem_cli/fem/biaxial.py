@@ -8,6 +8,7 @@ states, cumulative deviatoric strain, operator policy, step controller).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -99,10 +100,18 @@ class BiaxialSimulation:
                             None, [])
 
     def attempt(self, delta: float) -> StepResult:
-        """Try one step of top displacement increment delta; the state is not changed."""
+        """Try one step of top displacement increment delta; the state is not changed.
+
+        At the minimum step a growing error does not end the attempt (there is no smaller
+        step to retreat to, so stopping early would only end the run): only max_iterations,
+        NaN or a blow-up do. Past the peak, E_F doubles and recovers within a few iterations
+        as REVs slip (measured: runs stopped there on "diverging" iterations otherwise)."""
         geo = self.asm.geometry(self.x)
+        opts = self.newton
+        if delta <= self.controller.minimum * (1.0 + 1e-9):
+            opts = dataclasses.replace(opts, max_growth=opts.max_iterations)  # never met
         return solve_step(self.asm, self.bc, self.law, self.committed, geo, delta, self.policy,
-                          self.step, self.newton)
+                          self.step, opts)
 
     def commit(self, res: StepResult, info: dict) -> StepRecord:
         """Accept a converged step: new displacement, committed states, ε_d; return its record."""

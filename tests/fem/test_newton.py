@@ -144,9 +144,20 @@ def test_noise_at_the_floor_is_not_divergence():
 def test_failed_step_is_reported_and_state_untouched(law, cause):
     sim = sim_for("exact", law, platens="rough", opts=NewtonOptions(ED=1e-10, max_iterations=25))
     before = {k: v.copy() for k, v in sim.committed.items()}
-    res = sim.attempt(1e-3)
+    res = sim.attempt(2e-3)   # above the minimum step (1e-3), where growth ends an attempt
     assert not res.converged and cause in res.cause
     assert all(np.array_equal(before[k], sim.committed[k]) for k in before)
+
+
+def test_at_the_minimum_step_growth_does_not_end_the_attempt():
+    """With no smaller step to retreat to, a growing error is iterated on: the same diverging
+    operator that is stopped after 4 iterations above the minimum step runs on until the
+    iterate inverts an element (14 iterations)."""
+    sim = sim_for("exact", SoftOperator(400.0, 0.2), platens="rough",
+                  opts=NewtonOptions(ED=1e-10, max_iterations=25))
+    above, at = sim.attempt(2e-3), sim.attempt(1e-3)
+    assert "diverging" in above.cause and above.iterations <= 5
+    assert not at.converged and "diverging" not in at.cause and at.iterations > above.iterations
 
 
 def test_unconvergeable_step_ends_with_min_step_reached_and_valid_file(tmp_path):
