@@ -1,14 +1,14 @@
 # REPRODUCTION run (docs/reproduction.md, Fig. 6): homogeneous CN-A with the paper's numerics
 # (Table A.4) on a 1 x 2 mesh instead of 5 x 10 (a homogeneous specimen deforms uniformly until it
-# localises: the same global response at 1/25 of the cost), to 2.5 % instead of 8 %.
-# Scale: 8 Gauss points x 400 disks to 2.5 %: about 2e10 particle-steps; wall time measured in docs/reproduction.md.
+# localises: the same global response at 1/25 of the cost), to 2 % instead of 8 %.
+# Scale: 8 Gauss points x 400 disks to 2 %: about 2e10 particle-steps; wall time measured in docs/reproduction.md.
 name: repro-homogeneous-CN-A-1x2
 revs: results/paper/selected.h5
 ranking: results/paper/dem_biaxial.h5
 pattern: {kind: homogeneous, labels: [CN-A]}
 mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}
 material: {kind: dem}
-loading: {confining_pressure: 1.0, max_axial_strain: 0.025, platens: smooth}
+loading: {confining_pressure: 1.0, max_axial_strain: 0.02, platens: smooth}
 dem: {IN: 1.0e-4, LE: 2, min_iterations: 10000, max_iterations: 200000, f_dt: 0.1, integrator: verlet}
 fem: {tangent: {method: perturbation_averaged, PM: 1.5e-5, n_steps: 10},
       # ours, not Table A.4's ED 0.01 | EF NA: at the peak an REV's stress answers the

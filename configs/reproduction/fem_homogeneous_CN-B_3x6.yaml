@@ -1,15 +1,15 @@
 # REPRODUCTION run (docs/reproduction.md): paper fem_homogeneous_CN-B.yaml on a 3 x 6 mesh (72 Gauss points)
-# instead of 5 x 10, to 3 % instead of 8 %, and dem.min_iterations 0 instead of 10 000 (each REV call
+# instead of 5 x 10, to 2 % instead of 8 %, and dem.min_iterations 0 instead of 10 000 (each REV call
 # ends at its first equilibrium check: docs/scale.md and the min_iterations sweep measured what the
 # minimum buys). Everything else is the paper's (Table A.4) but the convergence criterion (see fem).
-# Scale: 72 Gauss points x 400 disks to 3 %: a few 1e10 particle-steps; wall time measured in docs/reproduction.md.
+# Scale: 72 Gauss points x 400 disks to 2 %: a few 1e10 particle-steps; wall time measured in docs/reproduction.md.
 name: repro-homogeneous-CN-B-3x6
 revs: results/paper/selected.h5
 ranking: results/paper/dem_biaxial.h5
 pattern: {kind: homogeneous, labels: [CN-B]}
 mesh: {width: 1.0, height: 2.0, nx: 3, ny: 6}
 material: {kind: dem}
-loading: {confining_pressure: 1.0, max_axial_strain: 0.03, platens: smooth}
+loading: {confining_pressure: 1.0, max_axial_strain: 0.02, platens: smooth}
 dem: {IN: 1.0e-4, LE: 2, min_iterations: 0, max_iterations: 200000, f_dt: 0.1, integrator: verlet}
 fem: {tangent: {method: perturbation_averaged, PM: 1.5e-5, n_steps: 10},
       # ours, not Table A.4's ED 0.01 | EF NA: at the peak an REV's stress answers the

@@ -3,8 +3,9 @@
 # specimen with one weak element) -> a min_iterations sweep -> plot.
 # Scale: 8 REVs of 100 disks; six pure DEM tests to 4 %; FEM×DEM homogeneous on a 1 x 2 mesh (8
 # Gauss points) and with one weak element on a 2 x 4 mesh (32), to 1.2 %; a 3-run sweep on a
-# 1 x 2 mesh to 1 %. FEM×DEM numerics as the paper configs' (E_F 0.005 alone, aitken) but
-# IN 1e-3 and no minimum of relaxation steps. Measured on 2 cores: see README (demo).
+# 1 x 2 mesh to 1 %. FEM×DEM numerics as the paper configs' (E_F alone, aitken) but
+# IN 1e-3, no minimum of relaxation steps, and E_F 0.02 (the paper's E_F: 100-disk REVs at IN 1e-3
+# hold E_F near 1e-2 past the peak). Measured on 2 cores: see README (demo).
 out: results/demo
 generate:
   count: 8
@@ -31,8 +32,8 @@ fem_homogeneous:
   loading: {confining_pressure: 1.0, max_axial_strain: 0.012, platens: smooth}
   # min_iterations 0: every call ends at its first equilibrium check (docs/scale.md)
   dem: {IN: 1.0e-3, LE: 2, min_iterations: 0, max_iterations: 50000, f_dt: 0.1, integrator: verlet}
-  fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.005,
-        max_iterations: 25, initial_step: 1.0e-3, min_step: 1.0e-4, max_step: 4.0e-3,
+  fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.02,
+        max_iterations: 25, initial_step: 1.0e-3, min_step: 5.0e-5, max_step: 4.0e-3,
         acceleration: aitken}
   executor: {kind: process, workers: 2}
 fem_imperfection:
@@ -42,8 +43,8 @@ fem_imperfection:
   material: {kind: dem}
   loading: {confining_pressure: 1.0, max_axial_strain: 0.012, platens: smooth}
   dem: {IN: 1.0e-3, LE: 2, min_iterations: 0, max_iterations: 50000, f_dt: 0.1, integrator: verlet}
-  fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.005,
-        max_iterations: 25, initial_step: 1.0e-3, min_step: 1.0e-4, max_step: 4.0e-3,
+  fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.02,
+        max_iterations: 25, initial_step: 1.0e-3, min_step: 5.0e-5, max_step: 4.0e-3,
         acceleration: aitken}
   executor: {kind: process, workers: 2}
 sweep:
@@ -56,8 +57,8 @@ sweep:
     material: {kind: dem}
     loading: {confining_pressure: 1.0, max_axial_strain: 0.01, platens: smooth}
     dem: {IN: 1.0e-3, LE: 2, min_iterations: 0, max_iterations: 50000, f_dt: 0.1, integrator: verlet}
-    fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.005,
-          max_iterations: 25, initial_step: 1.0e-3, min_step: 1.0e-4, max_step: 4.0e-3,
+    fem: {tangent: {method: perturbation_averaged, PM: 1.0e-4, n_steps: 3}, ED: null, EF: 0.02,
+          max_iterations: 25, initial_step: 1.0e-3, min_step: 5.0e-5, max_step: 4.0e-3,
           acceleration: aitken}
     executor: {kind: process, workers: 2}
   grid: {dem.min_iterations: [0, 1000]}
