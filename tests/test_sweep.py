@@ -11,7 +11,7 @@ from femdem_cli.config.base import load_config
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.errors import InputError
 from femdem_cli.experiments import sweep as sweep_mod
-from femdem_cli.experiments.sweep_metrics import curve_error, pareto_front
+from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.io.sweep_file import read_sweep
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]

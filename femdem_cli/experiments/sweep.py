@@ -40,7 +40,7 @@ from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import RunSpec, SweepConfig
 from femdem_cli.errors import InputError, RunFailed
-from femdem_cli.experiments.sweep_metrics import curve_error, pareto_front
+from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
 from femdem_cli.progress import SILENT, Reporter

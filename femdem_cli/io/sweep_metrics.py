@@ -1,4 +1,4 @@
-"""What a sweep measures of each run against its reference: curve errors and the Pareto front.
+"""The measures in sweep.h5's summary columns (SPEC §11): curve errors and the Pareto front.
 
 Pure functions over arrays; the sweep runner and the plots share them.
 """

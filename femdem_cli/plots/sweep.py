@@ -2,7 +2,7 @@
 
 * ``pareto``: cost against error. Cost is the run's DEM particle-steps (log x); a sweep where
   no run has any (FE-only materials) uses the wall time instead, and its Pareto front is
-  recomputed over wall time (:func:`femdem_cli.experiments.sweep_metrics.pareto_front`), the
+  recomputed over wall time (:func:`femdem_cli.io.sweep_metrics.pareto_front`), the
   stored ``pareto`` column being over particle-steps. Error is ``error_rms`` of q/σ0 against
   the reference (log y where positive); the reference's error 0 cannot sit on a log axis, so
   it is drawn on a **floor** a decade below the smallest positive error, a dotted line the
@@ -41,7 +41,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from femdem_cli.experiments.sweep_metrics import pareto_front
+from femdem_cli.io.sweep_metrics import pareto_front
 from femdem_cli.io.sweep_file import read_sweep
 from femdem_cli.plots import style, tables
 

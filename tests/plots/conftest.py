@@ -183,7 +183,7 @@ def write_sweep(path: Path, runs=SWEEP_RUNS, keys=("dem.IN", "dem.LE"),
     from sweep_metrics, as the runner computes them. Returns {name: summary row}."""
     import yaml
 
-    from femdem_cli.experiments.sweep_metrics import curve_error, pareto_front
+    from femdem_cli.io.sweep_metrics import curve_error, pareto_front
     from femdem_cli.io import sweep_file
     from femdem_cli.io.h5 import create
 
