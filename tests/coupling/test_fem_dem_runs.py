@@ -234,10 +234,13 @@ def test_kill_and_resume_equals_uninterrupted(tmp_path, selected, fem_cfg):
             continue
         assert p.returncode == -9, (mode, p.returncode, p.stderr[-2000:])
         assert _orphans_gone(before), mode
-        killed = read_fem(out)
-        if mode != "timer" or killed.status != "completed":  # (a timer may fire at the exit)
-            assert killed.status == "interrupted" and "--resume" in killed.cause
-        assert killed.n_steps >= 1
+        if mode == "timer" and not out.exists():
+            pass  # on a loaded machine the timer can fire before the first row: --resume starts it
+        else:
+            killed = read_fem(out)
+            if mode != "timer" or killed.status != "completed":  # (a timer may fire at the exit)
+                assert killed.status == "interrupted" and "--resume" in killed.cause
+            assert killed.n_steps >= 1
         r = subprocess.run([sys.executable, "-m", "femdem_cli", "fem-biaxial", str(cfg_path),
                             "--out", str(out), "--resume", "-q"], env=env, capture_output=True,
                            text=True, timeout=300)
