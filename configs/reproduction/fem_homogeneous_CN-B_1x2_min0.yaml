@@ -1,15 +1,13 @@
-# REPRODUCTION run (docs/reproduction.md): paper fem_checkerboard_RSG.yaml on a 3 x 6 mesh (72 Gauss points)
+# REPRODUCTION run (docs/reproduction.md): paper fem_homogeneous_CN-B.yaml on a 1 x 2 mesh (8 Gauss points: a homogeneous specimen, and the counterpart of the 3 x 6 IMP run per Gauss point)
 # instead of 5 x 10, to 2 % instead of 8 %, and dem.min_iterations 0 instead of 10 000 (each REV call
 # ends at its first equilibrium check: docs/scale.md and the min_iterations sweep measured what the
 # minimum buys). Everything else is the paper's (Table A.4) but the convergence criterion (see fem).
-# Scale: 72 Gauss points x 400 disks to 2 %: a few 1e10 particle-steps; wall time measured in docs/reproduction.md.
-name: repro-checkerboard-RSG-3x6
+# Scale: 8 Gauss points x 400 disks to 2 %: a few 1e10 particle-steps; wall time measured in docs/reproduction.md.
+name: repro-homogeneous-CN-B-1x2-min0
 revs: results/paper/selected.h5
 ranking: results/paper/dem_biaxial.h5
-# [strong, weak] = [RS-A, RS-B] by our pure DEM peaks (configs/paper/dem_biaxial.yaml); the paper's
-# pairs may rank the other way (its weak: PF-B, CN-A, RS-A).
-pattern: {kind: checkerboard, labels: [RS-A, RS-B]}
-mesh: {width: 1.0, height: 2.0, nx: 3, ny: 6}
+pattern: {kind: homogeneous, labels: [CN-B]}
+mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}
 material: {kind: dem}
 loading: {confining_pressure: 1.0, max_axial_strain: 0.02, platens: smooth}
 dem: {IN: 1.0e-4, LE: 2, min_iterations: 0, max_iterations: 200000, f_dt: 0.1, integrator: verlet}
