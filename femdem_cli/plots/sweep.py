@@ -51,6 +51,7 @@ MAX_FACETS = 12
 FAIL_COLOUR = "#c0392b"
 FRONT_COLOUR = "#d35400"
 STATUS_COLOURS = {"finished": "#2e8b57", "min_step_reached": "#e67e22", "error": "#c0392b",
+                  "finished, wrong (RMS > 20 % of the reference peak)": "#d4ac0d",
                   "failed": "#8e44ad", "interrupted": "#7f8c8d", "diverged": "#a04000"}
 OTHER_COLOURS = ("#2471a3", "#b7950b", "#6c3483", "#117864", "#873600", "#1b2631")
 CURVE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
@@ -60,6 +61,8 @@ COST_LABELS = {"dem_steps": "cost: DEM particle-steps (grains × time steps)",
 COST_WORDS = {"dem_steps": "particle-steps", "wall_time": "wall time (no run has particle-steps)"}
 ERROR_LABEL = "error: RMS of q/σ0 − the reference's\n(over the common ε_a range)"
 TITLE_FONTSIZE = 9
+WRONG = 0.2            # RMS error / reference peak beyond which a finished run is "wrong"
+WRONG_CATEGORY = "finished, wrong (RMS > 20 % of the reference peak)"
 CAUSE_CHARS = 120  # a sweep's stop cause in a figure title; the tables give it in full
 
 
@@ -72,7 +75,17 @@ def is_finished(sweep: dict, row: dict) -> bool:
 
 
 def category(sweep: dict, row: dict) -> str:
-    return "finished" if is_finished(sweep, row) else row["status"] or "unknown"
+    """A run's cell in the failure map: its stop status, ``finished``, or ``finished, wrong``
+    when its RMS error exceeds WRONG of the reference's peak q/σ0 — far past the scatter
+    between sound runs (pure DEM RS-A: 5–8 % of the peak after it; runs beyond the stable
+    time step: 39–50 %), so a wrong curve that finished is not shown as a success."""
+    if not is_finished(sweep, row):
+        return row["status"] or "unknown"
+    ref = next((r for r in sweep["summary"] if r["reference"]), None)
+    err, peak = row.get("error_rms", math.nan), (ref or {}).get("peak_q", math.nan)
+    if np.isfinite(err) and np.isfinite(peak) and peak > 0 and err > WRONG * peak:
+        return WRONG_CATEGORY
+    return "finished"
 
 
 def cost_key(summary: list[dict]) -> str:
@@ -235,7 +248,7 @@ def _grid_panel(ax, cells: list[dict], xs: list, ys: list, colours: dict, notes:
             x0 = i - 0.5 + s * w
             ax.add_patch(Rectangle((x0, j - 0.5), w, 1.0, facecolor=colours[c["category"]],
                                    edgecolor="white", lw=1.5, gid=f"cell:{c['name']}"))
-            text = c["category"] if c["category"] != "finished" else "ok"
+            text = {"finished": "ok", WRONG_CATEGORY: "wrong"}.get(c["category"], c["category"])
             text = "\n".join(text.split("_"))  # min_step_reached: one word a line
             if c["reference"]:
                 text += "\n(reference)"
@@ -260,7 +273,8 @@ def failures_figure(sweep: dict) -> Figure:
         cat = category(sweep, r)
         cells.append({"name": r["name"], "category": cat, "reference": bool(r["reference"]),
                       "values": [over.get(k, BASE) for k in keys],
-                      "cause": abbreviate(r["cause"]) if cat != "finished" and r["cause"] else ""})
+                      "cause": (abbreviate(r["cause"]) if r["cause"] and not is_finished(sweep, r)
+                                else "")})
     cats = list(dict.fromkeys(["finished"] + [c["category"] for c in cells]))
     cats = [c for c in cats if any(x["category"] == c for x in cells)]
     colours = _colours(cats)
