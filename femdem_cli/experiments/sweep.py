@@ -40,9 +40,9 @@ from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import RunSpec, SweepConfig
 from femdem_cli.errors import InputError, RunFailed
-from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
+from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.progress import SILENT, Reporter
 
 MODELS = {"dem-biaxial": DemBiaxialConfig, "fem-biaxial": FemBiaxialConfig}
@@ -178,7 +178,7 @@ def _read_dem_run(path: Path, label: str) -> dict:
     raise InputError(f"{path}: holds no test of {label}")
 
 
-def _finished_file(path: Path, experiment: str) -> bool:
+def _finished_file(path: Path) -> bool:
     """Whether a run's own file already holds its end (a kill came after the run finished and
     before the sweep recorded it)."""
     if not path.exists():
@@ -198,7 +198,7 @@ def run_one(run: Run, experiment: str, path: Path, reporter: Reporter) -> dict:
     from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 
     label = run.config.labels[0] if experiment == "dem-biaxial" else None
-    if not _finished_file(path, experiment):
+    if not _finished_file(path):
         resume = path.exists()
         try:
             if experiment == "fem-biaxial":
