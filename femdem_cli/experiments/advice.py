@@ -28,13 +28,14 @@ E_MIN = 700.0
 PM_FLOOR = 10 * NOISE / E_MIN
 FORCED_SHARE = 0.5
 STEP_DRIFT = 4.3e-5
+PF = 0.85  # packing fraction of the paper REVs (0.847 ± 0.002)
 PERTURBATION = ("perturbation_averaged", "perturbation_every_step",
                 "perturbation_every_iteration", "elastic")
 
 
-def fem_config_warnings(cfg, rev_grains: int | None = None, rev_pf: float | None = None) -> list[str]:
-    """Warnings a fem-biaxial config earns before it runs. ``rev_grains`` / ``rev_pf``: the
-    REVs' largest grain count and their mean packing fraction (for the scale check)."""
+def fem_config_warnings(cfg, rev_grains: int | None = None) -> list[str]:
+    """Warnings a fem-biaxial config earns before it runs. ``rev_grains``: the REVs' largest
+    grain count (for the scale check, at the paper population's packing fraction PF)."""
     out = []
     if cfg.material.kind != "dem":
         return out
@@ -46,7 +47,7 @@ def fem_config_warnings(cfg, rev_grains: int | None = None, rev_pf: float | None
                    f"{PM_FLOOR:.0e} (the paper's 1.5e-5 is far above)")
     d = getattr(getattr(cfg, "scale", None), "grain_diameter", None)
     if d is not None and rev_grains:
-        out += _scale_warnings(cfg, d, rev_grains, rev_pf or 0.85)
+        out += _scale_warnings(cfg, d, rev_grains, PF)
     return out
 
 
@@ -90,4 +91,4 @@ def sampling_warning(sample_every: float, strain_per_step: float) -> str | None:
         return None
     return (f"sample_every = {sample_every:g} is below the axial strain of one DEM time step "
             f"({strain_per_step:.3g}): a curve keeps at most one sample a step, so it holds no "
-            "more points than sample_every = {:.3g} would give".format(strain_per_step))
+            f"more points than sample_every = {strain_per_step:.3g} would give")

@@ -21,7 +21,7 @@ from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.dem import engine, protocols
 from femdem_cli.dem.equilibrium import CRITERIA, N_CRIT, coordination_number
 from femdem_cli.dem.prepare import inertial_rate
-from femdem_cli.dem.state import DemParams, Packed, RevState
+from femdem_cli.dem.state import DemParams, Packed, RevState, time_step
 from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import InputError
 from femdem_cli.experiments.runner import BatchRun, run_batch
@@ -195,7 +195,7 @@ def _sampling_warnings(cfg: DemBiaxialConfig, loaded) -> list[str]:
     for _, st, mat, _ in loaded:
         m = mat.with_(f_dt=cfg.dem.f_dt, integrator=cfg.dem.integrator)
         rate = inertial_rate(cfg.IN, st.mean_diameter(), m.density, m.pressure)
-        per_step = max(per_step, rate * Packed(st, m).dt)
+        per_step = max(per_step, rate * time_step(st.radius, m))
     w = sampling_warning(cfg.sample_every, per_step) if per_step > 0 else None
     return [w] if w else []
 
