@@ -17,9 +17,11 @@ class DemBiaxialConfig(StrictModel):
     max_axial_strain: float = Field(0.08, gt=0, lt=0.5)
     sample_every: float = Field(1.0e-4, gt=0)
     lateral: Literal["constant_stress", "constant_volume"] = "constant_stress"
-    # gain 1 corrects the whole error in one step, the dashpots' instant answer included;
-    # the rate cap must let the servo catch up with collapse events after the peak
-    servo_gain: float = Field(1.0, gt=0, le=1.0)
+    # the lateral servo predicts the next step's stress (servo.predictive_rate); gain 1 removes
+    # the whole predicted error in that step. The cap is a safety net: it must let the servo
+    # answer collapse events after the peak
+    servo_gain: float = Field(1.0, gt=0, le=1.0,
+                              description="fraction of the predicted lateral-stress error removed per step")
     servo_rate_factor: float = Field(100.0, ge=1.0,
                                      description="lateral strain-rate cap / axial strain rate")
     dem: DemNumerics = DemNumerics()

@@ -17,11 +17,12 @@ import numpy as np
 from numba import njit
 
 from femdem_cli.dem.contact import contact_loop
-from femdem_cli.dem.engine import (DT, ENERGY_GROWTH, ESTAR_MAX, KINETIC_BLOWUP, KN, KT, MU, OK,
-                                   OVERLAP_MAX, PRESSURE, force_rebuild, step, stress_of)
+from femdem_cli.dem.engine import (DT, ENERGY_GROWTH, ESTAR_MAX, INTEG, KINETIC_BLOWUP, KN, KT, MU,
+                                   OK, OVERLAP_MAX, PRESSURE, force_rebuild, step, stress_of)
 from femdem_cli.dem.equilibrium import (C_KINETIC_ALL, C_MECHANICAL, N_CRIT, criteria,
                                         level_met)
-from femdem_cli.dem.servo import servo_rates
+from femdem_cli.dem.integrators import GEAR3
+from femdem_cli.dem.servo import N_STATE, contact_onsets, predictive_rate, servo_rates
 from femdem_cli.dem.cell import area
 
 
@@ -166,9 +167,14 @@ def apply_h(ks, prm, h, n_steps):
 
 
 @njit(cache=True, nogil=True)
-def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_strain,
+def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strain,
             sample_every, samples, servo_err):
     """Biaxial compression: L_yy = -rate, L_xy = L_yx = 0, lateral servo or constant area.
+
+    The lateral servo is ``servo.predictive_rate`` (gain: the fraction of the predicted error
+    removed per step; max_rate: cap on |L_xx|), told of the contacts about to close by
+    ``servo.contact_onsets`` (leapfrog only: the Gear predictor moves the grains inside the
+    step, after the servo has run).
 
     Samples every ``sample_every`` of axial strain eps_a = 1 - hc_yy / hc_yy(0) into
     samples (k, 6+N_CRIT): [eps_a, sxx, sxy, syx, syy, area, *criteria]; sample 0 is the REV at
@@ -188,11 +194,13 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
     L[1, 1] = -rate
     if constant_volume:
         L[0, 0] = (1.0 / (1.0 - dt * rate) - 1.0) / dt
-    mask = np.zeros(4, dtype=np.int64)
-    mask[0] = 1
     target = np.zeros((2, 2))
     target[0, 0] = sigma_lat
-    integ = np.zeros(4)
+    state = np.zeros(N_STATE)
+    onset = np.zeros(2)
+    predict_onsets = int(prm[INTEG]) != GEAR3
+    hc_last = hc.copy()  # the cell of the last force evaluation
+    hc_ref = ks.hc_ref.copy()  # a change means the pair list was rebuilt since
     sig = np.zeros((2, 2))
     crit = np.zeros(N_CRIT)
     cap = samples.shape[0]
@@ -221,8 +229,16 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, ki, max_rate, max_s
         take = eps >= next_sample - 1e-12 and ns < cap
         stress_of(ks, sig)
         if not constant_volume and k > 0:
-            servo_rates(sig, stiff, area(hc), mask, target, gain, ki, max_rate, dt, integ, L)
+            if predict_onsets:
+                relisted = False
+                for a in range(2):
+                    for b in range(2):
+                        relisted = relisted or ks.hc_ref[a, b] != hc_ref[a, b]
+                        hc_ref[a, b] = ks.hc_ref[a, b]
+                contact_onsets(ks, L, 0, 0, hc_last, dt, relisted, prm[KN], onset)
+            predictive_rate(sig, stiff, area(hc), 0, target, gain, max_rate, dt, onset, state, L)
         a_start = area(hc)
+        hc_last[:, :] = hc
         status = step(ks, prm, L, take, not constant_volume, True)
         if status != OK:
             return status, k + 1, ns

@@ -27,7 +27,7 @@ def warm_up(integrator: str = "verlet") -> None:
     protocols.relax(pk.st, pk.prm, np.array([1, 1, 0, 0]), -np.eye(2), 0.1, 0.0, 1e-3, 2, 1, 1, 1,
                     1e-3, crit, sig)
     protocols.apply_h(pk.st, pk.prm, np.zeros((2, 2)), 1)
-    protocols.biaxial(pk.st, pk.prm, 1e-3, False, -1.0, 0.5, 0.01, 1e-2, 1e-9, 1e-9,
+    protocols.biaxial(pk.st, pk.prm, 1e-3, False, -1.0, 0.5, 1e-2, 1e-9, 1e-9,
                       np.zeros((2, 6 + N_CRIT)), np.zeros(4))
     protocols.measure(pk.st, pk.prm, crit, sig)
     _done.add(integrator)

@@ -85,7 +85,7 @@ def biaxial_one(task: tuple) -> dict:
     err = np.zeros(4)
     status, steps, ns = protocols.biaxial(
         pk.st, pk.prm, rate, cfg.lateral == "constant_volume", -mat.pressure, cfg.servo_gain,
-        cfg.servo_gain / 50.0, cfg.servo_rate_factor * rate, cfg.max_axial_strain,
+        cfg.servo_rate_factor * rate, cfg.max_axial_strain,
         cfg.sample_every, samples, err)
     wall = time.perf_counter() - t0
     if cfg.lateral == "constant_volume":  # the lateral stress is free: no servo error
