@@ -11,16 +11,21 @@ The loop also accumulates the unsymmetrised Love-Weber sum ``sum f (x) l``, on r
 affine cell stiffness used by the stress servo, and (only when ``measure`` is set) the
 per-grain statistics needed by the equilibrium criteria.
 
-It runs in two passes (this is most of the DEM cost):
+It runs in passes over contiguous per-pair arrays (this is most of the DEM cost):
 
-1. :func:`pair_law`, over pairs, vectorised: it gathers the two grains' records, evaluates the
-   law branch-free (a pair that does not touch is masked, not skipped) and writes per-pair
-   results — no scatter, no reduction, so LLVM vectorises it (see ``codegen.py``: noalias
-   arguments, IEEE division, 512-bit vectors where the CPU has them);
-2. :func:`scatter`, over pairs, scalar: adds the per-pair forces to the grains (the first
+1. :func:`pair_geometry`, vectorised: gathers the two grains' positions, writes branch vectors,
+   overlaps and inverse distances;
+2. :func:`pair_law`, vectorised: gathers velocities and spins, evaluates the law branch-free (a
+   pair that does not touch is masked, not skipped) and writes per-pair forces and torques — no
+   scatter, no reduction, so LLVM vectorises both (see ``codegen.py``: noalias arguments, IEEE
+   division, 512-bit vectors where the CPU has them). Grain data are read from the flat state
+   arrays: on CPUs without fast gathers (AMD Zen 3: LLVM emulates a gather with scalar loads)
+   a per-grain record cost a copy per step and saved nothing;
+3. :func:`scatter`, over pairs, scalar: adds the per-pair forces to the grains (the first
    grain's sum kept in registers while it does not change: pairs are sorted by it), in pair
-   order, as the single-pass loop it replaces did;
-3. the cell sums (Love-Weber, largest overlap, the servo's stiffness), vectorised reductions.
+   order;
+4. the cell sums (Love-Weber, largest overlap, the servo's stiffness), on the steps that read
+   them.
 """
 
 from __future__ import annotations
@@ -35,51 +40,77 @@ SLIDE_TOL = 1.0e-9  # a contact slides when |f_t| >= (1 - SLIDE_TOL) * mu * f_n
 
 
 @njit(**VECTOR_KERNEL)
-def pair_law(rec, pi, pj, pri, prj, ft, cdamp, npair, h00, h01, h10, h11, L00, L01, L10, L11,
-             kn, kt, mu, dt, omax, full, pfx, pfy, plx, ply, pdl, pinvd, pfn):
-    """The contact law of every pair, one pass, no scatter; returns how many touching pairs
-    overlap by more than ``omax`` of their centre distance (an integer sum vectorises, a max
-    would not).
+def pair_geometry(s, pi, pj, pri, prj, npair, h00, h01, h10, h11, plx, ply, pdl, pinvd):
+    """First pass of the contact law: branch vectors, overlaps and inverse distances.
 
     Args:
-      rec (n, 8): per grain s_x, s_y, v_x, v_y, w (fluctuating spin), padding.
+      s (2 n,): reduced positions, grain a at 2a (flat: a gather's address is a shift, not a
+        multiply by a run-time stride).
       pi, pj (cap,) uint32, pri, prj (cap,): pair grains and their radii.
+      h00..h11: the cell matrix, entry by entry.
+      Outputs (cap,): branch vector i -> j (plx, ply), overlap delta (pdl; 0 when not
+        touching), 1 / centre distance (pinvd).
+
+    The law runs in two passes because one pass's dependency chain (gathers, square root,
+    divide, then the forces) is longer than the out-of-order window holds: two shorter loops
+    overlap more iterations (measured 5.0 against 5.6 us on 981 pairs, AVX2). Every array
+    argument must be its own memory (they are marked noalias).
+    """
+    for k in range(npair):
+        i = 2 * np.int64(pi[k])
+        j = 2 * np.int64(pj[k])
+        dsx = s[j] - s[i]
+        dsy = s[j + 1] - s[i + 1]
+        dsx -= np.rint(dsx)
+        dsy -= np.rint(dsy)
+        lx = h00 * dsx + h01 * dsy
+        ly = h10 * dsx + h11 * dsy
+        d = np.sqrt(lx * lx + ly * ly)
+        plx[k] = lx
+        ply[k] = ly
+        # max, not a masked store in pass 2 (masked stores are slow on AMD's cores)
+        pdl[k] = max(pri[k] + prj[k] - d, 0.0)
+        pinvd[k] = 1.0 / d
+
+
+@njit(**VECTOR_KERNEL)
+def pair_law(v, w, pi, pj, pri, prj, ft, cdamp, npair, L00, L01, L10, L11,
+             kn, kt, mu, dt, omax, full, plx, ply, pinvd, pdl, pfx, pfy, pti, ptj, pfn):
+    """Second pass: the contact law of every pair from :func:`pair_geometry`'s results, no
+    scatter; returns how many touching pairs overlap by more than ``omax`` of their centre
+    distance (an integer sum vectorises, a max would not).
+
+    Args:
+      v (2 n,), w (n,): fluctuating velocities (flat) and spins.
+      pi, pj, pri, prj: as :func:`pair_geometry`.
       ft (cap,): tangential history, updated. cdamp (cap,): dashpot coefficients.
-      h00..h11, L00..L11: the cell matrix and the velocity gradient, entry by entry.
-      Outputs (cap,): force on j (pfx, pfy), branch vector i -> j, overlap (0 if not
-      touching); with ``full`` also 1 / distance and the normal force (what the stiffness sums
-      and the measuring pass read: skipped on plain steps).
+      L00..L11: the velocity gradient, entry by entry.
+      plx, ply, pinvd, pdl (cap,): from :func:`pair_geometry`.
+      Outputs (cap,): force on j (pfx, pfy), the torque magnitudes (r - delta/2) f_t on i and
+      j (pti, ptj: i gets -pti, j gets -ptj); with ``full`` the normal force pfn (what the
+      measuring pass reads: skipped on plain steps).
 
     Every array argument must be its own memory (they are marked noalias).
     """
     wa = 0.5 * (L10 - L01)  # spin of the affine field
     nbig = 0
     for k in range(npair):
-        i = pi[k]
-        j = pj[k]
-        dsx = rec[j, 0] - rec[i, 0]
-        dsy = rec[j, 1] - rec[i, 1]
-        dsx -= np.rint(dsx)
-        dsy -= np.rint(dsy)
-        lx = h00 * dsx + h01 * dsy
-        ly = h10 * dsx + h11 * dsy
-        d2 = lx * lx + ly * ly
-        ri = pri[k]
-        rj = prj[k]
-        R = ri + rj
-        touch = d2 < R * R
-        d = np.sqrt(d2)
-        invd = 1.0 / d
+        i = np.int64(pi[k])
+        j = np.int64(pj[k])
+        lx = plx[k]
+        ly = ply[k]
+        invd = pinvd[k]
+        delta = pdl[k]
+        touch = delta > 0.0
         nx = lx * invd
         ny = ly * invd
-        delta = R - d
         # lever arms to the contact point (they add up to |l|) and spins about the affine
         # spin: a pair turning rigidly with the cell does not slip (objectivity)
-        ai = ri - 0.5 * delta
-        aj = rj - 0.5 * delta
-        rw = ai * (rec[i, 4] + wa) + aj * (rec[j, 4] + wa)
-        vrx = rec[j, 2] - rec[i, 2] + L00 * lx + L01 * ly + rw * ny
-        vry = rec[j, 3] - rec[i, 3] + L10 * lx + L11 * ly - rw * nx
+        ai = pri[k] - 0.5 * delta
+        aj = prj[k] - 0.5 * delta
+        rw = ai * (w[i] + wa) + aj * (w[j] + wa)
+        vrx = v[2 * j] - v[2 * i] + L00 * lx + L01 * ly + rw * ny
+        vry = v[2 * j + 1] - v[2 * i + 1] + L10 * lx + L11 * ly - rw * nx
         vn = vrx * nx + vry * ny
         vt = vry * nx - vrx * ny
         fe = kn * delta
@@ -92,26 +123,22 @@ def pair_law(rec, pi, pj, pri, prj, ft, cdamp, npair, h00, h01, h10, h11, L00, L
         ft[k] = f_t
         pfx[k] = fn * nx - f_t * ny
         pfy[k] = fn * ny + f_t * nx
-        plx[k] = lx
-        ply[k] = ly
-        pdl[k] = delta if touch else 0.0
+        pti[k] = ai * f_t
+        ptj[k] = aj * f_t
         if full:  # loop-invariant: LLVM unswitches it into two vector loops
-            pinvd[k] = invd
             pfn[k] = fn
         nbig += 1 if touch and delta * invd > omax else 0
     return nbig
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
-def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl, sums):
+def scatter(pi, pj, pfx, pfy, pti, ptj, plx, ply, npair, F, T, fl, sums):
     """Add the per-pair forces and torques of :func:`pair_law` to the grains, F (n, 2) and
     T (n,), and with ``sums`` make the Love-Weber sum fl (2, 2) = sum f_a l_b (force on j,
     branch i -> j); without, fl is set to NaN (no stale stress can pass for a current one).
 
     Scalar (two pairs may share a grain). Pairs are sorted by i, so grain i's sum is kept in
-    registers until i changes. Every sum runs in pair order and the torques are formed here
-    from the lever arms (r - delta/2) and f_t as the single-pass loop did (a fused
-    multiply-subtract): the results are bitwise those of that loop, whatever the vector width.
+    registers until i changes. Every sum runs in pair order, whatever the vector width.
     """
     n = F.shape[0]
     for a in range(n):
@@ -119,7 +146,7 @@ def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl, sums
         F[a, 1] = 0.0
         T[a] = 0.0
     if not sums:
-        _scatter_forces(pi, pj, pfx, pfy, pri, prj, pdl, ft, npair, F, T)
+        _scatter_forces(pi, pj, pfx, pfy, pti, ptj, npair, F, T)
         fl[:, :] = np.nan
         return
     fl00 = fl01 = fl10 = fl11 = 0.0
@@ -137,14 +164,12 @@ def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl, sums
             ax = ay = at = 0.0
         fx = pfx[k]
         fy = pfy[k]
-        f_t = ft[k]
-        half = 0.5 * pdl[k]
         F[j, 0] += fx
         F[j, 1] += fy
-        T[j] -= (prj[k] - half) * f_t
+        T[j] -= ptj[k]
         ax -= fx
         ay -= fy
-        at -= (pri[k] - half) * f_t
+        at -= pti[k]
         lx = plx[k]
         ly = ply[k]
         fl00 += fx * lx
@@ -162,7 +187,7 @@ def scatter(pi, pj, pfx, pfy, plx, ply, pri, prj, pdl, ft, npair, F, T, fl, sums
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
-def _scatter_forces(pi, pj, pfx, pfy, pri, prj, pdl, ft, npair, F, T):
+def _scatter_forces(pi, pj, pfx, pfy, pti, ptj, npair, F, T):
     """:func:`scatter` without the Love-Weber sums (their 4-cycle add chains cost ~1 us a step
     on 1000 pairs): for the steps on which no stress is read."""
     cur = -1
@@ -179,14 +204,12 @@ def _scatter_forces(pi, pj, pfx, pfy, pri, prj, pdl, ft, npair, F, T):
             ax = ay = at = 0.0
         fx = pfx[k]
         fy = pfy[k]
-        f_t = ft[k]
-        half = 0.5 * pdl[k]
         F[j, 0] += fx
         F[j, 1] += fy
-        T[j] -= (prj[k] - half) * f_t
+        T[j] -= ptj[k]
         ax -= fx
         ay -= fy
-        at -= (pri[k] - half) * f_t
+        at -= pti[k]
     if cur >= 0:
         F[cur, 0] += ax
         F[cur, 1] += ay
@@ -289,28 +312,17 @@ def _measure(ks, npair, kn, kt, mu):
 
 
 @njit(cache=True, nogil=True)
-def gather_records(ks):
-    """Copy what a pair reads of each grain into ks.rec (n, 8): one cache line per grain."""
-    rec, s, v, w = ks.rec, ks.s, ks.v, ks.w
-    for a in range(s.shape[0]):
-        rec[a, 0] = s[a, 0]
-        rec[a, 1] = s[a, 1]
-        rec[a, 2] = v[a, 0]
-        rec[a, 3] = v[a, 1]
-        rec[a, 4] = w[a]
-
-
-@njit(cache=True, nogil=True)
 def contact_loop(ks, L, kn, kt, mu, dt, omax, want_stiff, measure):
     """One force evaluation of the kernel state ``ks`` under the velocity gradient L (2, 2):
-    :func:`gather_records` then :func:`contact_forces` (see there), the stress sums made."""
-    gather_records(ks)
+    :func:`contact_forces` (see there), the stress sums made."""
     return contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, True)
 
 
-@njit(cache=True, nogil=True)
+# inlined (also engine.step): a call passes the ~40-array kernel state and pays reference
+# counts on every field it reads
+@njit(cache=True, nogil=True, inline="always")
 def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, want_stress):
-    """One force evaluation from the grain records ks.rec (which must be current).
+    """One force evaluation from the grains' current positions, velocities and spins.
 
     Overwrites ks.F, ks.T, ks.fl (the Love-Weber sum with ``want_stress`` or ``measure``, else
     NaN), ks.stiff (the servo's sums only with ``want_stiff``, else zeros) and, with
@@ -323,13 +335,15 @@ def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, want_stress
     hc = ks.hc
     npair = ks.npair[0]
     full = want_stiff or measure
-    nbig = pair_law(ks.rec, ks.pi, ks.pj, ks.pri, ks.prj, ks.ft, ks.cdamp, npair,
-                    hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1], L[0, 0], L[0, 1], L[1, 0], L[1, 1],
-                    kn, kt, mu, dt, omax, full, ks.pfx, ks.pfy, ks.plx, ks.ply, ks.pdl,
-                    ks.pinvd, ks.pfn)
+    n = ks.w.shape[0]
+    pair_geometry(ks.s.reshape(2 * n), ks.pi, ks.pj, ks.pri, ks.prj, npair, hc[0, 0], hc[0, 1],
+                  hc[1, 0], hc[1, 1], ks.plx, ks.ply, ks.pdl, ks.pinvd)
+    nbig = pair_law(ks.v.reshape(2 * n), ks.w, ks.pi, ks.pj, ks.pri, ks.prj, ks.ft, ks.cdamp,
+                    npair, L[0, 0], L[0, 1], L[1, 0], L[1, 1], kn, kt, mu, dt, omax, full,
+                    ks.plx, ks.ply, ks.pinvd, ks.pdl, ks.pfx, ks.pfy, ks.pti, ks.ptj, ks.pfn)
     sums = want_stress or measure
-    scatter(ks.pi, ks.pj, ks.pfx, ks.pfy, ks.plx, ks.ply, ks.pri, ks.prj, ks.pdl, ks.ft, npair,
-            ks.F, ks.T, ks.fl, sums)
+    scatter(ks.pi, ks.pj, ks.pfx, ks.pfy, ks.pti, ks.ptj, ks.plx, ks.ply, npair, ks.F, ks.T,
+            ks.fl, sums)
     if want_stiff:
         stiffness_sums(ks.plx, ks.ply, ks.pdl, ks.pinvd, ks.cdamp, npair, kn, kt, ks.stiff)
     else:

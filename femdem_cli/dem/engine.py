@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from femdem_cli.dem.cell import area, inverse, wrap
-from femdem_cli.dem.contact import contact_forces, finite_sum, gather_records
+from femdem_cli.dem.contact import contact_forces, finite_sum
 from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog, max_of
 from femdem_cli.dem.neighbours import MIN_IMAGE_LOST, affine_reach, reach_used, rebuild
 
@@ -48,13 +48,11 @@ def force_rebuild(ks, prm):
     ks.npair[0] = np_
     ks.s_ref[:, :] = ks.s
     ks.hc_ref[:, :] = ks.hc
-    # the grain records are otherwise written by the leapfrog; a kernel call (which starts
-    # here) may follow changes made from Python
-    gather_records(ks)
     return OK
 
 
-@njit(cache=True)
+# inlined into the time loops: a call would pass the whole kernel state (see contact_forces)
+@njit(cache=True, inline="always")
 def step(ks, prm, L, measure, want_stiff, want_stress):
     """Advance one time step with cell velocity gradient L (2, 2); returns a status code.
 
@@ -69,8 +67,6 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
     inverse(hc, hinv)
     if gear:
         gear_predict(s, v, w, ks.acc, ks.jerk, ks.wacc, ks.wjerk, hinv, dt)
-        gather_records(ks)
-    # leapfrog: the records were written by the last step's drift or by the last rebuild
     nbig = contact_forces(ks, L, prm[KN], prm[KT], prm[MU], dt, prm[OVERLAP_MAX], want_stiff,
                           measure, want_stress)
     fl = ks.fl
@@ -89,8 +85,7 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
                      ks.inv_I, hinv, dt)
         wrap(s)
     else:
-        leapfrog(s, v, w, ks.F, ks.T, ks.inv_m, ks.inv_I, hinv, hc, ks.s_ref, dt, ks.rec,
-                 ks.disp2)
+        leapfrog(s, v, w, ks.F, ks.T, ks.inv_m, ks.inv_I, hinv, hc, ks.s_ref, dt, ks.disp2)
         dmax2 = max_of(ks.disp2)
     h00 = hc[0, 0] + dt * (L[0, 0] * hc[0, 0] + L[0, 1] * hc[1, 0])
     h01 = hc[0, 1] + dt * (L[0, 0] * hc[0, 1] + L[0, 1] * hc[1, 1])

@@ -26,29 +26,26 @@ G1 = 5.0 / 6.0
 
 
 @njit(cache=True, nogil=True)
-def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt, rec, disp2):
+def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt, disp2):
     """Kick velocities by dt*F/m, drift positions by dt*v, wrap them into [0, 1).
 
-    Fused with what the next step needs: the grain records rec (n, 8) of the contact law
-    (s, v, w) and disp2 (n,), the squared displacement of each grain since ``s_ref`` (n, 2),
-    measured in the cell ``hc``, for the neighbour-list check. Shapes: s, v, F, s_ref (n, 2);
-    w, T, inv_m, inv_I (n,); hinv, hc (2, 2).
+    Fused with what the next step needs: disp2 (n,), the squared displacement of each grain
+    since ``s_ref`` (n, 2), measured in the cell ``hc``, for the neighbour-list check.
+    Shapes: s, v, F, s_ref (n, 2); w, T, inv_m, inv_I (n,); hinv, hc (2, 2).
     """
     n = s.shape[0]
     # flat views: constant strides the vectoriser can see (a 2-D array's are run-time values)
     _leapfrog_flat(s.reshape(2 * n), v.reshape(2 * n), w, F.reshape(2 * n), T, inv_m, inv_I,
                    hinv[0, 0], hinv[0, 1], hinv[1, 0], hinv[1, 1],
-                   hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1], s_ref.reshape(2 * n), dt,
-                   rec.reshape(8 * n), disp2)
+                   hc[0, 0], hc[0, 1], hc[1, 0], hc[1, 1], s_ref.reshape(2 * n), dt, disp2)
 
 
 # no FMA contraction here (the integrators never had it): trajectories stay bitwise those of the
 # scalar loop this replaces
 @njit(**dict(VECTOR_KERNEL, fastmath=False))
 def _leapfrog_flat(s, v, w, F, T, inv_m, inv_I, h00, h01, h10, h11, c00, c01, c10, c11,
-                   s_ref, dt, rec, disp2):
-    """:func:`leapfrog` over flat arrays (grain i at 2i, 2i + 1; its record at 8i...8i + 4),
-    branch-free so that it vectorises. Every array argument must be its own memory (noalias)."""
+                   s_ref, dt, disp2):
+    """:func:`leapfrog` over flat arrays (grain i at 2i, 2i + 1), branch-free so that it vectorises. Every array argument must be its own memory (noalias)."""
     for i in range(w.shape[0]):
         vx = v[2 * i] + dt * F[2 * i] * inv_m[i]
         vy = v[2 * i + 1] + dt * F[2 * i + 1] * inv_m[i]
@@ -66,11 +63,6 @@ def _leapfrog_flat(s, v, w, F, T, inv_m, inv_I, h00, h01, h10, h11, c00, c01, c1
         sy = 0.0 if sy >= 1.0 else sy
         s[2 * i] = sx
         s[2 * i + 1] = sy
-        rec[8 * i] = sx
-        rec[8 * i + 1] = sy
-        rec[8 * i + 2] = vx
-        rec[8 * i + 3] = vy
-        rec[8 * i + 4] = wi
         dx = sx - s_ref[2 * i]
         dy = sy - s_ref[2 * i + 1]
         dx -= np.rint(dx)

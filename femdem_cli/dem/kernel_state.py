@@ -36,7 +36,6 @@ FIELDS = (
     "ncont",    # (n,) int64 contacts per grain (measuring steps)
     "fmin",     # (n,) smallest contact-force magnitude per grain (measuring steps)
     "s_ref",    # (n, 2) positions at the last neighbour rebuild
-    "rec",      # (n, 8) what a pair reads of a grain: s_x, s_y, v_x, v_y, w (one cache line)
     "disp2",    # (n,) squared displacement since the last rebuild (leapfrog scratch)
     # cell
     "hc",       # (2, 2) cell, columns are the cell vectors
@@ -56,6 +55,8 @@ FIELDS = (
     # per-pair results of the vectorised pass, read by the scatter pass
     "pfx",      # (cap,) force on j, x
     "pfy",      # (cap,) force on j, y
+    "pti",      # (cap,) torque magnitude (r_i - delta/2) f_t: grain i gets -pti
+    "ptj",      # (cap,) the same for j
     "plx",      # (cap,) branch vector i -> j, x
     "ply",      # (cap,) branch vector, y
     "pdl",      # (cap,) overlap delta of a touching pair, else 0
@@ -88,9 +89,8 @@ def kernel_state(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, dens
     inv_I = 1.0 / (0.5 * m * r ** 2)
     return KernelState(
         s, v, w, acc, jerk, wacc, wjerk, r, m, inv_m, inv_I,
-        np.zeros((n, 2)), np.zeros(n), np.zeros(n, np.int64), np.zeros(n), s.copy(),
-        np.zeros((n, 8)), np.zeros(n),
+        np.zeros((n, 2)), np.zeros(n), np.zeros(n, np.int64), np.zeros(n), s.copy(), np.zeros(n),
         hc, hc.copy(), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(N_STIFF), np.zeros(N_STATS),
         pi, pj, ft, np.zeros(cap), np.zeros(cap), np.zeros(cap), npair,
         np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap),
-        np.zeros(cap), np.zeros(cap))
+        np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap))

@@ -28,10 +28,12 @@ import platform
 import time
 from pathlib import Path
 
+import llvmlite.binding as ll
 import numba
 import numpy as np
 
 from femdem_cli.dem import protocols
+from femdem_cli.dem.codegen import host_features
 from femdem_cli.dem.prepare import Preparation, prepare
 from femdem_cli.dem.rev import PointParams, rev_point_batch
 from femdem_cli.dem.state import DemParams, Packed, RevState
@@ -48,9 +50,15 @@ def _machine() -> dict:
                     break
     except OSError:
         pass
+    # what the kernels were compiled for: the widest vectors and the CPU LLVM tuned for (the
+    # same figures differ by 1.5x between an AVX-512 Intel and an AVX2 AMD core)
+    feats = host_features()
+    isa = "avx512" if "+avx512f" in feats else "avx2" if "+avx2" in feats else "sse"
     return {"cpu": cpu, "cores": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
             "python": platform.python_version(), "numpy": np.__version__,
-            "numba": numba.__version__, "platform": platform.platform()}
+            "numba": numba.__version__, "platform": platform.platform(),
+            "llvm_cpu": numba.config.CPU_NAME or ll.get_host_cpu_name(), "vector_isa": isa,
+            "cpu_features_set": numba.config.CPU_FEATURES is not None}
 
 
 def bench_rev(n: int, seed: int = 2016) -> tuple[RevState, DemParams]:
