@@ -120,6 +120,21 @@ def close_dask(client, cluster) -> None:
             cluster.close()
 
 
+def _reraise_interrupt(exc: BaseException) -> None:
+    """Raise the Ctrl-C / SIGTERM behind ``exc``, if there is one.
+
+    A KeyboardInterrupt that lands inside a lock's acquire/release pair (dask's as_completed,
+    its client's close) surfaces as "RuntimeError: cannot release un-acquired lock" raised
+    while handling it; the run was interrupted, not broken (seen once in five runs of the
+    Ctrl-C-to-a-dask-cluster test: exit 3 instead of 130).
+    """
+    seen = exc.__context__
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            raise seen from None
+        seen = seen.__context__
+
+
 def _stop_pool(pool: cf.Executor) -> None:
     """Stop a pool now: cancel what has not started and end the workers' running tasks."""
     procs = list((getattr(pool, "_processes", None) or {}).values()) if isinstance(pool, cf.ProcessPoolExecutor) else []
@@ -160,13 +175,17 @@ def pmap(fn: Callable, items: Sequence[Any], kind: str = "serial", workers: int 
         if kind == "dask":
             client, owned = _dask_client(address, cluster, workers)
             try:
-                from dask.distributed import as_completed
+                try:
+                    from dask.distributed import as_completed
 
-                futs = {client.submit(fn, it, pure=False): i for i, it in enumerate(items)}
-                for fut in as_completed(futs):
-                    done(futs[fut], fut.result(), advance)
-            finally:
-                close_dask(client, owned)
+                    futs = {client.submit(fn, it, pure=False): i for i, it in enumerate(items)}
+                    for fut in as_completed(futs):
+                        done(futs[fut], fut.result(), advance)
+                finally:
+                    close_dask(client, owned)
+            except Exception as exc:
+                _reraise_interrupt(exc)
+                raise
             return results
         if kind == "threads":
             pool: cf.Executor = cf.ThreadPoolExecutor(max_workers=workers)
