@@ -6,7 +6,8 @@
   and 4 x 4: the same packing, so the same contacts per grain) and
   ``dem_step_ns_per_particle_by_n`` / ``dem_step_per_particle_ratio`` (largest over 400);
 * ``batched_rev_steps_per_s`` (16 and 200 REVs, all cores, numba prange over REVs) and the
-  ``parallel_efficiency`` = throughput on all threads / (threads x throughput on one);
+  ``parallel_efficiency`` = throughput on all threads / (threads x throughput on one), the
+  median over rounds that time the two back to back;
   ``batch_cost_ratio_200``: one thread's cost per REV-step of the 200-REV batch over that of
   the same call on one REV;
 * ``load_average_before`` / ``_after``: os.getloadavg() around the DEM figures (a figure taken
@@ -86,21 +87,24 @@ def dem_step_us(st: RevState, mat: DemParams, steps: int, repeats: int,
     return float(np.median(times))
 
 
-def _steps_per_s(run, threads: int, repeats: int) -> float:
-    """Median REV-steps per second of ``run()`` (-> its total steps) on ``threads`` numba
-    threads, over ``repeats`` timed calls after a warm one."""
-    numba.set_num_threads(threads)
-    rates = []
+def _rates(run, thread_counts: tuple[int, ...], repeats: int) -> list[list[float]]:
+    """REV-steps per second of ``run()`` (-> its total steps), for each numba thread count in
+    turn, ``repeats`` rounds after a warm one: rates[t][r]. The counts alternate within a
+    round, so a ratio of two of them is taken a moment apart (measured back to back, one
+    thread's rate drifted by up to 10 % between blocks and the efficiency read 0.87-1.04)."""
+    rates: list[list[float]] = [[] for _ in thread_counts]
     try:
         for r in range(repeats + 1):
-            t0 = time.perf_counter()
-            steps = run()
-            wall = time.perf_counter() - t0
-            if r > 0:
-                rates.append(steps / wall)
+            for t, threads in enumerate(thread_counts):
+                numba.set_num_threads(threads)
+                t0 = time.perf_counter()
+                steps = run()
+                wall = time.perf_counter() - t0
+                if r > 0:
+                    rates[t].append(steps / wall)
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    return float(np.median(rates))
+    return rates
 
 
 def _throughput_point(steps: int) -> PointParams:
@@ -109,13 +113,17 @@ def _throughput_point(steps: int) -> PointParams:
 
 
 def batched_throughput(st: RevState, mat: DemParams, batch: int, steps: int, threads: int,
-                       repeats: int) -> float:
-    """REV-steps per second of rev_point_batch on ``threads`` numba threads."""
+                       repeats: int) -> dict:
+    """REV-steps per second of rev_point_batch on one and on ``threads`` numba threads (medians)
+    and the parallel efficiency, the median of the ratios of each round."""
     point = _throughput_point(steps)
     states = [st] * batch
     hs = 1e-5 * np.random.default_rng(0).standard_normal((batch, 2, 2))
-    return _steps_per_s(lambda: sum(s.steps for s in rev_point_batch(states, hs, mat, point)[2]),
-                        threads, repeats)
+    one, allc = _rates(lambda: sum(s.steps for s in rev_point_batch(states, hs, mat, point)[2]),
+                       (1, threads), repeats)
+    eff = [a / (threads * o) for o, a in zip(one, allc)]
+    return {"one": float(np.median(one)), "all": float(np.median(allc)),
+            "efficiency": float(np.median(eff))}
 
 
 def paper_fem_dem_estimate(st: RevState, mat: DemParams, threads: int, efficiency: float,
@@ -179,7 +187,8 @@ def single_rev_throughput(st: RevState, mat: DemParams, steps: int, repeats: int
 
     point = _throughput_point(steps)
     h = 1e-5 * np.random.default_rng(0).standard_normal((2, 2))
-    return _steps_per_s(lambda: rev_point(st, h, mat, point)[2].steps, 1, repeats)
+    return float(np.median(_rates(lambda: rev_point(st, h, mat, point)[2].steps, (1,),
+                                  repeats)[0]))
 
 
 def dem_keys(st: RevState, mat: DemParams, quick: bool, repeats: int,
@@ -198,11 +207,10 @@ def dem_keys(st: RevState, mat: DemParams, quick: bool, repeats: int,
     for batch in ((4,) if quick else (16, 200)):
         steps = 200 if quick else (2000 if batch == 16 else 400)
         reporter.log(f"bench: batched {batch} REVs")
-        one = batched_throughput(st, mat, batch, steps, 1, repeats)
-        allc = batched_throughput(st, mat, batch, steps, threads, repeats)
-        res[f"batched_rev_steps_per_s_{batch}"] = allc
-        res[f"batched_rev_steps_per_s_{batch}_1thread"] = one
-        res[f"parallel_efficiency_{batch}"] = allc / (threads * one)
+        rates = batched_throughput(st, mat, batch, steps, threads, repeats)
+        res[f"batched_rev_steps_per_s_{batch}"] = rates["all"]
+        res[f"batched_rev_steps_per_s_{batch}_1thread"] = rates["one"]
+        res[f"parallel_efficiency_{batch}"] = rates["efficiency"]
     big = 4 if quick else 200
     res["batched_rev_steps_per_s"] = res[f"batched_rev_steps_per_s_{big}"]
     res["parallel_efficiency"] = res[f"parallel_efficiency_{big}"]
