@@ -1,5 +1,6 @@
 # Paper section 3.2, Table II: more than 20 REVs of 400 disks (we make 24).
-# Scale: 24 REVs x 400 disks; measured 7 min 18 s on 2 cores (2026-12-17, machine shared).
+# Scale: 24 REVs x 400 disks; measured 60 s on 2 cores (quiet AMD EPYC, 2026-12-18; 7 min 18 s
+# on a shared machine the day before).
 count: 24
 n_particles: 400
 seed: 2016
