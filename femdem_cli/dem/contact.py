@@ -133,17 +133,17 @@ def pair_law(v, w, pi, pj, pri, prj, ft, cdamp, npair, L00, L01, L10, L11,
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
 def scatter(pi, pj, pfx, pfy, pti, ptj, plx, ply, npair, F, T, fl, sums):
-    """Add the per-pair forces and torques of :func:`pair_law` to the grains, F (n, 2) and
-    T (n,), and with ``sums`` make the Love-Weber sum fl (2, 2) = sum f_a l_b (force on j,
-    branch i -> j); without, fl is set to NaN (no stale stress can pass for a current one).
+    """Add the per-pair forces and torques of :func:`pair_law` to the grains, F (2 n,) flat
+    (grain a at 2a: a constant stride, no multiply per access) and T (n,), and with ``sums``
+    make the Love-Weber sum fl (2, 2) = sum f_a l_b (force on j, branch i -> j); without, fl is
+    set to NaN (no stale stress can pass for a current one).
 
     Scalar (two pairs may share a grain). Pairs are sorted by i, so grain i's sum is kept in
     registers until i changes. Every sum runs in pair order, whatever the vector width.
     """
-    n = F.shape[0]
-    for a in range(n):
-        F[a, 0] = 0.0
-        F[a, 1] = 0.0
+    for a in range(T.shape[0]):
+        F[2 * a] = 0.0
+        F[2 * a + 1] = 0.0
         T[a] = 0.0
     if not sums:
         _scatter_forces(pi, pj, pfx, pfy, pti, ptj, npair, F, T)
@@ -153,19 +153,19 @@ def scatter(pi, pj, pfx, pfy, pti, ptj, plx, ply, npair, F, T, fl, sums):
     cur = -1
     ax = ay = at = 0.0
     for k in range(npair):
-        i = pi[k]
-        j = pj[k]
+        i = np.int64(pi[k])
+        j = np.int64(pj[k])
         if i != cur:
             if cur >= 0:
-                F[cur, 0] += ax
-                F[cur, 1] += ay
+                F[2 * cur] += ax
+                F[2 * cur + 1] += ay
                 T[cur] += at
             cur = i
             ax = ay = at = 0.0
         fx = pfx[k]
         fy = pfy[k]
-        F[j, 0] += fx
-        F[j, 1] += fy
+        F[2 * j] += fx
+        F[2 * j + 1] += fy
         T[j] -= ptj[k]
         ax -= fx
         ay -= fy
@@ -177,8 +177,8 @@ def scatter(pi, pj, pfx, pfy, pti, ptj, plx, ply, npair, F, T, fl, sums):
         fl10 += fy * lx
         fl11 += fy * ly
     if cur >= 0:
-        F[cur, 0] += ax
-        F[cur, 1] += ay
+        F[2 * cur] += ax
+        F[2 * cur + 1] += ay
         T[cur] += at
     fl[0, 0] = fl00
     fl[0, 1] = fl01
@@ -193,26 +193,26 @@ def _scatter_forces(pi, pj, pfx, pfy, pti, ptj, npair, F, T):
     cur = -1
     ax = ay = at = 0.0
     for k in range(npair):
-        i = pi[k]
-        j = pj[k]
+        i = np.int64(pi[k])
+        j = np.int64(pj[k])
         if i != cur:
             if cur >= 0:
-                F[cur, 0] += ax
-                F[cur, 1] += ay
+                F[2 * cur] += ax
+                F[2 * cur + 1] += ay
                 T[cur] += at
             cur = i
             ax = ay = at = 0.0
         fx = pfx[k]
         fy = pfy[k]
-        F[j, 0] += fx
-        F[j, 1] += fy
+        F[2 * j] += fx
+        F[2 * j + 1] += fy
         T[j] -= ptj[k]
         ax -= fx
         ay -= fy
         at -= pti[k]
     if cur >= 0:
-        F[cur, 0] += ax
-        F[cur, 1] += ay
+        F[2 * cur] += ax
+        F[2 * cur + 1] += ay
         T[cur] += at
 
 
@@ -341,8 +341,8 @@ def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, want_stress
                     npair, L[0, 0], L[0, 1], L[1, 0], L[1, 1], kn, kt, mu, dt, omax, full,
                     ks.plx, ks.ply, ks.pinvd, ks.pdl, ks.pfx, ks.pfy, ks.pti, ks.ptj, ks.pfn)
     sums = want_stress or measure
-    scatter(ks.pi, ks.pj, ks.pfx, ks.pfy, ks.pti, ks.ptj, ks.plx, ks.ply, npair, ks.F, ks.T,
-            ks.fl, sums)
+    scatter(ks.pi, ks.pj, ks.pfx, ks.pfy, ks.pti, ks.ptj, ks.plx, ks.ply, npair,
+            ks.F.reshape(2 * n), ks.T, ks.fl, sums)
     if want_stiff:
         stiffness_sums(ks.plx, ks.ply, ks.pdl, ks.pinvd, ks.cdamp, npair, kn, kt, ks.stiff)
     else:
