@@ -45,7 +45,8 @@ def leapfrog(s, v, w, F, T, inv_m, inv_I, hinv, hc, s_ref, dt, disp2):
 @njit(**dict(VECTOR_KERNEL, fastmath=False))
 def _leapfrog_flat(s, v, w, F, T, inv_m, inv_I, h00, h01, h10, h11, c00, c01, c10, c11,
                    s_ref, dt, disp2):
-    """:func:`leapfrog` over flat arrays (grain i at 2i, 2i + 1), branch-free so that it vectorises. Every array argument must be its own memory (noalias)."""
+    """:func:`leapfrog` over flat arrays (grain i at 2i, 2i + 1), branch-free so that it
+    vectorises. Every array argument must be its own memory (noalias)."""
     for i in range(w.shape[0]):
         vx = v[2 * i] + dt * F[2 * i] * inv_m[i]
         vy = v[2 * i + 1] + dt * F[2 * i + 1] * inv_m[i]

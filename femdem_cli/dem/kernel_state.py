@@ -52,7 +52,7 @@ FIELDS = (
     "pri",      # (cap,) radius of pi (set at rebuild: contiguous, no gather)
     "prj",      # (cap,) radius of pj
     "npair",    # (1,) int64
-    # per-pair results of the vectorised pass, read by the scatter pass
+    # per-pair results of the vectorised passes, read by the scatter pass
     "pfx",      # (cap,) force on j, x
     "pfy",      # (cap,) force on j, y
     "pti",      # (cap,) torque magnitude (r_i - delta/2) f_t: grain i gets -pti

@@ -1,12 +1,13 @@
 """Stress servos of cell components.
 
-``servo_rates`` (the preparation's hold, any subset of components): the controlled strain increment per step is the stress error divided by the cell's current
-affine contact stiffness (as YADE's PeriTriaxController does) plus its dashpot stiffness over
-dt: the dashpots answer a strain rate at once, and a servo blind to them feeds back through
-them and chatters. The gain is then dimensionless (at most the fraction of the error corrected
-per step), and the rate is capped by the rate the inertial number allows. An integral term
-(gain ``ki`` per step, anti-windup at the cap) removes the steady offset a proportional law
-leaves while the other components are being strained.
+``servo_rates`` (the preparation's hold, any subset of components): the controlled strain
+increment per step is the stress error divided by the cell's current affine contact stiffness
+(as YADE's PeriTriaxController does) plus its dashpot stiffness over dt: the dashpots answer a
+strain rate at once, and a servo blind to them feeds back through them and chatters. The gain
+is then dimensionless (at most the fraction of the error corrected per step), and the rate is
+capped by the rate the inertial number allows. An integral term (gain ``ki`` per step,
+anti-windup at the cap) removes the steady offset a proportional law leaves while the other
+components are being strained.
 
 ``predictive_rate`` (the biaxial test's lateral servo, one component): a model-based law for a
 plant with direct feedthrough. The stress of step k is S_k + C u_k: the dashpots answer that
