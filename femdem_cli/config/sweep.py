@@ -19,9 +19,9 @@ that equal a run's is that run (it is not run twice).
 from __future__ import annotations
 
 import re
-from typing import Any, Dict, List, Literal, Optional, Union
+from typing import Annotated, Any, Dict, List, Literal, Optional, Union
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import AfterValidator, Field, field_validator, model_validator
 
 from femdem_cli.config.base import StrictModel
 
@@ -34,6 +34,9 @@ def _name(v: str) -> str:
     return v
 
 
+Name = Annotated[str, AfterValidator(_name)]
+
+
 def _dotted(keys) -> None:
     for k in keys:
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", str(k)):
@@ -41,10 +44,8 @@ def _dotted(keys) -> None:
 
 
 class RunSpec(StrictModel):
-    name: str
+    name: Name
     set: Dict[str, Any] = {}
-
-    _check_name = field_validator("name")(classmethod(lambda cls, v: _name(v)))
 
     @field_validator("set")
     @classmethod
@@ -54,7 +55,7 @@ class RunSpec(StrictModel):
 
 
 class SweepConfig(StrictModel):
-    name: str
+    name: Name
     experiment: Literal["dem-biaxial", "fem-biaxial"]
     base: Union[str, Dict[str, Any]] = Field(..., description="base config: a path relative to "
                                                               "this file, or the config inline")
@@ -66,8 +67,6 @@ class SweepConfig(StrictModel):
                                                    "(default: the base's only label)")
     keep_results: bool = Field(True, description="keep each run's own result file beside "
                                                  "sweep.h5 (in <stem>.runs/)")
-
-    _check_name = field_validator("name")(classmethod(lambda cls, v: _name(v)))
 
     @field_validator("set", "grid")
     @classmethod

@@ -75,7 +75,7 @@ def pair_geometry(s, pi, pj, pri, prj, npair, h00, h01, h10, h11, plx, ply, pdl,
 
 @njit(**VECTOR_KERNEL)
 def pair_law(v, w, pi, pj, pri, prj, ft, cdamp, npair, L00, L01, L10, L11,
-             kn, kt, mu, dt, omax, full, plx, ply, pinvd, pdl, pfx, pfy, pti, ptj, pfn):
+             kn, kt, mu, dt, omax, measure, plx, ply, pinvd, pdl, pfx, pfy, pti, ptj, pfn):
     """Second pass: the contact law of every pair from :func:`pair_geometry`'s results, no
     scatter; returns how many touching pairs overlap by more than ``omax`` of their centre
     distance (an integer sum vectorises, a max would not).
@@ -87,7 +87,7 @@ def pair_law(v, w, pi, pj, pri, prj, ft, cdamp, npair, L00, L01, L10, L11,
       L00..L11: the velocity gradient, entry by entry.
       plx, ply, pinvd, pdl (cap,): from :func:`pair_geometry`.
       Outputs (cap,): force on j (pfx, pfy), the torque magnitudes (r - delta/2) f_t on i and
-      j (pti, ptj: i gets -pti, j gets -ptj); with ``full`` the normal force pfn (what the
+      j (pti, ptj: i gets -pti, j gets -ptj); with ``measure`` the normal force pfn (what the
       measuring pass reads: skipped on plain steps).
 
     Every array argument must be its own memory (they are marked noalias).
@@ -125,7 +125,7 @@ def pair_law(v, w, pi, pj, pri, prj, ft, cdamp, npair, L00, L01, L10, L11,
         pfy[k] = fn * ny + f_t * nx
         pti[k] = ai * f_t
         ptj[k] = aj * f_t
-        if full:  # loop-invariant: LLVM unswitches it into two vector loops
+        if measure:  # loop-invariant: LLVM unswitches it into two vector loops
             pfn[k] = fn
         nbig += 1 if touch and delta * invd > omax else 0
     return nbig
@@ -333,12 +333,11 @@ def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, want_stress
     """
     hc = ks.hc
     npair = ks.npair[0]
-    full = want_stiff or measure
     n = ks.w.shape[0]
     pair_geometry(ks.s.reshape(2 * n), ks.pi, ks.pj, ks.pri, ks.prj, npair, hc[0, 0], hc[0, 1],
                   hc[1, 0], hc[1, 1], ks.plx, ks.ply, ks.pdl, ks.pinvd)
     nbig = pair_law(ks.v.reshape(2 * n), ks.w, ks.pi, ks.pj, ks.pri, ks.prj, ks.ft, ks.cdamp,
-                    npair, L[0, 0], L[0, 1], L[1, 0], L[1, 1], kn, kt, mu, dt, omax, full,
+                    npair, L[0, 0], L[0, 1], L[1, 0], L[1, 1], kn, kt, mu, dt, omax, measure,
                     ks.plx, ks.ply, ks.pinvd, ks.pdl, ks.pfx, ks.pfy, ks.pti, ks.ptj, ks.pfn)
     sums = want_stress or measure
     scatter(ks.pi, ks.pj, ks.pfx, ks.pfy, ks.pti, ks.ptj, ks.plx, ks.ply, npair,

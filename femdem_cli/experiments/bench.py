@@ -52,7 +52,7 @@ def _machine() -> dict:
     except OSError:
         pass
     # what the kernels were compiled for: the widest vectors and the CPU LLVM tuned for (the
-    # same figures differ by 1.5x between an AVX-512 Intel and an AVX2 AMD core)
+    # same figures differed by ~1.2x between an AVX-512 Intel and an AVX2 AMD core)
     feats = host_features()
     isa = "avx512" if "+avx512f" in feats else "avx2" if "+avx2" in feats else "sse"
     return {"cpu": cpu, "cores": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS,

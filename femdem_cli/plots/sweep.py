@@ -50,8 +50,10 @@ BASE = "base"
 MAX_FACETS = 12
 FAIL_COLOUR = "#c0392b"
 FRONT_COLOUR = "#d35400"
+WRONG = 0.2            # RMS error / reference peak beyond which a finished run is "wrong"
+WRONG_CATEGORY = "finished, wrong (RMS > 20 % of the reference peak)"
 STATUS_COLOURS = {"finished": "#2e8b57", "min_step_reached": "#e67e22", "error": "#c0392b",
-                  "finished, wrong (RMS > 20 % of the reference peak)": "#d4ac0d",
+                  WRONG_CATEGORY: "#d4ac0d",
                   "failed": "#8e44ad", "interrupted": "#7f8c8d", "diverged": "#a04000"}
 OTHER_COLOURS = ("#2471a3", "#b7950b", "#6c3483", "#117864", "#873600", "#1b2631")
 CURVE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
@@ -61,8 +63,6 @@ COST_LABELS = {"dem_steps": "cost: DEM particle-steps (grains × time steps)",
 COST_WORDS = {"dem_steps": "particle-steps", "wall_time": "wall time (no run has particle-steps)"}
 ERROR_LABEL = "error: RMS of q/σ0 − the reference's\n(over the common ε_a range)"
 TITLE_FONTSIZE = 9
-WRONG = 0.2            # RMS error / reference peak beyond which a finished run is "wrong"
-WRONG_CATEGORY = "finished, wrong (RMS > 20 % of the reference peak)"
 CAUSE_CHARS = 120  # a sweep's stop cause in a figure title; the tables give it in full
 
 
