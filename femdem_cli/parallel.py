@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import ctypes
+import logging
 import multiprocessing as mp
 import os
 import signal
@@ -103,6 +104,9 @@ def _dask_client(address: str | None, cluster: dict | None, workers: int):
         return Client(c), c
     # a cancelled task (Ctrl-C) is expected here, not worth a warning per worker on stderr
     os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
+    # nor the tornado callback error a Ctrl-C can leave in the client's cancel (seen once in CI:
+    # 12 log lines where the run says one)
+    logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
     c = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, **cluster)
     client = Client(c)
     # the worker processes die with us (a SIGKILLed parent included); their nannies are
