@@ -29,13 +29,16 @@ def install() -> None:
 
 @contextlib.contextmanager
 def deferred():
-    """Hold SIGINT/SIGTERM until the block is done, then act on the last one received."""
+    """Hold SIGINT/SIGTERM until the block is done, then act on the last one received.
+
+    A signal this process ignores (a pool worker's SIGINT) stays ignored."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     got: list[int] = []
     old = {s: signal.getsignal(s) for s in _STOP}
-    for s in _STOP:
+    old = {s: h for s, h in old.items() if h is not signal.SIG_IGN}
+    for s in old:
         signal.signal(s, lambda signum, frame: got.append(signum))
     try:
         yield

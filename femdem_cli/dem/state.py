@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from femdem_cli import interrupts
 from femdem_cli.dem import engine
 from femdem_cli.dem.integrators import INTEGRATORS
 from femdem_cli.dem.kernel_state import kernel_state
@@ -173,8 +174,12 @@ class Packed:
         # leapfrog: one empty array per Gear field (each field its own memory, see kernel_state)
         gear = [getattr(state, k) if getattr(state, k) is not None else np.zeros(shape)
                 for k, shape in (("acc", (0, 2)), ("jerk", (0, 2)), ("wacc", 0), ("wjerk", 0))]
-        self.st = kernel_state(state.s, state.v, state.w, *gear, state.radius, state.hc,
-                               state.pi, state.pj, state.ft, self.npair, p.density)
+        # signals held: numba boxes the returned arrays and named tuple by unpickling their
+        # types in Python code, whose errors it does not check, so a Ctrl-C landing there
+        # segfaulted the process (seen in 2 of 5 Ctrl-C tests; tests/dem/test_packed_sigint.py)
+        with interrupts.deferred():
+            self.st = kernel_state(state.s, state.v, state.w, *gear, state.radius, state.hc,
+                                   state.pi, state.pj, state.ft, self.npair, p.density)
 
     @property
     def ks(self):

@@ -19,11 +19,19 @@ def env() -> dict:
     return e
 
 
+def _default_sigint() -> None:
+    # a shell's background job inherits SIGINT ignored, and Python then installs no Ctrl-C
+    # handler: the child would run on through the SIGINT the test sends
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def femdem(*args, **kw) -> subprocess.Popen:
-    """Start ``femdem ARGS`` as a child process (own session, so signals reach it alone)."""
+    """Start ``femdem ARGS`` as a child process (own session, so signals reach it alone; SIGINT
+    at its default, whatever this process inherited)."""
     return subprocess.Popen([sys.executable, "-m", "femdem_cli.cli", *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env(), cwd=kw.pop("cwd", ROOT), start_new_session=True, **kw)
+                            env=env(), cwd=kw.pop("cwd", ROOT), start_new_session=True,
+                            preexec_fn=_default_sigint, **kw)
 
 
 def run(*args, timeout: float = 300, **kw) -> subprocess.CompletedProcess:
