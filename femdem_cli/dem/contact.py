@@ -318,9 +318,8 @@ def contact_loop(ks, L, kn, kt, mu, dt, omax, want_stiff, measure):
     return contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, True)
 
 
-# inlined, as engine.step (see there): a call passes the ~40-array kernel state and pays
-# reference counts on every field it reads
-@njit(cache=True, nogil=True, inline="always")
+# without reference counting, as engine.step (see there)
+@njit(cache=True, nogil=True, _nrt=False)
 def contact_forces(ks, L, kn, kt, mu, dt, omax, want_stiff, measure, want_stress):
     """One force evaluation from the grains' current positions, velocities and spins.
 

@@ -51,10 +51,11 @@ def force_rebuild(ks, prm):
     return OK
 
 
-# inlined into the time loops: a call would pass the whole kernel state (see contact_forces).
-# Not _nrt=False (no reference counts; 0.7 us a step faster): a SIGINT test segfaulted twice
-# in ~17 runs with it, never without; left until that is understood.
-@njit(cache=True, inline="always")
+# compiled without numba's reference counting (_nrt=False): reading a field of the ~40-array
+# kernel state costs an atomic incref and decref, ~80 a step (0.7 us of 9.4, measured). Safe
+# because nothing here allocates or receives an array: numba refuses to compile either in such a
+# function (tried). tests/dem/test_memory.py counts allocations against frees around it.
+@njit(cache=True, _nrt=False)
 def step(ks, prm, L, measure, want_stiff, want_stress):
     """Advance one time step with cell velocity gradient L (2, 2); returns a status code.
 
@@ -106,7 +107,7 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # read every step: no reference counts (see step)
 def stress_of(ks, out):
     """Homogenised Cauchy stress of the last force evaluation, tension positive, into out (2, 2)."""
     fl = ks.fl

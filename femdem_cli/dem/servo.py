@@ -75,7 +75,7 @@ N_STATE = 7
 DISTURBANCE_MEMORY = 0.5
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # every biaxial step: no reference counts (engine.step)
 def contact_onsets(ks, L, a, b, hc_last, dt, relisted, kn, out):
     """Stress sigma_ab of the pairs that touch at the coming force evaluation but did not at
     the last one (normal force only, at L_ab = 0), into out[0], and their dashpot sum

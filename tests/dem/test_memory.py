@@ -1,6 +1,10 @@
-"""A sheared run with many neighbour rebuilds and a REV call free every array they allocate
-(the rebuild's bins, the REV call's scratch), counted by numba's allocation statistics, which
-need NUMBA_NRT_STATS before numba starts: a child process."""
+"""A sheared run with many neighbour rebuilds and a REV call free every array they allocate.
+
+The step itself runs without numba's reference counting (``engine.step`` and
+``contact_forces`` are compiled with ``_nrt=False``; numba refuses an allocation or an
+array-returning call there), between kernels that do allocate (the rebuild's bins, the REV
+call's scratch). Counted by numba's allocation statistics, which need NUMBA_NRT_STATS before
+numba starts: a child process."""
 
 from __future__ import annotations
 
