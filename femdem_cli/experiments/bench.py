@@ -59,7 +59,10 @@ def _machine() -> dict:
             "python": platform.python_version(), "numpy": np.__version__,
             "numba": numba.__version__, "platform": platform.platform(),
             "llvm_cpu": numba.config.CPU_NAME or ll.get_host_cpu_name(), "vector_isa": isa,
-            "cpu_features_set": numba.config.CPU_FEATURES is not None}
+            "cpu_features_set": numba.config.CPU_FEATURES is not None,
+            # some rounds of two threads of one process ran 10-40 % slow here on some days
+            # (two processes did not), bound threads less often: a figure says which it had
+            "omp_binding": {k: os.environ.get(k) for k in ("OMP_PROC_BIND", "OMP_PLACES")}}
 
 
 def bench_rev(n: int, seed: int = 2016) -> tuple[RevState, DemParams]:
@@ -236,6 +239,7 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
     reporter.log(f"bench: preparing a {n}-disk REV")
     st, mat = bench_rev(n)
     res.update(dem_keys(st, mat, quick, repeats, reporter))
+    res["machine"]["threading_layer"] = numba.threading_layer()  # known after a parallel call
     threads = res["threads"]
     reporter.log("bench: REV point operation")
     res.update(paper_fem_dem_estimate(st, mat, threads, res["parallel_efficiency"], quick))
