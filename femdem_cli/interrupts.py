@@ -36,8 +36,7 @@ def deferred():
         yield
         return
     got: list[int] = []
-    old = {s: signal.getsignal(s) for s in _STOP}
-    old = {s: h for s, h in old.items() if h is not signal.SIG_IGN}
+    old = {s: h for s in _STOP if (h := signal.getsignal(s)) is not signal.SIG_IGN}
     for s in old:
         signal.signal(s, lambda signum, frame: got.append(signum))
     try:
