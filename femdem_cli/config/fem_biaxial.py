@@ -99,7 +99,36 @@ class TangentConfig(StrictModel):
     n_steps: Annotated[int, Field(ge=1)] = 10
 
 
+class ExplicitConfig(StrictModel):
+    """The explicit scheme's numerics (``fem/explicit.py`` gives the reasons)."""
+    transit_strain: Annotated[float, Field(gt=0, le=0.01, allow_inf_nan=False, description=(
+        "axial strain the platen applies while a P wave crosses the specimen (V = "
+        "transit_strain x c): how quasi-static the macro problem is"))] = 2.0e-4
+    ramp_transits: Annotated[float, Field(ge=0, le=1e4, allow_inf_nan=False, description=(
+        "the platen's speed ramps smoothly from rest over this many transit times"))] = 10.0
+    damping: Annotated[float, Field(ge=0, lt=1, description=(
+        "local non-viscous damping: fraction of each dof's unbalanced force removed "
+        "against its velocity"))] = 0.7
+    safety: Annotated[float, Field(gt=0, le=2, description=(
+        "time step over the stability bound 2/omega_max of the REVs' stiffness bound "
+        "(> 1 is unstable: allowed, to chart where the scheme fails)"))] = 0.5
+    row_every: Annotated[float, Field(gt=0, le=0.1, description=(
+        "axial-strain spacing of the output rows"))] = 5.0e-4
+    kinetic_limit: Annotated[float, Field(gt=0, description=(
+        "kinetic energy over platen work that stops the run as unstable"))] = 1.0
+    max_macro_steps: Annotated[int, Field(ge=1, le=10**9, description=(
+        "bound on the run's macro steps (refused at config time when the run needs more)"))] = 10_000_000
+
+
 class FemConfig(StrictModel):
+    scheme: Literal["implicit", "explicit"] = Field(
+        "implicit", description="implicit: the paper's adaptive Newton (every REV rerun from its "
+                                "committed state per iterate); explicit: central differences, "
+                                "each REV strained once along its path (SPEC §7b)")
+    explicit: ExplicitConfig = ExplicitConfig()
+    checkpoint_every: Annotated[float, Field(ge=0, allow_inf_nan=False, description=(
+        "explicit scheme: seconds between checkpoints of the result file (and at the end); "
+        "the implicit scheme checkpoints after every converged step"))] = 60.0
     tangent: TangentConfig = TangentConfig()
     ED: Optional[PosFloat] = 0.01
     EF: Optional[PosFloat] = None
@@ -140,6 +169,14 @@ class FemBiaxialConfig(StrictModel):
     fem: FemConfig = FemConfig()
     executor: Executor = Executor()
     scale: ScaleConfig = ScaleConfig()
+
+    @model_validator(mode="after")
+    def _explicit(self):
+        if self.fem.scheme == "explicit" and self.material.kind == "dem" \
+                and self.dem.integrator != "verlet":
+            raise ValueError("dem.integrator: the explicit scheme runs the verlet (leapfrog) "
+                             "integrator only")
+        return self
 
     @field_validator("name")
     @classmethod

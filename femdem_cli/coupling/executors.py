@@ -70,6 +70,11 @@ class Executor:
     def commit(self) -> None:
         self._call("commit", [() for _ in self.slices])
 
+    def advance(self, hs: np.ndarray, rebuild: bool = False, measure: bool = False) -> dict:
+        """hs (n, 2, 2) -> stress (n, 2, 2), status, steps, cn (n,); the REVs advanced in place
+        (explicit scheme: no trial, nothing to commit)."""
+        return _merge(self._call("advance", [(a, rebuild, measure) for (a,) in self._split(hs)]))
+
     def perturb(self, hs: np.ndarray) -> dict:
         """hs (n, k, 2, 2) -> stress (n, k, 2, 2), status, steps (n, k); nothing kept."""
         return _merge(self._call("perturb", self._split(hs)))

@@ -31,7 +31,7 @@ from femdem_cli.coupling.executors import Executor
 from femdem_cli.coupling.frames import EYE, operator_to_global, to_global, to_rev_frame
 from femdem_cli.dem import engine
 from femdem_cli.dem.state import RevState
-from femdem_cli.fem.material import Evaluation, State
+from femdem_cli.fem.material import Evaluation, LawCost, State
 
 # Largest stretch |U − I|_max one load step may ask of an REV. A biaxial step of the paper is
 # 1e-3 of strain; a Newton iterate after a bad predictor may be ten times that. Past 5 % the
@@ -100,6 +100,9 @@ class DemLaw:
         self.executor.commit()
         self._last = None
 
+    def cost(self) -> LawCost:
+        return LawCost(self.particle_steps, self.rev_calls, self.not_equilibrium_calls)
+
     def close(self) -> None:
         if self.executor is not None:
             self.executor.close()
@@ -151,6 +154,35 @@ class DemLaw:
         self._last = (np.array(h, copy=True), trial)
         return Evaluation(sig, trial, bad, {"cn": res["cn"], "cause": cause,
                                             "not_equilibrium": not_eq})
+
+    def advance(self, state: State, h: np.ndarray, measure: bool = False,
+                refresh: bool = False) -> Evaluation:
+        """The explicit scheme's call: each REV strained by h (in its co-rotational frame)
+        from where it is, in place, at ``dem.IN`` and without relaxation; the state returned is
+        the new committed one (``cn`` only with ``measure``, else the last measured)."""
+        n = h.shape[0]
+        h_r, rot, failed, cause = self._guard(h, state["rotation"])
+        if failed.any():
+            return Evaluation(np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
+        res = self.executor.advance(h_r, refresh, measure)
+        self._count(res)
+        bad = res["status"] != engine.OK
+        for i in np.nonzero(bad)[0]:
+            cause[i] = f"REV {engine.STATUS_TEXT.get(int(res['status'][i]), 'failed')}"
+        sig = to_global(res["stress"], rot)
+        cn = res["cn"] if measure else state["cn"]
+        new = {"stress": sig, "stress_rev": res["stress"], "rotation": rot, "cn": cn,
+               "token": np.array(-1)}
+        stats = {"cause": cause, "not_equilibrium": 0}
+        if measure:
+            stats["cn"] = cn
+        return Evaluation(sig, new, bad, stats)
+
+    def stiffness_bound(self, state: State) -> np.ndarray:
+        """The affine contact operator of every REV where it is (sliding contacts keep their
+        k_t, no relaxation of the grains): stiffer than the REV's true response."""
+        c_r = self.executor.operator("committed", False)
+        return operator_to_global(c_r, state["stress_rev"], state["rotation"])
 
     # -- tangent --------------------------------------------------------------------------
     def _at(self, state: State, h: np.ndarray) -> dict:

@@ -1,7 +1,9 @@
 """The REVs of a set of Gauss points and the operations that run on them.
 
 A shard holds, per point, the committed REV state (last converged step) and the trial state of
-the last :meth:`RevShard.evaluate`. It is what a worker keeps resident: the driver sends
+the last :meth:`RevShard.evaluate`. The explicit scheme instead advances the committed REVs in
+place (:meth:`RevShard.advance`, a ``dem/resident.py`` batch built on the first call and kept:
+there is no trial then). It is what a worker keeps resident: the driver sends
 strain increments (already in each REV's frame) and receives stresses. Every operation is a
 deterministic function of the committed states and its arguments, so where a shard runs
 (in-process, a worker process, a dask actor) and how the points are split into shards does
@@ -14,6 +16,7 @@ import numba
 import numpy as np
 
 from femdem_cli.dem import engine
+from femdem_cli.dem.resident import ResidentBatch
 from femdem_cli.dem.rev import PointParams, rev_point_batch
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.dem.stiffness import contact_operator
@@ -47,6 +50,7 @@ class RevShard:
         self.threads = threads
         self.grains = np.array([st.n for st in states], np.int64)
         self.growths = 0
+        self.resident: ResidentBatch | None = None
 
     def _run(self, states: list[RevState], hs: np.ndarray):
         """rev_point_batch, with overflowing REVs grown and rerun alone."""
@@ -96,6 +100,25 @@ class RevShard:
             raise RuntimeError("commit without a trial state")
         self.committed, self.trial = self.trial, None
 
+    def advance(self, hs: np.ndarray, rebuild: bool, measure: bool) -> dict:
+        """Strain every committed REV by its h (m, 2, 2) in place, no relaxation (the explicit
+        scheme): stress (m, 2, 2) in the REV frames, status, steps, reached, cn, forced (m,)."""
+        if self.resident is None:
+            self.resident = ResidentBatch(self.committed, self.material, self.point.IN)
+            rebuild = True
+        n = numba.config.NUMBA_NUM_THREADS
+        numba.set_num_threads(1 if not self.threads else min(n, int(self.threads)))
+        out = self.resident.advance(hs, rebuild, measure)
+        m = len(self.committed)
+        out["reached"] = np.ones(m, np.bool_)
+        out["forced"] = np.zeros(m, np.int64)
+        return out
+
+    def _sync(self) -> None:
+        """Bring the resident batch's pair counts back into the committed states."""
+        if self.resident is not None:
+            self.resident.synced_states()
+
     def perturb(self, hs: np.ndarray) -> dict:
         """Stresses of k runs per REV from the committed states, hs (m, k, 2, 2); nothing kept."""
         m, k = hs.shape[:2]
@@ -106,10 +129,12 @@ class RevShard:
 
     def operator(self, which: str, condensed: bool) -> np.ndarray:
         """Contact-list operators (m, 4, 4) of the committed or the trial REVs."""
+        self._sync()
         states = self.committed if which == "committed" or self.trial is None else self.trial
         return np.stack([contact_operator(st, self.material, condensed) for st in states])
 
     def states(self) -> list[RevState]:
+        self._sync()
         return [st.copy() for st in self.committed]
 
     def trial_states(self) -> list[RevState]:
@@ -118,6 +143,7 @@ class RevShard:
     def load(self, states: list[RevState]) -> None:
         self.committed = [st.copy() for st in states]
         self.trial = None
+        self.resident = None
 
 
 def _cn(crit: dict) -> float:

@@ -33,6 +33,7 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
 from femdem_cli.fem.biaxial import BiaxialSimulation, StepRecord
+from femdem_cli.fem.explicit import ExplicitOptions, ExplicitSimulation
 from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.materials_elastic import LinearElastic, lame
 from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
@@ -97,11 +98,24 @@ def element_labels(cfg: FemBiaxialConfig) -> np.ndarray:
     return labels
 
 
-def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> BiaxialSimulation:
+def explicit_options(cfg: FemBiaxialConfig) -> ExplicitOptions:
+    return ExplicitOptions(**cfg.fem.explicit.model_dump())
+
+
+def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None
+                     ) -> BiaxialSimulation | ExplicitSimulation:
     """The simulation of a config; its law holds workers until ``sim.law.close()``."""
     mc, f = cfg.mesh, cfg.fem
     mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
     labels = element_labels(cfg)
+    if f.scheme == "explicit":
+        law = make_law(cfg, labels) if law is None else law
+        try:
+            return ExplicitSimulation(mesh, labels, law, cfg.loading.confining_pressure,
+                                      cfg.loading.platens, explicit_options(cfg))
+        except BaseException:
+            law.close()
+            raise
     policy = TangentPolicy(TANGENT_POLICY[f.tangent.method], f.tangent.n_steps)
     newton = NewtonOptions(ED=f.ED, EF=f.EF, max_iterations=f.max_iterations,
                            acceleration=f.acceleration)
@@ -137,14 +151,19 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
             if old.attrs.get("config") != config_text:
                 raise InputError(f"{dest.work}: was written with a different config; "
                                  "cannot --resume")
+            if old.status == "unstable":
+                raise InputError(f"{dest.work}: the run ended unstable ({old.cause}); "
+                                 "--resume would meet the same instability: change the "
+                                 "numerics and rerun with --overwrite")
             if old.status == "completed":
                 dest.commit()
                 reporter.summary(f"{cfg.name}: already completed ({old.n_steps - 1} steps) -> {out}")
                 return "completed"
         sim = build_simulation(cfg, law)
+        runner = _run_explicit if cfg.fem.scheme == "explicit" else _run
         try:
-            status, cause, writer = _run(cfg, sim, dest.work, config_text, dest.resuming,
-                                         reporter, _config_warnings(cfg, sim.law, reporter))
+            status, cause, writer = runner(cfg, sim, dest.work, config_text, dest.resuming,
+                                           reporter, _config_warnings(cfg, sim.law, reporter))
         finally:
             sim.law.close()
         try:
@@ -159,9 +178,14 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     ea = sim.top_displacement / sim.mesh.height
     steps = writer.rows
     peak = max(steps["q_over_p"]) if steps["q_over_p"] else np.nan
+    if cfg.fem.scheme == "explicit":
+        work = (f"{int(np.sum(steps['macro_steps']))} macro steps, "
+                f"{np.sum(steps['dem_steps']):.3g} particle-steps")
+    else:
+        work = (f"{int(np.sum(steps['iterations']))} Newton iterations, "
+                f"{int(np.sum(steps['step_cuts']))} cuts")
     reporter.summary(f"{cfg.name}: {status} after {sim.step} steps at axial strain {ea:.4g}, "
-                     f"peak q/sigma0 {peak:.4g}, {int(np.sum(steps['iterations']))} Newton "
-                     f"iterations, {int(np.sum(steps['step_cuts']))} cuts, "
+                     f"peak q/sigma0 {peak:.4g}, {work}, "
                      f"{np.sum(steps['wall_time']):.2f} s -> {out}")
     if status != "completed":
         raise RunFailed(f"{cfg.name}: {status}: {cause} (results up to axial strain {ea:.4g} in {out})")
@@ -235,5 +259,95 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
                   tangent_calls_this_invocation=sim.policy.tangent_calls,
                   tangent_fallbacks_this_invocation=int(getattr(law, "tangent_fallbacks", 0)),
                   forced_dem_steps_this_invocation=float(getattr(law, "forced_particle_steps", 0)),
+                  warnings="\n".join(warnings))
+    return status, cause, writer
+
+
+# Out-of-balance ratio and kinetic to platen-work ratio above which a row was not quasi-static
+# (warned once, and recorded): the implicit scheme converges to E_F <= 0.005 in the shipped
+# configs; a kinetic energy of 1 % of the work means the inertia carries a measurable share.
+QUASI_STATIC_EF = 0.05
+QUASI_STATIC_KINETIC = 0.01
+
+
+def _quasi_static_warning(s: dict) -> str | None:
+    if s["axial_strain"] <= 0:
+        return None
+    if s["EF"] > QUASI_STATIC_EF or s["kinetic_ratio"] > QUASI_STATIC_KINETIC:
+        return (f"explicit run not quasi-static at axial strain {s['axial_strain']:.4g}: "
+                f"out-of-balance ratio {s['EF']:.3g} (threshold {QUASI_STATIC_EF}), kinetic "
+                f"energy / platen work {s['kinetic_ratio']:.3g} (threshold "
+                f"{QUASI_STATIC_KINETIC}); lower fem.explicit.transit_strain")
+    return None
+
+
+def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, config_text: str,
+                  continuing: bool, reporter: Reporter, warnings: list[str]
+                  ) -> tuple[str, str, FemWriter]:
+    """The explicit scheme's run: rows every ``fem.explicit.row_every`` of axial strain, the
+    file written at most every ``fem.checkpoint_every`` seconds (and at the end)."""
+    import time
+
+    mesh = sim.mesh
+    target = cfg.loading.max_axial_strain * mesh.height
+    every = cfg.fem.checkpoint_every
+    if continuing:
+        writer, ck = FemWriter.resume(work)
+        sim.restore(ck)
+        reporter.log(f"resuming {cfg.name} at row {sim.step} (axial strain "
+                     f"{sim.top_displacement / mesh.height:.4g})")
+    else:
+        seed = cfg.pattern.seed if cfg.pattern.kind == "random" else None
+        writer = FemWriter(work, config_text, nodes=mesh.nodes, elements=mesh.elements,
+                           gauss_points=gauss_point_coordinates(mesh),
+                           element_rev=sim.gp_labels[::4], seed=seed)
+        rec0 = sim.initial_record()
+        writer.append(rec0.scalars, _fields(rec0), sim.checkpoint())
+    last_write = [time.monotonic()]
+    try:
+        with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
+            done = [int(1000 * sim.top_displacement / target)]
+
+            def on_row(rec: StepRecord) -> None:
+                s = rec.scalars
+                w = _quasi_static_warning(s)
+                if w is not None and not any(x.startswith("explicit run not quasi") for x in warnings):
+                    reporter.warn(w)
+                    warnings.append(w)
+                final = sim.top_displacement >= target * (1 - 1e-12)
+                ck = None
+                if final or time.monotonic() - last_write[0] >= every:
+                    ck = sim.checkpoint()
+                dt_io = writer.append(s, _fields(rec), ck)
+                if ck is not None:
+                    last_write[0] = time.monotonic()
+                    writer.rows["io_time"][-1] = dt_io
+                now = int(1000 * sim.top_displacement / target + 1e-9)
+                advance(now - done[0], f"row {rec.step} ea={s['axial_strain']:.4g} "
+                        f"q/p={s['q_over_p']:.4g} EF={s['EF']:.2g} macro={s['macro_steps']}")
+                done[0] = now
+
+            status, cause = sim.run(target, on_row)
+    except KeyboardInterrupt:
+        writer.finish("interrupted", "interrupted by the user", to_checkpoint=True)
+        raise
+    except Exception as exc:
+        writer.finish("error", f"{type(exc).__name__}: {exc}", to_checkpoint=True)
+        raise
+    steps = writer.rows
+    ef = np.asarray(steps["EF"][1:], dtype=float)
+    kr = np.asarray(steps["kinetic_ratio"][1:], dtype=float)
+    writer.finish(status, cause, scheme="explicit",
+                  wall_time_total=float(np.sum(steps["wall_time"])),
+                  dem_time_total=float(np.sum(steps["material_time"])),
+                  fe_time_total=float(np.sum(steps["fe_time"])),
+                  io_time_total=float(np.sum(steps["io_time"])),
+                  dem_steps_total=float(np.sum(steps["dem_steps"])),
+                  macro_steps_total=int(np.sum(steps["macro_steps"])),
+                  newton_iterations_total=0, step_cuts_total=0,
+                  dem_not_equilibrium_total=int(np.sum(steps["dem_not_equilibrium"])),
+                  max_out_of_balance=float(ef.max()) if ef.size else 0.0,
+                  max_kinetic_ratio=float(kr.max()) if kr.size else 0.0,
+                  quasi_static=not any(w.startswith("explicit run not quasi") for w in warnings),
                   warnings="\n".join(warnings))
     return status, cause, writer

@@ -31,7 +31,23 @@ Declared members every law has (:class:`AnalyticLaw` gives the trivial ones):
 * ``not_equilibrium_calls`` — cumulative count of REV calls that ended on max_iterations
   without their equilibrium level (recorded per step, never hidden);
 * ``state_arrays(state)`` / ``restore_state(arrays)`` — a state as a flat dict of arrays for
-  the checkpoint, and back (bitwise).
+  the checkpoint, and back (bitwise);
+* ``cost()`` — a :class:`LawCost` record (particle-steps, calls, calls without equilibrium),
+  the same on every law, so a cost chart never mixes counted and uncounted runs.
+
+The explicit scheme (``fem/explicit.py``) uses two more members:
+
+* ``advance(state, h, measure=False, refresh=False)`` — strain every point by h (n, 2, 2) *from its current
+  state* and keep the result: the returned Evaluation's state is already committed (there is
+  no trial, nothing to restore: an explicit step is never retried). For an REV this is one
+  call of a few DEM steps at ``dem.IN`` with no relaxation (``dem/resident.py``); ``measure``
+  asks for per-point statistics (``cn``) on this call; ``refresh`` marks the driver's fixed
+  sync points (its first call, and the first after each output row or a restore), where a
+  law may refresh its caches (an REV rebuilds its neighbour lists) so that a resumed run
+  does so exactly where the uninterrupted one did;
+* ``stiffness_bound(state)`` — an operator C (n, 4, 4) at least as stiff as the material at
+  ``state``, for the stable time step (the affine contact operator of an REV; an analytic
+  law's exact tangent).
 """
 
 from __future__ import annotations
@@ -50,6 +66,16 @@ class Evaluation:
     state: State                             # trial state
     failed: np.ndarray                       # (n,) bool
     stats: dict = field(default_factory=dict)
+
+
+@dataclass
+class LawCost:
+    """What a law has cost so far: DEM particle-steps (grains × time steps, tangent runs
+    included), point calls (one point evaluated once), and calls that ended on
+    ``max_iterations`` without their equilibrium level."""
+    particle_steps: float = 0.0
+    calls: int = 0
+    not_equilibrium: int = 0
 
 
 @runtime_checkable
@@ -79,6 +105,16 @@ class GaussPointLaw(Protocol):
     def restore_state(self, arrays: dict) -> State:
         ...
 
+    def advance(self, state: State, h: np.ndarray, measure: bool = False,
+                refresh: bool = False) -> Evaluation:
+        ...
+
+    def stiffness_bound(self, state: State) -> np.ndarray:
+        ...
+
+    def cost(self) -> LawCost:
+        ...
+
 
 class AnalyticLaw:
     """Base of the verification laws: states are dicts of arrays with leading axis n, nothing
@@ -86,9 +122,21 @@ class AnalyticLaw:
 
     particle_steps = 0.0
     not_equilibrium_calls = 0
+    calls = 0
 
     def commit(self, state: State) -> None:
         pass
+
+    def advance(self, state: State, h: np.ndarray, measure: bool = False,
+                refresh: bool = False) -> Evaluation:
+        self.calls += h.shape[0]
+        return self.evaluate(state, h)
+
+    def stiffness_bound(self, state: State) -> np.ndarray:
+        return self.tangent(state, np.zeros((state["stress"].shape[0], 2, 2)))
+
+    def cost(self) -> LawCost:
+        return LawCost(0.0, int(self.calls), 0)
 
     def close(self) -> None:
         pass

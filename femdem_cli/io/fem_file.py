@@ -5,12 +5,15 @@ Layout::
     /mesh/nodes (nn,2)  /mesh/elements (ne,8)  /mesh/gauss_points (ng,2)  /mesh/element_rev (ne) str
     /steps/{axial_strain, q_over_p, volumetric_strain, top_force, iterations, step_size, ED, EF,
             wall_time, dem_steps, step_cuts, material_time, fe_time, io_time,
-            dem_not_equilibrium}                                         (k,)
+            dem_not_equilibrium, kinetic_ratio, macro_steps}             (k,)
     /fields/{displacement (k,nn,2), gp_stress (k,ng,2,2), gp_dev_strain (k,ng),
              gp_cn (k,ng), gp_localisation (k,ng)}
     /checkpoint/...   everything needed to continue after the last row
 
-Row 0 is the initial state. Decision: after every converged step the whole file is written
+Row 0 is the initial state. ``kinetic_ratio`` and ``macro_steps`` are the explicit scheme's
+(kinetic energy over platen work, macro steps since the last row; 0 in implicit runs, which
+are static), and so is ``EF`` as the out-of-balance ratio of the row's macro step.
+Decision: after every converged step the whole file is written
 under a temporary name and renamed over the old one (SPEC §7: temp file + rename). A SIGKILL at
 any instant, in the middle of a checkpoint included, therefore leaves the previous complete
 file — rows and checkpoint of one and the same step — and a reader never sees a half-written
@@ -43,7 +46,7 @@ from femdem_cli.io.locks import describe, holder
 KIND = "fem_biaxial"
 STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iterations",
              "step_size", "ED", "EF", "wall_time", "dem_steps", "step_cuts", "material_time",
-             "fe_time", "io_time", "dem_not_equilibrium")
+             "fe_time", "io_time", "dem_not_equilibrium", "kinetic_ratio", "macro_steps")
 FIELD_KEYS = ("displacement", "gp_stress", "gp_dev_strain", "gp_cn", "gp_localisation")
 MESH_KEYS = ("nodes", "elements", "gauss_points")
 _STR = h5py.string_dtype("utf-8")
@@ -63,6 +66,7 @@ class FemWriter:
         self.checkpoint: dict = {}
         self.attrs: dict = {"status": "running", "status_cause": ""}
         self.provenance: dict | None = None
+        self.ck_rows = 0        # rows the checkpoint in memory belongs to
 
     @classmethod
     def resume(cls, path: Path) -> tuple["FemWriter", dict]:
@@ -79,32 +83,40 @@ class FemWriter:
         for k in FIELD_KEYS:
             self.rows[k] = list(res.fields[k])
         ck = read_checkpoint(path)
+        self.checkpoint, self.ck_rows = ck, self.n_rows
         return self, ck
 
     @property
     def n_rows(self) -> int:
         return len(self.rows["axial_strain"])
 
-    def append(self, scalars: dict, fields: dict, checkpoint: dict) -> float:
+    def append(self, scalars: dict, fields: dict, checkpoint: dict | None) -> float:
         """Add one row and the checkpoint of the same state; write the file. Returns the
-        seconds the write took (stored as the row's io_time at the next write)."""
+        seconds the write took (stored as the row's io_time at the next write). Without a
+        checkpoint the row is only kept in memory (the explicit scheme writes at most every
+        ``fem.checkpoint_every`` seconds); the next write takes it along."""
         for k in STEP_KEYS:
             self.rows[k].append(float(scalars.get(k, 0.0)))
         for k in FIELD_KEYS:
             self.rows[k].append(np.asarray(fields[k], dtype=float))
-        self.checkpoint = checkpoint
+        if checkpoint is None:
+            return 0.0
+        self.checkpoint, self.ck_rows = checkpoint, self.n_rows
         t0 = time.perf_counter()
         self.write()
         dt = time.perf_counter() - t0
         self.rows["io_time"][-1] = dt
         return dt
 
-    def finish(self, status: str, cause: str = "", **attrs) -> None:
+    def finish(self, status: str, cause: str = "", *, to_checkpoint: bool = False,
+               **attrs) -> None:
+        """Write the final file. ``to_checkpoint``: only the rows the last checkpoint belongs
+        to (a run interrupted between checkpoints: what it did since is redone on --resume)."""
         self.attrs.update(attrs)
         self.attrs["status"], self.attrs["status_cause"] = status, cause
-        self.write()
+        self.write(self.ck_rows if to_checkpoint else None)
 
-    def write(self) -> None:
+    def write(self, upto: int | None = None) -> None:
         tmp = self.path.with_name(self.path.name + ".tmp")
         with h5py.File(tmp, "w") as f:
             if self.provenance is None:
@@ -122,7 +134,7 @@ class FemWriter:
             for grp, keys in (("steps", STEP_KEYS), ("fields", FIELD_KEYS)):
                 g = f.create_group(grp)
                 for k in keys:
-                    a = np.asarray(self.rows[k], dtype=float)
+                    a = np.asarray(self.rows[k][:upto], dtype=float)
                     g.create_dataset(k, data=a, maxshape=(None,) + a.shape[1:], chunks=True)
             g = f.create_group("checkpoint")
             for k, v in self.checkpoint.items():

@@ -1,0 +1,177 @@
+"""REVs kept resident as kernel states and strained in place (the explicit scheme's REV call).
+
+The implicit scheme reruns every REV from its committed state (``rev.py``): each call copies
+and packs the states, rebuilds every neighbour list and relaxes. The explicit scheme instead
+advances each REV once along its own path, a few tens of DEM steps a call, so a call must
+cost little more than its DEM steps. A :class:`ResidentBatch` therefore holds, for m REVs,
+
+* their :class:`~femdem_cli.dem.state.RevState` (the arrays the kernels mutate in place),
+* their kernel states (``kernel_state.KernelState``, views of those arrays plus the derived and
+  scratch arrays) in one numba typed list, built once,
+* the parameter rows ``prm`` (m, N_PRM) and the strain rates of ``dem.IN`` (m,),
+
+and :meth:`ResidentBatch.advance` strains every REV b through its increment h_b (2, 2) in
+max(1, ceil(max|h_b| / (rate_b dt_b))) steps — ``rev.strain_steps``, the rule of every REV call —
+in one compiled call over ``prange``. Nothing is copied, packed or allocated per REV.
+
+Neighbour lists: a call does not rebuild them (``step`` rebuilds when the Verlet skin is used
+up), except when ``rebuild`` is asked. The driver asks at fixed points of the run (its first
+call and the first call after every output row), so a run restored from a checkpoint written at
+a row rebuilds exactly where the uninterrupted run did: resume is bitwise.
+
+Stress: the homogenised stress of the force evaluation of the call's last step (dashpots
+included, as the pure DEM biaxial test samples it), in the REV's own frame; with ``measure``
+the last step also counts contacts, for the coordination number.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+from numba.typed import List
+
+from femdem_cli import interrupts
+from femdem_cli.dem import engine
+from femdem_cli.dem.engine import DT, OK, force_rebuild, step, stress_of
+from femdem_cli.dem.equilibrium import coordination_number
+from femdem_cli.dem.kernel_state import ST_CONTACTS, kernel_state
+from femdem_cli.dem.prepare import inertial_rate
+from femdem_cli.dem.state import DemParams, RevState, prm_array
+
+
+@njit(cache=True, nogil=True)
+def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
+    """Strain one REV by h (2, 2) over n_steps at a constant rate, in place.
+
+    The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0 (as
+    ``protocols.apply_h``). sig (2, 2) gets the stress of the last step's force evaluation.
+    Returns (status, steps, contacts, grains_in_contact); the last two only with ``measure``.
+    """
+    if rebuild:
+        status = force_rebuild(ks, prm)
+        if status != OK:
+            return status, 0, 0.0, 0.0
+    hc = ks.hc
+    dt = prm[DT]
+    hc0 = hc.copy()
+    dH = np.zeros((2, 2))
+    for a in range(2):
+        for b in range(2):
+            dH[a, b] = h[a, 0] * hc0[0, b] + h[a, 1] * hc0[1, b]
+    L = np.zeros((2, 2))
+    for k in range(n_steps):
+        det = hc[0, 0] * hc[1, 1] - hc[0, 1] * hc[1, 0]
+        c = 1.0 / (n_steps * dt * det)
+        for a in range(2):
+            L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
+            L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
+        last = k == n_steps - 1
+        status = step(ks, prm, L, last and measure, False, last)
+        if status != OK:
+            return status, k + 1, 0.0, 0.0
+        f = (k + 1.0) / n_steps
+        for a in range(2):
+            for b in range(2):
+                hc[a, b] = hc0[a, b] + f * dH[a, b]
+    for a in range(2):
+        for b in range(2):
+            hc[a, b] = hc0[a, b] + dH[a, b]
+    stress_of(ks, sig)
+    contacts = 0.0
+    grains = 0.0
+    if measure:
+        contacts = ks.stats[ST_CONTACTS]
+        for i in range(ks.ncont.shape[0]):
+            if ks.ncont[i] > 0:
+                grains += 1.0
+    return OK, n_steps, contacts, grains
+
+
+@njit(cache=True, parallel=True)
+def _advance(kss, prm_all, h_all, n_all, rebuild, measure, sig_all, status_all, steps_all,
+             contacts_all, grains_all):
+    m = prm_all.shape[0]
+    for b in prange(m):
+        status, k, c, g = strain_through(kss[np.int64(b)], prm_all[b], h_all[b], n_all[b], rebuild,
+                                         measure, sig_all[b])
+        status_all[b] = status
+        steps_all[b] = k
+        contacts_all[b] = c
+        grains_all[b] = g
+
+
+@njit(cache=True)
+def _ceil_steps(h_all, rate, dt):
+    """max(1, ceil(max|h_b| / (rate_b dt_b))) (m,), as ``rev.strain_steps``."""
+    m = h_all.shape[0]
+    out = np.empty(m, np.int64)
+    for b in range(m):
+        big = 0.0
+        for i in range(2):
+            for j in range(2):
+                big = max(big, abs(h_all[b, i, j]))
+        out[b] = max(1, int(np.ceil(big / (rate[b] * dt[b]))))
+    return out
+
+
+class ResidentBatch:
+    """m REVs strained in place; see the module docstring. ``states`` are adopted (not copied:
+    the batch owns them from now on)."""
+
+    def __init__(self, states: list[RevState], material: DemParams, IN: float):
+        if material.integrator == "gear3":
+            raise ValueError("the resident REV batch runs the leapfrog (verlet) integrator only")
+        self.states = states
+        self.material = material
+        self.prm = np.ascontiguousarray(np.stack([prm_array(st, material) for st in states]))
+        self.dt = np.ascontiguousarray(self.prm[:, DT])
+        self.rate = np.array([inertial_rate(IN, st.mean_diameter(), material.density,
+                                            material.pressure) for st in states])
+        self.npair = [np.array([st.npair], np.int64) for st in states]
+        empty2, empty1 = np.zeros((0, 2)), np.zeros(0)
+        kss = List()
+        # signals held while numba boxes kernel states (see state.Packed)
+        with interrupts.deferred():
+            for st, npair in zip(states, self.npair):
+                kss.append(kernel_state(st.s, st.v, st.w, empty2, empty2.copy(), empty1,
+                                        empty1.copy(), st.radius, st.hc, st.pi, st.pj, st.ft,
+                                        npair, material.density))
+        self.kss = kss
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def steps_for(self, hs: np.ndarray) -> np.ndarray:
+        """DEM steps (m,) the increments hs (m, 2, 2) will take."""
+        return _ceil_steps(np.ascontiguousarray(hs, dtype=np.float64), self.rate, self.dt)
+
+    def advance(self, hs: np.ndarray, rebuild: bool = False, measure: bool = False) -> dict:
+        """Strain REV b by hs[b] (m, 2, 2) in place -> stress (m, 2, 2) in the REV frames,
+        status, steps (m,) int64, and with ``measure`` cn (m,) (else NaN)."""
+        m = len(self.states)
+        hs = np.ascontiguousarray(hs, dtype=np.float64)
+        n = _ceil_steps(hs, self.rate, self.dt)
+        sig = np.zeros((m, 2, 2))
+        status = np.zeros(m, np.int64)
+        steps = np.zeros(m, np.int64)
+        contacts = np.zeros(m)
+        grains = np.zeros(m)
+        _advance(self.kss, self.prm, hs, n, bool(rebuild), bool(measure), sig, status, steps,
+                 contacts, grains)
+        cn = coordination_number(contacts, grains) if measure else np.full(m, np.nan)
+        return {"stress": sig, "status": status, "steps": steps, "cn": np.atleast_1d(cn)}
+
+    def synced_states(self) -> list[RevState]:
+        """Copies of the current states (pair counts brought back from the kernels)."""
+        out = []
+        for st, npair in zip(self.states, self.npair):
+            st.npair = int(npair[0])
+            out.append(st.copy())
+        return out
+
+    def pair_use(self) -> np.ndarray:
+        """Live pairs over pair capacity (m,), after the last call."""
+        return np.array([npair[0] / len(st.pi) for st, npair in zip(self.states, self.npair)])
+
+
+STATUS_TEXT = engine.STATUS_TEXT
