@@ -4,8 +4,8 @@ Row-sum lumping of the 8-node serendipity element gives negative corner masses (
 shape functions integrate to −1/12 of the element's area on a square), which makes the
 central-difference scheme unconditionally unstable. HRZ (Hinton, Rock & Zienkiewicz 1976)
 instead scales the diagonal of the consistent mass, M_aa = ρ ∫ N_a² dV, so that the element's
-masses add up to its total mass: every mass is positive (on a square, corners 1/36 and
-mid-sides 8/36 of the element's mass). The integrand N_a² is of degree 4 in each variable:
+masses add up to its total mass: every mass is positive (on a square, corners 3/76 and
+mid-sides 16/76 of the element's mass). The integrand N_a² is of degree 4 in each variable:
 3 × 3 Gauss is exact on affine elements.
 
 The mass is Lagrangian: computed once on the reference geometry (mass is conserved).

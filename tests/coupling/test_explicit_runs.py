@@ -1,0 +1,167 @@
+"""Explicit FEM×DEM (fem.scheme: explicit) on the smoke REVs: every backend gives the same bits,
+an interrupted run resumes bitwise, the cost is counted whole, the resident REV call is the
+same DEM as the implicit scheme's strain phase, and a failing REV is a recorded status."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from femdem_cli.config.base import load_config
+from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+from femdem_cli.errors import RunFailed
+from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+from femdem_cli.fem import explicit as explicit_module
+from femdem_cli.io.fem_file import read_fem
+
+from .conftest import ROOT, same_results
+
+EXPLICIT = ROOT / "configs/smoke/fem_explicit.yaml"
+
+
+def config(tmp_path: Path, selected: Path, name: str = "c.yaml", **changes) -> FemBiaxialConfig:
+    d = yaml.safe_load(EXPLICIT.read_text())
+    d["revs"] = str(selected)
+    for k, v in changes.items():
+        node = d
+        keys = k.split(".")
+        for key in keys[:-1]:
+            node = node.setdefault(key, {})
+        node[keys[-1]] = v
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(d))
+    return load_config(p, FemBiaxialConfig)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, selected):
+    tmp = tmp_path_factory.mktemp("explicit")
+    out = tmp / "serial.h5"
+    run_fem_biaxial(config(tmp, selected), out)
+    return read_fem(out)
+
+
+def test_smoke_explicit_loads_the_specimen_quasi_statically(reference):
+    s = reference.steps
+    assert reference.status == "completed"
+    assert s["axial_strain"][-1] == pytest.approx(0.004, rel=1e-9)
+    # rows on the configured axial-strain spacing: 0, 2.5e-4, ..., 4e-3
+    assert np.allclose(s["axial_strain"], np.arange(17) * 2.5e-4, atol=1e-12)
+    assert s["q_over_p"][-1] > 0.8            # the specimen carries a deviator (DEM: 1.39)
+    assert (s["macro_steps"][1:] >= 1).all() and (s["dem_steps"][1:] > 0).all()
+    assert reference.attrs["scheme"] == "explicit"
+    assert 0 < reference.attrs["max_kinetic_ratio"] < 1.0
+
+
+def test_every_backend_gives_the_same_bits(tmp_path, selected, reference):
+    for kind, workers in (("threads", 2), ("process", 2), ("dask", 2)):
+        out = tmp_path / f"{kind}.h5"
+        run_fem_biaxial(config(tmp_path, selected, f"{kind}.yaml",
+                               executor={"kind": kind, "workers": workers}), out)
+        assert same_results(reference, read_fem(out)) == [], kind
+
+
+def test_interrupted_run_resumes_bitwise(tmp_path, selected, reference, monkeypatch):
+    """Ctrl-C after row 7 with a checkpoint every 3 rows' worth of time: the file keeps the
+    rows of its last checkpoint, and --resume continues to the same bits."""
+    cfg = config(tmp_path, selected, executor={"kind": "process", "workers": 2},
+                 **{"fem.checkpoint_every": 0.0})
+    out = tmp_path / "r.h5"
+    real_run = explicit_module.ExplicitSimulation.run
+
+    def interrupted(self, target, on_row=None, should_stop=None):
+        def row(rec):
+            on_row(rec)
+            if rec.step == 7:
+                raise KeyboardInterrupt
+        return real_run(self, target, row)
+
+    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_fem_biaxial(cfg, out)
+    cut = read_fem(out)
+    assert cut.status == "interrupted" and cut.n_steps == 8
+    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", real_run)
+    run_fem_biaxial(cfg, out, resume=True)
+    assert same_results(reference, read_fem(out)) == []
+
+
+def test_rows_between_checkpoints_are_redone_not_lost(tmp_path, selected, reference, monkeypatch):
+    """A long checkpoint interval: the interrupted file holds row 0 only, and resume redoes
+    everything to the same bits."""
+    cfg = config(tmp_path, selected, **{"fem.checkpoint_every": 3600.0})
+    out = tmp_path / "r.h5"
+    real_run = explicit_module.ExplicitSimulation.run
+
+    def interrupted(self, target, on_row=None, should_stop=None):
+        def row(rec):
+            on_row(rec)
+            if rec.step == 5:
+                raise KeyboardInterrupt
+        return real_run(self, target, row)
+
+    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_fem_biaxial(cfg, out)
+    assert read_fem(out).n_steps == 1
+    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", real_run)
+    run_fem_biaxial(cfg, out, resume=True)
+    assert same_results(reference, read_fem(out)) == []
+
+
+def test_cost_is_counted_whole(tmp_path, selected, reference):
+    """Σ dem_steps equals grains × DEM steps over every REV call, counted independently by
+    wrapping the shard's resident batch."""
+    from femdem_cli.dem import resident
+
+    counted = []
+    real = resident.ResidentBatch.advance
+
+    def counting(self, hs, rebuild=False, measure=False):
+        out = real(self, hs, rebuild, measure)
+        counted.append(float(np.sum(out["steps"] * np.array([st.n for st in self.states]))))
+        return out
+
+    resident.ResidentBatch.advance = counting
+    try:
+        out = tmp_path / "cost.h5"
+        run_fem_biaxial(config(tmp_path, selected), out)
+    finally:
+        resident.ResidentBatch.advance = real
+    r = read_fem(out)
+    assert np.sum(r.steps["dem_steps"]) == sum(counted) == r.attrs["dem_steps_total"]
+    assert same_results(reference, r) == []
+
+
+def test_resident_call_is_the_implicit_strain_phase(selected):
+    """One resident call from a fresh neighbour list is bitwise protocols.apply_h."""
+    from femdem_cli.dem import protocols
+    from femdem_cli.dem.resident import ResidentBatch
+    from femdem_cli.dem.state import Packed
+    from femdem_cli.io.revs_file import load_revs
+
+    (_, st, mat, _), = load_revs(selected, ["CN-A"])
+    h = np.array([[3e-4, 1e-4], [1e-4, -6e-4]])
+    batch = ResidentBatch([st.copy()], mat, 1e-3)
+    n = int(batch.steps_for(h[None])[0])
+    res = batch.advance(h[None], rebuild=True)
+    pk = Packed(st.copy(), mat)
+    status, k = protocols.apply_h(pk.st, pk.prm, h, n)
+    assert status == 0 and res["status"][0] == 0 and res["steps"][0] == k == n
+    got = batch.synced_states()[0]
+    assert np.array_equal(got.s, pk.state.s) and np.array_equal(got.v, pk.state.v)
+    assert np.array_equal(got.hc, pk.state.hc)
+
+
+def test_an_unstable_rev_stops_the_run_as_unstable(tmp_path, selected):
+    """f_dt far above the leapfrog's limit: the REVs blow up; the run ends with status
+    unstable naming the Gauss point and the REV's failure, exit 1 (RunFailed), file valid."""
+    cfg = config(tmp_path, selected, **{"dem.f_dt": 1.5, "dem.allow_unstable": True})
+    out = tmp_path / "u.h5"
+    with pytest.raises(RunFailed, match="unstable"):
+        run_fem_biaxial(cfg, out)
+    r = read_fem(out)
+    assert r.status == "unstable" and "Gauss point" in r.cause and "REV" in r.cause

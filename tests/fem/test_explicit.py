@@ -1,0 +1,138 @@
+"""The explicit scheme with the verification laws: lumped mass, patch test, convergence to the
+static answer as the loading rate falls, and the stability guard (SPEC §7b)."""
+
+import numpy as np
+import pytest
+
+from femdem_cli.fem.biaxial import BiaxialSimulation
+from femdem_cli.fem.explicit import DENSITY, ExplicitOptions, ExplicitSimulation
+from femdem_cli.fem.lumped_mass import element_masses, nodal_masses
+from femdem_cli.fem.materials_elastic import LinearElastic, lame
+from femdem_cli.fem.mesh import rectangle_mesh
+from femdem_cli.fem.neo_hookean import NeoHookean
+from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
+
+from tests.fem.conftest import distorted
+
+E, NU, SIG0 = 100.0, 0.3, 1.0
+
+
+def explicit(law, mesh=None, **opts):
+    mesh = mesh or rectangle_mesh(1.0, 2.0, 2, 4)
+    labels = np.full(mesh.n_elements, "A", dtype=object)
+    return ExplicitSimulation(mesh, labels, law, SIG0, options=ExplicitOptions(**opts))
+
+
+def run_rows(sim, strain):
+    rows = [sim.initial_record()]
+    status = sim.run(strain * sim.mesh.height, rows.append)
+    return status, rows
+
+
+def test_hrz_masses_are_positive_and_add_up():
+    mesh = distorted(rectangle_mesh(1.0, 2.0, 3, 5), 0.3, seed=2)
+    me = element_masses(mesh.nodes, mesh.elements, 2.5)
+    assert (me > 0).all()
+    # each element's masses add up to its mass (density x area, 2 x 2 Gauss is exact for it)
+    from femdem_cli.fem.assembly import step_geometry
+    area_e = step_geometry(mesh.nodes, mesh.elements).dv_n.sum(axis=1)
+    assert np.allclose(me.sum(axis=1), 2.5 * area_e, rtol=1e-12)
+    assert nodal_masses(mesh, 1.0).sum() == pytest.approx(mesh.width * mesh.height, rel=1e-12)
+    # on an undistorted square element: corners 3/76, mid-sides 16/76 of its mass (HRZ's
+    # known values for Q8)
+    sq = element_masses(rectangle_mesh(1.0, 1.0, 1, 1).nodes, rectangle_mesh(1.0, 1.0, 1, 1).elements, 1.0)
+    assert np.allclose(sq[0, :4], 3 / 76) and np.allclose(sq[0, 4:], 16 / 76)
+
+
+def test_patch_homogeneous_state_stays_homogeneous():
+    """On a distorted mesh the explicit scheme keeps a homogeneous biaxial state homogeneous
+    (the Q8 patch test of the central-difference scheme): the lateral stress stays σ0 at every
+    Gauss point and the axial stress is uniform."""
+    mesh = distorted(rectangle_mesh(1.0, 2.0, 2, 4), 0.2, seed=1)
+    status, rows = run_rows(explicit(LinearElastic(E, NU), mesh, transit_strain=1e-4,
+                                     row_every=2e-3), 0.004)
+    assert status == ("completed", "")
+    sig = rows[-1].gp_stress
+    # dynamic residue of a slow load: a few 1e-4 of σ0 (the convergence test bounds its rate)
+    assert np.abs(sig[:, 0, 0] + SIG0).max() < 2e-3
+    assert np.ptp(sig[:, 1, 1]) < 2e-3 * abs(sig[:, 1, 1]).mean()
+    assert np.abs(sig[:, 0, 1]).max() < 2e-3
+
+
+def implicit_curve(law_factory, strain, mesh):
+    sim = BiaxialSimulation(mesh, np.full(mesh.n_elements, "A", dtype=object), law_factory(),
+                            SIG0, "smooth", TangentPolicy("exact"),
+                            NewtonOptions(ED=1e-10, EF=1e-10, max_iterations=20),
+                            StepController(2e-4, 1e-5, 2e-4))
+    rows = [sim.initial_record()]
+    assert sim.run(strain * mesh.height, rows.append)[0] == "completed"
+    return (np.array([r.scalars["axial_strain"] for r in rows]),
+            np.array([r.scalars["q_over_p"] for r in rows]))
+
+
+@pytest.mark.parametrize("law_factory", [lambda: LinearElastic(E, NU), lambda: NeoHookean(E, NU)],
+                         ids=["linear_elastic", "neo_hookean"])
+def test_converges_to_the_static_answer_as_the_rate_falls(law_factory):
+    mesh = rectangle_mesh(1.0, 2.0, 2, 4)
+    strain = 0.01
+    ea_i, q_i = implicit_curve(law_factory, strain, mesh)
+    errors = []
+    for rate in (1e-3, 3e-4, 1e-4):
+        status, rows = run_rows(explicit(law_factory(), mesh, transit_strain=rate,
+                                         row_every=5e-4), strain)
+        assert status == ("completed", "")
+        ea = np.array([r.scalars["axial_strain"] for r in rows])
+        q = np.array([r.scalars["q_over_p"] for r in rows])
+        errors.append(np.abs(q - np.interp(ea, ea_i, q_i)).max())
+        # the row diagnostics report how quasi-static the answer was, and it was
+        assert rows[-1].scalars["EF"] < 0.05 and rows[-1].scalars["kinetic_ratio"] < 0.01
+    # each threefold cut of the rate cuts the error at least twofold
+    assert errors[0] > 2 * errors[1] > 4 * errors[2], errors
+    # at the slowest rate within 0.2 % of the peak stress of the curve (q/σ0 about 1.1)
+    assert errors[2] < 2e-3 * q_i.max(), errors
+
+
+def test_halving_the_rate_changes_little_at_a_slow_rate():
+    mesh = rectangle_mesh(1.0, 2.0, 2, 4)
+    curves = []
+    for rate in (2e-4, 1e-4):
+        status, rows = run_rows(explicit(LinearElastic(E, NU), mesh, transit_strain=rate,
+                                         row_every=1e-3), 0.01)
+        curves.append(np.array([r.scalars["q_over_p"] for r in rows]))
+    assert np.abs(curves[0] - curves[1]).max() < 1e-2 * curves[1].max()
+
+
+def test_stability_guard_trips_above_the_time_step_bound():
+    """safety 1.5: dt is 1.5 times the bound 2/ω_max of the (here exact) stiffness; the run
+    must stop as unstable with its cause, not blow up silently; 0.9 runs."""
+    status, _ = run_rows(explicit(LinearElastic(E, NU), safety=1.5, transit_strain=1e-3), 0.01)
+    assert status[0] == "unstable"
+    assert "kinetic energy" in status[1] or "non-finite" in status[1]
+    status, rows = run_rows(explicit(LinearElastic(E, NU), safety=0.9, transit_strain=1e-3), 0.005)
+    assert status == ("completed", "")
+
+
+def test_time_step_matches_the_bound_of_the_lumped_system():
+    """The element bound is an upper bound of ω_max of the assembled lumped system, and a
+    close one (within a factor 1.5 here)."""
+    import scipy.linalg as sla
+
+    sim = explicit(LinearElastic(E, NU), safety=1.0)
+    sim.initial_record()
+    from femdem_cli.fem.assembly import element_stiffness, kinematics, step_geometry
+
+    geo = step_geometry(sim.x, sim.mesh.elements)
+    ne = sim.mesh.n_elements
+    c = np.broadcast_to(LinearElastic(E, NU).tangent({"stress": np.zeros((1, 2, 2))},
+                                                     np.zeros((1, 2, 2)))[0], (ne, 4, 4, 4))
+    ke = element_stiffness(np.zeros((ne, 4, 2, 2)), np.ascontiguousarray(c),
+                           kinematics(geo, np.zeros((ne, 8, 2))))
+    k = sim.asm.full_matrix(ke).toarray()
+    free = sim.free
+    kf = 0.5 * (k + k.T)[np.ix_(free, free)]
+    m = 1.0 / sim.inv_m[free]
+    w2 = sla.eigvalsh(kf, np.diag(m)).max()
+    dt_exact = 2.0 / np.sqrt(w2)
+    assert sim.dt <= dt_exact * (1 + 1e-9)
+    assert sim.dt > dt_exact / 1.5
+    assert DENSITY == 1.0
