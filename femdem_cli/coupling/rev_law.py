@@ -61,6 +61,7 @@ class DemLaw:
         self.rev_calls = 0
         self.not_equilibrium_calls = 0
         self.tangent_fallbacks = 0
+        self.kernel_time = 0.0             # explicit calls: seconds in the DEM kernel, all workers
         self._token = 0
         self._last: tuple[np.ndarray, dict] | None = None
 
@@ -166,6 +167,7 @@ class DemLaw:
             return Evaluation(np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
         res = self.executor.advance(h_r, refresh, measure)
         self._count(res)
+        self.kernel_time += float(np.sum(res["kernel_s"]))
         bad = res["status"] != engine.OK
         for i in np.nonzero(bad)[0]:
             cause[i] = f"REV {engine.STATUS_TEXT.get(int(res['status'][i]), 'failed')}"

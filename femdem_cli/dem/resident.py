@@ -26,6 +26,8 @@ the last step also counts contacts, for the coordination number.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit, prange
 from numba.typed import List
@@ -156,10 +158,15 @@ class ResidentBatch:
         steps = np.zeros(m, np.int64)
         contacts = np.zeros(m)
         grains = np.zeros(m)
+        t0 = time.perf_counter()
         _advance(self.kss, self.prm, hs, n, bool(rebuild), bool(measure), sig, status, steps,
                  contacts, grains)
+        kernel = time.perf_counter() - t0
         cn = coordination_number(contacts, grains) if measure else np.full(m, np.nan)
-        return {"stress": sig, "status": status, "steps": steps, "cn": np.atleast_1d(cn)}
+        # the kernel's wall time spread over the points, so that summing over points (and
+        # shards) gives the time spent in compiled DEM code (the bench's overhead fraction)
+        return {"stress": sig, "status": status, "steps": steps, "cn": np.atleast_1d(cn),
+                "kernel_s": np.full(m, kernel / m)}
 
     def synced_states(self) -> list[RevState]:
         """Copies of the current states (pair counts brought back from the kernels)."""

@@ -17,7 +17,9 @@
 * ``rev_call_ms``: the REV call of ``paper_fem_dem_estimate`` in ms; the coupled figures
   (``fem_dem_iterations_per_s``,
   ``paper_scale_estimate_h`` from a real 5 x 10 run, ``state_transfer``):
-  ``experiments/bench_coupled.py``.
+  ``experiments/bench_coupled.py``; the explicit scheme's (``explicit_paper_scale_min``,
+  ``explicit_floor_ratio``, ``explicit_overhead_fraction``, ``explicit_call_profile``):
+  ``experiments/bench_explicit.py``.
 ``quick`` shrinks everything (100 disks, one repeat, 0.5% strain) for smoke tests.
 """
 
@@ -257,6 +259,10 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
     from femdem_cli.experiments.bench_coupled import run_coupled_bench
 
     res.update(run_coupled_bench(st, mat, quick, reporter))
+    reporter.log("bench: explicit FEM x DEM run")
+    from femdem_cli.experiments.bench_explicit import run_explicit_bench
+
+    res.update(run_explicit_bench(st, mat, r["wall_time"], r["dem_steps"], quick, reporter))
     res["rev_call_ms"] = 1e3 * res["rev_call_s"]   # the REV call timed above, in ms
     res["paper_scale_target_h"] = 2.0
     res["load_average_end"] = list(os.getloadavg())

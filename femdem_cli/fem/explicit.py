@@ -51,6 +51,8 @@ from typing import Callable
 
 import numpy as np
 
+from femdem_cli.fem import element_q8 as q8
+from femdem_cli.fem import explicit_kernels as kern
 from femdem_cli.fem import measures
 from femdem_cli.fem.assembly import Assembler, element_stiffness, kinematics, step_geometry
 from femdem_cli.fem.boundary import biaxial_bc
@@ -58,6 +60,7 @@ from femdem_cli.fem.biaxial import StepRecord
 from femdem_cli.fem.lumped_mass import element_masses, stable_time_step
 from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.mesh import RectangleMesh, element_of_gauss_point
+from femdem_cli.fem.quadrature import gauss_1d, gauss_square
 
 DENSITY = 1.0
 
@@ -90,6 +93,16 @@ class ExplicitSimulation:
         self.inv_m = np.repeat(1.0 / m, 2)                       # (ndof,)
         self.free = ~self.bc.fixed
         self.area0 = mesh.width * mesh.height
+        pts, self._w = gauss_square(2)
+        self._dn = np.ascontiguousarray(q8.shape_grad(pts))
+        s_e, self._ew = gauss_1d(2)
+        self._en, self._edn = (np.ascontiguousarray(a) for a in q8.edge_shape(s_e))
+        self._elements = np.ascontiguousarray(mesh.elements)
+        self._edges = np.ascontiguousarray(mesh.lateral_edges)
+        self._grad = np.zeros((mesh.n_elements, 4, 8, 2))
+        self._dv = np.zeros((mesh.n_elements, 4))
+        self._r = np.zeros(mesh.n_dofs)
+        self._h = np.zeros((mesh.n_gauss, 2, 2))
         # run state (the checkpoint)
         self.u = np.zeros((mesh.n_nodes, 2))
         self.v = np.zeros(mesh.n_dofs)                           # v_{n-1/2}
@@ -151,8 +164,9 @@ class ExplicitSimulation:
         self.rebuild_next = True          # rows rebuild neighbour lists: where the run did
 
     # -- pieces -------------------------------------------------------------------------
-    def _bound(self, geo) -> np.ndarray:
+    def _bound(self) -> np.ndarray:
         """Stiffness-bound operator (ng, 4, 4); sets dt (and, the first time, c)."""
+        geo = step_geometry(self.x, self.mesh.elements)
         c = self.law.stiffness_bound(self.state)
         ne = self.mesh.n_elements
         kin = kinematics(geo, np.zeros((ne, 8, 2)))
@@ -173,11 +187,17 @@ class ExplicitSimulation:
     def _kinetic(self) -> float:
         return 0.5 * float(np.sum(self.v ** 2 / self.inv_m))
 
-    def _residual(self, geo):
-        ne = self.mesh.n_elements
-        kin = kinematics(geo, np.zeros((ne, 8, 2)))
-        sig = np.asarray(self.state["stress"]).reshape(ne, 4, 2, 2)
-        return self.asm.residual(geo, kin, sig, np.zeros_like(self.u)), kin.dv.sum()
+    def _geometry(self) -> float:
+        """∇N and dv of the current configuration into the work arrays; the smallest det J."""
+        return kern.geometry(self.x, self._elements, self._dn, self._w, self._grad, self._dv)
+
+    def _residual(self):
+        """r (ndof,) = f_int − f_ext at the current configuration (``_geometry`` first), and
+        the current area."""
+        sig = np.ascontiguousarray(self.state["stress"]).reshape(-1, 4, 2, 2)
+        kern.residual(self.x, sig, self._grad, self._dv, self._elements, self._edges, self._en,
+                      self._edn, self._ew, self.sigma0, self._r)
+        return self._r.copy(), float(self._dv.sum())
 
     def _ratios(self, r: np.ndarray) -> tuple[float, float]:
         rf = np.linalg.norm(r[self.free])
@@ -187,10 +207,10 @@ class ExplicitSimulation:
         return float(ef), float(kr)
 
     def initial_record(self) -> StepRecord:
-        geo = step_geometry(self.x, self.mesh.elements)
-        c = self._bound(geo)
+        c = self._bound()
         self.loc = measures.localisation(c)
-        r, area = self._residual(geo)
+        self._geometry()
+        r, area = self._residual()
         ef, kr = self._ratios(r)
         return self._record(r, area, _info(0, self.dt, ef, kr, 0.0, 0.0, 0.0, 0.0, 0))
 
@@ -206,10 +226,10 @@ class ExplicitSimulation:
         alpha = opt.damping
         cost0 = self.law.cost()
         t_row, tm, tf, steps_row = time.perf_counter(), 0.0, 0.0, 0
-        geo = step_geometry(self.x, mesh.elements)
         if not np.isfinite(self.dt):
-            self._bound(geo)
-        r, _ = self._residual(geo)
+            self._bound()
+        self._geometry()
+        r, _ = self._residual()
         while self.top_displacement < target - 1e-12 * H:
             if self.macro_step >= opt.max_macro_steps:
                 return "unstable", (f"macro step limit {opt.max_macro_steps} reached at axial "
@@ -233,12 +253,14 @@ class ExplicitSimulation:
             v[fixed] = 0.0
             v[top_v] = -vp
             du = (dt * v).reshape(-1, 2)
-            h = kinematics(geo, du[mesh.elements]).h.reshape(-1, 2, 2)
+            h = self._h
+            kern.step_gradients(du, self._grad, self._elements, h)
             if not (np.isfinite(du).all() and np.isfinite(h).all()):
                 return "unstable", self._cause("a non-finite displacement increment")
             tf += time.perf_counter() - t0
             t1 = time.perf_counter()
-            ev = self.law.advance(self.state, h, measure=row_step, refresh=self.rebuild_next)
+            ev = self.law.advance(self.state, h.copy(), measure=row_step,
+                                  refresh=self.rebuild_next)
             self.rebuild_next = False
             tm += time.perf_counter() - t1
             t2 = time.perf_counter()
@@ -254,10 +276,9 @@ class ExplicitSimulation:
             self.macro_step += 1
             steps_row += 1
             self.dev_strain = self.dev_strain + measures.deviatoric_strain_increment(h)
-            geo = step_geometry(self.x, mesh.elements)
-            if np.any(geo.dv_n <= 0):
+            if not self._geometry() > 0:
                 return "unstable", self._cause("an element inverted (det J <= 0)")
-            r, area = self._residual(geo)
+            r, area = self._residual()
             if not np.isfinite(r).all():
                 return "unstable", self._cause("non-finite stresses")
             ke = self._kinetic()
@@ -274,7 +295,7 @@ class ExplicitSimulation:
                 if "cn" in ev.stats:
                     self.cn = np.asarray(ev.stats["cn"], dtype=float)
                 t3 = time.perf_counter()
-                c = self._bound(geo)
+                c = self._bound()
                 self.loc = measures.localisation(c)
                 tf += time.perf_counter() - t3
                 cost = self.law.cost()

@@ -136,3 +136,33 @@ def test_time_step_matches_the_bound_of_the_lumped_system():
     assert sim.dt <= dt_exact * (1 + 1e-9)
     assert sim.dt > dt_exact / 1.5
     assert DENSITY == 1.0
+
+
+def test_compiled_step_work_matches_the_assembly_reference():
+    """explicit_kernels (geometry, residual with the follower load, step gradients) against
+    assembly.py's einsum formulas on a distorted, deformed mesh."""
+    from femdem_cli.fem.assembly import Assembler, kinematics, step_geometry
+    from femdem_cli.fem.boundary import biaxial_bc
+
+    mesh = distorted(rectangle_mesh(1.0, 2.0, 3, 4), 0.3, seed=5)
+    rng = np.random.default_rng(0)
+    x = mesh.nodes + 0.01 * rng.standard_normal(mesh.nodes.shape)
+    sig = rng.standard_normal((mesh.n_elements, 4, 2, 2))
+    du = 1e-3 * rng.standard_normal(mesh.nodes.shape)
+    sim = explicit(LinearElastic(E, NU), mesh)
+    sim.u = x - mesh.nodes
+    sim.state = {"stress": sig.reshape(-1, 2, 2)}
+    sim._geometry()
+    r, area = sim._residual()
+    geo = step_geometry(x, mesh.elements)
+    kin = kinematics(geo, np.zeros((mesh.n_elements, 8, 2)))
+    asm = Assembler(mesh, biaxial_bc(mesh).fixed, SIG0)
+    r_ref = asm.residual(geo, kin, sig, np.zeros_like(x))
+    assert np.allclose(r, r_ref, rtol=0, atol=1e-13 * np.abs(r_ref).max())
+    assert area == pytest.approx(geo.dv_n.sum(), rel=1e-13)
+    from femdem_cli.fem import explicit_kernels as kern
+
+    h = np.zeros((mesh.n_gauss, 2, 2))
+    kern.step_gradients(du, sim._grad, sim._elements, h)
+    h_ref = kinematics(geo, du[mesh.elements]).h.reshape(-1, 2, 2)
+    assert np.allclose(h, h_ref, rtol=0, atol=1e-15)

@@ -1,0 +1,22 @@
+# The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
+# advanced by central differences, each Gauss point's REV strained once along its own
+# path at IN 1e-4 (about one pure DEM test per Gauss point, ~1e11 particle-steps).
+# IMP (paper section 7, Fig. 12, Table VI): one CN-A element in a CN-B specimen.
+# Paper Table A.4: IN 1e-4, LE 2, PM 15e-6, to 8 % axial strain (ED|EF: see fem); 5 x 10 Q8 mesh,
+# 200 Gauss points of 400-disk REVs.
+name: imperfection-IMP-explicit
+revs: results/paper/selected.h5
+ranking: results/paper/dem_biaxial.h5
+# The paper does not give the element's position in text; ours is the second column, fourth row
+# from the bottom (left of the centre line, below mid-height), so a band through it can reach a side.
+pattern: {kind: imperfection, labels: [CN-B, CN-A], element: [1, 3]}
+mesh: {width: 1.0, height: 2.0, nx: 5, ny: 10}
+material: {kind: dem}
+loading: {confining_pressure: 1.0, max_axial_strain: 0.08, platens: smooth}
+dem: {IN: 1.0e-4, f_dt: 0.1, integrator: verlet}   # no relaxation: LE and min_iterations do not apply
+fem:
+  scheme: explicit   # SPEC §7b: central differences, each REV strained once along its path
+  explicit: {transit_strain: 2.0e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
+             row_every: 5.0e-4, kinetic_limit: 1.0}
+  checkpoint_every: 60
+executor: {kind: process, workers: 2}
