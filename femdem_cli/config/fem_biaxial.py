@@ -14,10 +14,9 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from femdem_cli.config.base import StrictModel
 from femdem_cli.config.common import DemNumerics, Executor
+from femdem_cli.fem.tangent_methods import TANGENT_METHODS
 
 PosFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-TANGENT_METHODS = ("perturbation_averaged", "perturbation_every_step", "perturbation_every_iteration",
-                   "contact_stiffness", "condensed", "elastic")
 
 
 class MeshConfig(StrictModel):

@@ -32,13 +32,13 @@ from femdem_cli.coupling.frames import EYE, operator_to_global, to_global, to_re
 from femdem_cli.dem import engine
 from femdem_cli.dem.state import RevState
 from femdem_cli.fem.material import Evaluation, LawCost, State
+from femdem_cli.fem.tangent_methods import HOWS
 
 # Largest stretch |U − I|_max one load step may ask of an REV. A biaxial step of the paper is
 # 1e-3 of strain; a Newton iterate after a bad predictor may be ten times that. Past 5 % the
 # REV would spend 0.05 / (rate dt) ≈ 1e5 or more DEM steps (at IN 1e-4) on an iterate Newton
 # is going to reject: the step is cut instead.
 H_MAX = 0.05
-HOWS = ("perturbation", "contact_stiffness", "condensed")
 _SYM = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 0.0], [0.0, 1.0]], [[0.0, 0.5], [0.5, 0.0]]])
 
 
@@ -102,7 +102,13 @@ class DemLaw:
         self._last = None
 
     def cost(self) -> LawCost:
-        return LawCost(self.particle_steps, self.rev_calls, self.not_equilibrium_calls)
+        return LawCost(self.particle_steps, self.rev_calls, self.not_equilibrium_calls,
+                       self.forced_particle_steps, self.tangent_fallbacks)
+
+    @property
+    def grains(self) -> int:
+        """Grains of the largest REV (the scale check of ``experiments/advice.py``)."""
+        return max(st.n for st in self.revs.values())
 
     def close(self) -> None:
         if self.executor is not None:

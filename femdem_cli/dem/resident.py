@@ -11,8 +11,18 @@ cost little more than its DEM steps. A :class:`ResidentBatch` therefore holds, f
 * the parameter rows ``prm`` (m, N_PRM) and the strain rates of ``dem.IN`` (m,),
 
 and :meth:`ResidentBatch.advance` strains every REV b through its increment h_b (2, 2) in
-max(1, ceil(max|h_b| / (rate_b dt_b))) steps — ``rev.strain_steps``, the rule of every REV call —
-in one compiled call over ``prange``. Nothing is copied, packed or allocated per REV.
+max(1, ceil(ε_b / (rate_b dt_b))) steps, ε_b its major compressive principal strain (see
+``_ceil_steps``), in one compiled call over ``prange``. Nothing is copied, packed or allocated
+per REV.
+
+Decision (the rate rule): the implicit scheme's calls (``rev.strain_steps``) bound every
+component of h by the rate of dem.IN. Past the peak a dilating REV's lateral extension runs
+1.5–2 times faster than its axial compression (measured: 1.6 on RS-A), so that rule strains the
+REV at an axial inertial number 1.6–2 times below dem.IN and costs as much more than the pure
+DEM test it is compared with (measured: 1.84 times the particle-steps of one DEM test per Gauss
+point to 8 % on a 1 × 2 RS-A specimen). The explicit scheme uses the DEM test's own rule: the
+major compressive strain rate is the rate of dem.IN, extension may run up to
+``EXTENSION_ALLOWANCE`` times faster (the DEM test does not bound it at all).
 
 Neighbour lists: a call does not rebuild them (``step`` rebuilds when the Verlet skin is used
 up), except when ``rebuild`` is asked. The driver asks at fixed points of the run (its first
@@ -102,16 +112,25 @@ def _advance(kss, prm_all, h_all, n_all, rebuild, measure, sig_all, status_all, 
         grains_all[b] = g
 
 
+# extension may run this many times faster than the rate of dem.IN before it bounds the call
+EXTENSION_ALLOWANCE = 2.0
+
+
 @njit(cache=True)
 def _ceil_steps(h_all, rate, dt):
-    """max(1, ceil(max|h_b| / (rate_b dt_b))) (m,), as ``rev.strain_steps``."""
+    """DEM steps (m,) of the increments h_all (m, 2, 2): max(1, ceil(ε / (rate_b dt_b))) with
+    ε the major compressive principal strain of sym(h) — the pure DEM biaxial test's rule, whose
+    axial (major compressive) rate is the rate of dem.IN while its lateral rate is free — or
+    the major extension over ``EXTENSION_ALLOWANCE`` when that is larger."""
     m = h_all.shape[0]
     out = np.empty(m, np.int64)
     for b in range(m):
-        big = 0.0
-        for i in range(2):
-            for j in range(2):
-                big = max(big, abs(h_all[b, i, j]))
+        a = h_all[b, 0, 0]
+        d = h_all[b, 1, 1]
+        c = 0.5 * (h_all[b, 0, 1] + h_all[b, 1, 0])
+        mean = 0.5 * (a + d)
+        rad = np.sqrt(0.25 * (a - d) ** 2 + c * c)
+        big = max(rad - mean, (mean + rad) / EXTENSION_ALLOWANCE, 0.0)
         out[b] = max(1, int(np.ceil(big / (rate[b] * dt[b]))))
     return out
 

@@ -73,12 +73,12 @@ def _scale_warnings(cfg, d: float, grains: int, pf: float) -> list[str]:
 
 def min_iterations_warning(cfg, law) -> str | None:
     """After a converged step: the warning about ``dem.min_iterations``, if it is due."""
-    total = float(getattr(law, "particle_steps", 0.0))
-    forced = float(getattr(law, "forced_particle_steps", 0.0))
+    cost = law.cost()
+    total, forced = cost.particle_steps, cost.forced_particle_steps
     if total <= 0 or forced < FORCED_SHARE * total:
         return None
     return (f"dem.min_iterations = {cfg.dem.min_iterations}: {forced / total:.0%} of the DEM "
-            f"steps so far ({getattr(law, 'rev_calls', 0)} REV calls) were relaxation only the "
+            f"steps so far ({cost.calls} REV calls) were relaxation only the "
             f"minimum asked for: the calls were in equilibrium (LE {cfg.dem.LE}) at their first "
             f"check. Ending a call there moved REV stresses by at most {STEP_DRIFT:g} σ0 "
             "(docs/scale.md, with the min_iterations sweep's effect on q/σ0); a lower "

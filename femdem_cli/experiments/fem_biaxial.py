@@ -1,17 +1,7 @@
 """Runner of ``femdem fem-biaxial``: config -> BiaxialSimulation -> fem_<name>.h5.
 
-Tangent methods (SPEC §6) are split into *when* C is asked for — the FE operator policy
-(``TANGENT_POLICY``) — and *how* the law computes it (``TANGENT_HOW``, DEM only):
-
-* ``perturbation_averaged``: perturbation, ``averaged_first_n`` over ``fem.tangent.n_steps``;
-* ``perturbation_every_step``: perturbation, ``every_step``;
-* ``perturbation_every_iteration``: perturbation, ``exact`` (full Newton);
-* ``contact_stiffness`` / ``condensed``: from the contact list, ``exact`` (they cost no DEM, so
-  every iterate gets the operator of its trial state);
-* ``elastic``: perturbation at the initial state, ``initial`` (frozen).
-
-On verification (non-DEM) materials the law's exact tangent stands in for every "how"; ``PM``
-has no role without an REV.
+Tangent methods: ``fem/tangent_methods.py`` (one table: the Newton policy and the DEM "how"
+of each). ``fem.scheme: explicit`` runs ``fem/explicit.py`` instead of the Newton loop.
 
 Files: a run writes its result whole after every converged step (``io/fem_file.py``). A new
 result is written in place; one that replaces an existing result (``--overwrite``) is written
@@ -39,28 +29,13 @@ from femdem_cli.fem.materials_elastic import LinearElastic, lame
 from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
+from femdem_cli.fem.tangent_methods import policy_of
 from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_labels
 from femdem_cli.io.fem_file import FemWriter, read_fem
 from femdem_cli.io.outputs import Destination
 from femdem_cli.io.xdmf import write_xdmf, xdmf_paths
 from femdem_cli.progress import SILENT, Reporter
 
-TANGENT_POLICY = {
-    "perturbation_averaged": "averaged_first_n",
-    "perturbation_every_step": "every_step",
-    "perturbation_every_iteration": "exact",
-    "contact_stiffness": "exact",
-    "condensed": "exact",
-    "elastic": "initial",
-}
-TANGENT_HOW = {
-    "perturbation_averaged": "perturbation",
-    "perturbation_every_step": "perturbation",
-    "perturbation_every_iteration": "perturbation",
-    "contact_stiffness": "contact_stiffness",
-    "condensed": "condensed",
-    "elastic": "perturbation",
-}
 
 
 def default_out(cfg: FemBiaxialConfig) -> Path:
@@ -116,7 +91,7 @@ def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None
         except BaseException:
             law.close()
             raise
-    policy = TangentPolicy(TANGENT_POLICY[f.tangent.method], f.tangent.n_steps)
+    policy = TangentPolicy(policy_of(f.tangent.method), f.tangent.n_steps)
     newton = NewtonOptions(ED=f.ED, EF=f.EF, max_iterations=f.max_iterations,
                            acceleration=f.acceleration)
     ctrl = StepController(f.initial_step, f.min_step, f.max_step,
@@ -194,9 +169,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
 
 def _config_warnings(cfg: FemBiaxialConfig, law: GaussPointLaw, reporter: Reporter) -> list[str]:
     """advice.py's warnings for this config and its REVs, shown as they are found."""
-    revs = getattr(law, "revs", None) or {}
-    grains = max((st.n for st in revs.values()), default=None)
-    found = fem_config_warnings(cfg, grains)
+    found = fem_config_warnings(cfg, law.grains)
     for w in found:
         reporter.warn(w)
     return found
@@ -257,8 +230,8 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
                   dem_not_equilibrium_total=int(np.sum(steps["dem_not_equilibrium"])),
                   operator_policy=sim.policy.kind,
                   tangent_calls_this_invocation=sim.policy.tangent_calls,
-                  tangent_fallbacks_this_invocation=int(getattr(law, "tangent_fallbacks", 0)),
-                  forced_dem_steps_this_invocation=float(getattr(law, "forced_particle_steps", 0)),
+                  tangent_fallbacks_this_invocation=law.cost().tangent_fallbacks,
+                  forced_dem_steps_this_invocation=law.cost().forced_particle_steps,
                   warnings="\n".join(warnings))
     return status, cause, writer
 
@@ -270,8 +243,11 @@ QUASI_STATIC_EF = 0.05
 QUASI_STATIC_KINETIC = 0.01
 
 
-def _quasi_static_warning(s: dict) -> str | None:
-    if s["axial_strain"] <= 0:
+def _quasi_static_warning(s: dict, ramp_strain: float) -> str | None:
+    """Judged past the platen's ramp: before it the REVs' initial stresses, not in equilibrium
+    with σ0 to the last digit, are still settling (the implicit scheme's first Newton step
+    does the same work at once)."""
+    if s["axial_strain"] <= ramp_strain:
         return None
     if s["EF"] > QUASI_STATIC_EF or s["kinetic_ratio"] > QUASI_STATIC_KINETIC:
         return (f"explicit run not quasi-static at axial strain {s['axial_strain']:.4g}: "
@@ -310,7 +286,7 @@ def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, co
 
             def on_row(rec: StepRecord) -> None:
                 s = rec.scalars
-                w = _quasi_static_warning(s)
+                w = _quasi_static_warning(s, sim.ramp_strain + cfg.fem.explicit.row_every)
                 if w is not None and not any(x.startswith("explicit run not quasi") for x in warnings):
                     reporter.warn(w)
                     warnings.append(w)

@@ -10,6 +10,7 @@ from femdem_cli.coupling.executors import make_executor
 from femdem_cli.coupling.rev_law import DemLaw
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.errors import InputError
+from femdem_cli.fem.tangent_methods import how_of
 from femdem_cli.io.revs_file import load_revs
 
 
@@ -20,8 +21,6 @@ def point_params(cfg: FemBiaxialConfig) -> PointParams:
 
 
 def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
-    from femdem_cli.experiments.fem_biaxial import TANGENT_HOW
-
     if cfg.revs is None:
         raise InputError("revs: material.kind dem needs a REV file (revs: selected.h5, or --revs FILE)")
     wanted = sorted({str(l) for l in labels})
@@ -40,5 +39,5 @@ def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
     def executor(states):
         return make_executor(ex.kind, states, material, point, ex.workers, ex.address, ex.cluster)
 
-    return DemLaw(revs, stress, cn, executor, how=TANGENT_HOW[cfg.fem.tangent.method],
+    return DemLaw(revs, stress, cn, executor, how=how_of(cfg.fem.tangent.method),
                   PM=cfg.fem.tangent.PM)

@@ -134,6 +134,11 @@ class ExplicitSimulation:
         return self.sigma0 ** 2 * self.area0 / (DENSITY * self.c_wave ** 2)
 
     @property
+    def ramp_strain(self) -> float:
+        """Axial strain the platen applies while its speed ramps up from rest."""
+        return 0.5 * self.opt.transit_strain * self.opt.ramp_transits
+
+    @property
     def transit_time(self) -> float:
         return self.mesh.height / self.c_wave
 

@@ -1,9 +1,15 @@
 """The Gauss-point material protocol the FE sees (it knows nothing of DEM).
 
-A law is a **pure** batched map over Gauss points::
+A law is a batched session over Gauss points with explicit trial handles::
 
     evaluate(committed_state, h) -> Evaluation(stress, trial_state, failed, stats)
     tangent(committed_state, h)  -> C            # (n, 4, 4), C[2i+j, 2k+l] = dσ_ij/dh_kl
+    commit(trial_state)                          # the step converged with this trial
+
+Its *answers* are pure — a function of the committed state and h, whatever ran before (so any
+backend gives bitwise the same numbers) — but it need not be stateless: the DEM law keeps its
+REVs resident in workers and ``commit`` promotes the trial it is handed, which must be the
+last evaluation's (it checks). The analytic laws hold nothing; their states are the arrays.
 
 * ``h`` (n, 2, 2) is the *total* displacement-gradient increment of the current step,
   h = ∂Δu/∂x_n on the step-start configuration (full, non-symmetric: it carries rotation).
@@ -76,6 +82,8 @@ class LawCost:
     particle_steps: float = 0.0
     calls: int = 0
     not_equilibrium: int = 0
+    forced_particle_steps: float = 0.0   # of particle_steps, those only dem.min_iterations asked for
+    tangent_fallbacks: int = 0           # points whose perturbation failed (condensed C instead)
 
 
 @runtime_checkable
@@ -83,6 +91,7 @@ class GaussPointLaw(Protocol):
     name: str
     particle_steps: float
     not_equilibrium_calls: int
+    grains: int | None          # grains of the largest REV behind a point (None: no REV)
 
     def initial_state(self, labels: np.ndarray, sigma0: float) -> State:
         """Committed state for points with REV labels (n,), confined at σ0."""
@@ -137,6 +146,8 @@ class AnalyticLaw:
 
     def cost(self) -> LawCost:
         return LawCost(0.0, int(self.calls), 0)
+
+    grains = None  # no grains behind an analytic point
 
     def close(self) -> None:
         pass

@@ -48,10 +48,15 @@ def test_scale_an_rev_wider_than_its_gauss_point(fem_cfg):
 
 def test_min_iterations_warning_threshold():
     cfg = SimpleNamespace(dem=SimpleNamespace(min_iterations=10000, LE=2))
-    due = SimpleNamespace(particle_steps=100.0, forced_particle_steps=60.0, rev_calls=8)
-    assert "60% of the DEM steps" in advice.min_iterations_warning(cfg, due)
-    fine = SimpleNamespace(particle_steps=100.0, forced_particle_steps=30.0, rev_calls=8)
-    assert advice.min_iterations_warning(cfg, fine) is None
+    from femdem_cli.fem.material import LawCost
+
+    def law(forced):
+        return SimpleNamespace(cost=lambda: LawCost(particle_steps=100.0, calls=8,
+                                                    forced_particle_steps=forced))
+
+    assert "60% of the DEM steps" in advice.min_iterations_warning(cfg, law(60.0))
+    assert "(8 REV calls)" in advice.min_iterations_warning(cfg, law(60.0))
+    assert advice.min_iterations_warning(cfg, law(30.0)) is None
 
 
 def test_sampling_finer_than_a_time_step():
