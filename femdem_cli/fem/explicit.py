@@ -37,8 +37,10 @@ Decisions (docs/fem.md, "Explicit scheme"):
   it a small fraction; above the time-step bound it grows exponentially and trips within tens
   of steps.
 
-Diagnostics per row: ``EF`` the out-of-balance ratio ‖r_free‖/‖r_constrained‖ (the E_F of the
-implicit scheme, at the row's macro step), ``kinetic_ratio`` kinetic energy over platen work,
+Diagnostics per row: ``EF`` the out-of-balance ratio ‖r̄_free‖/‖r̄_constrained‖ of the residual
+r̄ averaged over the row's macro steps (the E_F of the implicit scheme; averaged because each
+REV's stress carries its own fluctuation, which an instantaneous residual would report as
+imbalance — measured: 0.08 instantaneous past the peak of a 1 × 2 RS-A specimen), ``kinetic_ratio`` kinetic energy over platen work,
 ``macro_steps`` since the last row, ``dem_steps`` the particle-steps since the last row.
 """
 
@@ -231,6 +233,7 @@ class ExplicitSimulation:
         alpha = opt.damping
         cost0 = self.law.cost()
         t_row, tm, tf, steps_row = time.perf_counter(), 0.0, 0.0, 0
+        r_sum = np.zeros(mesh.n_dofs)
         if not np.isfinite(self.dt):
             self._bound()
         self._geometry()
@@ -286,6 +289,7 @@ class ExplicitSimulation:
             r, area = self._residual()
             if not np.isfinite(r).all():
                 return "unstable", self._cause("non-finite stresses")
+            r_sum += r
             ke = self._kinetic()
             if ke > opt.kinetic_limit * (self.work + self.energy_scale):
                 return "unstable", self._cause(
@@ -304,7 +308,8 @@ class ExplicitSimulation:
                 self.loc = measures.localisation(c)
                 tf += time.perf_counter() - t3
                 cost = self.law.cost()
-                ef, kr = self._ratios(r)
+                ef, kr = self._ratios(r_sum / steps_row)
+                r_sum[:] = 0.0
                 rec = self._record(r, area, _info(
                     steps_row, self.dt, ef, kr, time.perf_counter() - t_row,
                     cost.particle_steps - cost0.particle_steps, tm, tf,
