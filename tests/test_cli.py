@@ -103,15 +103,21 @@ def test_bench_quick_writes_json(cli, tmp_path):
                 "fe_iteration_ms"):
         assert 0 < res[key] < 1e9, key
     assert res["dem_step_us"] < 1e5
-    assert 0 < res["parallel_efficiency"] <= 1.5 and res["parallel_efficiency_target"] == 0.9
-    assert 0 < res["batch_cost_ratio"] < 10 and res["batch_cost_ratio_target"] == 1.1
-    assert res["dem_step_target_us"] == 6.0 and res["threads"] >= 1
+    assert 0 < res["parallel_efficiency"] <= 1.5 and res["threads"] >= 1
+    assert 0 < res["batch_cost_ratio"] < 10
+    # one REV's speed measured two ways (a bare engine step, and REV calls through rev_point:
+    # other code, other timers) agrees within the noise of a shared machine (4x)
+    rate_from_step = 1e6 / res["dem_step_us"]
+    assert 0.25 < res["single_rev_steps_per_s_1thread"] / rate_from_step < 4
     assert set(res["dem_step_us_by_n"]) == {"100", "400"}          # the REV and its 2 x 2 tiling
     per = res["dem_step_ns_per_particle_by_n"]
     for n, us in res["dem_step_us_by_n"].items():
         assert us > 0 and per[n] == pytest.approx(1e3 * us / int(n))
     assert res["dem_step_per_particle_ratio"] == pytest.approx(per["400"] / per["100"])
-    assert res["dem_step_per_particle_ratio_target"] == 1.5
+    # the 100-disk REV's step timed again in the size series: the same figure within noise;
+    # its 2 x 2 tiling does 4x the contacts, so it costs more per step
+    assert 0.25 < res["dem_step_us_by_n"]["100"] / res["dem_step_us"] < 4
+    assert res["dem_step_us_by_n"]["400"] > res["dem_step_us_by_n"]["100"]
     assert 0 < res["rev_state_bytes"] <= res["rev_state_target_bytes"] == 100_000
     assert res["rev_contacts_pairs"] > res["n_particles"]           # a dense packing
     for key in ("load_average_before", "load_average_after", "load_average_end"):
@@ -136,13 +142,13 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
     assert r.exit_code == 0, r.output
     six = {"PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B"}
     with h5py.File(out / "revs.h5") as f:
-        assert (f.attrs["kind"], f.attrs["status"]) == ("revs", "done")
+        assert (f.attrs["kind"], f.attrs["status"]) == ("revs", "completed")
         assert len(f["summary"]) == 6 and len(f["revs"]) == 6
     with h5py.File(out / "selected.h5") as f:
-        assert (f.attrs["kind"], f.attrs["status"]) == ("selected", "done")
+        assert (f.attrs["kind"], f.attrs["status"]) == ("selected", "completed")
         assert set(f["revs"]) == six
     with h5py.File(out / "dem_biaxial.h5") as f:
-        assert (f.attrs["kind"], f.attrs["status"]) == ("dem_biaxial", "done")
+        assert (f.attrs["kind"], f.attrs["status"]) == ("dem_biaxial", "completed")
         runs = f["runs"]
         assert set(runs) == six
         peaks = {k: float(runs[k].attrs["peak_q"]) for k in runs}
@@ -155,7 +161,7 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
             # interval (0.1%) short of it (protocols.biaxial may end at 0.4% before sampling it)
             assert 0.003 - 1e-12 <= runs[k]["axial_strain"][-1] < 0.004 + 1e-5, k
             assert len(runs[k]["axial_strain"]) in (4, 5), k
-            assert runs[k].attrs["status"] == "ok"
+            assert runs[k].attrs["status"] == "completed"
     # FEM×DEM on the demo's own REVs: the weak one everywhere, and one weak element in strong
     for name, labels in (("demo-homogeneous", {weak}), ("demo-imperfection", {weak, strong})):
         with h5py.File(out / f"fem_{name}.h5") as f:

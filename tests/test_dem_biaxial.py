@@ -115,7 +115,7 @@ def test_residual_of_a_short_test_is_the_mean_over_its_last_half():
 def test_file_layout(stress_run):
     out, _ = stress_run
     with h5py.File(out) as f:
-        assert f.attrs["kind"] == "dem_biaxial" and f.attrs["status"] == "done"
+        assert f.attrs["kind"] == "dem_biaxial" and f.attrs["status"] == "completed"
         g = f["runs/PF-A"]
         k = len(g["axial_strain"])
         assert g["stress"].shape == (k, 2, 2)

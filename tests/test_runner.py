@@ -46,7 +46,7 @@ def write(f, name: str, r: dict) -> None:
 def summarise(f) -> dict:
     values = {n: int(f["items"][n][0]) for n in f["items"]}
     f.attrs["total"] = sum(values.values())
-    f.attrs["status"] = "done" if not len(f["failures"]) else "partial"
+    f.attrs["status"] = "completed" if not len(f["failures"]) else "partial"
     f.attrs["status_cause"] = ""  # the interrupted run had set one
     return {"values": values, "failed": sorted(f["failures"])}
 

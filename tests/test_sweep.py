@@ -122,7 +122,7 @@ def test_sweep_records_costs_errors_failures_and_pareto(tmp_path, smoke_files, c
     assert [row["name"] for row in s["summary"]] == ["ref", "f0.2", "unstable"]
     ref, ok, bad = rows["ref"], rows["f0.2"], rows["unstable"]
     assert ref["reference"] and ref["error_rms"] == 0.0 and ref["error_peak"] == 0.0
-    assert ref["status"] == ok["status"] == "ok"
+    assert ref["status"] == ok["status"] == "completed"
     # the coarser time step: fewer particle-steps (4x larger dt, settling included) and a
     # different curve, but one of the same material: well within 10 % of the peak
     assert 0 < ok["dem_steps"] < ref["dem_steps"]
@@ -133,7 +133,7 @@ def test_sweep_records_costs_errors_failures_and_pareto(tmp_path, smoke_files, c
     assert np.isnan(bad["error_rms"]) and not bad["pareto"]
     expect = pareto_front([x["dem_steps"] for x in s["summary"]],
                           [x["error_rms"] for x in s["summary"]],
-                          [x["status"] == "ok" for x in s["summary"]])
+                          [x["status"] == "completed" for x in s["summary"]])
     assert [x["pareto"] for x in s["summary"]] == expect.tolist() == [True, True, False]
     # each run's own result is kept beside the sweep, and the record says where
     assert (tmp_path / s["runs"]["ref"]["result"]).is_file()

@@ -29,6 +29,7 @@ from femdem_cli.io.dem_biaxial_file import write_run, write_summary
 from femdem_cli.io.h5 import TMP, check_writable
 from femdem_cli.io.revs_file import load_revs
 from femdem_cli.progress import SILENT, Reporter
+from femdem_cli.status import Status, is_completed, write as write_status
 
 RESIDUAL_WINDOW = 0.02
 SETTLE_MIN, SETTLE_MAX = 10_000, 200_000  # steps of the settling hold (Table I minimum)
@@ -75,7 +76,7 @@ def biaxial_one(task: tuple) -> dict:
         pk.st, pk.prm, np.array([1, 1, 0, 0]), -mat.pressure * np.eye(2), 0.2, 0.002, rate,
         cfg.dem.LE, SETTLE_MIN, SETTLE_MAX, 100, 1e-3, crit0, sig0)
     if status0 != engine.OK:
-        return {"label": label, "status": "failed", "cause": engine.STATUS_TEXT[int(status0)],
+        return {"label": label, "status": Status.FAILED.value, "cause": engine.STATUS_TEXT[int(status0)],
                 "dem_steps": int(steps0), "particle_steps": int(steps0) * st.n,
                 "wall_time": time.perf_counter() - t0, "lateral_error_max": np.nan,
                 "lateral_error_mean": np.nan, "lateral_error_max_at": np.nan, "settled": False,
@@ -91,13 +92,13 @@ def biaxial_one(task: tuple) -> dict:
     if cfg.lateral == "constant_volume":  # the lateral stress is free: no servo error
         err[:] = np.nan
     steps += steps0
-    res = {"label": label, "status": "ok" if status == engine.OK else "failed",
+    res = {"label": label, "status": (Status.COMPLETED if status == engine.OK else Status.FAILED).value,
            "cause": engine.STATUS_TEXT[int(status)], "dem_steps": int(steps),
            "particle_steps": int(steps) * st.n, "wall_time": wall, "settled": bool(settled),
            "lateral_error_max": float(err[0]), "lateral_error_mean": float(err[1]),
            "lateral_error_max_at": float(err[3])}
     if ns < 2:
-        res.update(status="failed", curves=None, peak_q=np.nan, strain_at_peak=np.nan,
+        res.update(status=Status.FAILED.value, curves=None, peak_q=np.nan, strain_at_peak=np.nan,
                    residual_q=np.nan)
         return res
     curves = biaxial_curves(samples[:ns], st.radius, mat.pressure)
@@ -132,7 +133,7 @@ def _finish(f, order: list[str]) -> list[dict]:
         r["label"] = label
         r["has_curves"] = label in f["runs"]
         runs.append(r)
-    good = [r for r in runs if r["status"] == "ok"]
+    good = [r for r in runs if is_completed(r["status"])]  # "ok" in older files
     strong = max(good, key=lambda r: r["peak_q"])["label"] if good else ""
     weak = min(good, key=lambda r: r["peak_q"])["label"] if good else ""
     for r in runs:
@@ -143,9 +144,9 @@ def _finish(f, order: list[str]) -> list[dict]:
     write_summary(f, [r for r in runs if r["has_curves"]])
     f.attrs["strong"] = strong
     f.attrs["weak"] = weak
-    f.attrs["status"] = "done" if len(good) == len(runs) else "failed"
-    f.attrs["status_cause"] = ""
-    f.attrs["failures"] = "; ".join(f"{r['label']}: {r['cause']}" for r in runs if r["status"] != "ok")
+    write_status(f.attrs, Status.COMPLETED if len(good) == len(runs) else Status.PARTIAL, "")
+    f.attrs["failures"] = "; ".join(f"{r['label']}: {r['cause']}" for r in runs
+                                    if not is_completed(r["status"]))
     return runs
 
 
@@ -173,7 +174,7 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
         reporter.warn(w)
 
     def failure(f, runs: list[dict]) -> str | None:
-        bad = [r for r in runs if r["status"] != "ok"]
+        bad = [r for r in runs if not is_completed(r["status"])]
         return f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in bad) if bad else None
 
     spec = BatchRun(

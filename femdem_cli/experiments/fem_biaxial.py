@@ -43,6 +43,7 @@ from femdem_cli.io.fem_file import FemWriter, read_fem
 from femdem_cli.io.outputs import Destination
 from femdem_cli.io.xdmf import write_xdmf, xdmf_paths
 from femdem_cli.progress import SILENT, Reporter
+from femdem_cli.status import Status
 
 TANGENT_POLICY = {
     "perturbation_averaged": "averaged_first_n",
@@ -137,10 +138,10 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
             if old.attrs.get("config") != config_text:
                 raise InputError(f"{dest.work}: was written with a different config; "
                                  "cannot --resume")
-            if old.status == "completed":
+            if old.status == Status.COMPLETED:
                 dest.commit()
                 reporter.summary(f"{cfg.name}: already completed ({old.n_steps - 1} steps) -> {out}")
-                return "completed"
+                return Status.COMPLETED.value
         sim = build_simulation(cfg, law)
         try:
             status, cause, writer = _run(cfg, sim, dest.work, config_text, dest.resuming,
@@ -163,7 +164,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
                      f"peak q/sigma0 {peak:.4g}, {int(np.sum(steps['iterations']))} Newton "
                      f"iterations, {int(np.sum(steps['step_cuts']))} cuts, "
                      f"{np.sum(steps['wall_time']):.2f} s -> {out}")
-    if status != "completed":
+    if status != Status.COMPLETED:
         raise RunFailed(f"{cfg.name}: {status}: {cause} (results up to axial strain {ea:.4g} in {out})")
     return status
 
@@ -217,10 +218,10 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
 
             status, cause = sim.run(target, on_step, on_cut)
     except KeyboardInterrupt:
-        writer.finish("interrupted", "interrupted by the user")
+        writer.finish(Status.INTERRUPTED.value, "interrupted by the user")
         raise
     except Exception as exc:
-        writer.finish("error", f"{type(exc).__name__}: {exc}")
+        writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}")
         raise
     steps = writer.rows
     writer.finish(status, cause, wall_time_total=float(np.sum(steps["wall_time"])),

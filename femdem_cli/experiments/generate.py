@@ -15,6 +15,7 @@ from femdem_cli.experiments.runner import BatchRun, run_batch
 from femdem_cli.io.h5 import TMP
 from femdem_cli.io.revs_file import write_rev, write_summary
 from femdem_cli.progress import SILENT, Reporter
+from femdem_cli.status import Status, write as write_status
 
 
 def material(cfg: GenerateConfig) -> DemParams:
@@ -89,8 +90,7 @@ def _finish(f) -> dict:
     stats["wall_time"] = float(sum(f["revs"][n].attrs["wall_time"] for n in names))
     for k, v in stats.items():
         f.attrs[f"stat_{k}"] = v
-    f.attrs["status"] = "done" if not failed else "partial"
-    f.attrs["status_cause"] = ""
+    write_status(f.attrs, Status.PARTIAL if failed else Status.COMPLETED, "")
     return stats
 
 

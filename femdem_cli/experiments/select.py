@@ -16,6 +16,7 @@ import numpy as np
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import atomic_result, check_writable, dataset, open_result, reading
 from femdem_cli.io.revs_file import check_complete, read_summary, rev_names
+from femdem_cli.status import Status, write as write_status
 
 LABELS = ("PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B")
 MEANING = {"PF-A": "Mean+STD", "PF-B": "Mean-STD", "CN-A": "Mean+STD", "CN-B": "Mean-STD",
@@ -100,5 +101,5 @@ def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
             # Table III of the whole population, for the histograms
             src.copy(src["summary"], f, name="summary")
             f.attrs["excluded_not_in_equilibrium"] = int(len(ids) - len(keep))
-            f.attrs["status"] = "done"
+            write_status(f.attrs, Status.COMPLETED)
     return rows

@@ -44,9 +44,9 @@ from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
 from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.progress import SILENT, Reporter
+from femdem_cli.status import Status, is_unfinished, of as status_of, write as write_status
 
 MODELS = {"dem-biaxial": DemBiaxialConfig, "fem-biaxial": FemBiaxialConfig}
-FINISHED = {"dem-biaxial": "ok", "fem-biaxial": "completed"}
 
 
 @dataclass
@@ -155,7 +155,8 @@ def _read_fem_run(path: Path) -> dict:
     r = read_fem(path, fields=False)
     s = r.steps
     ea, q = np.asarray(s["axial_strain"], float), np.asarray(s["q_over_p"], float)
-    return {"status": r.status, "cause": r.cause or "", "axial_strain": ea, "q_over_p": q,
+    return {"status": status_of(r.status).value, "cause": r.cause or "", "axial_strain": ea,
+            "q_over_p": q,
             "wall_time": float(np.sum(s["wall_time"])), "dem_steps": float(np.sum(s["dem_steps"])),
             "iterations": int(np.sum(s["iterations"])), "step_cuts": int(np.sum(s["step_cuts"]))}
 
@@ -171,7 +172,7 @@ def _read_dem_run(path: Path, label: str) -> dict:
                 curves = group == "runs"
                 ea = g["axial_strain"][()] if curves else np.zeros(0)
                 q = g["q_over_p"][()] if curves else np.zeros(0)
-                return {"status": str(a["status"]), "cause": str(a.get("cause", "")),
+                return {"status": status_of(a["status"]).value, "cause": str(a.get("cause", "")),
                         "axial_strain": ea, "q_over_p": q, "wall_time": float(a["wall_time"]),
                         "dem_steps": float(a.get("particle_steps", np.nan)),
                         "iterations": 0, "step_cuts": 0}
@@ -188,8 +189,7 @@ def _finished_file(path: Path) -> bool:
             status = f.attrs.get("status", "")
     except OSError:
         return False
-    status = status.decode() if isinstance(status, bytes) else str(status)
-    return status not in ("running", "interrupted", "error")
+    return not is_unfinished(status)
 
 
 def run_one(run: Run, experiment: str, path: Path, reporter: Reporter) -> dict:
@@ -211,13 +211,13 @@ def run_one(run: Run, experiment: str, path: Path, reporter: Reporter) -> dict:
             raise
         except Exception as exc:  # a crash inside one run is that run's result
             reporter.debug(traceback.format_exc())
-            return _failed_record(run, "error", f"{type(exc).__name__}: {exc}", path)
+            return _failed_record(run, Status.ERROR, f"{type(exc).__name__}: {exc}", path)
     rec = _read_fem_run(path) if experiment == "fem-biaxial" else _read_dem_run(path, label)
     return _complete(run, rec, path, experiment)
 
 
-def _failed_record(run: Run, status: str, cause: str, path: Path) -> dict:
-    rec = {"status": status, "cause": " ".join(cause.split()), "axial_strain": np.zeros(0),
+def _failed_record(run: Run, status: Status, cause: str, path: Path) -> dict:
+    rec = {"status": status.value, "cause": " ".join(cause.split()), "axial_strain": np.zeros(0),
            "q_over_p": np.zeros(0), "wall_time": np.nan, "dem_steps": np.nan, "iterations": 0,
            "step_cuts": 0}
     return _complete(run, rec, path, None)
@@ -227,7 +227,7 @@ def _complete(run: Run, rec: dict, path: Path, experiment: str | None) -> dict:
     q, ea = rec["q_over_p"], rec["axial_strain"]
     finite = np.isfinite(q)
     rec.update(index=run.index, overrides=yaml.safe_dump(run.overrides, sort_keys=False),
-               finished=experiment is not None and rec["status"] == FINISHED[experiment],
+               finished=experiment is not None and rec["status"] == Status.COMPLETED,
                peak_q=float(np.max(q[finite])) if finite.any() else np.nan,
                reached_strain=float(np.max(ea)) if len(ea) else np.nan,
                result=f"{path.parent.name}/{path.name}")
@@ -267,14 +267,14 @@ def _finish(f: h5py.File, runs: list[Run]) -> list[dict]:
     write_summary(f, rows)
     ref = next(r for r in rows if r["reference"])
     if records[ref["name"]]["finished"]:
-        f.attrs["status"], f.attrs["status_cause"] = "completed", ""
+        write_status(f.attrs, Status.COMPLETED, "")
     elif np.isfinite(ref["reached_strain"]) and len(records[ref["name"]]["axial_strain"]) > 1:
-        f.attrs["status"] = "completed"
+        write_status(f.attrs, Status.COMPLETED)
         f.attrs["status_cause"] = (f"reference run {ref['name']} stopped at axial strain "
                                    f"{ref['reached_strain']:.4g} ({ref['status']}): errors cover "
                                    "the range it reached")
     else:
-        f.attrs["status"] = "failed"
+        write_status(f.attrs, Status.FAILED)
         f.attrs["status_cause"] = (f"reference run {ref['name']} has no curve "
                                    f"({ref['status']}: {ref['cause']}): no error measured")
     return rows
@@ -332,7 +332,7 @@ def run_sweep(cfg: SweepConfig, out: Path, *, config_path: Path | None = None,
         reporter.summary(summary_markdown(rows, cfg.name, out))
 
     def failure(f, rows: list[dict]) -> str | None:
-        if f.attrs["status"] != "failed":
+        if status_of(f.attrs["status"]) is not Status.FAILED:
             if f.attrs["status_cause"]:
                 reporter.warn(str(f.attrs["status_cause"]))
             return None

@@ -21,6 +21,7 @@ from femdem_cli.fem.boundary import biaxial_bc
 from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.mesh import RectangleMesh, element_of_gauss_point
 from femdem_cli.fem.newton import NewtonOptions, StepController, StepResult, TangentPolicy, solve_step
+from femdem_cli.status import Status
 
 
 @dataclass
@@ -151,7 +152,7 @@ class BiaxialSimulation:
                 if on_cut is not None:
                     on_cut(delta, res)
                 if not self.controller.failed(delta):
-                    return "min_step_reached", (
+                    return Status.MIN_STEP_REACHED.value, (
                         f"step {self.step + 1} at axial strain {self.top_displacement / self.mesh.height:.6g}: "
                         f"{res.cause}; step {delta:.3g} cannot be cut below min_step "
                         f"{self.controller.minimum:.3g}")
@@ -164,4 +165,4 @@ class BiaxialSimulation:
                                     "dem_not_equilibrium": neq - neq0})
             if on_step is not None:
                 on_step(rec)
-        return "completed", ""
+        return Status.COMPLETED.value, ""

@@ -35,8 +35,8 @@ from femdem_cli.config.base import dump_config, same_experiment
 from femdem_cli.errors import InputError, Interrupted, RunFailed
 from femdem_cli.io.h5 import TMP, create, open_result, write_provenance
 from femdem_cli.io.outputs import Destination
+from femdem_cli.status import Status, is_unfinished, write as write_status
 
-INCOMPLETE = ("running", "interrupted", "error")
 MIN_FREE = 4 * 2**20  # bytes kept free beyond the next item (summaries, HDF5 metadata)
 
 
@@ -55,17 +55,12 @@ def _size(p: Path) -> int:
         return 0
 
 
-def _status(f: h5py.File) -> str:
-    s = f.attrs.get("status", "")
-    return s.decode() if isinstance(s, bytes) else str(s)
-
-
 class BatchFile:
     def __init__(self, dest: Destination, f: h5py.File, groups: tuple[str, ...]):
         self.dest = dest
         self.f = f
         self.groups = groups
-        self.complete = dest.resuming and _status(f) not in INCOMPLETE
+        self.complete = dest.resuming and not is_unfinished(f.attrs.get("status", ""))
         self.resumed_with = sum(len(self.done(g)) for g in groups) if dest.resuming else 0
         self._last_growth = 0  # bytes the largest item so far added to the file
 
@@ -89,11 +84,11 @@ class BatchFile:
                     f.close()
                     raise InputError(f"{dest.work}: was written with a different config; cannot "
                                      "--resume it (pass --overwrite to start again)")
-                if _status(f) in INCOMPLETE:
-                    f.attrs["status"] = "running"
+                if is_unfinished(f.attrs.get("status", "")):
+                    write_status(f.attrs, Status.RUNNING)
             else:
                 f = create(dest.work)
-                write_provenance(f, kind, dump_config(cfg), seed, status="running")
+                write_provenance(f, kind, dump_config(cfg), seed, status=Status.RUNNING)
             for g in groups:
                 if g not in f:
                     f.create_group(g)
@@ -142,11 +137,10 @@ class BatchFile:
         self.complete = True
         return out
 
-    def _mark(self, status: str, cause: str) -> None:
+    def _mark(self, status: Status, cause: str) -> None:
         try:
             with interrupts.deferred():
-                self.f.attrs["status"] = status
-                self.f.attrs["status_cause"] = cause
+                write_status(self.f.attrs, status, cause)
                 self.f.flush()
         except Exception:  # the disk may be what failed; the exception in flight says why
             pass
@@ -162,12 +156,12 @@ class BatchFile:
                     self.dest.commit()
                 return False
             if isinstance(exc, KeyboardInterrupt):
-                self._mark("interrupted", "stopped by a signal")
+                self._mark(Status.INTERRUPTED, "stopped by a signal")
                 kept = sum(len(self.done(g)) for g in self.groups)
                 self.f.close()
                 raise Interrupted.of(exc, f"{self.dest.work} keeps {kept} finished item(s); "
                                           "the same command with --resume continues") from None
-            self._mark("error", f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+            self._mark(Status.ERROR, f"{type(exc).__name__}: {' '.join(str(exc).split())}")
             return False
         finally:
             if self.f.id.valid:

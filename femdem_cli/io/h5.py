@@ -21,6 +21,7 @@ import numpy as np
 
 from femdem_cli import __version__
 from femdem_cli.errors import InputError
+from femdem_cli.status import Status
 
 SCHEMA = "femdem/1"
 KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")
@@ -84,7 +85,7 @@ def _package_versions() -> str:
 
 
 def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int | None = None,
-                     status: str = "running") -> None:
+                     status: Status | str = Status.RUNNING) -> None:
     if kind not in KINDS:
         raise ValueError(f"unknown result kind {kind!r}")
     a = f.attrs
@@ -96,7 +97,7 @@ def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int |
     a["command_line"] = " ".join(sys.argv)
     a["config"] = config_text
     a["seed"] = -1 if seed is None else int(seed)
-    a["status"] = status
+    a["status"] = Status(status).value
     a["sign_convention"] = "tension_positive"
 
 

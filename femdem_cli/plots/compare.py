@@ -45,6 +45,7 @@ from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import FemResult, read_fem
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_fields, draw_pattern
+from femdem_cli.status import Status
 
 INHOMOGENEOUS_COLOUR = "k"
 DEM_COLOUR = "0.45"
@@ -102,7 +103,7 @@ def _arrays(run: FemRun):
 
 
 def _status(run: FemRun) -> str:
-    return "" if run.result.status == "completed" else f" [{run.result.status}]"
+    return "" if run.result.status == Status.COMPLETED else f" [{run.result.status}]"
 
 
 def _response_axes(fig, a, b, ncols: int = 2) -> None:

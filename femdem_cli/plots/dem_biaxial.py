@@ -16,8 +16,8 @@ from matplotlib.figure import Figure
 from femdem_cli.io.dem_biaxial_file import read_ranking, read_runs
 from femdem_cli.errors import InputError
 from femdem_cli.plots import style, tables
+from femdem_cli.status import is_completed
 
-OK_STATUS = ("done", "completed", "ok", "")
 
 
 def grouped(runs: list[dict]) -> dict[str, list[dict]]:
@@ -33,7 +33,7 @@ def grouped(runs: list[dict]) -> dict[str, list[dict]]:
 
 def _legend(run: dict) -> str:
     st = str(run.get("status", ""))
-    return run["label"] if st in OK_STATUS else f"{run['label']} ({st})"
+    return run["label"] if st == "" or is_completed(st) else f"{run['label']} ({st})"
 
 
 def curves_figure(runs: list[dict], y: str, ylabel: str, mark_peak: bool,

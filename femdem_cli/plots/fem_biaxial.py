@@ -41,6 +41,7 @@ from femdem_cli.plots import style
 from femdem_cli.plots.localisation import localisation_figure
 from femdem_cli.plots.mesh_maps import (  # noqa: F401  (BOUNDARY_ORDER: re-exported)
     BOUNDARY_ORDER, element_means, element_outlines, label_colours, mesh_axes)
+from femdem_cli.status import Status
 
 CMAP = "viridis"
 DEV_STRAIN = "cumulative deviatoric strain ε_d"
@@ -76,7 +77,7 @@ def _fem_settings(result: FemResult) -> dict:
 
 
 def _status_note(result: FemResult) -> str:
-    return "" if result.status == "completed" else f" [{result.status}]"
+    return "" if result.status == Status.COMPLETED else f" [{result.status}]"
 
 
 # ---------------------------------------------------------------------------------- figures

@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 from femdem_cli.plots import style
 from femdem_cli.plots.mesh_maps import element_minima, element_outlines, mesh_axes
+from femdem_cli.status import Status
 
 INDICATOR = "min_θ det A(θ) (≤ 0: ellipticity lost)"
 LOST_COLOUR = "k"
@@ -89,6 +90,6 @@ def localisation_figure(result, deformation_scale: float = 1.0) -> Figure:
     b.set_title("(b) Rice's indicator, lowest Gauss point", fontsize=9)
     b.grid(alpha=0.3)
     b.legend(fontsize=8)
-    note = "" if result.status == "completed" else f" [{result.status}]"
+    note = "" if result.status == Status.COMPLETED else f" [{result.status}]"
     fig.suptitle("localisation indicator of the step's tangent operator" + note, fontsize=10)
     return fig

@@ -26,7 +26,8 @@
   q/σ0, axial strain reached, Pareto mark.
 
 A run is finished when its record says so (``finished``, set by the runner from the
-experiment's own success status), else when its status is one of :data:`FINISHED`.
+experiment's own success status), else when its status reads as
+:attr:`~femdem_cli.status.Status.COMPLETED` (older spellings included).
 """
 
 from __future__ import annotations
@@ -44,17 +45,19 @@ from matplotlib.patches import Patch, Rectangle
 from femdem_cli.io.sweep_metrics import pareto_front
 from femdem_cli.io.sweep_file import read_sweep
 from femdem_cli.plots import style, tables
+from femdem_cli.status import Status, is_completed
 
-FINISHED = ("completed", "ok", "done")
 BASE = "base"
 MAX_FACETS = 12
 FAIL_COLOUR = "#c0392b"
 FRONT_COLOUR = "#d35400"
 WRONG = 0.2            # RMS error / reference peak beyond which a finished run is "wrong"
 WRONG_CATEGORY = "finished, wrong (RMS > 20 % of the reference peak)"
-STATUS_COLOURS = {"finished": "#2e8b57", "min_step_reached": "#e67e22", "error": "#c0392b",
-                  WRONG_CATEGORY: "#d4ac0d",
-                  "failed": "#8e44ad", "interrupted": "#7f8c8d", "diverged": "#a04000"}
+# a failure-map category: "finished", WRONG_CATEGORY, or the status of a run that did not finish
+STATUS_COLOURS = {"finished": "#2e8b57", WRONG_CATEGORY: "#d4ac0d",
+                  Status.MIN_STEP_REACHED.value: "#e67e22", Status.ERROR.value: "#c0392b",
+                  Status.FAILED.value: "#8e44ad", Status.INTERRUPTED.value: "#7f8c8d",
+                  Status.UNSTABLE.value: "#a04000"}
 OTHER_COLOURS = ("#2471a3", "#b7950b", "#6c3483", "#117864", "#873600", "#1b2631")
 CURVE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
                  "#7f7f7f", "#bcbd22", "#17becf")
@@ -71,7 +74,7 @@ def is_finished(sweep: dict, row: dict) -> bool:
     rec = sweep["runs"].get(row["name"], {})
     if "finished" in rec:
         return bool(rec["finished"])
-    return row["status"] in FINISHED
+    return is_completed(row["status"])
 
 
 def category(sweep: dict, row: dict) -> str:
@@ -132,7 +135,7 @@ def _title(sweep: dict, cause_chars: int | None = None) -> str:
     cause = str(a.get("status_cause", ""))
     if cause_chars:  # cut at a word: a number cut short reads as another number
         cause = textwrap.shorten(cause, cause_chars, placeholder=" …")
-    note = f" [{status}: {cause}]" if status not in ("completed", "") else ""
+    note = f" [{status}: {cause}]" if status and not is_completed(status) else ""
     return f"sweep {name} ({a.get('experiment', '?')}), reference {a.get('reference', '?')}{note}"
 
 

@@ -152,7 +152,7 @@ def test_lateral_stress_held_past_the_peak_on_a_paper_rev():
                            executor={"kind": "serial", "workers": 1})
     mat = {k: getattr(p, k) for k in ("kn", "kt", "friction", "damping", "density", "pressure")}
     r = biaxial_one(("seed1", st.to_arrays(), mat, cfg.model_dump(mode="json")))
-    assert r["status"] == "ok" and r["settled"]
+    assert r["status"] == "completed" and r["settled"]
     q = r["curves"]["q_over_p"]
     k = int(np.argmax(q))
     # the test goes past the peak, through collapse events (drops of q by >= 0.02 sigma0

@@ -54,7 +54,7 @@ def synthetic_run(peak: float, e_peak: float, residual: float = 0.9, n: int = 16
     k = int(np.argmax(q))
     attrs = {"peak_q": float(q[k]), "strain_at_peak": float(ea[k]),
              "residual_q": float(q[ea >= 0.06].mean()), "wall_time": 1.0, "dem_steps": 1000,
-             "lateral_error_max": 0.005, "lateral_error_mean": 0.001, "status": "ok",
+             "lateral_error_max": 0.005, "lateral_error_mean": 0.001, "status": "completed",
              "cause": "", "rev_pf": 0.84, "rev_cn": 4.1, "rev_rs": 0.0}
     return curves, attrs
 
@@ -63,7 +63,7 @@ def write_biaxial(path: Path, peaks: dict = PEAKS) -> list[dict]:
     """A dem_biaxial.h5 laid out as dem_biaxial_file describes; returns the runs' attributes."""
     runs = []
     with h5py.File(path, "w") as f:
-        write_provenance(f, "dem_biaxial", status="done")
+        write_provenance(f, "dem_biaxial", status="completed")
         grp = f.create_group("runs")
         for label, (peak, e_peak) in peaks.items():
             curves, attrs = synthetic_run(peak, e_peak)
@@ -187,7 +187,7 @@ def write_sweep(path: Path, runs=SWEEP_RUNS, keys=("dem.IN", "dem.LE"),
     from femdem_cli.io import sweep_file
     from femdem_cli.io.h5 import create
 
-    finished_status = {"fem-biaxial": "completed", "dem-biaxial": "ok"}[experiment]
+    finished_status = "completed"
     records = {}
     for i, (name, over, status, cause, dem, wall, peak) in enumerate(runs):
         if math.isnan(peak):

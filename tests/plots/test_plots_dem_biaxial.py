@@ -85,7 +85,7 @@ def test_table_values_are_the_stored_attributes(biaxial_file, peaks):
         assert float(row["ε_a at peak"]) == pytest.approx(a["strain_at_peak"], abs=5e-5)
         assert float(row["residual q/σ0"]) == pytest.approx(a["residual_q"], abs=5e-5)
     assert md[strong]["rank"] == "strong" and md[weak]["rank"] == "weak"
-    assert {row["status"] for row in md.values()} == {"ok"}
+    assert {row["status"] for row in md.values()} == {"completed"}
     # paper Table V: within each pair, the higher peak is the strong REV
     for a, b in GROUPED:
         hi, lo = (a, b) if peaks[a][0] > peaks[b][0] else (b, a)
@@ -107,3 +107,22 @@ def test_plot_files_writes_figures_and_tables(biaxial_file, tmp_path, fmt, magic
     for p in out:
         assert p.stat().st_size > 100
     assert (tmp_path / "fig" / f"dem_biaxial_strength.{fmt}").read_bytes()[:5].startswith(magic)
+
+
+def test_a_file_of_an_older_version_spelling_success_ok_and_done_reads_as_completed(
+        tmp_path, make_biaxial, peaks):
+    """Before femdem_cli.status a dem_biaxial.h5 said ``done`` and each test ``ok``: such a
+    file still loads as a success (no "(ok)" in the legend, ``completed`` in the table), and a
+    failed test is still shown as one."""
+    path = tmp_path / "old.h5"
+    make_biaxial(path, peaks)
+    with h5py.File(path, "a") as f:
+        f.attrs["status"] = "done"
+        for lab in f["runs"]:
+            f["runs"][lab].attrs["status"] = "ok"
+        f["runs"]["PF-B"].attrs["status"] = "failed"
+    runs = read_runs(path)
+    assert {r["label"]: r["status"] for r in runs} == {
+        lab: ("failed" if lab == "PF-B" else "completed") for lab in peaks}
+    labels = sum(curve_labels(strength_figure(runs)), [])
+    assert "PF-B (failed)" in labels and "PF-A" in labels and "CN-A" in labels

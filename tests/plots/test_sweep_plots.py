@@ -218,9 +218,9 @@ def test_long_sweep_cause_shortened_in_figures_whole_in_table(sweep):
 def test_a_finished_run_with_a_wrong_curve_is_not_shown_as_a_success():
     from femdem_cli.plots.sweep import WRONG_CATEGORY, category
 
-    ref = {"name": "ref", "reference": True, "status": "ok", "peak_q": 2.0, "error_rms": 0.0}
-    fine = {"name": "a", "reference": False, "status": "ok", "peak_q": 1.9, "error_rms": 0.15}
-    wrong = {"name": "b", "reference": False, "status": "ok", "peak_q": 0.9, "error_rms": 0.8}
+    ref = {"name": "ref", "reference": True, "status": "completed", "peak_q": 2.0, "error_rms": 0.0}
+    fine = {"name": "a", "reference": False, "status": "completed", "peak_q": 1.9, "error_rms": 0.15}
+    wrong = {"name": "b", "reference": False, "status": "completed", "peak_q": 0.9, "error_rms": 0.8}
     sweep = {"summary": [ref, fine, wrong],
              "runs": {n: {"finished": True} for n in ("ref", "a", "b")}}
     # 0.15 is 7.5 % of the reference peak (the scatter of sound runs); 0.8 is 40 %
