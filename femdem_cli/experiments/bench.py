@@ -135,7 +135,7 @@ def paper_fem_dem_estimate(st: RevState, mat: DemParams, threads: int, efficienc
 
     Assumptions (the paper's settings, SPEC 13): 200 Gauss points, IN 1e-4, LE 2 with 10 000
     minimum iterations per call, 8% axial strain in steps of 5e-4 top displacement on H = 2
-    (320 steps), 3 Newton iterations per step, 4 extra perturbation runs per point in each of the
+    (320 steps), 3 Newton iterations per step, 3 extra perturbation runs per point in each of the
     first 10 steps, the REV calls spread over all cores at the measured parallel efficiency.
     """
     from femdem_cli.dem.rev import rev_point
@@ -152,7 +152,7 @@ def paper_fem_dem_estimate(st: RevState, mat: DemParams, threads: int, efficienc
         times.append(time.perf_counter() - t0)
     call_s = float(np.median(times))
     steps, iters, gps = 320, 3, 200
-    calls = gps * (steps * iters + 10 * 4)
+    calls = gps * (steps * iters + 10 * 3)  # 3: DemLaw's forward differences (rev_law.py)
     return {"rev_call_s": call_s, "rev_call_steps": stats.steps,
             "rev_call_equilibrium_reached": stats.equilibrium_reached,
             "fem_dem_paper_calls": calls,

@@ -12,7 +12,8 @@ Convergence (paper App. A.2), tested after each evaluation so the accepted displ
 the accepted stresses belong together: E_D = ‖δu_f‖/‖Δu_f‖ ≤ ED (δu the last correction;
 unless ED is None, the paper's "NA") and,
 unless EF is None, E_F = ‖R_f‖/‖R_c‖ ≤ EF (R_c the reactions at constrained dofs). Iterations
-count linear solves, so the fastest possible step takes 2.
+count linear solves. E_D after the predictor is 1 (its correction is all of Δu_f), so with ED
+set the fastest step takes 2; with ED None a step whose predictor balances the forces takes 1.
 
 A step fails on: no convergence in ``max_iterations``; NaN/inf; an inverted Gauss point
 (det ΔF ≤ 0); a singular K_ff; a material point reporting failure; a growing error (E_D, or

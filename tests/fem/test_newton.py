@@ -186,6 +186,23 @@ def test_force_criterion_alone():
     assert res.converged and res.EF <= 1e-4 and res.ED > 1e-9
 
 
+@pytest.mark.parametrize("platens", ["smooth", "rough"])
+def test_fastest_step_takes_one_iteration_with_ED_null_and_two_with_ED(platens):
+    """E_D after the predictor is 1 (its correction is all of Δu_f), so a criterion on E_D
+    needs a second evaluation; with ``ED: null`` (the shipped FEM×DEM setting) a predictor that
+    already balances the forces (a linear elastic law, a step of 1e-4: E_F 5e-7 rough, 1e-15
+    smooth) ends the step after one linear solve (docs/fem.md, fem/newton.py)."""
+    def attempt(ed, ef):
+        sim = sim_for("initial", LinearElastic(400.0, 0.3), platens=platens,
+                      opts=NewtonOptions(ED=ed, EF=ef, max_iterations=25))
+        return sim.attempt(1e-4)
+
+    alone = attempt(None, 1e-3)
+    assert alone.converged and alone.iterations == 1 and alone.ED == pytest.approx(1.0)
+    both = attempt(1e-3, 1e-3)
+    assert both.converged and both.iterations == 2
+
+
 class StiffTangent(LinearElastic):
     """A linear elastic law whose tangent is ``factor`` times its true stiffness: a modified
     Newton on it converges linearly at the rate 1 - 1/factor (stalls as factor grows, as a
