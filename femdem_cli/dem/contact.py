@@ -231,7 +231,8 @@ def stiffness_sums(plx, ply, pdl, pinvd, cdamp, npair, kn, kt, out):
     """The servo's affine stiffness sums over touching pairs, into out (7,), for a component ab
     driven by L_ab: kn (n_a l_b)^2 + kt (t_a l_b)^2 for xx, yy, xy (slots 0-2), the dashpot sums
     c (n_a l_b)^2 for xx, yy and the shear pair (3-5; equal for xy and yx), and yx (slot 6).
-    In pair order, with the single-pass loop's arithmetic (bitwise its results)."""
+    In pair order, one sequential sum each (the same bits whatever the vector width); checked
+    slot by slot against a ring of contacts' closed form in tests/dem/test_guards.py."""
     k0 = k1 = k2 = k3 = c0 = c1 = c2 = 0.0
     for k in range(npair):
         if pdl[k] <= 0.0:

@@ -188,3 +188,38 @@ def test_coulomb_cap_holds_in_a_sheared_dense_packing(dense):
     # shearing by far more than mu delta / d makes many contacts slide (measured: up to 25 of
     # the ~64 contacts at once)
     assert sliding_seen >= 5
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_scatter_without_sums_adds_the_same_forces_as_with_them(seed):
+    """``_scatter_forces`` (the steps that read no stress) repeats ``scatter``'s force and
+    torque sums without the Love-Weber sums: on the same pairs (sorted by i, as the neighbour
+    list keeps them; grains shared between pairs) both give the same bits, and both agree with
+    an unordered np.add.at reference to round-off (1e-12 relative: a few additions of O(1)
+    terms). With sums, fl is sum f (x) l; without, NaN (never a stale stress)."""
+    from femdem_cli.dem.contact import scatter
+
+    rng = np.random.default_rng(seed)
+    n, m = 30, 120
+    pairs = sorted({(int(a), int(b)) for a, b in rng.integers(0, n, (2 * m, 2)) if a < b})[:m]
+    pi = np.array([p[0] for p in pairs], np.int32)
+    pj = np.array([p[1] for p in pairs], np.int32)
+    k = len(pairs)
+    pfx, pfy, pti, ptj, plx, ply = (rng.standard_normal(k) for _ in range(6))
+    out = {}
+    for sums in (True, False):
+        F, T, fl = np.full(2 * n, 7.0), np.full(n, 7.0), np.zeros((2, 2))   # stale values
+        scatter(pi, pj, pfx, pfy, pti, ptj, plx, ply, k, F, T, fl, sums)
+        out[sums] = (F, T, fl)
+    assert np.array_equal(out[True][0], out[False][0])
+    assert np.array_equal(out[True][1], out[False][1])
+    Fr, Tr = np.zeros((n, 2)), np.zeros(n)
+    np.add.at(Fr, pj, np.stack([pfx, pfy], 1))
+    np.add.at(Fr, pi, -np.stack([pfx, pfy], 1))
+    np.add.at(Tr, pj, -ptj)
+    np.add.at(Tr, pi, -pti)
+    np.testing.assert_allclose(out[False][0], Fr.ravel(), rtol=0, atol=1e-12 * np.abs(Fr).max())
+    np.testing.assert_allclose(out[False][1], Tr, rtol=0, atol=1e-12 * np.abs(Tr).max())
+    fl_ref = np.stack([pfx, pfy], 1).T @ np.stack([plx, ply], 1)
+    np.testing.assert_allclose(out[True][2], fl_ref, rtol=1e-12, atol=1e-12)
+    assert np.all(np.isnan(out[False][2]))
