@@ -17,6 +17,12 @@ safe to point at. The data file holds::
     /rows/<k>/mesh/{displacement (nn,3), stress (ne,9), dev_strain, cn, localisation (ne,)}
     /rows/<k>/gauss_points/{displacement (ng,3), stress (ng,9), dev_strain, cn, localisation (ng,)}
 
+Array names: the mesh grid's cell arrays are ``stress, dev_strain, cn, localisation``; the
+Gauss-point grid's point arrays are ``gp_stress, gp_dev_strain, gp_cn, gp_localisation`` (the
+result's own names). With one name on both, ParaView 5.11 lists it once and colouring by it
+leaves both blocks grey (a cell array on one, a point array on the other). ``displacement`` is a
+point array of both, so one "Warp By Vector" moves both.
+
 Mesh grid: Quadrilateral_8 at the reference positions, nodal displacement, and cell data that
 are the means of each element's four Gauss points (g = 4e + k). Gauss-point grid: Polyvertex at
 the reference Gauss-point positions carrying the Q8-interpolated displacement, so one "Warp By
@@ -45,6 +51,7 @@ from femdem_cli.fem.quadrature import gauss_square
 from femdem_cli.io.fem_file import read_fem
 
 GP_FIELDS = ("stress", "dev_strain", "cn", "localisation")   # result names without "gp_"
+GP_PREFIX = "gp_"   # the Gauss-point grid's arrays: a name of their own (see above)
 
 
 def xdmf_paths(result: Path | str) -> tuple[Path, Path]:
@@ -91,7 +98,8 @@ def write_xdmf(out: Path | str, data_out: Path | str, mesh: Mapping, rows: Mappi
             [_attr("element", "Scalar", "Node", ref, "/mesh/gauss_element", (ng,), "Int"),
              _attr("displacement", "Vector", "Node", ref,
                    f"/rows/{k}/gauss_points/displacement", (ng, 3))]
-            + [_field(n, "Node", ref, f"/rows/{k}/gauss_points/{n}", ng) for n in GP_FIELDS]))
+            + [_field(GP_PREFIX + n, "Node", ref, f"/rows/{k}/gauss_points/{n}", ng)
+               for n in GP_FIELDS]))
     note = ("Time is the axial strain of each row" if increasing else
             "Time is the row index (the axial strains of the rows do not increase strictly)")
     text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n'
@@ -155,7 +163,7 @@ def _tensor9(s: np.ndarray) -> np.ndarray:
 
 
 def _field(name: str, center: str, ref: str, path: str, n: int) -> str:
-    if name == "stress":
+    if name.removeprefix(GP_PREFIX) == "stress":
         return _attr(name, "Tensor", center, ref, path, (n, 9))
     return _attr(name, "Scalar", center, ref, path, (n,))
 

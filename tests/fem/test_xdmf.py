@@ -60,7 +60,8 @@ def expected(res, mesh, k: int) -> dict:
         "gauss_points": {"displacement": np.column_stack(
                              [gauss_point_coordinates(mesh, x) - res.mesh["gauss_points"],
                               np.zeros(4 * ne)]),
-                         "element": np.repeat(np.arange(ne), 4), **gp},
+                         "element": np.repeat(np.arange(ne), 4),
+                         **{"gp_" + n: a for n, a in gp.items()}},
         "warped": {"mesh": x, "gauss_points": gauss_point_coordinates(mesh, x)},
     }
 
@@ -119,6 +120,20 @@ def test_grids_times_counts_and_values_in_the_xml(result):
                     ref, _, path = a.find("DataItem").text.partition(":")
                     _close(f[path][()], want[a.get("Name")], f"{c.get('Name')} {a.get('Name')} row {k}")
         assert np.array_equal(f["mesh/elements"][()], res.mesh["elements"])
+
+
+def test_each_array_name_has_one_centre_in_the_whole_file(result):
+    """ParaView (5.11, Xdmf3) lists an array of the same name on two blocks once; when it is a
+    cell array on one and a point array on the other, colouring by it leaves both grey. So a
+    name is Cell everywhere or Node everywhere: the Gauss-point grid's fields are gp_*."""
+    out, _, _ = result
+    centres: dict[str, set[str]] = {}
+    for a in ET.parse(xdmf_paths(out)[0]).getroot().iter("Attribute"):
+        centres.setdefault(a.get("Name"), set()).add(a.get("Center"))
+    assert {n: c for n, c in centres.items() if len(c) > 1} == {}
+    assert {n for n, c in centres.items() if c == {"Cell"}} == set(GP_FIELDS)
+    assert {n for n, c in centres.items() if c == {"Node"}} == {
+        "displacement", "element", *("gp_" + n for n in GP_FIELDS)}
 
 
 def test_sidecar_regenerated_for_an_existing_result_is_the_runs_own(result, tmp_path):
@@ -232,7 +247,8 @@ def test_paraview_default_reader_shows_fields_times_and_warps(result, tmp_path):
         _close(np.asarray(pts["points"])[:, :2], res.mesh["gauss_points"], "Gauss points")
         assert sorted(quad["point_data"]) == ["displacement"]
         assert sorted(quad["cell_data"]) == sorted(GP_FIELDS)
-        assert sorted(pts["point_data"]) == sorted(("displacement", "element") + GP_FIELDS)
+        assert sorted(pts["point_data"]) == sorted(("displacement", "element")
+                                                   + tuple("gp_" + n for n in GP_FIELDS))
         for name, a in want["mesh"].items():
             data = quad["point_data"] if name == "displacement" else quad["cell_data"]
             _close(data[name], a, f"mesh {name} row {k}")
