@@ -195,16 +195,40 @@ def dump_config(cfg: BaseModel) -> str:
     return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
 
 
-def same_experiment(config_text: str, cfg: BaseModel, ignore: tuple = ("executor",)) -> bool:
-    """Whether a stored config (YAML text) asks for the same numbers as ``cfg``: equal but for
-    where the work runs, which never changes a result (``--resume -j 4`` continues a run
-    started with 2 workers)."""
-    try:
-        old = yaml.safe_load(config_text or "")
-    except yaml.YAMLError:
-        return False
-    if not isinstance(old, dict):
-        return False
-    new = cfg.model_dump(mode="json")
-    return ({k: v for k, v in old.items() if k not in ignore}
-            == {k: v for k, v in new.items() if k not in ignore})
+EXECUTOR = "executor"
+
+
+def _without_executor(x):
+    """x with every executor setting left out, at any depth: an ``executor`` block, and a
+    dotted key that names one (a sweep's ``set``/``grid``: ``executor.workers``,
+    ``generate.executor.kind``)."""
+    if isinstance(x, dict):
+        return {k: _without_executor(v) for k, v in x.items()
+                if not (isinstance(k, str) and EXECUTOR in k.split("."))}
+    if isinstance(x, list):
+        return [_without_executor(v) for v in x]
+    return x
+
+
+def resume_key(cfg: BaseModel | str) -> str | None:
+    """What a result may be continued by (``--resume``), one rule for every command: the
+    config (a model, or the YAML text stored in a result file) without its executor settings,
+    as canonical YAML. Where the work runs never changes a result (bitwise, any backend and
+    worker count), so ``--resume -j 4`` continues a run started with 2 workers. None for a
+    stored text that is no YAML mapping."""
+    if isinstance(cfg, BaseModel):
+        data = cfg.model_dump(mode="json")
+    else:
+        try:
+            data = yaml.safe_load(cfg or "")
+        except yaml.YAMLError:
+            return None
+        if not isinstance(data, dict):
+            return None
+    return yaml.safe_dump(_without_executor(data), sort_keys=True)
+
+
+def same_experiment(config_text: str, cfg: BaseModel) -> bool:
+    """Whether a stored config (YAML text) may be resumed by ``cfg``: same :func:`resume_key`."""
+    key = resume_key(config_text)
+    return key is not None and key == resume_key(cfg)

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from femdem_cli.config.base import dump_config
+from femdem_cli.config.base import dump_config, resume_key
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
@@ -135,7 +135,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     try:
         if dest.resuming:
             old = read_fem(dest.work, fields=False)
-            if old.attrs.get("config") != config_text:
+            if resume_key(str(old.attrs.get("config", ""))) != resume_key(cfg):
                 raise InputError(f"{dest.work}: was written with a different config; "
                                  "cannot --resume")
             if old.status == Status.COMPLETED:

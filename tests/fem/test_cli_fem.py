@@ -153,7 +153,13 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_fem_biaxial(cfg, out, law=Interrupting(400.0, 0.2, 9))
     assert read_fem(out).status == "interrupted"
-    assert run_fem_biaxial(cfg, out, resume=True) == "completed"
+    # where the work runs is no part of what may be resumed (config.base.resume_key): the run
+    # started serial continues on threads, and `sweep --resume -j 4` continues its fem run
+    elsewhere = load_config(SMOKE, FemBiaxialConfig, ["fem.tangent.method=perturbation_averaged",
+                                                      "fem.tangent.n_steps=3",
+                                                      "executor.kind=threads",
+                                                      "executor.workers=3"])
+    assert run_fem_biaxial(elsewhere, out, resume=True) == "completed"
     a, b = read_fem(ref), read_fem(out)
     for k in ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iterations", "step_size"):
         assert np.array_equal(a.steps[k], b.steps[k]), k
