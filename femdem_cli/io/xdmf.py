@@ -17,15 +17,18 @@ safe to point at. The data file holds::
     /rows/<k>/mesh/{displacement (nn,3), stress (ne,9), dev_strain, cn, localisation (ne,)}
     /rows/<k>/gauss_points/{displacement (ng,3), stress (ng,9), dev_strain, cn, localisation (ng,)}
 
-Array names: the mesh grid's cell arrays are ``stress, dev_strain, cn, localisation``; the
-Gauss-point grid's point arrays are ``gp_stress, gp_dev_strain, gp_cn, gp_localisation`` (the
-result's own names). With one name on both, ParaView 5.11 lists it once and colouring by it
-leaves both blocks grey (a cell array on one, a point array on the other). ``displacement`` is a
-point array of both, so one "Warp By Vector" moves both.
+Every field is a cell array of both grids, under one name (``stress, dev_strain, cn,
+localisation``): the mesh's cells hold the element means, the Gauss-point grid's cells (one
+vertex each) the Gauss points' own values. ParaView 5.11 (Xdmf3 reader, measured with pvpython)
+colours a composite of the two grids by a cell array only when every block has it as one:
+with the Gauss points' values as point arrays of the same names, or under other names, or with
+no arrays at all, the whole specimen was drawn grey (tests/fem/test_xdmf.py renders it).
+``displacement`` is a point array of both, so one "Warp By Vector" moves both.
 
 Mesh grid: Quadrilateral_8 at the reference positions, nodal displacement, and cell data that
 are the means of each element's four Gauss points (g = 4e + k). Gauss-point grid: Polyvertex at
-the reference Gauss-point positions carrying the Q8-interpolated displacement, so one "Warp By
+the reference Gauss-point positions (cell g is Gauss point g) with the Gauss points' values as
+cell data, carrying the Q8-interpolated displacement, so one "Warp By
 Vector" on the reader moves both grids into the deformed configuration together (a warped
 Gauss point lands exactly on the deformed element's Gauss point). Vectors have z = 0 and
 tensors are 3 × 3 with a zero z row and column (σzz is not part of the result): ParaView warps
@@ -51,7 +54,6 @@ from femdem_cli.fem.quadrature import gauss_square
 from femdem_cli.io.fem_file import read_fem
 
 GP_FIELDS = ("stress", "dev_strain", "cn", "localisation")   # result names without "gp_"
-GP_PREFIX = "gp_"   # the Gauss-point grid's arrays: a name of their own (see above)
 
 
 def xdmf_paths(result: Path | str) -> tuple[Path, Path]:
@@ -98,8 +100,7 @@ def write_xdmf(out: Path | str, data_out: Path | str, mesh: Mapping, rows: Mappi
             [_attr("element", "Scalar", "Node", ref, "/mesh/gauss_element", (ng,), "Int"),
              _attr("displacement", "Vector", "Node", ref,
                    f"/rows/{k}/gauss_points/displacement", (ng, 3))]
-            + [_field(GP_PREFIX + n, "Node", ref, f"/rows/{k}/gauss_points/{n}", ng)
-               for n in GP_FIELDS]))
+            + [_field(n, "Cell", ref, f"/rows/{k}/gauss_points/{n}", ng) for n in GP_FIELDS]))
     note = ("Time is the axial strain of each row" if increasing else
             "Time is the row index (the axial strains of the rows do not increase strictly)")
     text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n'
@@ -163,7 +164,7 @@ def _tensor9(s: np.ndarray) -> np.ndarray:
 
 
 def _field(name: str, center: str, ref: str, path: str, n: int) -> str:
-    if name.removeprefix(GP_PREFIX) == "stress":
+    if name == "stress":
         return _attr(name, "Tensor", center, ref, path, (n, 9))
     return _attr(name, "Scalar", center, ref, path, (n,))
 

@@ -1,6 +1,7 @@
 """XDMF sidecar of a fem result: ParaView's default reader (Xdmf3) shows the mesh, the nodal
 displacement, the element means and Gauss points of the Gauss-point fields, at times that are the
-axial strains. The pvpython test runs ParaView itself; the XML test runs everywhere."""
+axial strains, and colours the specimen by each of them. The pvpython tests run ParaView itself
+(the render test under xvfb-run without a display); the XML tests run everywhere."""
 
 from __future__ import annotations
 
@@ -60,8 +61,7 @@ def expected(res, mesh, k: int) -> dict:
         "gauss_points": {"displacement": np.column_stack(
                              [gauss_point_coordinates(mesh, x) - res.mesh["gauss_points"],
                               np.zeros(4 * ne)]),
-                         "element": np.repeat(np.arange(ne), 4),
-                         **{"gp_" + n: a for n, a in gp.items()}},
+                         "element": np.repeat(np.arange(ne), 4), **gp},
         "warped": {"mesh": x, "gauss_points": gauss_point_coordinates(mesh, x)},
     }
 
@@ -122,18 +122,21 @@ def test_grids_times_counts_and_values_in_the_xml(result):
         assert np.array_equal(f["mesh/elements"][()], res.mesh["elements"])
 
 
-def test_each_array_name_has_one_centre_in_the_whole_file(result):
-    """ParaView (5.11, Xdmf3) lists an array of the same name on two blocks once; when it is a
-    cell array on one and a point array on the other, colouring by it leaves both grey. So a
-    name is Cell everywhere or Node everywhere: the Gauss-point grid's fields are gp_*."""
-    out, _, _ = result
+def test_every_grid_has_every_field_as_a_cell_array(result):
+    """ParaView (5.11, Xdmf3) colours the composite of the two grids by a cell field only when
+    every block has it as a cell array (see the render test): so each grid of each row has
+    all of GP_FIELDS, Center="Cell", and a name is Cell everywhere or Node everywhere."""
+    out, res, _ = result
+    grids = [g for c in ET.parse(xdmf_paths(out)[0]).getroot().find("Domain").findall("Grid")
+             for g in c.findall("Grid")]
+    assert len(grids) == 2 * res.n_steps
     centres: dict[str, set[str]] = {}
-    for a in ET.parse(xdmf_paths(out)[0]).getroot().iter("Attribute"):
-        centres.setdefault(a.get("Name"), set()).add(a.get("Center"))
+    for g in grids:
+        cells = {a.get("Name") for a in g.findall("Attribute") if a.get("Center") == "Cell"}
+        assert cells == set(GP_FIELDS), g.get("Name")
+        for a in g.findall("Attribute"):
+            centres.setdefault(a.get("Name"), set()).add(a.get("Center"))
     assert {n: c for n, c in centres.items() if len(c) > 1} == {}
-    assert {n for n, c in centres.items() if c == {"Cell"}} == set(GP_FIELDS)
-    assert {n for n, c in centres.items() if c == {"Node"}} == {
-        "displacement", "element", *("gp_" + n for n in GP_FIELDS)}
 
 
 def test_sidecar_regenerated_for_an_existing_result_is_the_runs_own(result, tmp_path):
@@ -247,13 +250,14 @@ def test_paraview_default_reader_shows_fields_times_and_warps(result, tmp_path):
         _close(np.asarray(pts["points"])[:, :2], res.mesh["gauss_points"], "Gauss points")
         assert sorted(quad["point_data"]) == ["displacement"]
         assert sorted(quad["cell_data"]) == sorted(GP_FIELDS)
-        assert sorted(pts["point_data"]) == sorted(("displacement", "element")
-                                                   + tuple("gp_" + n for n in GP_FIELDS))
+        assert sorted(pts["point_data"]) == ["displacement", "element"]
+        assert sorted(pts["cell_data"]) == sorted(GP_FIELDS)
         for name, a in want["mesh"].items():
             data = quad["point_data"] if name == "displacement" else quad["cell_data"]
             _close(data[name], a, f"mesh {name} row {k}")
         for name, a in want["gauss_points"].items():
-            _close(pts["point_data"][name], a, f"Gauss points {name} row {k}")
+            data = pts["cell_data"] if name in GP_FIELDS else pts["point_data"]
+            _close(data[name], a, f"Gauss points {name} row {k}")
 
         # Warp By Vector on the reader: the mesh and its Gauss points move together
         i_quad = got["grids"].index(quad)
@@ -262,3 +266,102 @@ def test_paraview_default_reader_shows_fields_times_and_warps(result, tmp_path):
         for name, x in want["warped"].items():
             np.testing.assert_allclose(warped[name][:, :2], x, rtol=0, atol=1e-12, err_msg=name)
             assert np.all(warped[name][:, 2] == 0)
+
+
+RENDER = r"""
+import json, os, sys
+from paraview.simple import (ColorBy, GetActiveViewOrCreate, GetAnimationScene, OpenDataFile,
+                             Render, ResetCamera, SaveScreenshot, Show)
+
+path, out, fields = sys.argv[1], sys.argv[2], sys.argv[3:]
+reader = OpenDataFile(path)                          # the reader the GUI's File > Open picks
+view = GetActiveViewOrCreate("RenderView")
+view.OrientationAxesVisibility = 0
+view.Background = [1.0, 1.0, 1.0]
+try:
+    view.UseColorPaletteForBackground = 0
+except AttributeError:
+    pass
+shown = Show(reader, view)                           # both grids, as the GUI shows them
+scene = GetAnimationScene()
+scene.UpdateAnimationUsingDataTimeSteps()
+last = list(reader.TimestepValues)[-1]
+scene.AnimationTime = last
+view.ViewTime = last
+ResetCamera(view)
+for name in fields:
+    ColorBy(shown, ("CELLS", name, "Magnitude") if name == "stress" else ("CELLS", name))
+    shown.RescaleTransferFunctionToDataRange(False, True)
+    shown.SetScalarBarVisibility(view, False)
+    Render(view)
+    SaveScreenshot(os.path.join(out, name + ".png"), view, ImageResolution=[400, 600])
+print("RENDERED " + json.dumps(fields), flush=True)
+os._exit(0)   # (ParaView 5.11 under Xvfb aborted in its own teardown, after the work)
+"""
+
+
+def _render(xml: Path, folder: Path, fields) -> dict:
+    """PNG of the last row coloured by each cell field, as pvpython renders File > Open."""
+    folder.mkdir(exist_ok=True)
+    script = folder / "render.py"
+    script.write_text(RENDER)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    cmd = [PVPYTHON, str(script), str(xml), str(folder), *fields]
+    if not env.get("DISPLAY"):
+        cmd = [XVFB, "-a"] + cmd
+    for _ in range(2):  # once more after a crash: seen once in 8 runs, an Xvfb started by
+        #                 xvfb-run -a while the last one was closing
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+        if run.returncode == 0 and "RENDERED" in run.stdout:
+            break
+    assert run.returncode == 0 and "RENDERED" in run.stdout, run.stdout[-3000:] + run.stderr[-3000:]
+    import matplotlib.image as mpimg
+
+    return {n: mpimg.imread(folder / f"{n}.png")[..., :3] for n in fields}
+
+
+def _colours(image: np.ndarray) -> tuple[int, int, float]:
+    """Specimen pixels (not the white background), the distinct colours among its coloured
+    pixels (channel spread > 0.15, quantised to 1/8), and the largest channel spread. ParaView's
+    grey (no colouring) has a spread of 0.04; its Cool to Warm map 0.5 at the ends."""
+    px = image[np.any(image < 0.97, axis=-1)]
+    spread = px.max(axis=1) - px.min(axis=1)
+    distinct = len(np.unique(np.round(px[spread > 0.15] * 8).astype(int), axis=0))
+    return len(px), distinct, float(spread.max(initial=0.0))
+
+
+XVFB = shutil.which("xvfb-run")
+
+
+@pytest.mark.skipif(PVPYTHON is None or (XVFB is None and not os.environ.get("DISPLAY")),
+                    reason="pvpython (and, without a display, xvfb-run) not found: install "
+                    "ParaView to run this test (Debian/Ubuntu, as root: apt-get update && "
+                    "apt-get install -y paraview xvfb)")
+def test_paraview_colours_the_specimen_by_each_cell_field(result, tmp_path):
+    """File > Open, last row, coloured by each cell field: the specimen shows the field's
+    variation in colour, not ParaView's grey. The control, the sidecar as it was written before
+    (the Gauss points' values as point arrays of the same names), renders grey with the same
+    measure: the check can fail."""
+    out, res, _ = result
+    means = {n: res.fields["gp_" + n][-1].reshape(len(res.mesh["elements"]), 4, -1).mean(axis=1)
+             for n in GP_FIELDS}
+    varies = {n for n, a in means.items()
+              if np.all(np.isfinite(a)) and np.ptp(np.linalg.norm(a, axis=1)) > 1e-9 * np.abs(a).max()}
+    assert {"dev_strain", "stress"} <= varies    # rough platens (cn: NaN without an REV; the
+    #                                              elastic localisation measure is uniform)
+    images = _render(xdmf_paths(out)[0], tmp_path / "now", sorted(GP_FIELDS))
+    for name in sorted(GP_FIELDS):
+        n_px, distinct, spread = _colours(images[name])
+        assert n_px > 0.1 * 400 * 600, name                        # the specimen is in view
+        if name in varies:
+            assert spread > 0.3 and distinct >= 8, (name, distinct, spread)
+    # the control: Gauss-point fields as point arrays, the layout of the bug report
+    xml = xdmf_paths(out)[0]
+    text = xml.read_text()
+    cut = text.index('<Grid Name="gauss_points"')
+    old = tmp_path / xml.name
+    old.write_text(text[:cut] + text[cut:].replace('Center="Cell"', 'Center="Node"'))
+    shutil.copy(xdmf_paths(out)[1], tmp_path / xdmf_paths(out)[1].name)
+    grey = _render(old, tmp_path / "before", ["dev_strain"])["dev_strain"]
+    n_px, distinct, spread = _colours(grey)
+    assert n_px > 0.1 * 400 * 600 and distinct == 0 and spread < 0.1, (distinct, spread)
