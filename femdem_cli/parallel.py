@@ -22,6 +22,7 @@ import threading
 import time
 from typing import Any, Callable, Sequence
 
+from femdem_cli.errors import InputError
 from femdem_cli.progress import SILENT, Reporter
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -113,6 +114,44 @@ def _dask_client(address: str | None, cluster: dict | None, workers: int):
     # objects of this process, not processes of their own
     client.run(worker_init)
     return client, c
+
+
+DASK_WAIT_S = 300.0     # default wait for the workers asked for; FEMDEM_DASK_WAIT overrides
+DASK_WAIT_ENV = "FEMDEM_DASK_WAIT"
+
+
+def dask_wait_s() -> float:
+    """Seconds to wait for a dask cluster's workers: ``FEMDEM_DASK_WAIT`` or DASK_WAIT_S."""
+    text = os.environ.get(DASK_WAIT_ENV, "").strip()
+    if not text:
+        return DASK_WAIT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value > 0 or value == float("inf"):
+        raise InputError(f"{DASK_WAIT_ENV}={text!r}: give the seconds to wait for the dask "
+                         "workers, a positive number")
+    return value
+
+
+def wait_for_dask_workers(client, n: int, timeout: float | None = None) -> list[str]:
+    """Block until the scheduler has ``n`` running workers; their addresses, sorted.
+
+    A SLURMCluster's ``scale`` only submits jobs, and workers started by hand join when they
+    join: placing shards on the workers present at the first one would put all of them there.
+    Fewer than ``n`` within ``timeout`` (default :func:`dask_wait_s`) is an InputError that says
+    how many came and what to do."""
+    timeout = dask_wait_s() if timeout is None else timeout
+    try:
+        client.wait_for_workers(n, timeout=timeout)
+    except TimeoutError:  # distributed's WorkerStartTimeoutError is one
+        have = len(client.scheduler_info(n_workers=-1)["workers"])
+        where = getattr(client.scheduler, "address", None) or "the scheduler"
+        raise InputError(f"dask: {have} of the {n} workers asked for (executor.workers) joined "
+                         f"{where} within {timeout:g} s: start more (`dask worker {where}`), "
+                         f"wait longer ({DASK_WAIT_ENV}=seconds) or ask for fewer") from None
+    return sorted(client.scheduler_info(n_workers=-1)["workers"])
 
 
 def close_dask(client, cluster) -> None:

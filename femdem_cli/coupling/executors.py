@@ -13,7 +13,10 @@ offers the shard operations over all n points (arguments and results in point or
   residency saves, see ``femdem bench``);
 * ``dask``    – one shard per dask worker as a dask actor (resident too): an existing scheduler
   (``address``), a ``LocalCluster``, or a dask-jobqueue ``SLURMCluster`` from
-  ``executor.cluster`` (``{kind: slurm, cores: .., memory: .., ...}``).
+  ``executor.cluster`` (``{kind: slurm, cores: .., memory: .., ...}``). It waits for as many
+  workers as it has shards (``FEMDEM_DASK_WAIT`` seconds, default 300: a SLURM job queues,
+  workers started by hand join one by one) and pins shard k to the k-th of them, one a worker;
+  too few in time is a one-line InputError saying how many came.
 
 A shard's answer does not depend on where it runs or how the points are chunked, so every
 backend and worker count gives bitwise the same numbers (tested).
@@ -197,18 +200,20 @@ class DaskExecutor(Executor):
 
     def __init__(self, states, material, point, workers: int = 2, address: str | None = None,
                  cluster: dict | None = None, shard_class=RevShard):
-        from femdem_cli.parallel import _dask_client, close_dask
+        from femdem_cli.parallel import _dask_client, close_dask, wait_for_dask_workers
 
         super().__init__(states, material, point, workers)
         self._close_dask = close_dask
         self.client, self.cluster = _dask_client(address, cluster, len(self.slices))
         try:
-            self.client.wait_for_workers(1)
-            names = sorted(self.client.scheduler_info()["workers"])
+            names = wait_for_dask_workers(self.client, len(self.slices))
             futs = [self.client.submit(shard_class, states[s], material, point, 0, actor=True,
-                                       workers=[names[k % len(names)]], pure=False)
+                                       workers=[names[k % len(names)]],
+                                       allow_other_workers=False, pure=False)
                     for k, s in enumerate(self.slices)]
             self.actors = [f.result() for f in futs]
+            who = self.client.who_has(futs)
+            self.placement = [sorted(who[f.key])[0] for f in futs]  # shard k's worker
         except BaseException:
             self.close()
             raise

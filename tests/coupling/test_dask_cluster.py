@@ -1,0 +1,137 @@
+"""The dask executor on a real cluster: a ``dask scheduler`` and ``dask worker`` processes started
+on their own, the workers joining late (as a SLURM job's do): the executor waits for the workers
+its config asks for and puts one shard on each; too few in time is one clear line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from femdem_cli.coupling.executors import make_executor
+from femdem_cli.errors import InputError
+from femdem_cli.io.revs_file import load_revs
+
+from .test_executors import FAST, LABELS, exercise
+
+ROOT = Path(__file__).resolve().parents[2]
+DASK = [sys.executable, "-m", "dask"]   # `dask scheduler`, `dask worker` of this Python
+
+
+def _start(args: list[str], log: Path) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1",
+               DASK_LOGGING__DISTRIBUTED="warning")
+    return subprocess.Popen(args, cwd=ROOT, env=env, stdout=log.open("w"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+
+
+@pytest.fixture
+def scheduler(tmp_path):
+    """A scheduler process of its own; yields (address, start_worker(name) -> Popen)."""
+    file = tmp_path / "scheduler.json"
+    procs = [_start(DASK + ["scheduler", "--host", "127.0.0.1",
+                                "--port", "0", "--no-dashboard", "--scheduler-file", str(file)],
+                    tmp_path / "scheduler.log")]
+    try:
+        deadline = time.monotonic() + 60
+        while not file.exists() or not file.read_text().strip():
+            assert procs[0].poll() is None and time.monotonic() < deadline, \
+                (tmp_path / "scheduler.log").read_text()
+            time.sleep(0.2)
+        address = json.loads(file.read_text())["address"]
+
+        def start_worker(name: str) -> subprocess.Popen:
+            p = _start(DASK + ["worker", address, "--nthreads", "1",
+                                   "--nworkers", "1", "--name", name, "--no-dashboard"],
+                       tmp_path / f"{name}.log")
+            procs.append(p)
+            return p
+
+        yield address, start_worker
+    finally:
+        _stop(procs[::-1])
+
+
+@pytest.fixture(scope="module")
+def revs(selected):
+    loaded = load_revs(selected, LABELS)
+    return [st for _, st, _, _ in loaded], loaded[0][2]
+
+
+def test_workers_that_join_late_each_get_a_shard_and_the_bits_do_not_change(revs, scheduler):
+    from threading import Timer
+
+    states, mat = revs
+    ref_ex = make_executor("serial", states, mat, FAST)
+    try:
+        ref = exercise(ref_ex, len(states))
+    finally:
+        ref_ex.close()
+    address, start_worker = scheduler
+    start_worker("w0")
+    late = Timer(4.0, start_worker, args=("w1",))     # joins while the executor waits
+    late.start()
+    t0 = time.monotonic()
+    try:
+        ex = make_executor("dask", states, mat, FAST, 2, address=address)
+    finally:
+        late.join()
+    waited = time.monotonic() - t0
+    try:
+        # the first worker alone would have taken both shards (what the executor did before)
+        assert waited > 3.0
+        assert len(ex.placement) == 2 and len(set(ex.placement)) == 2, ex.placement
+        got = exercise(ex, len(states))
+    finally:
+        ex.close()
+    for a, b in zip(ref, got):
+        for k in a:
+            assert np.array_equal(a[k], b[k]), k
+
+
+def test_too_few_workers_in_time_is_one_line_saying_how_many(revs, scheduler, monkeypatch):
+    states, mat = revs
+    address, start_worker = scheduler
+    start_worker("only")
+    monkeypatch.setenv("FEMDEM_DASK_WAIT", "3")
+    with pytest.raises(InputError) as e:
+        make_executor("dask", states, mat, FAST, 2, address=address)
+    msg = str(e.value)
+    assert "\n" not in msg and "1 of the 2 workers" in msg and address in msg
+    assert "FEMDEM_DASK_WAIT" in msg and "within 3 s" in msg
+    from dask.distributed import Client
+
+    with Client(address) as c:   # nothing of ours left on the worker
+        assert list(c.run(lambda dask_worker: len(dask_worker.state.actors)).values()) == [0]
+
+
+def test_the_wait_is_a_positive_number_of_seconds(monkeypatch):
+    from femdem_cli.parallel import DASK_WAIT_S, dask_wait_s
+
+    monkeypatch.delenv("FEMDEM_DASK_WAIT", raising=False)
+    assert dask_wait_s() == DASK_WAIT_S
+    monkeypatch.setenv("FEMDEM_DASK_WAIT", "12.5")
+    assert dask_wait_s() == 12.5
+    for bad in ("0", "-3", "soon", "inf"):
+        monkeypatch.setenv("FEMDEM_DASK_WAIT", bad)
+        with pytest.raises(InputError, match="FEMDEM_DASK_WAIT"):
+            dask_wait_s()
