@@ -13,10 +13,7 @@ offers the shard operations over all n points (arguments and results in point or
   residency saves, see ``femdem bench``);
 * ``dask``    – one shard per dask worker as a dask actor (resident too): an existing scheduler
   (``address``), a ``LocalCluster``, or a dask-jobqueue ``SLURMCluster`` from
-  ``executor.cluster`` (``{kind: slurm, cores: .., memory: .., ...}``). It waits for as many
-  workers as it has shards (``FEMDEM_DASK_WAIT`` seconds, default 300: a SLURM job queues,
-  workers started by hand join one by one) and pins shard k to the k-th of them, one a worker;
-  too few in time is a one-line InputError saying how many came.
+  ``executor.cluster`` (``{kind: slurm, cores: .., memory: .., ...}``).
 
 A shard's answer does not depend on where it runs or how the points are chunked, so every
 backend and worker count gives bitwise the same numbers (tested).
@@ -196,7 +193,20 @@ class ProcessExecutor(Executor):
 # ---- dask -----------------------------------------------------------------------------------
 
 class DaskExecutor(Executor):
+    """One shard per dask worker, each a dask actor pinned to its own worker: it waits for as
+    many workers as it has shards (``FEMDEM_DASK_WAIT`` seconds, default 300: a SLURM job
+    queues, workers started by hand join one by one) and pins shard k to the k-th of them; too
+    few in time is a one-line InputError saying how many came.
+
+    A worker lost mid-run (killed, its node gone) loses its shards' REVs; each is rebuilt on a
+    surviving worker from the last committed states the driver holds — those of the last
+    ``states()`` (the checkpoint asks for them) or ``load()``, else the initial ones — by
+    replaying the shard's evaluations and commits since, and the call is retried. A shard's
+    answer is a pure function of its states and the strains it was given, so the run goes on
+    bitwise unchanged. ``recoveries`` counts the shards rebuilt."""
+
     kind = "dask"
+    STATEFUL = ("evaluate", "commit", "load")   # calls that change a shard's REVs
 
     def __init__(self, states, material, point, workers: int = 2, address: str | None = None,
                  cluster: dict | None = None, shard_class=RevShard):
@@ -204,13 +214,16 @@ class DaskExecutor(Executor):
 
         super().__init__(states, material, point, workers)
         self._close_dask = close_dask
+        self._wait = wait_for_dask_workers
+        self.shard_class = shard_class
+        self.recoveries = 0
+        # per shard: committed states known here, and the stateful calls made since
+        self._base = [list(states[s]) for s in self.slices]
+        self._log: list[list[tuple]] = [[] for _ in self.slices]
         self.client, self.cluster = _dask_client(address, cluster, len(self.slices))
         try:
-            names = wait_for_dask_workers(self.client, len(self.slices))
-            futs = [self.client.submit(shard_class, states[s], material, point, 0, actor=True,
-                                       workers=[names[k % len(names)]],
-                                       allow_other_workers=False, pure=False)
-                    for k, s in enumerate(self.slices)]
+            names = self._wait(self.client, len(self.slices))
+            futs = [self._submit(k, names[k % len(names)]) for k in range(len(self.slices))]
             self.actors = [f.result() for f in futs]
             who = self.client.who_has(futs)
             self.placement = [sorted(who[f.key])[0] for f in futs]  # shard k's worker
@@ -218,9 +231,66 @@ class DaskExecutor(Executor):
             self.close()
             raise
 
+    def _submit(self, k: int, worker: str):
+        return self.client.submit(self.shard_class, self._base[k], self.material, self.point, 0,
+                                  actor=True, workers=[worker], allow_other_workers=False,
+                                  pure=False)
+
+    def _alive(self) -> set[str]:
+        return set(self.client.scheduler_info(n_workers=-1)["workers"])
+
+    def _lost(self, worker: str, settle_s: float = 10.0) -> bool:
+        """Whether ``worker`` left the cluster (given the scheduler ``settle_s`` to notice)."""
+        import time
+
+        deadline = time.monotonic() + settle_s
+        while worker in self._alive():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.1)
+        return True
+
+    def _rebuild(self, k: int) -> None:
+        """Shard k again, on the surviving worker with the fewest shards, at the state it had."""
+        alive = self._alive() or set(self._wait(self.client, 1))
+        load = {w: sum(p == w for i, p in enumerate(self.placement) if i != k) for w in alive}
+        worker = min(sorted(alive), key=load.get)
+        fut = self._submit(k, worker)
+        actor = fut.result()
+        for op, args in self._log[k]:
+            getattr(actor, op)(*args).result()
+        self.actors[k], self.placement[k] = actor, worker
+        self.recoveries += 1
+
+    def _record(self, k: int, op: str, args: tuple, result) -> None:
+        log = self._log[k]
+        if op == "load":
+            self._base[k], log[:] = list(args[0]), []
+        elif op == "states":  # the committed states: what remains is the pending trial
+            self._base[k] = list(result)
+            del log[:max((i for i, e in enumerate(log) if e[0] == "commit"), default=-1) + 1]
+        elif op == "evaluate":  # a later evaluation replaces the trial of an earlier one
+            while log and log[-1][0] == "evaluate":
+                log.pop()
+            log.append((op, args))
+        elif op == "commit":
+            log.append((op, args))
+
     def _call(self, op, args):
         futs = [getattr(a, op)(*x) for a, x in zip(self.actors, args)]
-        return [f.result() for f in futs]
+        out = []
+        for k, (f, x) in enumerate(zip(futs, args)):
+            try:
+                r = f.result()
+            except Exception:
+                if self.client is None or not self._lost(self.placement[k]):
+                    raise                    # the shard failed, not its worker: a bug
+                self._rebuild(k)
+                r = getattr(self.actors[k], op)(*x).result()
+            if op in self.STATEFUL or op == "states":
+                self._record(k, op, x, r)
+            out.append(r)
+        return out
 
     def close(self) -> None:
         client, cluster = getattr(self, "client", None), getattr(self, "cluster", None)

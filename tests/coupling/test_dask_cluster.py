@@ -1,6 +1,7 @@
 """The dask executor on a real cluster: a ``dask scheduler`` and ``dask worker`` processes started
 on their own, the workers joining late (as a SLURM job's do): the executor waits for the workers
-its config asks for and puts one shard on each; too few in time is one clear line."""
+its config asks for and puts one shard on each; too few in time is one clear line; a worker
+killed mid-run has its shard rebuilt elsewhere, bitwise."""
 
 from __future__ import annotations
 
@@ -135,3 +136,58 @@ def test_the_wait_is_a_positive_number_of_seconds(monkeypatch):
         monkeypatch.setenv("FEMDEM_DASK_WAIT", bad)
         with pytest.raises(InputError, match="FEMDEM_DASK_WAIT"):
             dask_wait_s()
+
+
+def _exercise_with_a_kill(ex, n, kill):
+    """exercise()'s calls, with ``kill()`` between the first commit and the next evaluation,
+    and states() (the checkpoint's call) before it, so the rebuilt shard starts from the
+    driver's committed states and replays the evaluation since."""
+    rng = np.random.default_rng(3)
+    h = 1e-3 * rng.standard_normal((n, 2, 2))
+    h = 0.5 * (h + np.swapaxes(h, 1, 2))
+    out = [ex.evaluate(0.5 * h), ex.evaluate(h)]
+    ex.commit()
+    kill()
+    out.append(ex.evaluate(h))
+    out.append(ex.perturb(np.stack([0.1 * h, -0.1 * h], axis=1)))
+    out.append({"op": ex.operator("committed", True), "op_t": ex.operator("trial", False)})
+    out.append({"s": np.concatenate([st.s for st in ex.states()])})
+    return out
+
+
+@pytest.mark.parametrize("checkpoint", [False, True])
+def test_a_worker_killed_mid_run_loses_nothing(revs, scheduler, checkpoint):
+    """Three workers, two shards: the worker of shard 1 is SIGKILLed after a commit; its
+    shard is rebuilt on a survivor (from the initial states and the calls since, or from the
+    committed states of a states() call) and every answer is bitwise the serial one."""
+    states, mat = revs
+    ref_ex = make_executor("serial", states, mat, FAST)
+    try:
+        ref = exercise(ref_ex, len(states))
+    finally:
+        ref_ex.close()
+    address, start_worker = scheduler
+    procs = {f"w{i}": start_worker(f"w{i}") for i in range(3)}
+    ex = make_executor("dask", states, mat, FAST, 2, address=address)
+    try:
+        from dask.distributed import Client
+
+        with Client(address) as c:
+            names = {a: w["name"] for a, w in c.scheduler_info(n_workers=-1)["workers"].items()}
+        victim = names[ex.placement[1]]
+
+        def kill():
+            if checkpoint:
+                ex.states()
+            os.killpg(procs[victim].pid, signal.SIGKILL)
+            procs[victim].wait(timeout=20)
+
+        got = _exercise_with_a_kill(ex, len(states), kill)
+        assert ex.recoveries == 1
+        # on the spare worker (the one with the fewest shards), not doubled up on shard 0's
+        assert names.get(ex.placement[1]) not in (None, victim, names[ex.placement[0]])
+    finally:
+        ex.close()
+    for a, b in zip(ref, got):
+        for k in a:
+            assert np.array_equal(a[k], b[k]), k
