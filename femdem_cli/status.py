@@ -55,6 +55,16 @@ def of(value) -> Status | None:
     return Status(text)
 
 
+def spelled(value) -> str:
+    """A stored status in today's spelling (``done``, ``ok`` -> ``completed``); a word that is
+    no status (a foreign or damaged file) as it is, for a reader to show, not to crash on."""
+    try:
+        s = of(value)
+    except ValueError:
+        return value.decode() if isinstance(value, bytes) else str(value)
+    return "" if s is None else s.value
+
+
 def read(attrs, key: str = "status") -> Status | None:
     """The status in an HDF5 attribute set (None when absent or empty)."""
     return of(attrs.get(key, ""))

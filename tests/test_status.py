@@ -5,7 +5,8 @@ from __future__ import annotations
 import h5py
 import pytest
 
-from femdem_cli.status import LEGACY, UNFINISHED, Status, is_completed, is_unfinished, of, write
+from femdem_cli.status import (LEGACY, UNFINISHED, Status, is_completed, is_unfinished, of,
+                               spelled, write)
 
 
 def test_every_status_reads_back_as_itself_and_old_spellings_of_success_as_completed():
@@ -18,6 +19,9 @@ def test_every_status_reads_back_as_itself_and_old_spellings_of_success_as_compl
     assert of("") is None
     with pytest.raises(ValueError):
         of("diverged")                                       # no status of femdem
+    # what readers show: today's spelling, and a foreign word as it is (never a crash)
+    assert [spelled(x) for x in (b"ok", "done", "partial", "", "diverged")] == [
+        "completed", "completed", "partial", "", "diverged"]
 
 
 def test_unfinished_is_what_a_resume_continues():

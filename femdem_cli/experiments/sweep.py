@@ -44,7 +44,7 @@ from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
 from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.progress import SILENT, Reporter
-from femdem_cli.status import Status, is_unfinished, of as status_of, write as write_status
+from femdem_cli.status import Status, is_unfinished, of as status_of, spelled, write as write_status
 
 MODELS = {"dem-biaxial": DemBiaxialConfig, "fem-biaxial": FemBiaxialConfig}
 
@@ -155,7 +155,7 @@ def _read_fem_run(path: Path) -> dict:
     r = read_fem(path, fields=False)
     s = r.steps
     ea, q = np.asarray(s["axial_strain"], float), np.asarray(s["q_over_p"], float)
-    return {"status": status_of(r.status).value, "cause": r.cause or "", "axial_strain": ea,
+    return {"status": spelled(r.status), "cause": r.cause or "", "axial_strain": ea,
             "q_over_p": q,
             "wall_time": float(np.sum(s["wall_time"])), "dem_steps": float(np.sum(s["dem_steps"])),
             "iterations": int(np.sum(s["iterations"])), "step_cuts": int(np.sum(s["step_cuts"]))}
@@ -172,7 +172,7 @@ def _read_dem_run(path: Path, label: str) -> dict:
                 curves = group == "runs"
                 ea = g["axial_strain"][()] if curves else np.zeros(0)
                 q = g["q_over_p"][()] if curves else np.zeros(0)
-                return {"status": status_of(a["status"]).value, "cause": str(a.get("cause", "")),
+                return {"status": spelled(a["status"]), "cause": str(a.get("cause", "")),
                         "axial_strain": ea, "q_over_p": q, "wall_time": float(a["wall_time"]),
                         "dem_steps": float(a.get("particle_steps", np.nan)),
                         "iterations": 0, "step_cuts": 0}

@@ -17,7 +17,7 @@ import numpy as np
 
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import TMP, dataset, open_result, reading
-from femdem_cli.status import Status, is_completed
+from femdem_cli.status import spelled
 
 CURVES = ("axial_strain", "q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction",
           "kinetic_energy")
@@ -63,8 +63,7 @@ def read_runs(path: Path | str) -> list[dict]:
                 raise InputError(f"{path}: run {label} is incomplete (missing {exc})")
             run.update({k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()})
             run["label"] = label
-            if is_completed(run.get("status", "")):  # "ok" in files of older versions
-                run["status"] = Status.COMPLETED.value
+            run["status"] = spelled(run.get("status", ""))  # "ok" in files of older versions
             out.append(run)
         return out
 

@@ -26,7 +26,7 @@ import yaml
 
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import TMP, dataset, open_result, reading
-from femdem_cli.status import Status, is_completed
+from femdem_cli.status import spelled
 
 KIND = "sweep"
 TEXT = 256  # bytes kept of a name or a cause in the summary table (the run group has it whole)
@@ -62,8 +62,7 @@ def write_run(f: h5py.File, name: str, record: dict) -> None:
 
 def read_run(g: h5py.Group) -> dict:
     rec = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
-    if is_completed(rec.get("status", "")):  # "ok", "done" in sweeps of older versions
-        rec["status"] = Status.COMPLETED.value
+    rec["status"] = spelled(rec.get("status", ""))  # "ok" in sweeps of older versions
     rec["overrides"] = yaml.safe_load(rec.get("overrides") or "{}") or {}
     rec["axial_strain"] = g["axial_strain"][()]
     rec["q_over_p"] = g["q_over_p"][()]
