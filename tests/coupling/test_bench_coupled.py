@@ -6,7 +6,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from femdem_cli.experiments.bench_coupled import PAPER_PARTICLE_STEPS, run_coupled_bench
@@ -32,7 +31,8 @@ def test_quick_coupled_bench(selected):
     assert 0 < run["wall_s"] and run["wall_s"] + tr["resident_s"] + tr["shipped_s"] < outer
     assert res["fem_dem_particle_steps_per_s"] > run["particle_steps"] / outer
     assert res["fem_dem_iterations_per_s"] > run["iterations"] / outer
-    assert 0 < res["paper_scale_estimate_h"] * 3600 < PAPER_PARTICLE_STEPS * outer / run["particle_steps"]
+    slowest = run["particle_steps"] / outer
+    assert 0 < res["paper_scale_estimate_h"] * 3600 < PAPER_PARTICLE_STEPS / slowest
     assert tr["resident_s"] > 0 and tr["shipped_s"] > 0 and tr["shipping_overhead"] > -1
     assert tr["state_bytes_per_call"] == 2 * 8 * sum(a.nbytes for a in st.to_arrays().values())
 

@@ -345,8 +345,8 @@ def test_paraview_colours_the_specimen_by_each_cell_field(result, tmp_path):
     out, res, _ = result
     means = {n: res.fields["gp_" + n][-1].reshape(len(res.mesh["elements"]), 4, -1).mean(axis=1)
              for n in GP_FIELDS}
-    varies = {n for n, a in means.items()
-              if np.all(np.isfinite(a)) and np.ptp(np.linalg.norm(a, axis=1)) > 1e-9 * np.abs(a).max()}
+    size = {n: np.linalg.norm(a, axis=1) for n, a in means.items()}
+    varies = {n for n, v in size.items() if np.all(np.isfinite(v)) and np.ptp(v) > 1e-9 * v.max()}
     assert {"dev_strain", "stress"} <= varies    # rough platens (cn: NaN without an REV; the
     #                                              elastic localisation measure is uniform)
     images = _render(xdmf_paths(out)[0], tmp_path / "now", sorted(GP_FIELDS))
