@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from femdem_cli.config.base import dump_config
+from femdem_cli.config.base import dump_config, resume_key
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
@@ -35,6 +35,7 @@ from femdem_cli.io.fem_file import FemWriter, read_fem
 from femdem_cli.io.outputs import Destination
 from femdem_cli.io.xdmf import write_xdmf, xdmf_paths
 from femdem_cli.progress import SILENT, Reporter
+from femdem_cli.status import Status
 
 
 
@@ -123,17 +124,17 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     try:
         if dest.resuming:
             old = read_fem(dest.work, fields=False)
-            if old.attrs.get("config") != config_text:
+            if resume_key(str(old.attrs.get("config", ""))) != resume_key(cfg):
                 raise InputError(f"{dest.work}: was written with a different config; "
                                  "cannot --resume")
-            if old.status == "unstable":
+            if old.status == Status.UNSTABLE:
                 raise InputError(f"{dest.work}: the run ended unstable ({old.cause}); "
                                  "--resume would meet the same instability: change the "
                                  "numerics and rerun with --overwrite")
-            if old.status == "completed":
+            if old.status == Status.COMPLETED:
                 dest.commit()
                 reporter.summary(f"{cfg.name}: already completed ({old.n_steps - 1} steps) -> {out}")
-                return "completed"
+                return Status.COMPLETED.value
         sim = build_simulation(cfg, law)
         runner = _run_explicit if cfg.fem.scheme == "explicit" else _run
         try:
@@ -162,7 +163,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     reporter.summary(f"{cfg.name}: {status} after {sim.step} steps at axial strain {ea:.4g}, "
                      f"peak q/sigma0 {peak:.4g}, {work}, "
                      f"{np.sum(steps['wall_time']):.2f} s -> {out}")
-    if status != "completed":
+    if status != Status.COMPLETED:
         raise RunFailed(f"{cfg.name}: {status}: {cause} (results up to axial strain {ea:.4g} in {out})")
     return status
 
@@ -214,10 +215,10 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
 
             status, cause = sim.run(target, on_step, on_cut)
     except KeyboardInterrupt:
-        writer.finish("interrupted", "interrupted by the user")
+        writer.finish(Status.INTERRUPTED.value, "interrupted by the user")
         raise
     except Exception as exc:
-        writer.finish("error", f"{type(exc).__name__}: {exc}")
+        writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}")
         raise
     steps = writer.rows
     writer.finish(status, cause, wall_time_total=float(np.sum(steps["wall_time"])),
@@ -305,10 +306,10 @@ def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, co
 
             status, cause = sim.run(target, on_row)
     except KeyboardInterrupt:
-        writer.finish("interrupted", "interrupted by the user", to_checkpoint=True)
+        writer.finish(Status.INTERRUPTED.value, "interrupted by the user", to_checkpoint=True)
         raise
     except Exception as exc:
-        writer.finish("error", f"{type(exc).__name__}: {exc}", to_checkpoint=True)
+        writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}", to_checkpoint=True)
         raise
     steps = writer.rows
     ef = np.asarray(steps["EF"][1:], dtype=float)

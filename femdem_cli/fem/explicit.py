@@ -63,6 +63,7 @@ from femdem_cli.fem.lumped_mass import element_masses, stable_time_step
 from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.mesh import RectangleMesh, element_of_gauss_point
 from femdem_cli.fem.quadrature import gauss_1d, gauss_square
+from femdem_cli.status import Status
 
 DENSITY = 1.0
 
@@ -240,7 +241,7 @@ class ExplicitSimulation:
         r, _ = self._residual()
         while self.top_displacement < target - 1e-12 * H:
             if self.macro_step >= opt.max_macro_steps:
-                return "unstable", (f"macro step limit {opt.max_macro_steps} reached at axial "
+                return Status.UNSTABLE.value, (f"macro step limit {opt.max_macro_steps} reached at axial "
                                     f"strain {self.top_displacement / H:.4g}")
             t0 = time.perf_counter()
             dt = self.dt
@@ -264,7 +265,7 @@ class ExplicitSimulation:
             h = self._h
             kern.step_gradients(du, self._grad, self._elements, h)
             if not (np.isfinite(du).all() and np.isfinite(h).all()):
-                return "unstable", self._cause("a non-finite displacement increment")
+                return Status.UNSTABLE.value, self._cause("a non-finite displacement increment")
             tf += time.perf_counter() - t0
             t1 = time.perf_counter()
             ev = self.law.advance(self.state, h.copy(), measure=row_step,
@@ -275,7 +276,7 @@ class ExplicitSimulation:
             if ev.failed.any():
                 g = int(np.nonzero(ev.failed)[0][0])
                 why = ev.stats.get("cause", np.full(len(ev.failed), "failed"))[g]
-                return "unstable", self._cause(f"Gauss point {g} ({self.gp_labels[g]}): {why}")
+                return Status.UNSTABLE.value, self._cause(f"Gauss point {g} ({self.gp_labels[g]}): {why}")
             self.work += float(np.sum(r[top_v] * du.reshape(-1)[top_v]))  # reaction x platen motion
             self.state = ev.state
             self.u = self.u + du
@@ -285,14 +286,14 @@ class ExplicitSimulation:
             steps_row += 1
             self.dev_strain = self.dev_strain + measures.deviatoric_strain_increment(h)
             if not self._geometry() > 0:
-                return "unstable", self._cause("an element inverted (det J <= 0)")
+                return Status.UNSTABLE.value, self._cause("an element inverted (det J <= 0)")
             r, area = self._residual()
             if not np.isfinite(r).all():
-                return "unstable", self._cause("non-finite stresses")
+                return Status.UNSTABLE.value, self._cause("non-finite stresses")
             r_sum += r
             ke = self._kinetic()
             if ke > opt.kinetic_limit * (self.work + self.energy_scale):
-                return "unstable", self._cause(
+                return Status.UNSTABLE.value, self._cause(
                     f"kinetic energy {ke:.3g} exceeds {opt.kinetic_limit:g} x (platen work "
                     f"{self.work:.3g} + sigma0^2 A / M {self.energy_scale:.3g}): the time step "
                     f"{self.dt:.3g} is above the stability bound (fem.explicit.safety) or the "
@@ -318,7 +319,7 @@ class ExplicitSimulation:
                 if on_row is not None:
                     on_row(rec)
                 cost0, t_row, tm, tf, steps_row = self.law.cost(), time.perf_counter(), 0.0, 0.0, 0
-        return "completed", ""
+        return Status.COMPLETED.value, ""
 
     def _cause(self, what: str) -> str:
         return (f"macro step {self.macro_step + 1} at axial strain "
