@@ -206,12 +206,13 @@ class DaskExecutor(Executor):
     A worker lost mid-run (killed, its node gone) loses its shards' REVs; each is rebuilt on a
     surviving worker from the last committed states the driver holds — those of the last
     ``states()`` (the checkpoint asks for them) or ``load()``, else the initial ones — by
-    replaying the shard's evaluations and commits since, and the call is retried. A shard's
+    replaying the shard's evaluations and commits (or, explicit scheme, its in-place advances)
+    since, and the call is retried. A shard's
     answer is a pure function of its states and the strains it was given, so the run goes on
     bitwise unchanged. ``recoveries`` counts the shards rebuilt."""
 
     kind = "dask"
-    STATEFUL = ("evaluate", "commit", "load")   # calls that change a shard's REVs
+    STATEFUL = ("evaluate", "commit", "load", "advance")   # calls that change a shard's REVs
 
     def __init__(self, states, material, point, workers: int = 2, address: str | None = None,
                  cluster: dict | None = None, shard_class=RevShard):
@@ -273,12 +274,13 @@ class DaskExecutor(Executor):
             self._base[k], log[:] = list(args[0]), []
         elif op == "states":  # the committed states: what remains is the pending trial
             self._base[k] = list(result)
-            del log[:max((i for i, e in enumerate(log) if e[0] == "commit"), default=-1) + 1]
+            del log[:max((i for i, e in enumerate(log) if e[0] in ("commit", "advance")),
+                         default=-1) + 1]
         elif op == "evaluate":  # a later evaluation replaces the trial of an earlier one
             while log and log[-1][0] == "evaluate":
                 log.pop()
             log.append((op, args))
-        elif op == "commit":
+        elif op in ("commit", "advance"):   # advance: the explicit scheme's in-place call
             log.append((op, args))
 
     def _call(self, op, args):

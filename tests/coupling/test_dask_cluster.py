@@ -191,3 +191,51 @@ def test_a_worker_killed_mid_run_loses_nothing(revs, scheduler, checkpoint):
     for a, b in zip(ref, got):
         for k in a:
             assert np.array_equal(a[k], b[k]), k
+
+
+def _advances(ex, n, kill=None):
+    """Explicit-scheme calls: REVs advanced in place (no trial, no commit), a kill between two
+    of them; the stresses of every call and the final states."""
+    rng = np.random.default_rng(5)
+    out = []
+    for k in range(6):
+        h = 2e-4 * rng.standard_normal((n, 2, 2))
+        h = 0.5 * (h + np.swapaxes(h, 1, 2))
+        if k == 3 and kill is not None:
+            kill()
+        r = ex.advance(h, rebuild=k in (0, 4), measure=k == 5)
+        out.append({"stress": r["stress"], "steps": r["steps"]})
+    out.append({"s": np.concatenate([st.s for st in ex.states()])})
+    return out
+
+
+def test_a_worker_killed_between_explicit_advances_loses_nothing(revs, scheduler):
+    """The explicit scheme's in-place advances are replayed on the rebuilt shard: the same
+    bits as serial."""
+    states, mat = revs
+    ref_ex = make_executor("serial", states, mat, FAST)
+    try:
+        ref = _advances(ref_ex, len(states))
+    finally:
+        ref_ex.close()
+    address, start_worker = scheduler
+    procs = {f"w{i}": start_worker(f"w{i}") for i in range(3)}
+    ex = make_executor("dask", states, mat, FAST, 2, address=address)
+    try:
+        from dask.distributed import Client
+
+        with Client(address) as c:
+            names = {a: w["name"] for a, w in c.scheduler_info(n_workers=-1)["workers"].items()}
+        victim = names[ex.placement[1]]
+
+        def kill():
+            os.killpg(procs[victim].pid, signal.SIGKILL)
+            procs[victim].wait(timeout=20)
+
+        got = _advances(ex, len(states), kill)
+        assert ex.recoveries == 1
+    finally:
+        ex.close()
+    for a, b in zip(ref, got):
+        for k in a:
+            assert np.array_equal(a[k], b[k]), k
