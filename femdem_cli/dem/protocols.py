@@ -6,7 +6,8 @@ state in place and returns ``(status, steps)`` plus what it measured in output a
 ``shake`` (fixed cell, until every grain has travelled a distance), ``compress`` (isotropic
 strain rate until a mean pressure), ``relax`` (servo on chosen components or a fixed cell, until
 an equilibrium level), ``apply_h`` (a displacement-gradient increment at a constant rate, cell
-ending exactly at (I + h) @ hc_start), and ``biaxial`` (axial strain rate, lateral servo or
+ending exactly at (I + h) @ hc_start; ``strain_through`` the same without a first rebuild,
+returning the stress), and ``biaxial`` (axial strain rate, lateral servo or
 constant area, sampled every increment of axial strain). The kernels release the GIL, so a
 thread pool runs them in parallel.
 """
@@ -22,6 +23,7 @@ from femdem_cli.dem.engine import (DT, ENERGY_GROWTH, ESTAR_MAX, INTEG, KINETIC_
 from femdem_cli.dem.equilibrium import (C_KINETIC_ALL, C_MECHANICAL, N_CRIT, criteria,
                                         level_met)
 from femdem_cli.dem.integrators import GEAR3
+from femdem_cli.dem.kernel_state import ST_CONTACTS
 from femdem_cli.dem.servo import N_STATE, contact_onsets, predictive_rate, servo_rates
 from femdem_cli.dem.cell import area
 
@@ -135,27 +137,42 @@ def apply_h(ks, prm, h, n_steps):
     The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0.
     Returns (status, steps).
     """
-    status = force_rebuild(ks, prm)
-    if status != OK:
-        return status, 0
+    sig = np.zeros((2, 2))
+    status, k, _, _ = strain_through(ks, prm, h, n_steps, True, False, sig)
+    return status, k
+
+
+@njit(cache=True, nogil=True)
+def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
+    """Strain one REV by h (2, 2) over n_steps at a constant rate, in place.
+
+    The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0 (``apply_h``
+    is this with a rebuild first; the explicit scheme's resident REVs call it without, see
+    ``resident.py``). sig (2, 2) gets the stress of the last step's force evaluation.
+    Returns (status, steps, contacts, grains_in_contact); the last two only with ``measure``.
+    """
+    if rebuild:
+        status = force_rebuild(ks, prm)
+        if status != OK:
+            return status, 0, 0.0, 0.0
     hc = ks.hc
     dt = prm[DT]
     hc0 = hc.copy()
-    dH = np.zeros((2, 2))  # h @ hc0, written out: no BLAS call or allocation per step
+    dH = np.zeros((2, 2))
     for a in range(2):
         for b in range(2):
             dH[a, b] = h[a, 0] * hc0[0, b] + h[a, 1] * hc0[1, b]
     L = np.zeros((2, 2))
     for k in range(n_steps):
-        # L = (dH / n) inv(hc) / dt, so that dt L hc = dH / n
         det = hc[0, 0] * hc[1, 1] - hc[0, 1] * hc[1, 0]
         c = 1.0 / (n_steps * dt * det)
         for a in range(2):
             L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
             L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
-        status = step(ks, prm, L, False, False, False)
+        last = k == n_steps - 1
+        status = step(ks, prm, L, last and measure, False, last)
         if status != OK:
-            return status, k + 1
+            return status, k + 1, 0.0, 0.0
         f = (k + 1.0) / n_steps
         for a in range(2):
             for b in range(2):
@@ -163,7 +180,15 @@ def apply_h(ks, prm, h, n_steps):
     for a in range(2):
         for b in range(2):
             hc[a, b] = hc0[a, b] + dH[a, b]
-    return OK, n_steps
+    stress_of(ks, sig)
+    contacts = 0.0
+    grains = 0.0
+    if measure:
+        contacts = ks.stats[ST_CONTACTS]
+        for i in range(ks.ncont.shape[0]):
+            if ks.ncont[i] > 0:
+                grains += 1.0
+    return OK, n_steps, contacts, grains
 
 
 @njit(cache=True, nogil=True)

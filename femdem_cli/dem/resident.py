@@ -44,59 +44,12 @@ from numba.typed import List
 
 from femdem_cli import interrupts
 from femdem_cli.dem import engine
-from femdem_cli.dem.engine import DT, OK, force_rebuild, step, stress_of
+from femdem_cli.dem.engine import DT
 from femdem_cli.dem.equilibrium import coordination_number
-from femdem_cli.dem.kernel_state import ST_CONTACTS, kernel_state
+from femdem_cli.dem.kernel_state import kernel_state
 from femdem_cli.dem.prepare import inertial_rate
+from femdem_cli.dem.protocols import strain_through
 from femdem_cli.dem.state import DemParams, RevState, prm_array
-
-
-@njit(cache=True, nogil=True)
-def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
-    """Strain one REV by h (2, 2) over n_steps at a constant rate, in place.
-
-    The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0 (as
-    ``protocols.apply_h``). sig (2, 2) gets the stress of the last step's force evaluation.
-    Returns (status, steps, contacts, grains_in_contact); the last two only with ``measure``.
-    """
-    if rebuild:
-        status = force_rebuild(ks, prm)
-        if status != OK:
-            return status, 0, 0.0, 0.0
-    hc = ks.hc
-    dt = prm[DT]
-    hc0 = hc.copy()
-    dH = np.zeros((2, 2))
-    for a in range(2):
-        for b in range(2):
-            dH[a, b] = h[a, 0] * hc0[0, b] + h[a, 1] * hc0[1, b]
-    L = np.zeros((2, 2))
-    for k in range(n_steps):
-        det = hc[0, 0] * hc[1, 1] - hc[0, 1] * hc[1, 0]
-        c = 1.0 / (n_steps * dt * det)
-        for a in range(2):
-            L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
-            L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
-        last = k == n_steps - 1
-        status = step(ks, prm, L, last and measure, False, last)
-        if status != OK:
-            return status, k + 1, 0.0, 0.0
-        f = (k + 1.0) / n_steps
-        for a in range(2):
-            for b in range(2):
-                hc[a, b] = hc0[a, b] + f * dH[a, b]
-    for a in range(2):
-        for b in range(2):
-            hc[a, b] = hc0[a, b] + dH[a, b]
-    stress_of(ks, sig)
-    contacts = 0.0
-    grains = 0.0
-    if measure:
-        contacts = ks.stats[ST_CONTACTS]
-        for i in range(ks.ncont.shape[0]):
-            if ks.ncont[i] > 0:
-                grains += 1.0
-    return OK, n_steps, contacts, grains
 
 
 @njit(cache=True, parallel=True)

@@ -176,22 +176,31 @@ def _config_warnings(cfg: FemBiaxialConfig, law: GaussPointLaw, reporter: Report
     return found
 
 
+def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, continuing: bool,
+                 reporter: Reporter) -> FemWriter:
+    """The run's writer: the file continued from its checkpoint (the simulation restored), or
+    a new one holding row 0 (the initial state) and its checkpoint."""
+    mesh = sim.mesh
+    if continuing:
+        writer, ck = FemWriter.resume(work)
+        sim.restore(ck)
+        reporter.log(f"resuming {cfg.name} at row {sim.step} (axial strain "
+                     f"{sim.top_displacement / mesh.height:.4g})")
+        return writer
+    seed = cfg.pattern.seed if cfg.pattern.kind == "random" else None
+    writer = FemWriter(work, config_text, nodes=mesh.nodes, elements=mesh.elements,
+                       gauss_points=gauss_point_coordinates(mesh),
+                       element_rev=sim.gp_labels[::4], seed=seed)
+    rec0 = sim.initial_record()
+    writer.append(rec0.scalars, _fields(rec0), sim.checkpoint())
+    return writer
+
+
 def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text: str,
          continuing: bool, reporter: Reporter, warnings: list[str]) -> tuple[str, str, FemWriter]:
     mesh = sim.mesh
     target = cfg.loading.max_axial_strain * mesh.height
-    if continuing:
-        writer, ck = FemWriter.resume(work)
-        sim.restore(ck)
-        reporter.log(f"resuming {cfg.name} at step {sim.step} (axial strain "
-                     f"{sim.top_displacement / mesh.height:.4g})")
-    else:
-        seed = cfg.pattern.seed if cfg.pattern.kind == "random" else None
-        writer = FemWriter(work, config_text, nodes=mesh.nodes, elements=mesh.elements,
-                           gauss_points=gauss_point_coordinates(mesh),
-                           element_rev=sim.gp_labels[::4], seed=seed)
-        rec0 = sim.initial_record()
-        writer.append(rec0.scalars, _fields(rec0), sim.checkpoint())
+    writer = _open_writer(cfg, sim, work, config_text, continuing, reporter)
     law = sim.law
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
@@ -268,18 +277,7 @@ def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, co
     mesh = sim.mesh
     target = cfg.loading.max_axial_strain * mesh.height
     every = cfg.fem.checkpoint_every
-    if continuing:
-        writer, ck = FemWriter.resume(work)
-        sim.restore(ck)
-        reporter.log(f"resuming {cfg.name} at row {sim.step} (axial strain "
-                     f"{sim.top_displacement / mesh.height:.4g})")
-    else:
-        seed = cfg.pattern.seed if cfg.pattern.kind == "random" else None
-        writer = FemWriter(work, config_text, nodes=mesh.nodes, elements=mesh.elements,
-                           gauss_points=gauss_point_coordinates(mesh),
-                           element_rev=sim.gp_labels[::4], seed=seed)
-        rec0 = sim.initial_record()
-        writer.append(rec0.scalars, _fields(rec0), sim.checkpoint())
+    writer = _open_writer(cfg, sim, work, config_text, continuing, reporter)
     last_write = [time.monotonic()]
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:

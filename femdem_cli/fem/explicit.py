@@ -223,8 +223,8 @@ class ExplicitSimulation:
         return self._record(r, area, _info(0, self.dt, ef, kr, 0.0, 0.0, 0.0, 0.0, 0))
 
     # -- the run ------------------------------------------------------------------------
-    def run(self, target: float, on_row: Callable[[StepRecord], None] | None = None,
-            should_stop: Callable[[], None] | None = None) -> tuple[str, str]:
+    def run(self, target: float, on_row: Callable[[StepRecord], None] | None = None
+            ) -> tuple[str, str]:
         """Advance until the top displacement reaches ``target``; returns (status, cause),
         status ``completed`` or ``unstable``. ``on_row`` gets each row's record."""
         mesh, opt, bc = self.mesh, self.opt, self.bc

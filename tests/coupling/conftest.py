@@ -32,8 +32,9 @@ def ranking(selected, tmp_path_factory) -> Path:
     return out
 
 
-def smoke_dict(**changes) -> dict:
-    d = yaml.safe_load(SMOKE.read_text())
+def smoke_dict(path: Path = SMOKE, **changes) -> dict:
+    """A smoke config as a dict with dotted-key changes."""
+    d = yaml.safe_load(Path(path).read_text())
     d = copy.deepcopy(d)
     for k, v in changes.items():
         node = d

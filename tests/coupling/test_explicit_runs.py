@@ -17,20 +17,13 @@ from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.fem import explicit as explicit_module
 from femdem_cli.io.fem_file import read_fem
 
-from .conftest import ROOT, same_results
+from .conftest import ROOT, same_results, smoke_dict
 
 EXPLICIT = ROOT / "configs/smoke/fem_explicit.yaml"
 
 
 def config(tmp_path: Path, selected: Path, name: str = "c.yaml", **changes) -> FemBiaxialConfig:
-    d = yaml.safe_load(EXPLICIT.read_text())
-    d["revs"] = str(selected)
-    for k, v in changes.items():
-        node = d
-        keys = k.split(".")
-        for key in keys[:-1]:
-            node = node.setdefault(key, {})
-        node[keys[-1]] = v
+    d = smoke_dict(EXPLICIT, revs=str(selected), **changes)
     p = tmp_path / name
     p.write_text(yaml.safe_dump(d))
     return load_config(p, FemBiaxialConfig)
@@ -64,27 +57,32 @@ def test_every_backend_gives_the_same_bits(tmp_path, selected, reference):
         assert same_results(reference, read_fem(out)) == [], kind
 
 
+def interrupt_at(monkeypatch, row: int, cfg, out) -> None:
+    """Run cfg into out with a Ctrl-C right after row ``row`` is handed to the runner."""
+    real_run = explicit_module.ExplicitSimulation.run
+
+    def interrupted(self, target, on_row=None):
+        def on(rec):
+            on_row(rec)
+            if rec.step == row:
+                raise KeyboardInterrupt
+        return real_run(self, target, on)
+
+    with monkeypatch.context() as m:
+        m.setattr(explicit_module.ExplicitSimulation, "run", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            run_fem_biaxial(cfg, out)
+
+
 def test_interrupted_run_resumes_bitwise(tmp_path, selected, reference, monkeypatch):
     """Ctrl-C after row 7 with a checkpoint every 3 rows' worth of time: the file keeps the
     rows of its last checkpoint, and --resume continues to the same bits."""
     cfg = config(tmp_path, selected, executor={"kind": "process", "workers": 2},
                  **{"fem.checkpoint_every": 0.0})
     out = tmp_path / "r.h5"
-    real_run = explicit_module.ExplicitSimulation.run
-
-    def interrupted(self, target, on_row=None, should_stop=None):
-        def row(rec):
-            on_row(rec)
-            if rec.step == 7:
-                raise KeyboardInterrupt
-        return real_run(self, target, row)
-
-    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        run_fem_biaxial(cfg, out)
+    interrupt_at(monkeypatch, 7, cfg, out)
     cut = read_fem(out)
     assert cut.status == "interrupted" and cut.n_steps == 8
-    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", real_run)
     run_fem_biaxial(cfg, out, resume=True)
     assert same_results(reference, read_fem(out)) == []
 
@@ -94,20 +92,8 @@ def test_rows_between_checkpoints_are_redone_not_lost(tmp_path, selected, refere
     everything to the same bits."""
     cfg = config(tmp_path, selected, **{"fem.checkpoint_every": 3600.0})
     out = tmp_path / "r.h5"
-    real_run = explicit_module.ExplicitSimulation.run
-
-    def interrupted(self, target, on_row=None, should_stop=None):
-        def row(rec):
-            on_row(rec)
-            if rec.step == 5:
-                raise KeyboardInterrupt
-        return real_run(self, target, row)
-
-    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        run_fem_biaxial(cfg, out)
+    interrupt_at(monkeypatch, 5, cfg, out)
     assert read_fem(out).n_steps == 1
-    monkeypatch.setattr(explicit_module.ExplicitSimulation, "run", real_run)
     run_fem_biaxial(cfg, out, resume=True)
     assert same_results(reference, read_fem(out)) == []
 
@@ -137,7 +123,9 @@ def test_cost_is_counted_whole(tmp_path, selected, reference):
 
 
 def test_resident_call_is_the_implicit_strain_phase(selected):
-    """One resident call from a fresh neighbour list is bitwise protocols.apply_h."""
+    """One resident call (kernel states in a typed list, prange) from a fresh neighbour list is
+    bitwise protocols.apply_h on a Packed state (the implicit scheme's strain phase), with the
+    step count of the explicit rule: ceil(major compression / (rate dt))."""
     from femdem_cli.dem import protocols
     from femdem_cli.dem.resident import ResidentBatch
     from femdem_cli.dem.state import Packed
@@ -151,6 +139,12 @@ def test_resident_call_is_the_implicit_strain_phase(selected):
     pk = Packed(st.copy(), mat)
     status, k = protocols.apply_h(pk.st, pk.prm, h, n)
     assert status == 0 and res["status"][0] == 0 and res["steps"][0] == k == n
+    from femdem_cli.dem.prepare import inertial_rate
+    from femdem_cli.dem.state import time_step
+
+    rate = inertial_rate(1e-3, st.mean_diameter(), mat.density, mat.pressure)
+    lam_min = np.linalg.eigvalsh(0.5 * (h + h.T))[0]
+    assert n == int(np.ceil(-lam_min / (rate * time_step(st.radius, mat))))
     got = batch.synced_states()[0]
     assert np.array_equal(got.s, pk.state.s) and np.array_equal(got.v, pk.state.v)
     assert np.array_equal(got.hc, pk.state.hc)
