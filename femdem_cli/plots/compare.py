@@ -8,7 +8,8 @@ distinct name, as the per-file figures use it):
   whose ``/mesh/element_rev`` holds one label and whose stored config has ``material.kind: dem``
   (the config model's default when the key is absent) — against the pure DEM test of the same
   label in every dem_biaxial input holding one; q/σ0 (a) and ε_v (b) against ε_a, curves with
-  gids ``fem`` and ``dem``. ``<label>_<stem>`` where two such runs share a label.
+  gids ``fem`` and ``dem``. Runs that share a label share its figure, each named with its
+  scheme (implicit, explicit): one plot of the two schemes and the DEM test.
 * ``compare_fig7_homogeneous`` (Fig. 7): every homogeneous FEM×DEM run together (two or more),
   one curve per run (gid: its stem) in the paper's colour of its label, q/σ0 and ε_v.
 * ``compare_fig9-12_<stem>`` (Figs. 9–12): each **inhomogeneous run** (more than one label:
@@ -119,14 +120,23 @@ def _response_axes(fig, a, b, ncols: int = 2) -> None:
 
 
 # ---------------------------------------------------------------------------------- Fig. 6
-def fig6(run: FemRun, dem: list[tuple[str, dict]]) -> Figure:
-    """A homogeneous FEM×DEM run against the pure DEM tests of its label ((stem, run) pairs)."""
-    label = run.labels[0]
-    ea, q, ev = _arrays(run)
+def _scheme(run: FemRun) -> str:
+    return str((_config(run.result).get("fem") or {}).get("scheme", "implicit"))
+
+
+def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
+    """The homogeneous FEM×DEM runs of one label (one, or several: e.g. the implicit and the
+    explicit scheme, each named with its scheme) against the pure DEM tests of that label
+    ((stem, run) pairs)."""
+    label = runs[0].labels[0]
     fig, (a, b) = style.panels(2)
-    for ax, y in ((a, q), (b, ev)):
-        ax.plot(ea, y, color=style.colour(label), lw=2.0,
-                label=f"FEM×DEM {run.name}{_status(run)}", gid="fem")
+    for k, run in enumerate(runs):
+        ea, q, ev = _arrays(run)
+        colour = style.colour(label) if len(runs) == 1 else style.FALLBACK[k % len(style.FALLBACK)]
+        text = f"FEM×DEM {run.name}" + (f" ({_scheme(run)})" if len(runs) > 1 else "")
+        for ax, y in ((a, q), (b, ev)):
+            ax.plot(ea, y, color=colour, lw=2.0 if len(runs) == 1 else 1.5,
+                    label=text + _status(run), gid="fem")
     for n, (stem, d) in enumerate(dem):
         tag = f"pure DEM {label}" + (f" ({stem})" if len(dem) > 1 else "")
         for ax, key in ((a, "q_over_p"), (b, "volumetric_strain")):
@@ -284,13 +294,11 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
     dem = [(stem, read_runs(p)) for p, kind, stem in inputs if kind == "dem_biaxial"]
     items: list[tuple[str, Figure | str]] = []
     homs = [r for r in fem if r.homogeneous and r.material == "dem"]
-    for r in homs:
-        lab = r.labels[0]
+    for lab in style.ordered({r.labels[0] for r in homs}):
         tests = [(stem, d) for stem, runs in dem for d in runs if d["label"] == lab]
         if tests:
-            twin = sum(h.labels[0] == lab for h in homs) > 1
-            items.append((f"compare_fig6_{safe(lab)}" + (f"_{r.stem}" if twin else ""),
-                          fig6(r, tests)))
+            items.append((f"compare_fig6_{safe(lab)}",
+                          fig6([r for r in homs if r.labels[0] == lab], tests)))
     if len(homs) > 1:
         items.append(("compare_fig7_homogeneous", fig7(homs)))
     pairs = [(r, counterparts(r, fem)) for r in fem if not r.homogeneous]
