@@ -190,8 +190,10 @@ def verify(f: h5py.File, path: Path) -> None:
 
 
 def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r") -> h5py.File:
-    """Open a result file and check that it is a femdem file of one of ``kinds`` (and, for
-    the small kinds, that every byte of it reads: :func:`verify`)."""
+    """Open a result file and check that it is a femdem file of one of ``kinds``, that no
+    dataset declares more data than the file holds, and, for the small kinds, that every byte
+    of it reads (:func:`verify`) and every array holds what the physics needs
+    (:mod:`femdem_cli.io.validate`)."""
     path = Path(path)
     kinds = (kinds,) if isinstance(kinds, str) else tuple(kinds)
     if not path.exists():
@@ -215,12 +217,18 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
     if kind not in kinds:
         f.close()
         raise InputError(f"{path}: is a {kind!r} file, expected {' or '.join(map(repr, kinds))}")
-    if kind in VERIFIED_KINDS:
-        try:
+    from femdem_cli.io import validate
+
+    try:
+        with reading(path, "it"):
+            validate.check_declared_sizes(f, path)  # metadata only, before any data is read
+        if kind in VERIFIED_KINDS:
             verify(f, path)
-        except InputError:
-            f.close()
-            raise
+            with reading(path, "it"):
+                validate.check_file(f, path, kind)  # what the physics needs of the arrays
+    except InputError:
+        f.close()
+        raise
     return f
 
 
