@@ -104,3 +104,17 @@ def overrides(sets: Optional[List[str]], seed: Optional[int] = None,
     if workers is not None and has_executor:
         items.append(f"executor.workers={workers}")
     return items
+
+
+def preflight(cfg) -> None:
+    """What a config asks of the machine, checked before any file is written (exit 2, one
+    line): a dask executor's packages, cluster keywords and scheduler address
+    (:func:`femdem_cli.parallel.check_executor`), and the memory the run will need
+    (:func:`femdem_cli.config.limits.check`)."""
+    from femdem_cli.config import limits
+    from femdem_cli.parallel import check_executor
+
+    ex = getattr(cfg, "executor", None)
+    if ex is not None:
+        check_executor(ex.kind, ex.address, ex.cluster)
+    limits.check(cfg)

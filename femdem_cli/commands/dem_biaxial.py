@@ -8,7 +8,7 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, SetOpt,
-                                        VerboseOpt, WorkersOpt, app, guarded, overrides,
+                                        VerboseOpt, WorkersOpt, app, guarded, preflight, overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
@@ -32,5 +32,6 @@ def dem_biaxial(config: Path = typer.Argument(..., help="dem-biaxial YAML config
     cfg = load_config(config, DemBiaxialConfig, overrides(set_, None, workers))
     out = resolve_out(out, "results/dem_biaxial.h5")
     rep = Reporter(quiet, verbose)
+    preflight(cfg)
     runs = run_dem_biaxial(cfg, out, revs=revs, overwrite=overwrite, resume=resume, reporter=rep)
     rep.summary(f"{out}\n" + summary_markdown(runs))

@@ -8,7 +8,7 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, overrides,
+                                        WorkersOpt, app, guarded, preflight, overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
@@ -34,5 +34,6 @@ def fem_biaxial(
     sets = list(sets or []) + ([f"revs={revs}"] if revs is not None else [])
     cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
     path = resolve_out(out, default_out(cfg))
+    preflight(cfg)
     run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,
                     reporter=Reporter(quiet=quiet, verbose=verbose))

@@ -8,7 +8,7 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, SeedOpt,
-                                        SetOpt, VerboseOpt, WorkersOpt, app, guarded, overrides,
+                                        SetOpt, VerboseOpt, WorkersOpt, app, guarded, preflight, overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.revs import GenerateConfig
@@ -32,5 +32,6 @@ def generate_revs(config: Path = typer.Argument(..., help="generate-revs YAML co
     cfg = load_config(config, GenerateConfig, overrides(set_, seed, workers))
     out = resolve_out(out, "results/revs.h5")
     rep = Reporter(quiet, verbose)
+    preflight(cfg)
     stats = run_generate(cfg, out, overwrite=overwrite, resume=resume, reporter=rep)
     rep.summary(summary_line(out, stats))

@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, resolve_out)
+                                        WorkersOpt, app, guarded, preflight, resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.progress import Reporter
@@ -28,9 +28,11 @@ def sweep(
     """Run every run of a sweep; writes sweep.h5 (costs, errors, Pareto front) and each run's
     own result in <stem>.runs/. A run that fails is recorded with its cause and the sweep goes
     on; --resume skips the runs already recorded."""
-    from femdem_cli.experiments.sweep import run_sweep
+    from femdem_cli.experiments.sweep import plan, run_sweep
 
     cfg = load_config(config, SweepConfig)
     path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5")
+    for run in plan(cfg, config, workers)[0]:  # every run's config, before anything runs
+        preflight(run.config)
     run_sweep(cfg, path, config_path=config, overwrite=overwrite, resume=resume,
               workers=workers, reporter=Reporter(quiet=quiet, verbose=verbose))

@@ -11,6 +11,8 @@ from femdem_cli.config.base import StrictModel
 # f_dt beyond which an integrator is known to misbehave with damping 0.95 (docs/dem.md,
 # tests/dem/test_integrator_stability.py): gear3's linear limit is 0.0995; leapfrog agrees with
 # f_dt 0.1 up to 0.3 and saturating instabilities appear from about 0.34.
+CLUSTER_KINDS = ("local", "slurm")  # executor.cluster.kind (dask)
+
 STABLE_F_DT = {"verlet": 0.3, "gear3": 0.05}
 
 
@@ -53,3 +55,16 @@ class Executor(StrictModel):
     workers: int = Field(2, ge=1)
     address: Optional[str] = None
     cluster: Optional[dict] = None
+
+    @model_validator(mode="after")
+    def _cluster(self):
+        # dask's own keywords are checked when the run starts (parallel.check_executor: dask
+        # may not be installed where the config is read); the kind is ours
+        if self.cluster is not None:
+            kind = self.cluster.get("kind", "local")
+            if kind not in CLUSTER_KINDS:
+                raise ValueError(f"cluster.kind {kind!r} is not one of {', '.join(CLUSTER_KINDS)}")
+            if self.address:
+                raise ValueError("give address (a running scheduler) or cluster (one to start), "
+                                 "not both")
+        return self

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import re
 import shutil
 import time
 import traceback
@@ -34,6 +35,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import yaml
+from pydantic import ValidationError
 
 from femdem_cli.config.base import read_yaml, set_dotted, validate
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
@@ -47,6 +49,7 @@ from femdem_cli.progress import SILENT, Reporter
 
 MODELS = {"dem-biaxial": DemBiaxialConfig, "fem-biaxial": FemBiaxialConfig}
 FINISHED = {"dem-biaxial": "ok", "fem-biaxial": "completed"}
+NAME_BAD = re.compile(r"[^A-Za-z0-9._+=,-]")  # what config.sweep.NAME does not take
 
 
 @dataclass
@@ -59,7 +62,18 @@ class Run:
 
 
 def _fmt(v) -> str:
-    return format(v, "g") if isinstance(v, float) else str(v)
+    """A grid value as part of a run name: a list's items joined by ``+``, a mapping's
+    ``key:value`` pairs too, every character a name may not hold (``/``, spaces, brackets)
+    as ``_`` (two values that then read alike are refused as names given twice)."""
+    if isinstance(v, float):
+        text = format(v, "g")
+    elif isinstance(v, (list, tuple)):
+        text = "+".join(_fmt(x) for x in v) or "none"
+    elif isinstance(v, dict):
+        text = "+".join(f"{k}:{_fmt(x)}" for k, x in v.items()) or "none"
+    else:
+        text = str(v)
+    return NAME_BAD.sub("_", text)
 
 
 def _grid_names(keys: list[str]) -> list[str]:
@@ -69,10 +83,15 @@ def _grid_names(keys: list[str]) -> list[str]:
 
 
 def _specs(cfg: SweepConfig) -> list[RunSpec]:
-    specs = [RunSpec(name=",".join(f"{n}={_fmt(v)}".replace("/", "|") for n, v in
-                                   zip(_grid_names(list(cfg.grid)), combo)),
-                     set=dict(zip(cfg.grid, combo)))
-             for combo in itertools.product(*cfg.grid.values())] if cfg.grid else []
+    specs = []
+    for combo in itertools.product(*cfg.grid.values()) if cfg.grid else ():
+        name = ",".join(f"{n}={_fmt(v)}" for n, v in zip(_grid_names(list(cfg.grid)), combo))
+        try:
+            specs.append(RunSpec(name=name, set=dict(zip(cfg.grid, combo))))
+        except ValidationError as exc:  # a defence: _fmt makes names the pattern takes
+            raise InputError(f"grid: the values {list(combo)!r} give the run name {name!r}, "
+                             f"which {exc.errors()[0]['msg'].removeprefix('Value error, ')}; "
+                             "give such runs in `runs:` with names") from None
     return specs + list(cfg.runs)
 
 
