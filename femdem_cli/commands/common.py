@@ -89,10 +89,14 @@ def guarded(fn: Callable) -> Callable:
     return wrapper
 
 
-def resolve_out(out, default: str) -> Path:
+def resolve_out(out, default: str, inputs=()) -> Path:
     """``--out`` (None: ``default``); a trailing ``/`` is a folder that gets the default name.
-    Declare ``out`` as ``Optional[str]``: Typer's Path drops the trailing slash."""
-    return outputs.resolve_out(out, default)
+    Declare ``out`` as ``Optional[str]``: Typer's Path drops the trailing slash. ``inputs``:
+    files the command reads that its runner does not know of (the config), refused as the
+    destination."""
+    path = outputs.resolve_out(out, default)
+    outputs.check_not_input(path, inputs)
+    return path
 
 
 def overrides(sets: Optional[List[str]], seed: Optional[int] = None,

@@ -30,7 +30,7 @@ def dem_biaxial(config: Path = typer.Argument(..., help="dem-biaxial YAML config
     from femdem_cli.experiments.dem_biaxial import run_dem_biaxial, summary_markdown
 
     cfg = load_config(config, DemBiaxialConfig, overrides(set_, None, workers))
-    out = resolve_out(out, "results/dem_biaxial.h5")
+    out = resolve_out(out, "results/dem_biaxial.h5", inputs=[config, revs])
     rep = Reporter(quiet, verbose)
     preflight(cfg)
     runs = run_dem_biaxial(cfg, out, revs=revs, overwrite=overwrite, resume=resume, reporter=rep)

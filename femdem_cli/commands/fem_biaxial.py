@@ -33,7 +33,7 @@ def fem_biaxial(
 
     sets = list(sets or []) + ([f"revs={revs}"] if revs is not None else [])
     cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
-    path = resolve_out(out, default_out(cfg))
+    path = resolve_out(out, default_out(cfg), inputs=[config, revs, cfg.revs, cfg.ranking])
     preflight(cfg)
     run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,
                     reporter=Reporter(quiet=quiet, verbose=verbose))

@@ -30,7 +30,7 @@ def generate_revs(config: Path = typer.Argument(..., help="generate-revs YAML co
     from femdem_cli.experiments.generate import run_generate, summary_line
 
     cfg = load_config(config, GenerateConfig, overrides(set_, seed, workers))
-    out = resolve_out(out, "results/revs.h5")
+    out = resolve_out(out, "results/revs.h5", inputs=[config])
     rep = Reporter(quiet, verbose)
     preflight(cfg)
     stats = run_generate(cfg, out, overwrite=overwrite, resume=resume, reporter=rep)

@@ -31,7 +31,7 @@ def sweep(
     from femdem_cli.experiments.sweep import plan, run_sweep
 
     cfg = load_config(config, SweepConfig)
-    path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5")
+    path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5", inputs=[config] + ([Path(config).parent / cfg.base] if isinstance(cfg.base, str) else []))
     for run in plan(cfg, config, workers)[0]:  # every run's config, before anything runs
         preflight(run.config)
     run_sweep(cfg, path, config_path=config, overwrite=overwrite, resume=resume,

@@ -69,7 +69,7 @@ def table_paths(out: Path) -> tuple[Path, Path]:
 
 def run_select(revs: Path, out: Path, *, overwrite: bool = False) -> list[dict]:
     revs, out = Path(revs), Path(out)
-    check_writable(out, overwrite, inputs=[revs])
+    check_writable(out, overwrite, inputs=[revs], kind="selected")
     with open_result(revs, "revs") as src, reading(revs, "its REVs"):
         check_complete(src)
         summ = read_summary(src)

@@ -73,7 +73,8 @@ class BatchFile:
     def open(cls, out: Path | str, kind: str, cfg: BaseModel, *, seed: int | None = None,
              overwrite: bool = False, resume: bool = False, inputs=(),
              groups: tuple[str, ...] = ()) -> "BatchFile":
-        dest = Destination.open(out, inputs=inputs, overwrite=overwrite, resume=resume)
+        dest = Destination.open(out, inputs=inputs, overwrite=overwrite, resume=resume,
+                                kind=kind)
         try:
             free = _free(dest.work.parent)
             if free is not None and free < MIN_FREE:

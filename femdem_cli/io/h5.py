@@ -100,7 +100,7 @@ def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int |
     a["sign_convention"] = "tension_positive"
 
 
-def check_writable(path: Path, overwrite: bool, inputs=()) -> None:
+def check_writable(path: Path, overwrite: bool, inputs=(), kind: str | None = None) -> None:
     """Refuse a destination before any work is done: an existing result without
     ``overwrite``, a folder, a path under a file, one of the inputs, a file a live run writes.
 
@@ -118,6 +118,10 @@ def check_writable(path: Path, overwrite: bool, inputs=()) -> None:
                          "finish or stop it")
     if path.exists() and not overwrite:
         raise InputError(f"{path}: already exists; pass --overwrite to replace it")
+    if path.exists():
+        from femdem_cli.io.outputs import check_replaceable
+
+        check_replaceable(path, kind)
     if not os.access(path.parent, os.W_OK | os.X_OK):
         raise InputError(f"{path}: cannot write in {path.parent} (permission denied)")
 
@@ -133,7 +137,7 @@ def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None
     """
     from femdem_cli.io.outputs import Destination
 
-    dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False)
+    dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False, kind=kind)
     try:
         f = create(dest.work)
         try:

@@ -16,6 +16,9 @@ Rules (checked in :meth:`Destination.open`, each a one-line :class:`InputError`,
 * the destination is not an existing folder, no parent of it is a file, its folder can be
   created and written (tried, not guessed: the lock file is the first thing written there);
 * it is none of the command's inputs (``select X --out X`` would replace the population);
+* it is a regular file or nothing yet: never a symbolic link, a device, a FIFO or a socket;
+  an existing file is replaced (or continued) only when it is a femdem result of the same
+  kind (:func:`check_replaceable`), never a config or a foreign file;
 * no other live run writes it (the lock names that run; a dead run's lock is stale, reused);
 * an existing result is replaced only with ``overwrite`` and continued only with ``resume``.
 
@@ -30,6 +33,7 @@ A trailing ``/`` on ``--out`` means a folder (:func:`resolve_out`).
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 
 from femdem_cli.errors import InputError
@@ -60,6 +64,14 @@ def _same_file(a: Path, b: Path) -> bool:
         return os.path.abspath(a) == os.path.abspath(b)
 
 
+def check_not_input(path: Path, inputs=()) -> None:
+    """Refuse a destination that is one of the command's inputs (configs included)."""
+    for inp in inputs:
+        if inp is not None and Path(inp).exists() and _same_file(Path(path), Path(inp)):
+            raise InputError(f"{path}: is also an input of this command ({inp}); write the "
+                             "result to another file")
+
+
 def check_path(path: Path, inputs=()) -> None:
     """The checks that need no lock: kind of path, parents, inputs. Creates the folder."""
     path = Path(path)
@@ -71,15 +83,68 @@ def check_path(path: Path, inputs=()) -> None:
             if not parent.is_dir():
                 raise InputError(f"{path}: {parent} is a file, not a folder")
             break
-    for inp in inputs:
-        if inp is not None and Path(inp).exists() and _same_file(path, Path(inp)):
-            raise InputError(f"{path}: is also an input of this command ({inp}); write the "
-                             "result to another file")
+    check_not_input(path, inputs)
+    if os.path.islink(path):
+        raise InputError(f"{path}: is a symbolic link (to {os.readlink(path)}); --out names "
+                         "the result file itself, never a link to elsewhere")
+    if path.exists() and not path.is_file():
+        raise InputError(f"{path}: is {_what(path)}, not a result file; --out writes only "
+                         "regular files")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"{path}: cannot create the folder {path.parent}: "
                          f"{exc.strerror or exc}")
+
+
+def _what(path: Path) -> str:
+    mode = os.stat(path).st_mode
+    for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def check_replaceable(path: Path, kind: str | None = None) -> None:
+    """Refuse to replace (``--overwrite``) an existing file that is not a femdem result of
+    ``kind`` (any kind when None): a config, a foreign file, another command's result. An HDF5
+    file whose attributes cannot be read is taken as a damaged result (a writer killed in the
+    middle) and may be replaced."""
+    from femdem_cli.io.h5 import SCHEMA
+
+    path = Path(path)
+    hint = "move it away or choose another --out"
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(len(HDF5_SIGNATURE))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read it to check that it is a result "
+                         f"({exc.strerror or exc}); {hint}") from None
+    if head != HDF5_SIGNATURE:
+        raise InputError(f"{path}: is not a femdem result (not an HDF5 file); --overwrite "
+                         f"replaces only a result of this command: {hint}")
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            schema, found = (_text(f.attrs.get("schema")), _text(f.attrs.get("kind")))
+    except (OSError, KeyError, ValueError, TypeError):
+        return  # a damaged result of ours (a killed writer): replacing it is the fix
+    if schema != SCHEMA:
+        raise InputError(f"{path}: is an HDF5 file but not a femdem result (schema "
+                         f"{schema!r}); --overwrite replaces only a result of this command: "
+                         f"{hint}")
+    if kind is not None and found != kind:
+        raise InputError(f"{path}: is a {found!r} result, not a {kind!r} one; --overwrite "
+                         f"replaces only a result of the same kind: {hint}")
+
+
+def _text(v):
+    return v.decode(errors="replace") if isinstance(v, bytes) else v
 
 
 class Destination:
@@ -94,12 +159,14 @@ class Destination:
 
     @classmethod
     def open(cls, path: Path | str, *, inputs=(), overwrite: bool = False,
-             resume: bool = False, resumable: bool = True) -> "Destination":
+             resume: bool = False, resumable: bool = True,
+             kind: str | None = None) -> "Destination":
         """Check ``path`` and take its lock; decide where to write.
 
         ``resumable``: the result is written item by item and may be continued; otherwise (a
         whole-file result) it is always written as ``NAME.part`` and the partial file is
-        discarded on failure.
+        discarded on failure. ``kind``: the result kind an existing file must be to be
+        replaced or continued (:func:`check_replaceable`; None: any femdem result).
         """
         path = Path(path)
         check_path(path, inputs)
@@ -112,6 +179,8 @@ class Destination:
                 if resumable and part.exists():
                     hint += f" (an unfinished replacement is in {part.name})"
                 raise InputError(f"{path}: already exists; pass --overwrite to replace it{hint}")
+            if exists:
+                check_replaceable(path, kind)
             if resume and resumable and part.exists():
                 return cls(path, part, True, lock)
             if resume and resumable and exists:
