@@ -16,7 +16,9 @@ Decisions (SPEC §10–11 leave them open):
 * Each run writes its own result file in ``<stem>.runs/`` beside sweep.h5, so every figure of
   a single run can be drawn from a sweep; ``--resume`` skips recorded runs and resumes the one
   that was in flight from its own file. A sweep that replaces an older one (``--overwrite``)
-  works in ``<name>.part`` and ``<name>.runs`` and replaces both only once finished.
+  works in ``<name>.part`` and a runs' folder the old one does not refer to
+  (``<stem>.runs-2``, ...; the file's ``runs_folder`` attribute names it), so the rename of the
+  finished file replaces the result and its runs together; the old folder goes after.
 * Costs come from the run's own file (which survives a resume): wall time, DEM particle-steps
   (grains × time steps, tangent runs included), Newton iterations and step cuts.
 """
@@ -161,10 +163,42 @@ def _dem_label(cfg: SweepConfig, data: dict, source: str) -> str:
                      f"in the sweep config (the base tests {labels or 'every REV'})")
 
 
-def runs_folder(work: Path) -> Path:
-    """Where the runs' own files go: ``sweep.runs`` beside ``sweep.h5``, ``sweep.h5.runs``
-    beside the ``sweep.h5.part`` of an overwrite."""
-    return work.with_suffix(".runs")
+RUNS_ATTR = "runs_folder"  # root attribute of sweep.h5: the folder (beside it) of its runs' files
+GENERATIONS = 100
+
+
+def runs_folder(out: Path, name: str | None = None) -> Path:
+    """The folder of the runs' own files, beside ``out``: ``name``, or ``<stem>.runs``."""
+    return Path(out).parent / (name or Path(out).with_suffix(".runs").name)
+
+
+def _folder_names(out: Path) -> list[str]:
+    """The names a sweep at ``out`` may give its runs' folder: ``<stem>.runs``, then
+    ``<stem>.runs-2``, ... for the replacements (and the old ``<name>.runs`` of a replacement
+    made before these names): the only folders a sweep ever removes."""
+    stem = runs_folder(out).name
+    return [stem] + [f"{stem}-{k}" for k in range(2, GENERATIONS)] + [Path(out).name + ".runs"]
+
+
+def _referenced(path: Path) -> set[str] | None:
+    """The folders (names beside ``path``) that the sweep file at ``path`` refers to; None
+    when it cannot be read."""
+    try:
+        with h5py.File(path, "r") as f:
+            names = set()
+            if RUNS_ATTR in f.attrs:
+                names.add(_text(f.attrs[RUNS_ATTR]))
+            for g in (f["runs"].values() if "runs" in f else ()):
+                result = _text(g.attrs.get("result", ""))
+                if "/" in result:
+                    names.add(result.split("/")[0])
+            return names
+    except (OSError, KeyError, ValueError, TypeError, AttributeError):
+        return None
+
+
+def _text(v) -> str:
+    return v.decode(errors="replace") if isinstance(v, bytes) else str(v)
 
 
 # ------------------------------------------------------------------------------ one run
@@ -313,14 +347,45 @@ def run_sweep(cfg: SweepConfig, out: Path, *, config_path: Path | None = None,
     ref_rec: dict = {}
 
     def on_open(b) -> None:
-        folder = runs_folder(b.dest.work)
-        if not b.dest.resuming:
-            if folder.exists() and b.dest.work == out and any(folder.iterdir()):
+        # A result and the runs' folder it refers to are replaced together: a replacement
+        # (--overwrite) writes its runs into a folder name the old result does not refer to
+        # and records it in the new file (RUNS_ATTR, each run's `result`); the rename of the
+        # finished file is the one moment the new pair takes the place of the old; the old
+        # folder is removed after it. A kill at any moment leaves the old result and every
+        # file it refers to as they were.
+        names = _folder_names(out)
+        replacing = b.dest.work != out
+        old = set()
+        if replacing:
+            old = _referenced(out)
+            if old is None:  # unreadable: anything that exists may be what it refers to
+                old = {n for n in names if runs_folder(out, n).exists()}
+        if b.dest.resuming:
+            stored = b.f.attrs.get(RUNS_ATTR)
+            if stored is not None and _text(stored) not in names:
+                raise InputError(f"{b.dest.work}: its {RUNS_ATTR} attribute {_text(stored)!r} is "
+                                 "not a runs' folder of this sweep (damaged file?)")
+            folder = (runs_folder(out, _text(stored)) if stored is not None
+                      else b.dest.work.with_suffix(".runs"))  # a file of the earlier layout
+        elif not replacing:
+            folder = runs_folder(out)
+            if folder.exists() and any(folder.iterdir()):
                 raise InputError(f"{folder}: exists without its sweep file; remove it or choose "
                                  "another --out")
-            shutil.rmtree(folder, ignore_errors=True)  # a .part's folder of a killed overwrite
+        else:
+            name = next((n for n in names if n not in old), None)
+            if name is None:
+                raise InputError(f"{out}: refers to every runs' folder name a replacement could "
+                                 f"use ({names[0]}-2 ... -{GENERATIONS - 1}); remove the old "
+                                 "sweep first")
+            folder = runs_folder(out, name)
+            shutil.rmtree(folder, ignore_errors=True)  # left by a killed replacement: unused
+        if not b.dest.resuming:
+            b.f.attrs[RUNS_ATTR] = folder.name
+            b.f.flush()
         folder.mkdir(parents=True, exist_ok=True)
         where["folder"] = folder
+        where["old"] = {n for n in old if n in names and n != folder.name}
         ref_rec.update(finished_runs(b.f).get(runs[0].name) or {})
 
     def work(run: Run) -> dict:
@@ -344,10 +409,9 @@ def run_sweep(cfg: SweepConfig, out: Path, *, config_path: Path | None = None,
             (where["folder"] / f"{run.index:03d}.h5").unlink(missing_ok=True)
 
     def closed(b, rows: list[dict]) -> None:
-        if b.dest.work != out:  # an overwrite: the runs' files replace the old ones now
-            final = runs_folder(out)
-            shutil.rmtree(final, ignore_errors=True)
-            where["folder"].rename(final)
+        # the new result is in place (committed): the old one's folder is no longer referred to
+        for name in where.get("old", ()):
+            shutil.rmtree(runs_folder(out, name), ignore_errors=True)
         reporter.summary(summary_markdown(rows, cfg.name, out))
 
     def failure(f, rows: list[dict]) -> str | None:

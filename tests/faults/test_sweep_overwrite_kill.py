@@ -1,0 +1,88 @@
+"""A killed ``sweep --overwrite`` never touches the existing sweep (issue 19, item 1).
+
+Before: a first ``--overwrite`` left its runs in ``<stem>.h5.runs/`` (and the stale
+``<stem>.runs/``); a second one emptied ``.h5.runs`` first, so killing it left the old
+``a2.h5`` byte for byte but pointing at run files that were gone. Now a replacement works in a
+folder the old result does not refer to, and the rename of the finished file replaces both.
+The test kills ``--overwrite`` at seeded moments (a random run, a random delay into it) and
+checks the old result and every file it refers to byte for byte, then lets one finish.
+"""
+
+from __future__ import annotations
+
+import random
+import signal
+import time
+from pathlib import Path
+
+import h5py
+import yaml
+
+from tests.faults.conftest import SMOKE
+from tests.faults.helpers import femdem, kill, read_until, run
+
+RUNS = 3  # reference + 2 grid points
+
+
+def _config(tmp_path, selected) -> Path:
+    base = yaml.safe_load((SMOKE / "dem_biaxial.yaml").read_text())
+    base.update(revs=str(selected), labels=["PF-A"], max_axial_strain=0.01)
+    p = tmp_path / "a2.yaml"
+    p.write_text(yaml.safe_dump({"name": "a2", "experiment": "dem-biaxial", "base": base,
+                                 "grid": {"IN": [2.0e-4, 3.0e-4]},  # about 0.5 s a run
+                                 "reference": {"name": "ref", "set": {"IN": 1.5e-4}}}))
+    return p
+
+
+def referred(out: Path) -> dict[str, bytes]:
+    """The result and every file it refers to, by path relative to its folder: their bytes."""
+    files = {out.name: out.read_bytes()}
+    with h5py.File(out) as f:
+        for g in f["runs"].values():
+            rel = g.attrs["result"]
+            rel = rel.decode() if isinstance(rel, bytes) else str(rel)
+            files[rel] = (out.parent / rel).read_bytes()  # missing: KeyError-free failure
+    return files
+
+
+def test_killed_overwrites_leave_the_old_sweep_whole(tmp_path, smoke_files):
+    cfg = _config(tmp_path, smoke_files[1])
+    out = tmp_path / "r" / "a2.h5"
+    r = run("sweep", cfg, "--out", out, timeout=600)
+    assert r.returncode == 0, r.stderr
+    r = run("sweep", cfg, "--out", out, "--overwrite", timeout=600)
+    assert r.returncode == 0, r.stderr
+    first = referred(out)
+    assert len(first) == 1 + RUNS
+    # the runs' folder the result refers to is the only one left
+    folders = sorted(p.name for p in out.parent.iterdir() if p.is_dir())
+    assert folders == sorted({k.split("/")[0] for k in first if "/" in k})
+
+    rng = random.Random(1901)
+    landed = 0
+    for attempt in range(5):
+        k = rng.randint(1, RUNS)
+        delay = rng.uniform(0.0, 0.4)  # into run k (a run takes about 0.5 s)
+        p = femdem("sweep", cfg, "--out", out, "--overwrite")
+        read_until(p, f"run {k}/{RUNS}", 1, timeout=300)
+        time.sleep(delay)
+        if p.poll() is None:
+            kill(p, signal.SIGKILL)
+        else:
+            p.communicate()
+        if out.read_bytes() != first[out.name]:
+            # the kill came after the new result was renamed into place: it is whole
+            with h5py.File(out) as f:
+                assert f.attrs["status"] == "completed"
+            first = referred(out)  # (every file it refers to exists)
+            continue
+        landed += 1
+        assert referred(out) == first, (attempt, k, delay)
+    assert landed >= 2  # kills that came while the replacement was under way
+
+    r = run("sweep", cfg, "--out", out, "--overwrite", timeout=600)
+    assert r.returncode == 0, r.stderr
+    last = referred(out)  # every file the new result refers to exists
+    folders = sorted(p.name for p in out.parent.iterdir() if p.is_dir())
+    assert folders == sorted({k.split("/")[0] for k in last if "/" in k})
+    assert not list(out.parent.glob("*.part"))
