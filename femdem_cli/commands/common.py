@@ -110,7 +110,12 @@ def overrides(sets: Optional[List[str]], seed: Optional[int] = None,
     return items
 
 
-def preflight(cfg) -> None:
+MaxMemoryOpt = typer.Option(None, "--max-memory", help="Refuse a run whose memory estimate "
+                             "exceeds this (e.g. 16G; default 80% of this machine's memory, "
+                             "or FEMDEM_MAX_MEMORY).")
+
+
+def preflight(cfg, max_memory: str | None = None) -> None:
     """What a config asks of the machine, checked before any file is written (exit 2, one
     line): a dask executor's packages, cluster keywords and scheduler address
     (:func:`femdem_cli.parallel.check_executor`), and the memory the run will need
@@ -121,4 +126,4 @@ def preflight(cfg) -> None:
     ex = getattr(cfg, "executor", None)
     if ex is not None:
         check_executor(ex.kind, ex.address, ex.cluster)
-    limits.check(cfg)
+    limits.check(cfg, max_memory)

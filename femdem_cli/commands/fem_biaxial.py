@@ -8,7 +8,7 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, preflight, overrides,
+                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight, overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
@@ -25,6 +25,7 @@ def fem_biaxial(
     revs: Optional[Path] = typer.Option(None, "--revs", help="selected.h5 with the REVs (overrides revs)."),
     sets: Optional[List[str]] = SetOpt,
     workers: Optional[int] = WorkersOpt,
+    max_memory: Optional[str] = MaxMemoryOpt,
     quiet: bool = QuietOpt,
     verbose: bool = VerboseOpt,
 ) -> None:
@@ -34,6 +35,6 @@ def fem_biaxial(
     sets = list(sets or []) + ([f"revs={revs}"] if revs is not None else [])
     cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
     path = resolve_out(out, default_out(cfg), inputs=[config, revs, cfg.revs, cfg.ranking])
-    preflight(cfg)
+    preflight(cfg, max_memory)
     run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,
                     reporter=Reporter(quiet=quiet, verbose=verbose))

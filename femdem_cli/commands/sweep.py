@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, preflight, resolve_out)
+                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight, resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.progress import Reporter
@@ -22,6 +22,7 @@ def sweep(
     overwrite: bool = OverwriteOpt,
     resume: bool = ResumeOpt,
     workers: Optional[int] = WorkersOpt,
+    max_memory: Optional[str] = MaxMemoryOpt,
     quiet: bool = QuietOpt,
     verbose: bool = VerboseOpt,
 ) -> None:
@@ -33,6 +34,6 @@ def sweep(
     cfg = load_config(config, SweepConfig)
     path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5", inputs=[config] + ([Path(config).parent / cfg.base] if isinstance(cfg.base, str) else []))
     for run in plan(cfg, config, workers)[0]:  # every run's config, before anything runs
-        preflight(run.config)
+        preflight(run.config, max_memory)
     run_sweep(cfg, path, config_path=config, overwrite=overwrite, resume=resume,
               workers=workers, reporter=Reporter(quiet=quiet, verbose=verbose))

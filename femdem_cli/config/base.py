@@ -85,6 +85,34 @@ def _line_map(node: yaml.Node, source: str, prefix: tuple = (), out: dict | None
     return out
 
 
+# YAML aliases may repeat a value, and an alias of a list of aliases repeats it again: a
+# 283-byte "alias bomb" expands to billions of values (1.2 GB in the line map before this
+# bound). Aliases may add at most this many values to a document beyond those written out.
+MAX_ALIAS_EXPANSION = 100_000
+
+
+def _expansion(root: yaml.Node) -> tuple[int, int]:
+    """(values the document holds with its aliases expanded, distinct values written),
+    counted without expanding anything (each node's size once, by identity)."""
+    memo: dict[int, int] = {}
+
+    def size(n: yaml.Node) -> int:
+        k = id(n)
+        if k in memo:
+            return memo[k]
+        memo[k] = 1  # a node that holds itself (an anchor inside its own value) counts once
+        total = 1
+        if isinstance(n, yaml.MappingNode):
+            total += sum(size(a) + size(b) for a, b in n.value)
+        elif isinstance(n, yaml.SequenceNode):
+            total += sum(size(v) for v in n.value)
+        memo[k] = total
+        return total
+
+    total = size(root)
+    return total, len(memo)
+
+
 def set_dotted(data: dict, key: str, value: Any) -> None:
     parts = key.split(".")
     cur = data
@@ -108,9 +136,17 @@ def parse_overrides(overrides: list[str]) -> list[tuple[str, Any]]:
         if not key:
             raise InputError(f"--set {item}: empty key")
         try:
+            node = yaml.compose(text, Loader=yaml.SafeLoader)
+            if node is not None:
+                total, written = _expansion(node)
+                if total - written > MAX_ALIAS_EXPANSION:
+                    raise InputError(f"--set {key}=...: its YAML aliases expand to {total:.3g} "
+                                     f"values, more than {MAX_ALIAS_EXPANSION} added by aliases")
             value = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             raise InputError(f"--set {item}: value is not valid YAML ({exc.__class__.__name__})")
+        except RecursionError:
+            raise InputError(f"--set {key}=...: the value is nested too deeply to read") from None
         parsed.append((key, value))
     return parsed
 
@@ -126,17 +162,26 @@ def read_yaml(path: Path) -> tuple[dict, dict]:
         raise InputError(f"{path}: cannot read config ({exc})")
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
+        if node is not None:
+            total, written = _expansion(node)
+            if total - written > MAX_ALIAS_EXPANSION:
+                raise InputError(f"{path}: its YAML aliases expand to {total:.3g} values from "
+                                 f"{written} written, more than {MAX_ALIAS_EXPANSION} added by "
+                                 "aliases (an alias bomb?); write the values out")
         data = yaml.safe_load(text)
+        lines = _line_map(node, str(path)) if node is not None else {}
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f":{mark.line + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise InputError(f"{path}{where}: invalid YAML: {problem}")
+    except RecursionError:
+        raise InputError(f"{path}: its YAML is nested too deeply to read") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise InputError(f"{path}:1: the config must be a mapping of keys to values")
-    return data, (_line_map(node, str(path)) if node is not None else {})
+    return data, lines
 
 
 def _error_line(loc: tuple, lines: dict) -> int | None:
