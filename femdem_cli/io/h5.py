@@ -204,6 +204,9 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
         raise InputError(f"{path}: file not found")
     if path.is_dir():
         raise InputError(f"{path}: is a folder, not a result file")
+    from femdem_cli.io.outputs import check_input_file
+
+    check_input_file(path, "a result file")  # h5py would wait on a FIFO for ever
     try:
         f = h5py.File(path, mode)
     except OSError as exc:

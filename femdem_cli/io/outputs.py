@@ -106,6 +106,18 @@ def _what(path: Path) -> str:
     return "not a regular file"
 
 
+def check_input_file(path: Path, what: str = "an input file") -> None:
+    """Refuse an input that is not a regular file (a FIFO would block the open for ever, a
+    device would be read without end). Missing files and folders are the caller's to report."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except OSError:
+        return
+    if not stat.S_ISREG(st.st_mode) and not stat.S_ISDIR(st.st_mode):
+        raise InputError(f"{path}: is {_what(path)}, not {what}; give a regular file")
+
+
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
