@@ -214,3 +214,32 @@ def test_absurd_declared_size_is_refused_before_reading(cli, tmp_path, smoke_fil
     line = one_line(r.output)
     assert "/revs/CN-A/radius: declares" in line and str(bad) in line
     assert time.monotonic() - t0 < 10  # nothing was allocated (reading 8 GB takes longer)
+
+
+def test_check_fem_for_the_fem_reader(tmp_path):
+    """validate.check_fem (for io/fem_file.read_fem to call): a NaN strain, a step column of
+    another length and an element naming a node that does not exist are each refused."""
+    from femdem_cli.config.base import load_config
+    from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+    from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+    from femdem_cli.io import validate
+
+    out = tmp_path / "fem.h5"
+    cfg = load_config(SMOKE / "fe_elastic.yaml", FemBiaxialConfig,
+                      ["loading.max_axial_strain=0.001"])
+    run_fem_biaxial(cfg, out)
+    with h5py.File(out) as f:
+        validate.check_fem(f, out)  # the real file passes
+    for what, edit in [
+        ("/steps/axial_strain: must be finite", lambda f: f["steps/axial_strain"].__setitem__(1, np.nan)),
+        ("/steps/q_over_p: has shape", lambda f: (f["steps"].__delitem__("q_over_p"),
+                                                  f["steps"].create_dataset("q_over_p", data=np.zeros(99)))),
+        ("/mesh/elements: must index nodes", lambda f: f["mesh/elements"].__setitem__((0, 0), 10**6)),
+    ]:
+        bad = tmp_path / "bad.h5"
+        shutil.copy(out, bad)
+        with h5py.File(bad, "a") as f:
+            edit(f)
+        with h5py.File(bad) as f, pytest.raises(InputError) as exc:
+            validate.check_fem(f, bad)
+        assert what in str(exc.value) and str(bad) in str(exc.value)
