@@ -8,7 +8,8 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
-                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight, overrides,
+                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight,
+                                        overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig

@@ -8,7 +8,8 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, SeedOpt,
-                                        SetOpt, VerboseOpt, WorkersOpt, app, guarded, preflight, overrides,
+                                        SetOpt, VerboseOpt, WorkersOpt, app, guarded, preflight,
+                                        overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.revs import GenerateConfig

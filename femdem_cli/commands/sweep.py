@@ -8,7 +8,8 @@ from typing import Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, VerboseOpt,
-                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight, resolve_out)
+                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight,
+                                        resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.progress import Reporter
@@ -32,7 +33,8 @@ def sweep(
     from femdem_cli.experiments.sweep import plan, run_sweep
 
     cfg = load_config(config, SweepConfig)
-    path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5", inputs=[config] + ([Path(config).parent / cfg.base] if isinstance(cfg.base, str) else []))
+    base = [Path(config).parent / cfg.base] if isinstance(cfg.base, str) else []
+    path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5", inputs=[config] + base)
     for run in plan(cfg, config, workers)[0]:  # every run's config, before anything runs
         preflight(run.config, max_memory)
     run_sweep(cfg, path, config_path=config, overwrite=overwrite, resume=resume,

@@ -71,7 +71,8 @@ def max_memory(option: str | None = None) -> tuple[int | None, str]:
         return parse_bytes(option), "--max-memory"
     if os.environ.get(ENV):
         return parse_bytes(os.environ[ENV], ENV), ENV
-    return default_max_memory(), f"the default --max-memory ({DEFAULT_FRACTION:.0%} of this machine's memory)"
+    return (default_max_memory(),
+            f"the default --max-memory ({DEFAULT_FRACTION:.0%} of this machine's memory)")
 
 
 def _size(b: float) -> str:

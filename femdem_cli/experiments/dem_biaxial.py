@@ -158,7 +158,8 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
     src = revs if revs is not None else cfg.revs
     if src is None:
         raise InputError("dem-biaxial: no REV file: set `revs:` in the config or pass --revs")
-    check_writable(out, overwrite or resume, inputs=[src], kind="dem_biaxial")  # before reading the REVs
+    # before reading the REVs
+    check_writable(out, overwrite or resume, inputs=[src], kind="dem_biaxial")
     loaded = load_revs(src, cfg.labels)
     cfg_dict = cfg.model_dump(mode="json")
     tasks, meta = {}, {}

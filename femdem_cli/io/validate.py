@@ -51,7 +51,8 @@ def _bad(path, name: str, what: str) -> InputError:
 
 # ------------------------------------------------------------------ sizes, before any reading
 def declared_bytes(ds: h5py.Dataset) -> int:
-    return int(np.prod(ds.shape, dtype=object) or 0) * ds.dtype.itemsize if ds.shape else ds.dtype.itemsize
+    count = int(np.prod(ds.shape, dtype=object)) if ds.shape else 1
+    return count * ds.dtype.itemsize
 
 
 def check_declared_sizes(f: h5py.File, path: Path | str) -> None:
@@ -102,7 +103,8 @@ def _finite(a: np.ndarray, path, name) -> None:
     a = np.asarray(a, dtype=np.float64)
     bad = ~np.isfinite(a)
     if bad.any():
-        raise _bad(path, name, f"must be finite (entry {_first(bad)} is {a[tuple(np.argwhere(bad)[0])]})")
+        value = a[tuple(np.argwhere(bad)[0])]
+        raise _bad(path, name, f"must be finite (entry {_first(bad)} is {value})")
     big = np.abs(a) > MAX_ABS
     if big.any():
         raise _bad(path, name, f"must be below {MAX_ABS:g} in magnitude (entry {_first(big)} is "
@@ -145,7 +147,8 @@ def check_rev(g: h5py.Group, path) -> None:
     _positive(r, path, n_name)
     height = None
     if ds("cell") is not None:
-        height = _cell(_array(g["cell"], path, f"{g.name}/cell", shape=(2, 2)), path, f"{g.name}/cell")
+        name = f"{g.name}/cell"
+        height = _cell(_array(g["cell"], path, name, shape=(2, 2)), path, name)
         if 2 * float(r.max()) >= height:
             raise _bad(path, n_name, f"a diameter ({2 * float(r.max()):g}) must be below the "
                                      f"cell's smallest height ({height:g})")
