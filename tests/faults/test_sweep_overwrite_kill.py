@@ -16,9 +16,10 @@ import time
 from pathlib import Path
 
 import h5py
+import pytest
 import yaml
 
-from tests.faults.conftest import SMOKE
+from tests.faults.conftest import BX, SMOKE, sets
 from tests.faults.helpers import femdem, kill, read_until, run
 
 RUNS = 3  # reference + 2 grid points
@@ -86,3 +87,47 @@ def test_killed_overwrites_leave_the_old_sweep_whole(tmp_path, smoke_files):
     folders = sorted(p.name for p in out.parent.iterdir() if p.is_dir())
     assert folders == sorted({k.split("/")[0] for k in last if "/" in k})
     assert not list(out.parent.glob("*.part"))
+
+
+def _state(out: Path, sides: tuple[str, ...]) -> dict[str, bytes | None]:
+    names = (out.name,) + tuple(out.stem + s for s in sides)
+    return {n: ((out.parent / n).read_bytes() if (out.parent / n).exists() else None)
+            for n in names}
+
+
+@pytest.mark.parametrize("command", ["dem-biaxial", "fem-biaxial"])
+def test_killed_overwrites_of_other_commands_leave_the_old_result_whole(tmp_path, smoke_files,
+                                                                          command):
+    """The same for a batch result (dem-biaxial) and a result with side files (fem-biaxial:
+    .xdmf and its .xdmf.h5): after a SIGKILL at a seeded moment of an --overwrite, the result
+    and its side files are all the old ones, or (a kill after the commit) all the new ones."""
+    out = tmp_path / "r.h5"
+    if command == "dem-biaxial":
+        args = ["dem-biaxial", SMOKE / "dem_biaxial.yaml", "--revs", smoke_files[1],
+                *sets(BX), "--out", out]
+        sides, marker, last = (), "dem-biaxial: {k}/6", 5  # six tests
+    else:
+        args = ["fem-biaxial", SMOKE / "fe_elastic.yaml", "--set", "loading.max_axial_strain=0.06",
+                "--out", out]  # about 1.5 s of steps
+        sides, marker, last = (".xdmf", ".xdmf.h5"), "step {k} ", 30  # 30 steps or more
+    assert run(*args, timeout=600).returncode in (0, 1)
+    old = _state(out, sides)
+    assert all(v is not None for v in old.values())
+    rng = random.Random(hash(command) % 1000 + 19)
+    landed = 0
+    for attempt in range(4):
+        p = femdem(*args, "--overwrite")
+        read_until(p, marker.format(k=rng.randint(1, last)), 1, timeout=300)
+        time.sleep(rng.uniform(0.0, 0.05))
+        if p.poll() is None:
+            kill(p, signal.SIGKILL)
+        else:
+            p.communicate()
+        now = _state(out, sides)
+        if now[out.name] != old[out.name]:  # committed before the kill: the new result whole
+            assert all(v is not None for v in now.values()), attempt
+            old = now
+            continue
+        landed += 1
+        assert now == old, attempt
+    assert landed >= 2
