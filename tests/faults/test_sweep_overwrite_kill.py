@@ -81,6 +81,19 @@ def test_killed_overwrites_leave_the_old_sweep_whole(tmp_path, smoke_files):
         assert referred(out) == first, (attempt, k, delay)
     assert landed >= 2  # kills that came while the replacement was under way
 
+    # a killed replacement continued with --resume finishes in its own folder, then takes the
+    # place of the old result; the old folder goes
+    p = femdem("sweep", cfg, "--out", out, "--overwrite")
+    read_until(p, f"run 2/{RUNS}", 1, timeout=300)
+    kill(p, signal.SIGKILL)
+    assert referred(out) == first
+    r = run("sweep", cfg, "--out", out, "--resume", timeout=600)
+    assert r.returncode == 0, r.stderr
+    resumed = referred(out)
+    used = {k.split("/")[0] for k in resumed if "/" in k}
+    assert used != {k.split("/")[0] for k in first if "/" in k}
+    assert sorted(p.name for p in out.parent.iterdir() if p.is_dir()) == sorted(used)
+
     r = run("sweep", cfg, "--out", out, "--overwrite", timeout=600)
     assert r.returncode == 0, r.stderr
     last = referred(out)  # every file the new result refers to exists
