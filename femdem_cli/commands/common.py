@@ -89,10 +89,14 @@ def guarded(fn: Callable) -> Callable:
     return wrapper
 
 
-def resolve_out(out, default: str) -> Path:
+def resolve_out(out, default: str, inputs=()) -> Path:
     """``--out`` (None: ``default``); a trailing ``/`` is a folder that gets the default name.
-    Declare ``out`` as ``Optional[str]``: Typer's Path drops the trailing slash."""
-    return outputs.resolve_out(out, default)
+    Declare ``out`` as ``Optional[str]``: Typer's Path drops the trailing slash. ``inputs``:
+    files the command reads that its runner does not know of (the config), refused as the
+    destination."""
+    path = outputs.resolve_out(out, default)
+    outputs.check_not_input(path, inputs)
+    return path
 
 
 def overrides(sets: Optional[List[str]], seed: Optional[int] = None,
@@ -104,3 +108,22 @@ def overrides(sets: Optional[List[str]], seed: Optional[int] = None,
     if workers is not None and has_executor:
         items.append(f"executor.workers={workers}")
     return items
+
+
+MaxMemoryOpt = typer.Option(None, "--max-memory", help="Refuse a run whose memory estimate "
+                             "exceeds this (e.g. 16G; default 80% of this machine's memory, "
+                             "or FEMDEM_MAX_MEMORY).")
+
+
+def preflight(cfg, max_memory: str | None = None) -> None:
+    """What a config asks of the machine, checked before any file is written (exit 2, one
+    line): a dask executor's packages, cluster keywords and scheduler address
+    (:func:`femdem_cli.parallel.check_executor`), and the memory the run will need
+    (:func:`femdem_cli.config.limits.check`)."""
+    from femdem_cli.config import limits
+    from femdem_cli.parallel import check_executor
+
+    ex = getattr(cfg, "executor", None)
+    if ex is not None:
+        check_executor(ex.kind, ex.address, ex.cluster)
+    limits.check(cfg, max_memory)

@@ -8,7 +8,8 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, SetOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, overrides,
+                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight,
+                                        overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
@@ -25,6 +26,7 @@ def fem_biaxial(
     revs: Optional[Path] = typer.Option(None, "--revs", help="selected.h5 with the REVs (overrides revs)."),
     sets: Optional[List[str]] = SetOpt,
     workers: Optional[int] = WorkersOpt,
+    max_memory: Optional[str] = MaxMemoryOpt,
     quiet: bool = QuietOpt,
     verbose: bool = VerboseOpt,
 ) -> None:
@@ -33,6 +35,7 @@ def fem_biaxial(
 
     sets = list(sets or []) + ([f"revs={revs}"] if revs is not None else [])
     cfg = load_config(config, FemBiaxialConfig, overrides(sets, workers=workers))
-    path = resolve_out(out, default_out(cfg))
+    path = resolve_out(out, default_out(cfg), inputs=[config, revs, cfg.revs, cfg.ranking])
+    preflight(cfg, max_memory)
     run_fem_biaxial(cfg, path, overwrite=overwrite, resume=resume,
                     reporter=Reporter(quiet=quiet, verbose=verbose))

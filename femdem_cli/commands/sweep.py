@@ -8,7 +8,8 @@ from typing import Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, VerboseOpt,
-                                        WorkersOpt, app, guarded, resolve_out)
+                                        WorkersOpt, MaxMemoryOpt, app, guarded, preflight,
+                                        resolve_out)
 from femdem_cli.config.base import load_config
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.progress import Reporter
@@ -22,15 +23,19 @@ def sweep(
     overwrite: bool = OverwriteOpt,
     resume: bool = ResumeOpt,
     workers: Optional[int] = WorkersOpt,
+    max_memory: Optional[str] = MaxMemoryOpt,
     quiet: bool = QuietOpt,
     verbose: bool = VerboseOpt,
 ) -> None:
     """Run every run of a sweep; writes sweep.h5 (costs, errors, Pareto front) and each run's
     own result in <stem>.runs/. A run that fails is recorded with its cause and the sweep goes
     on; --resume skips the runs already recorded."""
-    from femdem_cli.experiments.sweep import run_sweep
+    from femdem_cli.experiments.sweep import plan, run_sweep
 
     cfg = load_config(config, SweepConfig)
-    path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5")
+    base = [Path(config).parent / cfg.base] if isinstance(cfg.base, str) else []
+    path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5", inputs=[config] + base)
+    for run in plan(cfg, config, workers)[0]:  # every run's config, before anything runs
+        preflight(run.config, max_memory)
     run_sweep(cfg, path, config_path=config, overwrite=overwrite, resume=resume,
               workers=workers, reporter=Reporter(quiet=quiet, verbose=verbose))

@@ -120,7 +120,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     out = Path(out)
     config_text = dump_config(cfg)
     dest = Destination.open(out, inputs=[cfg.revs, cfg.ranking], overwrite=overwrite,
-                            resume=resume)
+                            resume=resume, kind="fem_biaxial")
     try:
         if dest.resuming:
             old = read_fem(dest.work, fields=False)

@@ -93,9 +93,13 @@ class BiaxialSimulation:
         kin = self.asm.kinematics(geo, np.zeros_like(self.u))
         sig = self.committed["stress"].reshape(-1, 4, 2, 2)
         r = self.asm.residual(geo, kin, sig, np.zeros_like(self.u))
+        # the operator of step 1 is computed here: its DEM work is row 0's, so that the rows
+        # add up to the whole run's cost (tangent runs of an elastic policy included)
+        cost0 = self._cost()[0]
         c = self.policy.step_operator(self.law, self.committed, self.step)
+        dem0 = self._cost()[0] - cost0
         return self._record(r, kin.dv.sum(), c, {"iterations": 0, "step_size": 0.0, "ED": 0.0,
-                                                 "EF": 0.0, "wall_time": 0.0, "dem_steps": 0.0,
+                                                 "EF": 0.0, "wall_time": 0.0, "dem_steps": dem0,
                                                  "step_cuts": 0, "material_time": 0.0,
                                                  "fe_time": 0.0, "dem_not_equilibrium": 0},
                             None, [])

@@ -42,6 +42,7 @@ import numpy as np
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import open_result, write_provenance
 from femdem_cli.io.locks import describe, holder
+from femdem_cli.io.validate import check_fem
 
 KIND = "fem_biaxial"
 STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iterations",
@@ -165,6 +166,7 @@ def read_fem(path: Path | str, fields: bool = True) -> FemResult:
     """
     path = Path(path)
     with open_result(path, KIND) as f:
+        check_fem(f, path)
         try:
             mesh = {k: f["mesh"][k][()] for k in MESH_KEYS}
             mesh["element_rev"] = np.array([s.decode() if isinstance(s, bytes) else s

@@ -101,7 +101,7 @@ def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int |
     a["sign_convention"] = "tension_positive"
 
 
-def check_writable(path: Path, overwrite: bool, inputs=()) -> None:
+def check_writable(path: Path, overwrite: bool, inputs=(), kind: str | None = None) -> None:
     """Refuse a destination before any work is done: an existing result without
     ``overwrite``, a folder, a path under a file, one of the inputs, a file a live run writes.
 
@@ -119,6 +119,10 @@ def check_writable(path: Path, overwrite: bool, inputs=()) -> None:
                          "finish or stop it")
     if path.exists() and not overwrite:
         raise InputError(f"{path}: already exists; pass --overwrite to replace it")
+    if path.exists():
+        from femdem_cli.io.outputs import check_replaceable
+
+        check_replaceable(path, kind)
     if not os.access(path.parent, os.W_OK | os.X_OK):
         raise InputError(f"{path}: cannot write in {path.parent} (permission denied)")
 
@@ -134,7 +138,7 @@ def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None
     """
     from femdem_cli.io.outputs import Destination
 
-    dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False)
+    dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False, kind=kind)
     try:
         f = create(dest.work)
         try:
@@ -191,14 +195,19 @@ def verify(f: h5py.File, path: Path) -> None:
 
 
 def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r") -> h5py.File:
-    """Open a result file and check that it is a femdem file of one of ``kinds`` (and, for
-    the small kinds, that every byte of it reads: :func:`verify`)."""
+    """Open a result file and check that it is a femdem file of one of ``kinds``, that no
+    dataset declares more data than the file holds, and, for the small kinds, that every byte
+    of it reads (:func:`verify`) and every array holds what the physics needs
+    (:mod:`femdem_cli.io.validate`)."""
     path = Path(path)
     kinds = (kinds,) if isinstance(kinds, str) else tuple(kinds)
     if not path.exists():
         raise InputError(f"{path}: file not found")
     if path.is_dir():
         raise InputError(f"{path}: is a folder, not a result file")
+    from femdem_cli.io.outputs import check_input_file
+
+    check_input_file(path, "a result file")  # h5py would wait on a FIFO for ever
     try:
         f = h5py.File(path, mode)
     except OSError as exc:
@@ -216,12 +225,18 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
     if kind not in kinds:
         f.close()
         raise InputError(f"{path}: is a {kind!r} file, expected {' or '.join(map(repr, kinds))}")
-    if kind in VERIFIED_KINDS:
-        try:
+    from femdem_cli.io import validate
+
+    try:
+        with reading(path, "it"):
+            validate.check_declared_sizes(f, path)  # metadata only, before any data is read
+        if kind in VERIFIED_KINDS:
             verify(f, path)
-        except InputError:
-            f.close()
-            raise
+            with reading(path, "it"):
+                validate.check_file(f, path, kind)  # what the physics needs of the arrays
+    except InputError:
+        f.close()
+        raise
     return f
 
 

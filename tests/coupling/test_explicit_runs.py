@@ -159,3 +159,32 @@ def test_an_unstable_rev_stops_the_run_as_unstable(tmp_path, selected):
         run_fem_biaxial(cfg, out)
     r = read_fem(out)
     assert r.status == "unstable" and "Gauss point" in r.cause and "REV" in r.cause
+
+
+@pytest.mark.parametrize("method", ["perturbation_averaged", "elastic", "condensed"])
+def test_implicit_rows_add_up_to_the_whole_cost(tmp_path, selected, method, monkeypatch):
+    """The sum of /steps/dem_steps is every particle-step the law counted, the operator of
+    step 1 (computed with the initial row) included, for every tangent method."""
+    from femdem_cli.coupling import rev_law
+    from femdem_cli.experiments import fem_biaxial
+
+    laws = []
+    real = fem_biaxial.make_law
+
+    def keep(cfg, labels):
+        law = real(cfg, labels)
+        laws.append(law)
+        return law
+
+    monkeypatch.setattr(fem_biaxial, "make_law", keep)
+    d = smoke_dict(revs=str(selected), **{"fem.tangent.method": method,
+                                          "loading.max_axial_strain": 0.002})
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(d))
+    out = tmp_path / "i.h5"
+    run_fem_biaxial(load_config(p, FemBiaxialConfig), out)
+    r = read_fem(out)
+    assert isinstance(laws[0], rev_law.DemLaw)
+    assert np.sum(r.steps["dem_steps"]) == laws[0].particle_steps == r.attrs["dem_steps_total"]
+    if method != "condensed":
+        assert r.steps["dem_steps"][0] > 0        # the perturbed operator of step 1

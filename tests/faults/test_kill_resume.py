@@ -128,7 +128,7 @@ def test_killed_overwrite_leaves_the_old_result_whole(tmp_path, reference_revs):
     assert done.returncode == 0, done.stderr
     assert not part.exists()
     with h5py.File(out, "r") as f:
-        assert f.attrs["status"] == "done" and f.attrs["seed"] == 8 and len(f["revs"]) == 6
+        assert f.attrs["status"] == "completed" and f.attrs["seed"] == 8 and len(f["revs"]) == 6
 
 
 @pytest.mark.parametrize("seed", [5])

@@ -136,7 +136,7 @@ def test_two_writers_on_one_file(tmp_path):
     _, err = first.communicate(timeout=120)
     assert first.returncode == 0, err
     with h5py.File(out, "r") as f:
-        assert f.attrs["status"] == "done" and len(f["revs"]) == 6
+        assert f.attrs["status"] == "completed" and len(f["revs"]) == 6
 
 
 def test_reading_a_file_being_written_names_the_run(tmp_path):
@@ -249,4 +249,4 @@ def test_a_full_disk_stops_the_run_cleanly_and_resume_continues(small_disk, tmp_
     r = run(*args[:3], big, *args[4:], "--resume", "-q")
     assert r.returncode == 0, r.stderr
     with h5py.File(big, "r") as f:
-        assert f.attrs["status"] == "done" and len(f["revs"]) == 8
+        assert f.attrs["status"] == "completed" and len(f["revs"]) == 8
