@@ -284,10 +284,17 @@ class DaskExecutor(Executor):
             log.append((op, args))
 
     def _call(self, op, args):
-        futs = [getattr(a, op)(*x) for a, x in zip(self.actors, args)]
+        futs = []
+        for a, x in zip(self.actors, args):
+            try:
+                futs.append(getattr(a, op)(*x))
+            except Exception as exc:   # an actor whose worker the scheduler already lost
+                futs.append(exc)
         out = []
         for k, (f, x) in enumerate(zip(futs, args)):
             try:
+                if isinstance(f, Exception):
+                    raise f
                 r = f.result()
             except Exception:
                 if self.client is None or not self._lost(self.placement[k]):
