@@ -123,7 +123,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
                             resume=resume, kind="fem_biaxial")
     try:
         if dest.resuming:
-            old = read_fem(dest.work, fields=False)
+            old = read_fem(dest.work)   # whole: a damaged file is refused, not continued
             if resume_key(str(old.attrs.get("config", ""))) != resume_key(cfg):
                 raise InputError(f"{dest.work}: was written with a different config; "
                                  "cannot --resume")

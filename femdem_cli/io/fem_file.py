@@ -10,7 +10,9 @@ Layout::
              gp_cn (k,ng), gp_localisation (k,ng)}
     /checkpoint/...   everything needed to continue after the last row
 
-Row 0 is the initial state. ``kinetic_ratio`` and ``macro_steps`` are the explicit scheme's
+Every dataset carries the CRC-32 of its bytes and every reader (plot, --resume, sweep) checks
+what it reads, so a damaged file is an exit 2 naming it and the dataset, not other numbers; the
+file is flushed to disk before the rename that publishes it. Row 0 is the initial state. ``kinetic_ratio`` and ``macro_steps`` are the explicit scheme's
 (kinetic energy over platen work, macro steps since the last row; 0 in implicit runs, which
 are static), and so is ``EF`` as the out-of-balance ratio of the row's macro step.
 Decision: after every converged step the whole file is written
@@ -40,7 +42,8 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import open_result, write_provenance
+from femdem_cli.io.h5 import (checked, create, dataset, fsync_file, open_result, reading,
+                              write_provenance)
 from femdem_cli.io.locks import describe, holder
 from femdem_cli.io.validate import check_fem
 
@@ -118,8 +121,10 @@ class FemWriter:
         self.write(self.ck_rows if to_checkpoint else None)
 
     def write(self, upto: int | None = None) -> None:
+        """The whole file under a temporary name, every dataset with its CRC-32 (``io/h5.py``),
+        flushed to disk, then renamed over the old one."""
         tmp = self.path.with_name(self.path.name + ".tmp")
-        with h5py.File(tmp, "w") as f:
+        with create(tmp) as f:
             if self.provenance is None:
                 write_provenance(f, KIND, self.config_text, self.seed)
                 self.provenance = dict(f.attrs)
@@ -130,16 +135,17 @@ class FemWriter:
                 f.attrs[k] = v
             g = f.create_group("mesh")
             for k, v in self.mesh.items():
-                g[k] = v
+                dataset(g, k, v)
             g.create_dataset("element_rev", data=self.element_rev, dtype=_STR)
             for grp, keys in (("steps", STEP_KEYS), ("fields", FIELD_KEYS)):
                 g = f.create_group(grp)
                 for k in keys:
                     a = np.asarray(self.rows[k][:upto], dtype=float)
-                    g.create_dataset(k, data=a, maxshape=(None,) + a.shape[1:], chunks=True)
+                    dataset(g, k, a, maxshape=(None,) + a.shape[1:], chunks=True)
             g = f.create_group("checkpoint")
             for k, v in self.checkpoint.items():
-                g[k] = np.asarray(v)
+                dataset(g, k, np.asarray(v))
+        fsync_file(tmp)
         os.replace(tmp, self.path)
 
 
@@ -165,14 +171,14 @@ def read_fem(path: Path | str, fields: bool = True) -> FemResult:
     its status reads ``interrupted`` and the cause says that ``--resume`` continues it.
     """
     path = Path(path)
-    with open_result(path, KIND) as f:
+    with open_result(path, KIND) as f, reading(path, "it"):
         check_fem(f, path)
         try:
-            mesh = {k: f["mesh"][k][()] for k in MESH_KEYS}
+            mesh = {k: checked(f["mesh"][k], path) for k in MESH_KEYS}
             mesh["element_rev"] = np.array([s.decode() if isinstance(s, bytes) else s
                                             for s in f["mesh/element_rev"][()]], dtype=object)
-            steps = {k: f["steps"][k][()] for k in f["steps"]}
-            flds = {k: f["fields"][k][()] for k in f["fields"]} if fields else {}
+            steps = {k: checked(f["steps"][k], path) for k in f["steps"]}
+            flds = {k: checked(f["fields"][k], path) for k in f["fields"]} if fields else {}
         except (KeyError, OSError) as exc:
             raise InputError(f"{path}: truncated fem_biaxial file, missing {exc}")
         lengths = {len(v) for v in steps.values()} | {len(v) for v in flds.values()}
@@ -197,10 +203,11 @@ def _final_of(path: Path) -> Path:
 
 
 def read_checkpoint(path: Path | str) -> dict:
-    with open_result(path, KIND) as f:
+    with open_result(path, KIND) as f, reading(path, "its checkpoint"):
         if "checkpoint" not in f or not len(f["checkpoint"]):
             raise InputError(f"{path}: has no checkpoint to resume from")
         out = {}
-        f["checkpoint"].visititems(lambda k, v: out.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
+        f["checkpoint"].visititems(
+            lambda k, v: out.__setitem__(k, checked(v, path)) if isinstance(v, h5py.Dataset) else None)
         return out
 

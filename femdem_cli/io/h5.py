@@ -58,6 +58,25 @@ def dataset(parent: h5py.Group, name: str, data, **kw) -> h5py.Dataset:
     return ds
 
 
+def checked(ds: h5py.Dataset, path) -> np.ndarray:
+    """The data of ``ds``, after its CRC-32 (when it has one) says it is what was written;
+    InputError naming the file and the dataset otherwise."""
+    data = ds[()]
+    crc = ds.attrs.get(CRC)
+    if crc is not None and _crc(np.asarray(data)) != int(crc):
+        raise InputError(f"{path}: {ds.name} does not match its checksum (damaged file)")
+    return data
+
+
+def fsync_file(path: Path | str) -> None:
+    """Flush a closed file's data to the disk (before the rename that publishes it)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def reseal(ds: h5py.Dataset) -> None:
     """Record the checksum of a dataset edited in place (a deliberate change, not damage)."""
     ds.attrs[CRC] = np.uint32(_crc(np.asarray(ds[()])))

@@ -43,12 +43,30 @@ def readers(kind: str, path: Path, out: Path) -> list[list[str]]:
         return [["dem-biaxial", str(SMOKE / "dem_biaxial.yaml"), "--revs", str(path), "--out",
                  str(out / "bx.h5"), "--set", "labels=[PF-A]", "--set", "max_axial_strain=0.001",
                  "--set", "sample_every=0.0005"], plot]
+    if kind == "fem_biaxial":
+        return [["fem-biaxial", str(SMOKE / "fe_elastic.yaml"), "--set", "mesh.nx=2", "--set",
+                 "mesh.ny=4", "--set", "loading.max_axial_strain=0.004", "--out", str(path),
+                 "--resume"], plot]
     return [plot]
+
+
+def _fem_file(tmp_path: Path) -> Path:
+    """A small fem_biaxial file: the FE-only smoke config on a 2 x 4 mesh to 0.4 %."""
+    from femdem_cli.config.base import load_config
+    from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+    from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+
+    cfg = load_config(SMOKE / "fe_elastic.yaml", FemBiaxialConfig,
+                      ["mesh.nx=2", "mesh.ny=4", "loading.max_axial_strain=0.004"])
+    out = tmp_path / "fem_orig" / "fem.h5"
+    out.parent.mkdir()
+    run_fem_biaxial(cfg, out)
+    return out
 
 
 def test_every_reader_refuses_damaged_files_in_one_line(tmp_path, smoke_files, reference_biaxial):
     originals = {"revs": smoke_files[0], "selected": smoke_files[1],
-                 "dem_biaxial": reference_biaxial}
+                 "dem_biaxial": reference_biaxial, "fem_biaxial": _fem_file(tmp_path)}
     cases = []
     for kind, src in originals.items():
         for how in ("truncated", "zeroed", "flipped"):
