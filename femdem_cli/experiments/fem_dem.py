@@ -20,6 +20,37 @@ def point_params(cfg: FemBiaxialConfig) -> PointParams:
                        max_iterations=d.max_iterations)
 
 
+# Most DEM steps one REV call may take: a compiled call does not return to Python (and so sees
+# no Ctrl-C) until it ends, and 1e7 steps of a 400-disk REV are about 90 s on one core.
+MAX_STEPS_PER_CALL = 10_000_000
+
+
+def check_call_length(cfg: FemBiaxialConfig, revs: dict, material) -> None:
+    """Refuse (exit 2, naming dem.IN and the work it implies) a config whose REV calls would
+    run longer than ``MAX_STEPS_PER_CALL``: the strain of the largest step (implicit:
+    ``fem.max_step``) or of the ramp-free macro strain of a row (explicit) at the rate of
+    dem.IN, with relaxation bounded by dem.max_iterations."""
+    from femdem_cli.dem.prepare import inertial_rate
+    from femdem_cli.dem.state import time_step
+
+    d = cfg.dem
+    if cfg.fem.scheme == "explicit":
+        strain = cfg.fem.explicit.row_every      # a call is a fraction of a row
+        relax = 0
+    else:
+        strain = cfg.fem.max_step / cfg.mesh.height
+        relax = max(d.min_iterations, d.max_iterations)
+    for name, st in revs.items():
+        rate = inertial_rate(d.IN, st.mean_diameter(), material.density, material.pressure)
+        n = strain / (rate * time_step(st.radius, material)) + relax
+        if n > MAX_STEPS_PER_CALL:
+            raise InputError(f"dem.IN={d.IN:g} asks {n:.2g} DEM steps per REV call ({name}: a "
+                             f"strain of {strain:.3g} at that rate, plus up to {relax} of "
+                             f"relaxation), beyond the {MAX_STEPS_PER_CALL:.0e} a call may take "
+                             "(it could not be stopped meanwhile): raise dem.IN or lower the "
+                             "step")
+
+
 def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
     if cfg.revs is None:
         raise InputError("revs: material.kind dem needs a REV file (revs: selected.h5, or --revs FILE)")
@@ -32,6 +63,7 @@ def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
                          "one FEM×DEM run takes REVs of one material")
     material = base.with_(f_dt=cfg.dem.f_dt, integrator=cfg.dem.integrator)
     revs = {name: st for name, st, _, _ in loaded}
+    check_call_length(cfg, revs, material)
     stress = {name: np.asarray(a["stress"], dtype=float) for name, _, _, a in loaded}
     cn = {name: float(a.get("cn", np.nan)) for name, _, _, a in loaded}
     ex, point = cfg.executor, point_params(cfg)

@@ -104,3 +104,16 @@ def test_the_estimate_grows_with_the_mesh_and_its_steps():
     with pytest.raises(InputError):
         limits.parse_bytes("-1G")
     assert limits.parse_bytes("1.5G") == int(1.5 * 2**30) and limits.parse_bytes("2e9") == 2 * 10**9
+
+
+@pytest.mark.parametrize("config", ["fem_homogeneous.yaml", "fem_explicit.yaml"])
+def test_a_rev_call_too_long_to_stop_is_refused_naming_dem_IN(cli, tmp_path, smoke_files,
+                                                             config):
+    """dem.IN=1e-9 would make one REV call run for hours inside compiled code (no Ctrl-C):
+    exit 2 before anything is written, naming dem.IN and the steps it asks; IN 1e-3 runs."""
+    out = tmp_path / "f.h5"
+    r = cli("fem-biaxial", SMOKE / config, "--revs", smoke_files[1], "--out", out,
+            "--set", "dem.IN=1e-9")
+    assert r.exit_code == 2, r.output
+    assert "dem.IN=1e-09 asks" in one_line(r.output) and "DEM steps per REV call" in r.output
+    assert not out.exists()
