@@ -6,7 +6,7 @@ follower pressure σ0 on the current lateral faces) and co-rotational REV frames
 implicit scheme (``biaxial.py``); only the way the specimen is advanced differs. One macro step
 of the time step dt, from u_n, v_{n−1/2} and the Gauss-point stresses σ_n::
 
-    r_n      = f_int(x_n, σ_n) − f_ext(x_n)             (assembly.Assembler.residual)
+    r_n      = f_int(x_n, σ_n) − f_ext(x_n)             (explicit_kernels; assembly.py's formulas)
     f        = −r_n on free dofs, minus local damping α |f| sign(v_{n−1/2})
     v_{n+½}  = v_{n−½} + dt f / m      (free dofs; the platens prescribe theirs)
     Δu       = dt v_{n+½},   h = ∂Δu/∂x_n at every Gauss point
@@ -56,7 +56,7 @@ import numpy as np
 from femdem_cli.fem import element_q8 as q8
 from femdem_cli.fem import explicit_kernels as kern
 from femdem_cli.fem import measures
-from femdem_cli.fem.assembly import Assembler, element_stiffness, kinematics, step_geometry
+from femdem_cli.fem.assembly import element_stiffness, kinematics, step_geometry
 from femdem_cli.fem.boundary import biaxial_bc
 from femdem_cli.fem.biaxial import StepRecord
 from femdem_cli.fem.lumped_mass import element_masses, stable_time_step
@@ -88,7 +88,6 @@ class ExplicitSimulation:
         self.sigma0 = float(sigma0)
         self.opt = options or ExplicitOptions()
         self.bc = biaxial_bc(mesh, platens)
-        self.asm = Assembler(mesh, self.bc.fixed, self.sigma0)
         self.gp_labels = np.asarray(element_labels, dtype=object)[element_of_gauss_point(mesh)]
         self.state = law.initial_state(self.gp_labels, self.sigma0)
         self.me = element_masses(mesh.nodes, mesh.elements, DENSITY)
@@ -241,8 +240,9 @@ class ExplicitSimulation:
         r, _ = self._residual()
         while self.top_displacement < target - 1e-12 * H:
             if self.macro_step >= opt.max_macro_steps:
-                return Status.UNSTABLE.value, (f"macro step limit {opt.max_macro_steps} reached at axial "
-                                    f"strain {self.top_displacement / H:.4g}")
+                return Status.UNSTABLE.value, (
+                    f"macro step limit fem.explicit.max_macro_steps = {opt.max_macro_steps} "
+                    f"reached at axial strain {self.top_displacement / H:.4g}")
             t0 = time.perf_counter()
             dt = self.dt
             vp = self.platen_velocity(self.t + 0.5 * dt)
