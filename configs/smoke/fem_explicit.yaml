@@ -1,6 +1,7 @@
 # Explicit FEM×DEM at toy scale (seconds): the smoke homogeneous specimen (1 x 2 mesh, 8 Gauss
 # points of 40-disk REVs) with fem.scheme explicit, to 0.4 % (SPEC §7b).
 #   femdem fem-biaxial configs/smoke/fem_explicit.yaml --revs results/smoke/selected.h5
+# Scale: 8 Gauss points x 40 disks to 0.4 %: about 1e6 particle-steps, seconds.
 name: smoke-explicit
 revs: results/smoke/selected.h5
 mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}

@@ -1,6 +1,9 @@
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
-# path at IN 1e-4 (about one pure DEM test per Gauss point, ~1e11 particle-steps).
+# path at IN 1e-4.
+# Scale: 200 Gauss points x about one pure DEM test of a 400-disk REV to 8 % (4e10 particle-
+# steps at the floor, 1.5x that once the specimen localises); minutes on 2 cores (femdem bench:
+# explicit_paper_scale_min).
 # Checkerboard RSG specimen (paper Fig. 8-11): strong in the bottom-left element and every second.
 # Paper Table A.4: IN 1e-4, LE 2, PM 15e-6, to 8 % axial strain (ED|EF: see fem); 5 x 10 Q8 mesh,
 # 200 Gauss points of 400-disk REVs.

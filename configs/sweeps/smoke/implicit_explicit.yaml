@@ -1,6 +1,7 @@
 # Implicit (the paper's Newton, shipped smoke numerics) against explicit runs of the same smoke
 # specimen on one Pareto chart (cost in particle-steps against the error of q/sigma0).
 # Reference: the slowest explicit run (continuous loading at dem.IN, as the pure DEM test).
+# Scale: 5 runs of 1e6-1.4e7 particle-steps (seconds each).
 name: smoke-implicit-explicit
 experiment: fem-biaxial
 base: ../../smoke/fem_homogeneous.yaml
