@@ -16,7 +16,11 @@ REV over the same strain, timed in the same bench:
   over the measured strain alone (the DEM test timed to that strain here);
 * ``explicit_overhead_fraction``: 1 − (seconds in the compiled DEM kernel, summed over
   workers) / (wall × workers): FE, the law's frames, IPC, rows and load imbalance together;
-* ``explicit_call_profile``: per macro step, where the time went (ms).
+* ``explicit_call_profile``: per macro step, where the time went (ms);
+* ``explicit_call_overhead_fraction``: one REV call alone — 200 copies of the REV on all cores,
+  each strained by the same increment of ``CALL_STEPS`` DEM steps, median of
+  ``CALL_REPEATS`` calls — 1 − (the slowest shard's kernel time) / (the call's wall time):
+  packing, Python and IPC, without the run's load imbalance between shards.
 ``quick``: the 1 × 2 mesh and the caller's small REV to 0.2 %.
 """
 
@@ -34,6 +38,7 @@ from femdem_cli.fem.explicit import ExplicitOptions, ExplicitSimulation
 from femdem_cli.fem.mesh import rectangle_mesh
 from femdem_cli.progress import SILENT, Reporter
 
+CALL_STEPS, CALL_REPEATS = 20, 50
 STRAIN = 0.006          # measured part of the run (the ramp ends at 1e-3)
 PROJECT_FROM = 0.002    # rows past this strain set the cost per unit strain
 TARGET_MIN = 15.0
@@ -64,6 +69,37 @@ def explicit_run(st: RevState, mat: DemParams, workers: int, nx: int, ny: int, s
     return {"status": status, "cause": cause, "wall_s": wall, "rows": s,
             "kernel_s": law.kernel_time, "particle_steps": law.particle_steps,
             "gauss_points": mesh.n_gauss, "macro_steps": int(s["macro_steps"].sum())}
+
+
+def call_overhead(st: RevState, mat: DemParams, workers: int, points: int, IN: float,
+                  repeats: int = CALL_REPEATS) -> dict:
+    """Wall time of one explicit REV call over ``points`` copies of ``st`` against the slowest
+    shard's time in the compiled kernel (medians)."""
+    from femdem_cli.dem.prepare import inertial_rate
+    from femdem_cli.dem.state import time_step
+
+    law = _law(st, mat, PointParams(IN=IN), workers)
+    try:
+        law.initial_state(np.full(points, "bench", dtype=object), 1.0)
+        ex = law.executor
+        step = inertial_rate(IN, st.mean_diameter(), mat.density, mat.pressure) * \
+            time_step(st.radius, mat)
+        h = np.tile(np.diag([0.4, -1.0]) * CALL_STEPS * step * (1 - 1e-9), (points, 1, 1))
+        ex.advance(h, True, False)                        # warm: kernels loaded, lists built
+        walls, kernels = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            parts = ex._call("advance", [(a, False, False) for (a,) in ex._split(h)])
+            walls.append(time.perf_counter() - t0)
+            kernels.append(max(float(p["kernel_s"].sum()) for p in parts))
+        steps = int(parts[0]["steps"][0])
+    finally:
+        law.close()
+    wall, kernel = float(np.median(walls)), float(np.median(kernels))
+    return {"explicit_call_ms": 1e3 * wall, "explicit_call_kernel_ms": 1e3 * kernel,
+            "explicit_call_steps": steps, "explicit_call_points": points,
+            "explicit_call_overhead_fraction": 1.0 - kernel / wall,
+            "explicit_call_overhead_target": 0.10}
 
 
 def loading_fraction(st: RevState, mat: DemParams, IN: float, strain: float,
@@ -128,7 +164,9 @@ def run_explicit_bench(st: RevState, mat: DemParams, dem_8pct_s: float, dem_8pct
             "rest_ms": 1e3 * (run["wall_s"] - mat_t - fe - io) / steps,
         },
     }
+    out.update(call_overhead(st, mat, workers, g, IN, 5 if quick else CALL_REPEATS))
     reporter.log(f"explicit: projected {out['explicit_paper_scale_min']:.1f} min to 8 %, floor "
                  f"ratio {out['explicit_floor_ratio']:.3f}, overhead "
-                 f"{out['explicit_overhead_fraction']:.3f}")
+                 f"{out['explicit_overhead_fraction']:.3f} (one call alone "
+                 f"{out['explicit_call_overhead_fraction']:.3f})")
     return out
