@@ -29,7 +29,10 @@ ENV = "FEMDEM_MAX_MEMORY"
 
 
 def fem_steps(cfg) -> int:
-    """The fewest load steps the run can take (every step at ``fem.max_step``)."""
+    """The rows the run keeps: implicit, its fewest load steps (every step at
+    ``fem.max_step``); explicit, one every ``fem.explicit.row_every`` of axial strain."""
+    if cfg.fem.scheme == "explicit":
+        return max(1, math.ceil(cfg.loading.max_axial_strain / cfg.fem.explicit.row_every))
     return max(1, math.ceil(cfg.loading.max_axial_strain / cfg.fem.max_step))
 
 
