@@ -29,6 +29,10 @@ up), except when ``rebuild`` is asked. The driver asks at fixed points of the ru
 call and the first call after every output row), so a run restored from a checkpoint written at
 a row rebuilds exactly where the uninterrupted run did: resume is bitwise.
 
+Pair capacity: a call that overflows an REV's neighbour list cannot be rerun (the REV has
+moved on), so it ends the run as unstable with that cause; the capacity (8 pairs a grain) is
+about 2.7 times what the paper's dense REVs use.
+
 Stress: the homogenised stress of the force evaluation of the call's last step (dashpots
 included, as the pure DEM biaxial test samples it), in the REV's own frame; with ``measure``
 the last step also counts contacts, for the coordination number.
@@ -43,7 +47,6 @@ from numba import njit, prange
 from numba.typed import List
 
 from femdem_cli import interrupts
-from femdem_cli.dem import engine
 from femdem_cli.dem.engine import DT
 from femdem_cli.dem.equilibrium import coordination_number
 from femdem_cli.dem.kernel_state import kernel_state
@@ -112,9 +115,6 @@ class ResidentBatch:
                                         npair, material.density))
         self.kss = kss
 
-    def __len__(self) -> int:
-        return len(self.states)
-
     def steps_for(self, hs: np.ndarray) -> np.ndarray:
         """DEM steps (m,) the increments hs (m, 2, 2) will take."""
         return _ceil_steps(np.ascontiguousarray(hs, dtype=np.float64), self.rate, self.dt)
@@ -147,10 +147,3 @@ class ResidentBatch:
             st.npair = int(npair[0])
             out.append(st.copy())
         return out
-
-    def pair_use(self) -> np.ndarray:
-        """Live pairs over pair capacity (m,), after the last call."""
-        return np.array([npair[0] / len(st.pi) for st, npair in zip(self.states, self.npair)])
-
-
-STATUS_TEXT = engine.STATUS_TEXT
