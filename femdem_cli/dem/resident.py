@@ -31,7 +31,7 @@ a row rebuilds exactly where the uninterrupted run did: resume is bitwise.
 
 Pair capacity: a call that overflows an REV's neighbour list cannot be rerun (the REV has
 moved on), so it ends the run as unstable with that cause; the capacity (8 pairs a grain) is
-about 2.7 times what the paper's dense REVs use.
+about 3 times what the paper's dense REVs use (983 pairs for 400 grains).
 
 Stress: the homogenised stress of the force evaluation of the call's last step (dashpots
 included, as the pure DEM biaxial test samples it), in the REV's own frame; with ``measure``
