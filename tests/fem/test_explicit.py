@@ -127,7 +127,9 @@ def test_time_step_matches_the_bound_of_the_lumped_system():
                                                      np.zeros((1, 2, 2)))[0], (ne, 4, 4, 4))
     ke = element_stiffness(np.zeros((ne, 4, 2, 2)), np.ascontiguousarray(c),
                            kinematics(geo, np.zeros((ne, 8, 2))))
-    k = sim.asm.full_matrix(ke).toarray()
+    from femdem_cli.fem.assembly import Assembler
+
+    k = Assembler(sim.mesh, sim.bc.fixed, SIG0).full_matrix(ke).toarray()
     free = sim.free
     kf = 0.5 * (k + k.T)[np.ix_(free, free)]
     m = 1.0 / sim.inv_m[free]

@@ -13,6 +13,8 @@ import pytest
 from matplotlib.colors import to_rgba
 from typer.testing import CliRunner
 
+from femdem_cli.io.h5 import reseal
+
 os.environ.setdefault("NUMBA_CACHE_DIR", "/tmp/nc_femplot")
 
 import femdem_cli.cli  # noqa: E402,F401  (every subcommand registered)
@@ -123,6 +125,7 @@ def test_convergence_marks_step_cuts(fem_copy):
         cuts = f["steps/step_cuts"][()]
         cuts[[3, 5]] = [1, 2]
         f["steps/step_cuts"][...] = cuts
+        reseal(f["steps/step_cuts"])  # a planted value, not damage
     r = read_fem(fem_copy)
     fig = convergence_figure(r)
     for ax, key in zip(fig.axes, ("iterations", "step_size")):
@@ -175,6 +178,7 @@ def test_fields_last_step_on_deformed_mesh(fem_copy):
         d = f["fields/gp_dev_strain"][()]
         d[-1] = 1e-4 * np.arange(d.shape[1])
         f["fields/gp_dev_strain"][...] = d
+        reseal(f["fields/gp_dev_strain"])  # a planted value, not damage
     r = read_fem(fem_copy)
     fig = fields_figure(r, [r.n_steps - 1])
     (ax,) = map_panels(fig)
@@ -238,6 +242,7 @@ def test_localisation_maps_first_loss(fem_copy):
         loc[4:, 4 * 17 + 2] = -3.0
         loc[6:, 4 * 30 + 1] = -1.0
         f["fields/gp_localisation"][...] = loc
+        reseal(f["fields/gp_localisation"])  # a planted value, not damage
     r = read_fem(fem_copy)
     assert first_loss(r.fields["gp_localisation"]) == 4
     fig = localisation_figure(r)
