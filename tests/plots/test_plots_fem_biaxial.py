@@ -13,13 +13,12 @@ import pytest
 from matplotlib.colors import to_rgba
 from typer.testing import CliRunner
 
-from femdem_cli.io.h5 import reseal
-
 os.environ.setdefault("NUMBA_CACHE_DIR", "/tmp/nc_femplot")
 
 import femdem_cli.cli  # noqa: E402,F401  (every subcommand registered)
 from femdem_cli.commands.common import app  # noqa: E402
 from femdem_cli.errors import InputError  # noqa: E402
+from femdem_cli.io.h5 import reseal  # noqa: E402
 from femdem_cli.io.fem_file import read_fem  # noqa: E402
 from femdem_cli.plots import PLOTTERS, plot_files, style  # noqa: E402
 from femdem_cli.plots.fem_biaxial import (  # noqa: E402
