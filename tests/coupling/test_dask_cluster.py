@@ -155,15 +155,14 @@ def _exercise_with_a_kill(ex, n, kill):
     return out
 
 
-@pytest.mark.parametrize("checkpoint", [False, True])
-def test_a_worker_killed_mid_run_loses_nothing(revs, scheduler, checkpoint):
-    """Three workers, two shards: the worker of shard 1 is SIGKILLed after a commit; its
-    shard is rebuilt on a survivor (from the initial states and the calls since, or from the
-    committed states of a states() call) and every answer is bitwise the serial one."""
+def _killed_run(revs, scheduler, calls, before_kill=None):
+    """``calls(executor, n, kill)`` on serial and on a dask executor of two shards over three
+    workers, where ``kill()`` SIGKILLs shard 1's worker (after ``before_kill(executor)``).
+    Returns (serial answers, dask answers, the dask executor, worker names, the victim)."""
     states, mat = revs
     ref_ex = make_executor("serial", states, mat, FAST)
     try:
-        ref = exercise(ref_ex, len(states))
+        ref = calls(ref_ex, len(states), None)
     finally:
         ref_ex.close()
     address, start_worker = scheduler
@@ -177,20 +176,32 @@ def test_a_worker_killed_mid_run_loses_nothing(revs, scheduler, checkpoint):
         victim = names[ex.placement[1]]
 
         def kill():
-            if checkpoint:
-                ex.states()
+            if before_kill is not None:
+                before_kill(ex)
             os.killpg(procs[victim].pid, signal.SIGKILL)
             procs[victim].wait(timeout=20)
 
-        got = _exercise_with_a_kill(ex, len(states), kill)
-        assert ex.recoveries == 1
-        # on the spare worker (the one with the fewest shards), not doubled up on shard 0's
-        assert names.get(ex.placement[1]) not in (None, victim, names[ex.placement[0]])
+        got = calls(ex, len(states), kill)
     finally:
         ex.close()
-    for a, b in zip(ref, got):
-        for k in a:
-            assert np.array_equal(a[k], b[k]), k
+    for x, y in zip(ref, got):
+        for k in x:
+            assert np.array_equal(x[k], y[k]), k
+    return ex, names, victim
+
+
+@pytest.mark.parametrize("checkpoint", [False, True])
+def test_a_worker_killed_mid_run_loses_nothing(revs, scheduler, checkpoint):
+    """Three workers, two shards: the worker of shard 1 is SIGKILLed after a commit; its
+    shard is rebuilt on a survivor (from the initial states and the calls since, or from the
+    committed states of a states() call) and every answer is bitwise the serial one."""
+    calls = lambda ex, n, kill: (exercise(ex, n) if kill is None
+                                 else _exercise_with_a_kill(ex, n, kill))
+    ex, names, victim = _killed_run(revs, scheduler, calls,
+                                    (lambda e: e.states()) if checkpoint else None)
+    assert ex.recoveries == 1
+    # on the spare worker (the one with the fewest shards), not doubled up on shard 0's
+    assert names.get(ex.placement[1]) not in (None, victim, names[ex.placement[0]])
 
 
 def _advances(ex, n, kill=None):
@@ -212,30 +223,5 @@ def _advances(ex, n, kill=None):
 def test_a_worker_killed_between_explicit_advances_loses_nothing(revs, scheduler):
     """The explicit scheme's in-place advances are replayed on the rebuilt shard: the same
     bits as serial."""
-    states, mat = revs
-    ref_ex = make_executor("serial", states, mat, FAST)
-    try:
-        ref = _advances(ref_ex, len(states))
-    finally:
-        ref_ex.close()
-    address, start_worker = scheduler
-    procs = {f"w{i}": start_worker(f"w{i}") for i in range(3)}
-    ex = make_executor("dask", states, mat, FAST, 2, address=address)
-    try:
-        from dask.distributed import Client
-
-        with Client(address) as c:
-            names = {a: w["name"] for a, w in c.scheduler_info(n_workers=-1)["workers"].items()}
-        victim = names[ex.placement[1]]
-
-        def kill():
-            os.killpg(procs[victim].pid, signal.SIGKILL)
-            procs[victim].wait(timeout=20)
-
-        got = _advances(ex, len(states), kill)
-        assert ex.recoveries == 1
-    finally:
-        ex.close()
-    for a, b in zip(ref, got):
-        for k in a:
-            assert np.array_equal(a[k], b[k]), k
+    ex, _, _ = _killed_run(revs, scheduler, _advances)
+    assert ex.recoveries == 1
