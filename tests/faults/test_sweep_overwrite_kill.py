@@ -27,11 +27,14 @@ RUNS = 3  # reference + 2 grid points
 
 def _config(tmp_path, selected) -> Path:
     base = yaml.safe_load((SMOKE / "dem_biaxial.yaml").read_text())
-    base.update(revs=str(selected), labels=["PF-A"], max_axial_strain=0.01)
+    # runs long enough (about 1-2 s each on a quiet 2-core machine; at 1 % strain and IN 1e-4
+    # they took 0.1 s there, and the seeded kills, up to 0.4 s into a run, came after the end)
+    base.update(revs=str(selected), labels=["PF-A"], max_axial_strain=0.08,
+                sample_every=1.0e-3)
     p = tmp_path / "a2.yaml"
     p.write_text(yaml.safe_dump({"name": "a2", "experiment": "dem-biaxial", "base": base,
-                                 "grid": {"IN": [2.0e-4, 3.0e-4]},  # about 0.5 s a run
-                                 "reference": {"name": "ref", "set": {"IN": 1.5e-4}}}))
+                                 "grid": {"IN": [6.0e-5, 8.0e-5]},
+                                 "reference": {"name": "ref", "set": {"IN": 5.0e-5}}}))
     return p
 
 
@@ -63,7 +66,7 @@ def test_killed_overwrites_leave_the_old_sweep_whole(tmp_path, smoke_files):
     landed = 0
     for attempt in range(5):
         k = rng.randint(1, RUNS)
-        delay = rng.uniform(0.0, 0.4)  # into run k (a run takes about 0.5 s)
+        delay = rng.uniform(0.0, 0.4)  # into run k (a run takes 1-2 s)
         p = femdem("sweep", cfg, "--out", out, "--overwrite")
         read_until(p, f"run {k}/{RUNS}", 1, timeout=300)
         time.sleep(delay)
