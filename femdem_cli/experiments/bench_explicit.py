@@ -139,7 +139,7 @@ def run_explicit_bench(st: RevState, mat: DemParams, dem_8pct_s: float, dem_8pct
         st, mat, IN, float(ea[-1]), dem["dem_steps"]) / workers
     floor = g * dem_8pct_s * loading_fraction(st, mat, 1e-4, 0.08, dem_8pct_steps) / workers
     steps = max(run["macro_steps"], 1)
-    fe, mat_t, io = s["fe_time"].sum(), s["material_time"].sum(), 0.0
+    fe, mat_t = s["fe_time"].sum(), s["material_time"].sum()
     out = {
         "explicit_run": {k: v for k, v in run.items() if k != "rows"},
         "explicit_strain": float(ea[-1]),
@@ -161,7 +161,7 @@ def run_explicit_bench(st: RevState, mat: DemParams, dem_8pct_s: float, dem_8pct
             "law_call_ms": 1e3 * mat_t / steps,
             "law_outside_kernel_ms": 1e3 * (mat_t - run["kernel_s"] / workers) / steps,
             "fe_ms": 1e3 * fe / steps,
-            "rest_ms": 1e3 * (run["wall_s"] - mat_t - fe - io) / steps,
+            "rest_ms": 1e3 * (run["wall_s"] - mat_t - fe) / steps,
         },
     }
     out.update(call_overhead(st, mat, workers, g, IN, 5 if quick else CALL_REPEATS))

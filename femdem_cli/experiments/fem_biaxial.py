@@ -176,6 +176,16 @@ def _config_warnings(cfg: FemBiaxialConfig, law: GaussPointLaw, reporter: Report
     return found
 
 
+def _totals(steps: dict) -> dict:
+    """The root ``*_total`` attributes both schemes write: time split and DEM work."""
+    return {"wall_time_total": float(np.sum(steps["wall_time"])),
+            "dem_time_total": float(np.sum(steps["material_time"])),
+            "fe_time_total": float(np.sum(steps["fe_time"])),
+            "io_time_total": float(np.sum(steps["io_time"])),
+            "dem_steps_total": float(np.sum(steps["dem_steps"])),
+            "dem_not_equilibrium_total": int(np.sum(steps["dem_not_equilibrium"]))}
+
+
 def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, continuing: bool,
                  reporter: Reporter) -> FemWriter:
     """The run's writer: the file continued from its checkpoint (the simulation restored), or
@@ -230,14 +240,9 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
         writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}")
         raise
     steps = writer.rows
-    writer.finish(status, cause, wall_time_total=float(np.sum(steps["wall_time"])),
-                  dem_time_total=float(np.sum(steps["material_time"])),
-                  fe_time_total=float(np.sum(steps["fe_time"])),
-                  io_time_total=float(np.sum(steps["io_time"])),
-                  dem_steps_total=float(np.sum(steps["dem_steps"])),
+    writer.finish(status, cause, **_totals(steps),
                   newton_iterations_total=int(np.sum(steps["iterations"])),
                   step_cuts_total=int(np.sum(steps["step_cuts"])),
-                  dem_not_equilibrium_total=int(np.sum(steps["dem_not_equilibrium"])),
                   operator_policy=sim.policy.kind,
                   tangent_calls_this_invocation=sim.policy.tangent_calls,
                   tangent_fallbacks_this_invocation=law.cost().tangent_fallbacks,
@@ -312,15 +317,9 @@ def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, co
     steps = writer.rows
     ef = np.asarray(steps["EF"][1:], dtype=float)
     kr = np.asarray(steps["kinetic_ratio"][1:], dtype=float)
-    writer.finish(status, cause, scheme="explicit",
-                  wall_time_total=float(np.sum(steps["wall_time"])),
-                  dem_time_total=float(np.sum(steps["material_time"])),
-                  fe_time_total=float(np.sum(steps["fe_time"])),
-                  io_time_total=float(np.sum(steps["io_time"])),
-                  dem_steps_total=float(np.sum(steps["dem_steps"])),
+    writer.finish(status, cause, scheme="explicit", **_totals(steps),
                   macro_steps_total=int(np.sum(steps["macro_steps"])),
                   newton_iterations_total=0, step_cuts_total=0,
-                  dem_not_equilibrium_total=int(np.sum(steps["dem_not_equilibrium"])),
                   max_out_of_balance=float(ef.max()) if ef.size else 0.0,
                   max_kinetic_ratio=float(kr.max()) if kr.size else 0.0,
                   quasi_static=not any(w.startswith("explicit run not quasi") for w in warnings),
