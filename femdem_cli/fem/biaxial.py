@@ -121,14 +121,18 @@ class BiaxialSimulation:
     def commit(self, res: StepResult, info: dict) -> StepRecord:
         """Accept a converged step: new displacement, committed states, ε_d; return its record."""
         self.u = self.u + res.du
+        sig0 = self.committed["stress"]
         self.committed = res.evaluation.state
         self.law.commit(self.committed)
         self.dev_strain = self.dev_strain + measures.deviatoric_strain_increment(res.h)
         self.policy.converged(res.operator)       # the step operator unless the policy is exact
         self.step += 1
-        return self._record(res.residual, res.dv.sum(), res.operator, info, res.evaluation, res.history)
+        secant = measures.secant_operator(res.operator, res.h,
+                                          self.committed["stress"] - sig0)
+        return self._record(res.residual, res.dv.sum(), secant, info, res.evaluation, res.history)
 
     def _record(self, r, area, c, info, ev, history) -> StepRecord:
+        """c (ng, 4, 4): the operator whose localisation indicator the row carries."""
         scal = measures.global_response(self.x, self.u, r, self.mesh.top, self.bc.top_v, float(area),
                                         self.area0, self.mesh.height, self.sigma0)
         scal.update(info)

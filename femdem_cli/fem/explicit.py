@@ -169,6 +169,22 @@ class ExplicitSimulation:
         self.state = self.law.restore_state(
             {k[6:]: np.array(v) for k, v in d.items() if k.startswith("state/")})
         self.rebuild_next = True          # rows rebuild neighbour lists: where the run did
+        self._start_row(self.law.stiffness_bound(self.state))
+
+    def _start_row(self, c: np.ndarray) -> None:
+        """Keep what the row's secant operator is measured from: configuration, displacement,
+        stresses and the bound operator c (ng, 4, 4) at the row's start."""
+        self._row0 = (self.x.copy(), self.u.copy(), np.array(self.state["stress"]), c)
+
+    def _row_secant(self) -> np.ndarray:
+        """(ng, 4, 4): the row-start bound corrected along the row's own strain increment
+        (``measures.secant_operator``), h from the displacement since the row's start on the
+        row-start configuration."""
+        x0, u0, sig0, c0 = self._row0
+        geo = step_geometry(x0, self.mesh.elements)
+        du = (self.u - u0)[self.mesh.elements]
+        h = np.einsum("eai,egaj->egij", du, geo.grad_n).reshape(-1, 2, 2)
+        return measures.secant_operator(c0, h, np.array(self.state["stress"]) - sig0)
 
     # -- pieces -------------------------------------------------------------------------
     def _bound(self) -> np.ndarray:
@@ -216,6 +232,7 @@ class ExplicitSimulation:
     def initial_record(self) -> StepRecord:
         c = self._bound()
         self.loc = measures.localisation(c)
+        self._start_row(c)
         self._geometry()
         r, area = self._residual()
         ef, kr = self._ratios(r)
@@ -306,7 +323,8 @@ class ExplicitSimulation:
                     self.cn = np.asarray(ev.stats["cn"], dtype=float)
                 t3 = time.perf_counter()
                 c = self._bound()
-                self.loc = measures.localisation(c)
+                self.loc = measures.localisation(self._row_secant())
+                self._start_row(c)
                 tf += time.perf_counter() - t3
                 cost = self.law.cost()
                 ef, kr = self._ratios(r_sum / steps_row)

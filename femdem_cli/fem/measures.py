@@ -13,6 +13,14 @@ Global (SPEC §2 conventions, compression positive for the reported axial quanti
 Per Gauss point: Rice's localisation indicator min_θ det A(n), A_ik = n_j C_ijkl n_l with
 n = (cos θ, sin θ) (the acoustic tensor of the traction-continuity condition [σ]·n = 0 for a
 jump [h] = g ⊗ n), and the cumulative deviatoric strain increment sqrt(2/3 Δe:Δe).
+
+The operator the indicator reads is the **secant operator of the step** (``secant_operator``):
+the operator the step used (implicit: its tangent, frozen by ``perturbation_averaged``;
+explicit: the affine stiffness bound of its time step) corrected by the rank-one (Broyden)
+update that makes it return the stress increment the REV actually gave for the step's strain
+increment. Along the path the REV took it is the REV's own response, so it softens when the
+REV softens and det A changes sign there; across the path it is the base operator. A frozen
+or bounding operator alone never softens, so its indicator could not change sign.
 """
 
 from __future__ import annotations
@@ -29,6 +37,26 @@ def localisation(C: np.ndarray) -> np.ndarray:
     a = np.einsum("tj,nijkl,tl->ntik", _NORMALS, c, _NORMALS)
     det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
     return det.min(axis=1)
+
+
+SECANT_FLOOR = 0.25   # × the mean ‖h‖ of the step: below it, Δσ is mostly DEM noise
+
+
+def secant_operator(C: np.ndarray, h: np.ndarray, dsig: np.ndarray,
+                    floor: float = SECANT_FLOOR) -> np.ndarray:
+    """C (n, 4, 4) base operator, h (n, 2, 2) the step's displacement gradient, dsig (n, 2, 2)
+    its stress increment -> (n, 4, 4) C + (Δσ − C h) hᵀ / (hᵀ h), which maps h to Δσ exactly
+    and acts as C on every direction orthogonal to h. Points whose ‖h‖ is below ``floor`` × the
+    mean ‖h‖ (unloading, hardly strained) keep C: there Δσ/‖h‖ would be DEM noise amplified."""
+    C = np.asarray(C, dtype=float)
+    hv = np.asarray(h, dtype=float).reshape(-1, 4)
+    r = np.asarray(dsig, dtype=float).reshape(-1, 4) - np.einsum("nij,nj->ni", C, hv)
+    hh = np.einsum("ni,ni->n", hv, hv)
+    norm = np.sqrt(hh)
+    use = norm > floor * norm.mean() if norm.size and norm.mean() > 0 else np.zeros(len(hh), bool)
+    out = C.copy()
+    out[use] += np.einsum("ni,nj->nij", r[use], hv[use]) / hh[use, None, None]
+    return out
 
 
 def deviatoric_strain_increment(h: np.ndarray) -> np.ndarray:

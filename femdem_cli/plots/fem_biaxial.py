@@ -18,6 +18,8 @@ REV pattern map and cumulative deviatoric strain maps on the deformed mesh.
   that could blur or invent a shear band one element wide. The panels share one colour scale.
 * ``localisation``: Rice's indicator on the deformed mesh at the first step where a Gauss point
   loses ellipticity (:mod:`.localisation`), with its minimum against ε_a.
+* ``band.md`` / ``band.csv``: the shear band measured at the mapped rows and the last
+  (:mod:`.bands`); the ``fields`` maps draw its line (dashed) when the specimen is localised.
 
 Options (others are ignored): ``steps=[k, ...]`` rows to map (negative counts from the end),
 ``strains=[ε_a, ...]`` the rows nearest to those axial strains (added to ``steps``),
@@ -37,7 +39,7 @@ from matplotlib.patches import Patch
 
 from femdem_cli.errors import InputError
 from femdem_cli.io.fem_file import FemResult, read_fem
-from femdem_cli.plots import style
+from femdem_cli.plots import bands, style, tables
 from femdem_cli.plots.localisation import localisation_figure
 from femdem_cli.plots.mesh_maps import (  # noqa: F401  (BOUNDARY_ORDER: re-exported)
     BOUNDARY_ORDER, element_means, element_outlines, label_colours, mesh_axes)
@@ -195,7 +197,12 @@ def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: floa
                               linewidths=0.3, gid="elements")
         ax.add_collection(coll)
         mesh_axes(ax, np.concatenate([outlines, ref]))
-        ax.set_title(f"step {k}, ε_a = {ea[k]:.4g}", fontsize=10)
+        band = bands.measure_row(result, k)
+        title = f"step {k}, ε_a = {ea[k]:.4g}"
+        if band.localised and deformation_scale == 1.0:   # the line is in the true geometry
+            bands.draw_line(ax, band, outlines)
+            title += f"\nband {band.inclination:.0f}°, {band.width:.1f} elements"
+        ax.set_title(title, fontsize=10)
     for ax in axes[1:]:
         ax.set_ylabel("")
     title = DEV_STRAIN + " (element means of the 4 Gauss points)"
@@ -225,4 +232,17 @@ def plot_fem_biaxial(path: Path, steps: list[int] | None = None,
              ("fields", fields_figure(result, rows, float(deformation_scale)))]
     if "gp_localisation" in result.fields:  # every file of this schema; older ones lack it
         items.append(("localisation", localisation_figure(result, float(deformation_scale))))
+        rows = bands.band_rows(result, sorted(set(chosen_steps(result, steps, strains))
+                                              | {result.n_steps - 1}))
+        items.append(("band.md", tables.markdown(rows, bands.COLUMNS, bands.HEADER,
+                                                 BAND_FORMATS, ".4g") + BAND_NOTE))
+        items.append(("band.csv", tables.csv(rows, bands.COLUMNS)))
     return items
+
+
+BAND_FORMATS = {"inclination_deg": ".1f", "width_elements": ".1f", "contrast": ".2f",
+                "weak_share": ".2f"}
+BAND_NOTE = ("\nBand measured from the cumulative ε_d of the row (femdem_cli/fem/bands.py: top "
+             "decile, Hough strip and centre line, FWHM width); onset: the first of three rows "
+             "whose ε_d increment has a top decile ≥ 2 × its mean; ellipticity lost: the first "
+             "row with a Gauss point whose step secant operator has det A ≤ 0 (row 0 left out).\n")

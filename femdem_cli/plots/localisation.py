@@ -1,9 +1,11 @@
 """Per-file figure ``localisation`` of a fem_biaxial.h5: where and when ellipticity is lost.
 
 ``/fields/gp_localisation`` holds, per step and Gauss point, Rice's indicator
-min_θ det A(n), A_ik = n_j C_ijkl n_l, n = (cos θ, sin θ), of the operator C the step used
-(:func:`femdem_cli.fem.measures.localisation`); det A ≤ 0 for some n means the acoustic tensor is
-singular there: loss of ellipticity, the onset of a shear band of normal n.
+min_θ det A(n), A_ik = n_j C_ijkl n_l, n = (cos θ, sin θ), of the step's secant operator C: the
+operator the step used, corrected along the step's own strain increment so that it returns the
+stress increment the REV gave (:func:`femdem_cli.fem.measures.secant_operator`; row 0: the
+initial operator); det A ≤ 0 for some n means the acoustic tensor is singular there: loss of
+ellipticity, the onset of a shear band of normal n.
 
 * (a) the indicator on the deformed mesh at the **first row where any Gauss point has it ≤ 0**
   (if none ever does, the last row, and the title says ellipticity was never lost). An element
@@ -13,8 +15,10 @@ singular there: loss of ellipticity, the onset of a shear band of normal n.
 * (b) the minimum over Gauss points against ε_a (symlog: the sign and the magnitude both
   show), the mapped row marked. Row 0 (the initial state's operator) is included.
 
-Caveat the figure cannot show: with ``perturbation_averaged`` (the paper's tangent) C is
-frozen after its first ``n_steps`` steps, so the indicator stops changing there.
+The secant correction is what lets the indicator see softening: with ``perturbation_averaged``
+(the paper's tangent) the step's C is frozen after its first ``n_steps`` steps, and the explicit
+scheme's C is the affine stiffness bound; neither softens. Files written before it carry the
+indicator of the uncorrected operator.
 """
 
 from __future__ import annotations

@@ -263,7 +263,7 @@ def test_plot_files_names(fem_files, tmp_path):
     written = plot_files([fem_files["checkerboard"]], tmp_path, fmt="svg")
     assert [p.name for p in written] == [f"checker_{n}.svg" for n in
                                          ("response", "convergence", "pattern", "fields",
-                                          "localisation")]
+                                          "localisation")] + ["checker_band.md", "checker_band.csv"]
 
 
 def test_cli_plot_fem_file(fem_files, tmp_path):
@@ -272,5 +272,34 @@ def test_cli_plot_fem_file(fem_files, tmp_path):
     assert res.exit_code == 0, res.output
     listed = [Path(ln) for ln in res.stdout.splitlines() if ln.strip()]
     assert sorted(p.name for p in listed) == sorted(
-        f"fem_{n}.png" for n in ("response", "convergence", "pattern", "fields", "localisation"))
+        [f"fem_{n}.png" for n in ("response", "convergence", "pattern", "fields", "localisation")]
+        + ["fem_band.md", "fem_band.csv"])
     assert all(p.parent == out and p.stat().st_size > 0 for p in listed)
+
+
+def test_band_planted_in_the_fields_is_measured_and_drawn(fem_copy, tmp_path):
+    """A band of ε_d at -55° planted from the middle row on: the band table reports it
+    localised at that inclination, with its onset at the row it was planted, and the fields map
+    of the last row draws its line; the rows before it are not localised."""
+    from femdem_cli.plots.bands import band_rows, gauss_coordinates
+    with h5py.File(fem_copy, "r+") as f:
+        dev = f["fields/gp_dev_strain"][()]
+        k0 = len(dev) // 2
+        r0 = read_fem(fem_copy)
+        for k in range(k0, len(dev)):
+            x = gauss_coordinates(r0, k)
+            d = (x - [0.5, 1.0]) @ [np.sin(np.deg2rad(55.0)), np.cos(np.deg2rad(55.0))]
+            dev[k] = dev[k0 - 1] + (k - k0 + 1) * np.where(np.abs(d) < 0.15, 0.05, 0.001)
+        f["fields/gp_dev_strain"][...] = dev
+        reseal(f["fields/gp_dev_strain"])
+    r = read_fem(fem_copy)
+    rows = band_rows(r, [k0 - 1, r.n_steps - 1])
+    assert not rows[0]["localised"] and rows[1]["localised"]
+    assert rows[1]["inclination_deg"] == pytest.approx(-55.0, abs=3.0)
+    assert rows[1]["onset_strain"] == pytest.approx(r.steps["axial_strain"][k0])
+    fig = fields_figure(r, [r.n_steps - 1])
+    assert [ln for ln in fig.axes[0].lines if ln.get_gid() == "band"]
+    written = plot_files([fem_copy], tmp_path, fmt="png")
+    table = (tmp_path / "edited_band.csv").read_text().splitlines()
+    assert table[0].startswith("axial_strain,localised") and "True" in table[-1]
+    assert any(p.name == "edited_band.md" for p in written)

@@ -1,0 +1,168 @@
+"""The shear band of a biaxial run, measured from its per-Gauss-point cumulative ε_d.
+
+Pure functions over arrays; ``x`` (ng, 2) are Gauss-point coordinates in the configuration of
+the row measured, ``dev`` (ng,) the cumulative deviatoric strain there, ``h`` the element size.
+
+Definitions (decisions; the paper draws bands but does not measure them):
+
+* **band points**: the top decile of ε_d (at least 4 points).
+* **localised**: their mean ε_d is at least ``LOCALISED`` = 2 × the median over the specimen
+  (measured: a 5 × 10 CN-A specimen stays at 1.03-1.10 before its peak).
+* **the band's line**: a Hough search over oblique directions (10°-80° from the horizontal either
+  way, 0.5° apart) and offsets for the strip holding the largest ε_d excess over the median of
+  the band points: first strips one element wide, then strips as wide as the band measured
+  about that line (a strip narrower than the band fits inside it over a range of angles; one
+  as wide fits only when aligned), then turned onto the line through the band's centres
+  along its length (``_centreline``). The element rows touching the platens are left out of the
+  fit: under a smooth platen they carry as much ε_d as the band (measured on 5 × 10 CN-A), a
+  boundary layer that would pull the line towards the horizontal. One line is fitted: a band
+  reflected at a platen or an X of two bands gives the dominant branch.
+* **inclination**: of that line from the horizontal, in degrees, signed: > 0 rising to the
+  right, < 0 falling; |θ| is what the paper's 45° ± φ/2 discussion compares.
+* **width**: full width at half maximum of the ε_d excess across the line (points within the
+  band's length, binned by distance at h/2), in elements.
+* **onset**: the first row whose increment of ε_d since the previous row has a top decile
+  ``ONSET`` = 2 × the row's mean increment, and keeps it for the next two rows (one noisy row
+  is not a band).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+DECILE = 0.9
+LOCALISED = 2.0
+ONSET = 2.0
+# oblique directions only: a strip along a platen or a side is a boundary layer (measured: the
+# row under a smooth platen carries as much ε_d as the band), not a band crossing the specimen
+_ANGLES = np.deg2rad(np.concatenate([np.arange(10.0, 80.1, 0.5), np.arange(100.0, 170.1, 0.5)]))
+
+
+@dataclass(frozen=True)
+class Band:
+    localised: bool
+    contrast: float          # mean ε_d of the band points / median ε_d
+    inclination: float       # degrees from the horizontal, signed (nan if not localised)
+    width: float             # elements (nan if not localised)
+    on_line: np.ndarray      # (ng,) bool: band points within the fitted strip
+    point: np.ndarray        # (2,) a point of the line (nan if not localised)
+
+
+def band_points(dev: np.ndarray) -> np.ndarray:
+    """(ng,) bool: the top decile of ε_d (ties included), at least 4 points."""
+    dev = np.asarray(dev, dtype=float)
+    k = max(4, int(np.ceil((1.0 - DECILE) * len(dev))))
+    cut = np.sort(dev)[-min(k, len(dev))]
+    return dev >= cut
+
+
+def contrast(dev: np.ndarray) -> float:
+    dev = np.asarray(dev, dtype=float)
+    med = float(np.median(dev))
+    top = float(dev[band_points(dev)].mean())
+    return top / med if med > 0 else (np.inf if top > 0 else 1.0)
+
+
+def _dominant_strip(x: np.ndarray, excess: np.ndarray, width: float) -> tuple[float, float]:
+    """(angle of the line's direction, offset along its normal) of the strip of this width
+    that holds the largest Σ excess (eight phases of the strips' grid per direction)."""
+    best = (-np.inf, 0.0, 0.0)
+    for a in _ANGLES:
+        d = x @ np.array([-np.sin(a), np.cos(a)])
+        lo = d.min()
+        for shift in np.arange(8) / 8.0:
+            b = np.floor((d - lo) / width + shift).astype(int)
+            sums = np.bincount(b, weights=excess)
+            j = int(np.argmax(sums))
+            if sums[j] > best[0]:
+                best = (float(sums[j]), float(a), float(lo + (j + 0.5 - shift) * width))
+    return best[1], best[2]
+
+
+def measure(x: np.ndarray, dev: np.ndarray, h: float) -> Band:
+    """The band of one row; x (ng, 2), dev (ng,), h element size."""
+    x = np.asarray(x, dtype=float)
+    dev = np.asarray(dev, dtype=float)
+    c = contrast(dev)
+    top = band_points(dev)
+    if not c >= LOCALISED:
+        return Band(False, c, np.nan, np.nan, np.zeros(len(dev), bool), np.full(2, np.nan))
+    excess = np.clip(dev - float(np.median(dev)), 0.0, None)
+    y = x[:, 1]
+    interior = (y < y.max() - 0.6 * h) & (y > y.min() + 0.6 * h)     # not the platens' rows
+    fit = top & interior
+    if fit.sum() < 4:
+        fit, interior = top, np.ones(len(y), bool)
+    width = h
+    for _ in range(2):     # a strip as wide as the band is the one aligned with it
+        a, off = _dominant_strip(x[fit], excess[fit], width)
+        normal = np.array([-np.sin(a), np.cos(a)])
+        dist = x @ normal - off
+        along = x @ np.array([np.cos(a), np.sin(a)])
+        span = along[fit & (np.abs(dist) <= width)]
+        inside = interior & (along >= span.min()) & (along <= span.max())
+        width = max(_fwhm(dist[inside], excess[inside], h), h)
+    a, point = _centreline(x[fit], excess[fit], a, off, width, h)
+    theta = float(np.degrees(a))
+    theta = theta - 180.0 if theta > 90.0 else theta
+    dist = (x - point) @ np.array([-np.sin(a), np.cos(a)])
+    on_line = top & (np.abs(dist) <= 0.5 * width + 0.5 * h)
+    return Band(True, c, theta, width / h, on_line, point)
+
+
+def _centreline(x, excess, a, off, width, h) -> tuple[float, np.ndarray]:
+    """The strip's angle corrected by a line through the band's centres: the excess-weighted
+    mean distance in bins one element long along the strip (the end bins dropped, where a
+    side cuts the band). The strip search alone is ambiguous by about a Gauss-point spacing
+    over the band's length; the centres are not. Returns (angle, a point of the line)."""
+    normal = np.array([-np.sin(a), np.cos(a)])
+    dist = x @ normal - off
+    along = x @ np.array([np.cos(a), np.sin(a)])
+    near = np.abs(dist) <= width
+    b = np.floor((along[near] - along[near].min()) / h).astype(int)
+    w = excess[near]
+    tot = np.bincount(b, weights=w)
+    ok = tot > 0
+    ok[[0, -1]] = False
+    direction = np.array([np.cos(a), np.sin(a)])
+    if ok.sum() < 3:
+        return a, off * normal + float(np.mean(along[near])) * direction
+    centres = np.bincount(b, weights=w * dist[near])[ok] / tot[ok]
+    pos = np.bincount(b, weights=w * along[near])[ok] / tot[ok]
+    slope, icpt = np.polyfit(pos, centres, 1)
+    mid = float(pos.mean())
+    return float(a + np.arctan(slope)), (off + icpt + slope * mid) * normal + mid * direction
+
+
+def _fwhm(dist: np.ndarray, excess: np.ndarray, h: float) -> float:
+    """Full width at half maximum of the binned profile excess(dist), bins h/2."""
+    bw = 0.5 * h
+    b = np.floor(dist / bw).astype(int)
+    b0 = b.min()
+    sums = np.bincount(b - b0, weights=excess)
+    counts = np.bincount(b - b0)
+    prof = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+    j = int(np.nanargmax(prof))
+    half = 0.5 * prof[j]
+    lo = hi = j
+    while lo - 1 >= 0 and (np.isnan(prof[lo - 1]) or prof[lo - 1] >= half):
+        lo -= 1
+    while hi + 1 < len(prof) and (np.isnan(prof[hi + 1]) or prof[hi + 1] >= half):
+        hi += 1
+    return (hi - lo + 1) * bw
+
+
+def onset(dev_rows: np.ndarray, persist: int = 3) -> int | None:
+    """First row k whose ε_d increment (k-1 → k) has a top decile ≥ ONSET × its mean, for
+    ``persist`` rows running; dev_rows (k, ng) cumulative ε_d per row. None if never."""
+    d = np.diff(np.asarray(dev_rows, dtype=float), axis=0)
+    hit = np.zeros(len(d), bool)
+    for k, inc in enumerate(d):
+        m = inc.mean()
+        hit[k] = m > 0 and inc[band_points(inc)].mean() >= ONSET * m
+    for k in range(len(hit) - persist + 1):
+        if hit[k:k + persist].all():
+            return k + 1
+    return None

@@ -1,0 +1,116 @@
+"""The shear band of a fem_biaxial.h5, measured (``fem/bands.py``) for its figures and tables.
+
+* :func:`band_rows`: per chosen row, whether the specimen is localised, the band's inclination
+  and width, plus the run's onset strains: the ε_d-contrast onset and the first loss of
+  ellipticity of the step's secant operator (``/fields/gp_localisation``), and whether the band
+  and the first Gauss points to lose ellipticity lie in the weak REV's elements.
+* the weak label is the pattern's second one (``labels: [strong, weak]`` of a checkerboard,
+  random or imperfection pattern); a homogeneous run has none.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import yaml
+
+from femdem_cli.fem import bands
+from femdem_cli.fem import element_q8 as q8
+from femdem_cli.fem.quadrature import gauss_square
+from femdem_cli.plots.localisation import first_loss
+
+COLUMNS = ("axial_strain", "localised", "contrast", "inclination_deg", "width_elements",
+           "through_weak", "weak_share", "onset_strain", "ellipticity_lost_strain",
+           "first_loss_in_weak")
+HEADER = ("ε_a", "localised", "ε_d contrast", "inclination (°)", "width (elements)",
+          "through weak", "weak share of band", "band onset ε_a", "ellipticity lost at ε_a",
+          "first loss in weak")
+
+
+def gauss_coordinates(result, k: int) -> np.ndarray:
+    """(ng, 2) Gauss-point positions in the configuration of row k."""
+    nodes, elements = result.mesh["nodes"], result.mesh["elements"]
+    x = np.asarray(nodes, dtype=float) + np.asarray(result.fields["displacement"][k], dtype=float)
+    n = q8.shape(gauss_square(2)[0])                        # (4, 8)
+    return np.einsum("ga,eai->egi", n, x[np.asarray(elements)]).reshape(-1, 2)
+
+
+def element_size(result) -> float:
+    """Side of a square of the mean reference element area."""
+    nodes, elements = np.asarray(result.mesh["nodes"]), np.asarray(result.mesh["elements"])
+    c = nodes[elements[:, :4]]                              # corners, counter-clockwise
+    area = 0.5 * np.abs(np.sum(c[:, :, 0] * np.roll(c[:, :, 1], -1, 1)
+                               - np.roll(c[:, :, 0], -1, 1) * c[:, :, 1], axis=1))
+    return float(np.sqrt(area.mean()))
+
+
+def measure_row(result, k: int) -> bands.Band:
+    return bands.measure(gauss_coordinates(result, k), result.fields["gp_dev_strain"][k],
+                         element_size(result))
+
+
+def weak_label(result) -> str | None:
+    try:
+        pattern = (yaml.safe_load(str(result.attrs.get("config", ""))) or {}).get("pattern", {})
+    except yaml.YAMLError:
+        return None
+    labels = pattern.get("labels") or []
+    if pattern.get("kind") in ("checkerboard", "random", "imperfection") and len(labels) == 2:
+        return str(labels[1])
+    return None
+
+
+def weak_points(result) -> np.ndarray | None:
+    """(ng,) bool: Gauss points of the weak REV's elements (None without a weak label)."""
+    weak = weak_label(result)
+    if weak is None:
+        return None
+    return np.repeat(np.array([str(lab) == weak for lab in result.mesh["element_rev"]]), 4)
+
+
+def _strain(ea: np.ndarray, k: int | None) -> float:
+    return float(ea[k]) if k is not None else float("nan")
+
+
+def band_rows(result, rows: list[int]) -> list[dict]:
+    dev = np.asarray(result.fields["gp_dev_strain"], dtype=float)
+    ea = np.asarray(result.steps["axial_strain"], dtype=float)
+    h = element_size(result)
+    weak = weak_points(result)
+    start = bands.onset(dev)
+    loc = np.asarray(result.fields["gp_localisation"], dtype=float)[1:]   # row 0: the initial C
+    lost = first_loss(loc)
+    lost = None if lost is None else lost + 1
+    in_weak = None
+    if lost is not None and weak is not None:
+        in_weak = bool(np.any(weak & np.isfinite(loc[lost - 1]) & (loc[lost - 1] <= 0.0)))
+    out = []
+    for k in rows:
+        b = bands.measure(gauss_coordinates(result, k), dev[k], h)
+        through = share = None
+        if weak is not None and b.localised:
+            through = bool(np.any(b.on_line & weak))
+            share = float(np.sum(bands.band_points(dev[k]) & weak)
+                          / max(1, np.sum(bands.band_points(dev[k]))))
+        out.append({"axial_strain": float(ea[k]), "localised": b.localised,
+                    "contrast": b.contrast, "inclination_deg": b.inclination,
+                    "width_elements": b.width, "through_weak": through, "weak_share": share,
+                    "onset_strain": _strain(ea, start), "ellipticity_lost_strain": _strain(ea, lost),
+                    "first_loss_in_weak": in_weak, "_band": b})
+    for row in out:                              # no weak REV: nothing to say, not "None"
+        for key in ("through_weak", "weak_share", "first_loss_in_weak"):
+            if row[key] is None:
+                row[key] = "—"
+    return out
+
+
+def draw_line(ax, b: bands.Band, outlines: np.ndarray) -> None:
+    """The band's line across the drawn specimen (dashed), if there is a band."""
+    if not b.localised:
+        return
+    lo, hi = outlines.reshape(-1, 2).min(axis=0), outlines.reshape(-1, 2).max(axis=0)
+    a = np.deg2rad(b.inclination)
+    d = np.array([np.cos(a), np.sin(a)])
+    span = float(np.linalg.norm(hi - lo))
+    p = b.point[None, :] + np.linspace(-span, span, 200)[:, None] * d
+    keep = np.all((p >= lo) & (p <= hi), axis=1)
+    ax.plot(p[keep, 0], p[keep, 1], ls="--", color="#c0392b", lw=1.2, gid="band")

@@ -1,0 +1,61 @@
+"""The step's secant operator that Rice's indicator reads (fem/measures.py)."""
+
+import numpy as np
+
+from femdem_cli.fem import measures
+from femdem_cli.fem.materials_elastic import isotropic_operator, lame
+
+C_EL = isotropic_operator(*lame(100.0, 0.25))          # (4, 4), elliptic
+
+
+def _shear_path(n):
+    """Axial compression with lateral extension (a biaxial test's deviatoric path), (n, 2, 2)."""
+    h = np.zeros((n, 2, 2))
+    h[:, 1, 1], h[:, 0, 0] = -1e-3, 0.5e-3
+    return h
+
+
+def test_secant_reproduces_the_step_and_keeps_the_base_across_it():
+    rng = np.random.default_rng(3)
+    C = np.repeat(C_EL[None], 5, 0) + rng.normal(0, 5, (5, 4, 4))
+    h = rng.normal(0, 1e-3, (5, 2, 2))
+    dsig = rng.normal(0, 0.1, (5, 2, 2))
+    S = measures.secant_operator(C, h, dsig, floor=0.0)
+    hv = h.reshape(5, 4)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", S, hv), dsig.reshape(5, 4), rtol=1e-12)
+    v = rng.normal(size=(5, 4))
+    v -= (np.einsum("ni,ni->n", v, hv) / np.einsum("ni,ni->n", hv, hv))[:, None] * hv  # ⊥ h
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", S, v), np.einsum("nij,nj->ni", C, v),
+                               rtol=1e-10, atol=1e-12)
+
+
+def test_elastic_step_leaves_the_indicator_unchanged():
+    C = np.repeat(C_EL[None], 3, 0)
+    h = _shear_path(3)
+    dsig = np.einsum("ij,nj->ni", C_EL, h.reshape(3, 4)).reshape(3, 2, 2)
+    np.testing.assert_allclose(measures.localisation(measures.secant_operator(C, h, dsig)),
+                               measures.localisation(C), rtol=1e-12)
+
+
+def test_softening_step_loses_ellipticity_and_hardening_does_not():
+    """The same elastic base: a step whose stress falls along its own path (softening) must
+    flag loss of ellipticity, one that stiffens along it must not."""
+    C = np.repeat(C_EL[None], 2, 0)
+    h = _shear_path(2)
+    elastic = np.einsum("ij,nj->ni", C_EL, h.reshape(2, 4))
+    dsig = np.stack([-0.2 * elastic[0], 0.5 * elastic[1]]).reshape(2, 2, 2)
+    loc = measures.localisation(measures.secant_operator(C, h, dsig))
+    assert loc[0] <= 0.0 < loc[1]
+    assert measures.localisation(C).min() > 0
+
+
+def test_hardly_strained_points_keep_the_base_operator():
+    """An unloading point whose increment is a tenth of the others' keeps C: its Δσ/‖h‖ would
+    be noise amplified."""
+    C = np.repeat(C_EL[None], 4, 0)
+    h = _shear_path(4)
+    h[3] *= 0.1
+    dsig = -np.einsum("ij,nj->ni", C_EL, h.reshape(4, 4)).reshape(4, 2, 2)   # all softening
+    S = measures.secant_operator(C, h, dsig)
+    np.testing.assert_array_equal(S[3], C[3])
+    assert np.all(measures.localisation(S[:3]) <= 0.0)
