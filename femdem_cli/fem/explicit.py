@@ -154,7 +154,8 @@ class ExplicitSimulation:
         out = {"u": self.u.copy(), "v": self.v.copy(), "dev_strain": self.dev_strain.copy(),
                "step": np.array(self.step), "scalars": np.array(
                    [self.t, self.macro_step, self.row, self.work, self.dt, self.c_wave],
-                   dtype=float), "cn": self.cn.copy(), "loc": self.loc.copy()}
+                   dtype=float), "cn": self.cn.copy(), "loc": self.loc.copy(),
+               "c_base": self._c_base.copy()}
         out.update({f"state/{k}": v for k, v in self.law.state_arrays(self.state).items()})
         return out
 
@@ -169,18 +170,26 @@ class ExplicitSimulation:
         self.state = self.law.restore_state(
             {k[6:]: np.array(v) for k, v in d.items() if k.startswith("state/")})
         self.rebuild_next = True          # rows rebuild neighbour lists: where the run did
-        self._start_row(self.law.stiffness_bound(self.state))
+        # checkpoints written before the secant indicator lack the initial operator
+        self._c_base = (np.array(d["c_base"]) if "c_base" in d
+                        else self.law.stiffness_bound(self.state))
+        self._start_row()
 
-    def _start_row(self, c: np.ndarray) -> None:
-        """Keep what the row's secant operator is measured from: configuration, displacement,
-        stresses and the bound operator c (ng, 4, 4) at the row's start."""
-        self._row0 = (self.x.copy(), self.u.copy(), np.array(self.state["stress"]), c)
+    def _start_row(self) -> None:
+        """Keep what the row's secant operator is measured from: configuration, displacement
+        and stresses at the row's start."""
+        self._row0 = (self.x.copy(), self.u.copy(), np.array(self.state["stress"]))
 
     def _row_secant(self) -> np.ndarray:
-        """(ng, 4, 4): the row-start bound corrected along the row's own strain increment
-        (``measures.secant_operator``), h from the displacement since the row's start on the
-        row-start configuration."""
-        x0, u0, sig0, c0 = self._row0
+        """(ng, 4, 4): the initial operator (row 0's bound: the REVs' elastic stiffness)
+        corrected along the row's own strain increment (``measures.secant_operator``), h from
+        the displacement since the row's start on the row-start configuration. The initial
+        operator, not the row's bound: a rank-one correction of the elastic operator is the
+        form of an elasto-plastic tangent, while the bound of a strained REV is anisotropic
+        enough (measured: it loses ellipticity by itself at 2.6 % in 5 × 10 CN-A) that the
+        correction flagged 72 of 200 points of a CN-B specimen at 0.3 %, half-way to its peak."""
+        x0, u0, sig0 = self._row0
+        c0 = self._c_base
         geo = step_geometry(x0, self.mesh.elements)
         du = (self.u - u0)[self.mesh.elements]
         h = np.einsum("eai,egaj->egij", du, geo.grad_n).reshape(-1, 2, 2)
@@ -232,7 +241,8 @@ class ExplicitSimulation:
     def initial_record(self) -> StepRecord:
         c = self._bound()
         self.loc = measures.localisation(c)
-        self._start_row(c)
+        self._c_base = c
+        self._start_row()
         self._geometry()
         r, area = self._residual()
         ef, kr = self._ratios(r)
@@ -324,7 +334,7 @@ class ExplicitSimulation:
                 t3 = time.perf_counter()
                 c = self._bound()
                 self.loc = measures.localisation(self._row_secant())
-                self._start_row(c)
+                self._start_row()
                 tf += time.perf_counter() - t3
                 cost = self.law.cost()
                 ef, kr = self._ratios(r_sum / steps_row)

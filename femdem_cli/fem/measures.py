@@ -15,8 +15,8 @@ n = (cos θ, sin θ) (the acoustic tensor of the traction-continuity condition [
 jump [h] = g ⊗ n), and the cumulative deviatoric strain increment sqrt(2/3 Δe:Δe).
 
 The operator the indicator reads is the **secant operator of the step** (``secant_operator``):
-the operator the step used (implicit: its tangent, frozen by ``perturbation_averaged``;
-explicit: the affine stiffness bound of its time step) corrected by the rank-one (Broyden)
+a base operator (implicit: the tangent the step used, frozen by ``perturbation_averaged``;
+explicit: the initial operator, row 0's affine stiffness bound) corrected by the rank-one (Broyden)
 update that makes it return the stress increment the REV actually gave for the step's strain
 increment. Along the path the REV took it is the REV's own response, so it softens when the
 REV softens and det A changes sign there; across the path it is the base operator. A frozen
