@@ -179,7 +179,7 @@ def run_dem_biaxial(cfg: DemBiaxialConfig, out: Path, *, revs: Path | str | None
         return f"{out}: " + "; ".join(f"{r['label']}: {r['cause']}" for r in bad) if bad else None
 
     spec = BatchRun(
-        kind="dem_biaxial", cfg=cfg, inputs=(src,), groups=("runs", "failures"),
+        kind="dem_biaxial", cfg=cfg, inputs={"revs": src}, groups=("runs", "failures"),
         attrs={"source": str(src), "warnings": "\n".join(warnings)}, items=tasks,
         work=biaxial_one,
         write=lambda f, label, r: _write_item(f, label, r, meta[label]),

@@ -31,6 +31,7 @@ from femdem_cli.fem.neo_hookean import NeoHookean
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
 from femdem_cli.fem.tangent_methods import policy_of
 from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_labels
+from femdem_cli.io import inputs as input_files
 from femdem_cli.io.fem_file import FemWriter, read_fem
 from femdem_cli.io.outputs import Destination
 from femdem_cli.io.xdmf import write_xdmf, xdmf_paths
@@ -122,11 +123,13 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     dest = Destination.open(out, inputs=[cfg.revs, cfg.ranking], overwrite=overwrite,
                             resume=resume, kind="fem_biaxial")
     try:
+        found = input_files.digests({"revs": cfg.revs, "ranking": cfg.ranking})
         if dest.resuming:
             old = read_fem(dest.work)   # whole: a damaged file is refused, not continued
             if resume_key(str(old.attrs.get("config", ""))) != resume_key(cfg):
                 raise InputError(f"{dest.work}: was written with a different config; "
                                  "cannot --resume")
+            input_files.check(old.attrs, found, dest.work)
             if old.status == Status.UNSTABLE:
                 raise InputError(f"{dest.work}: the run ended unstable ({old.cause}); "
                                  "--resume would meet the same instability: change the "
@@ -139,7 +142,8 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
         runner = _run_explicit if cfg.fem.scheme == "explicit" else _run
         try:
             status, cause, writer = runner(cfg, sim, dest.work, config_text, dest.resuming,
-                                           reporter, _config_warnings(cfg, sim.law, reporter))
+                                           reporter, _config_warnings(cfg, sim.law, reporter),
+                                           found)
         finally:
             sim.law.close()
         try:
@@ -187,9 +191,10 @@ def _totals(steps: dict) -> dict:
 
 
 def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, continuing: bool,
-                 reporter: Reporter) -> FemWriter:
+                 reporter: Reporter, inputs: dict) -> FemWriter:
     """The run's writer: the file continued from its checkpoint (the simulation restored), or
-    a new one holding row 0 (the initial state) and its checkpoint."""
+    a new one holding row 0 (the initial state) and its checkpoint, and the hashes of the
+    ``inputs`` a resume must find unchanged (``io/inputs.py``)."""
     mesh = sim.mesh
     if continuing:
         writer, ck = FemWriter.resume(work)
@@ -201,16 +206,18 @@ def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, conti
     writer = FemWriter(work, config_text, nodes=mesh.nodes, elements=mesh.elements,
                        gauss_points=gauss_point_coordinates(mesh),
                        element_rev=sim.gp_labels[::4], seed=seed)
+    input_files.record(writer.attrs, inputs)
     rec0 = sim.initial_record()
     writer.append(rec0.scalars, _fields(rec0), sim.checkpoint())
     return writer
 
 
 def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text: str,
-         continuing: bool, reporter: Reporter, warnings: list[str]) -> tuple[str, str, FemWriter]:
+         continuing: bool, reporter: Reporter, warnings: list[str], inputs: dict
+         ) -> tuple[str, str, FemWriter]:
     mesh = sim.mesh
     target = cfg.loading.max_axial_strain * mesh.height
-    writer = _open_writer(cfg, sim, work, config_text, continuing, reporter)
+    writer = _open_writer(cfg, sim, work, config_text, continuing, reporter, inputs)
     law = sim.law
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
@@ -273,7 +280,7 @@ def _quasi_static_warning(s: dict, ramp_strain: float) -> str | None:
 
 
 def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, config_text: str,
-                  continuing: bool, reporter: Reporter, warnings: list[str]
+                  continuing: bool, reporter: Reporter, warnings: list[str], inputs: dict
                   ) -> tuple[str, str, FemWriter]:
     """The explicit scheme's run: rows every ``fem.explicit.row_every`` of axial strain, the
     file written at most every ``fem.checkpoint_every`` seconds (and at the end)."""
@@ -282,7 +289,7 @@ def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, co
     mesh = sim.mesh
     target = cfg.loading.max_axial_strain * mesh.height
     every = cfg.fem.checkpoint_every
-    writer = _open_writer(cfg, sim, work, config_text, continuing, reporter)
+    writer = _open_writer(cfg, sim, work, config_text, continuing, reporter, inputs)
     last_write = [time.monotonic()]
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:

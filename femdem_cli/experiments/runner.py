@@ -77,7 +77,8 @@ class BatchRun:
     title: str | None = None                # progress task; None: none (items draw their own)
     info: Callable[[Any], str] | None = None      # progress text of a finished item's result
     noun: str = "items done"                # "resuming X: 3 of 6 <noun>"
-    inputs: tuple = ()                      # files the run reads (never its destination)
+    inputs: Mapping | tuple = ()            # files the run reads ({role: path}; never its
+                                            # destination); hashed, a resume checks them
     seed: int | None = None                 # provenance
     attrs: Mapping[str, Any] = field(default_factory=dict)   # attributes of a fresh file
     recall: Callable[[h5py.File], Any] | None = None  # a complete file's result; None: summarise

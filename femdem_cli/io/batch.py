@@ -12,7 +12,8 @@ Used by ``generate-revs`` (one REV per item) and ``dem-biaxial`` (one test per i
 * Fresh: the file is created with provenance and ``status = running``; each item is written
   (signals held back, :func:`femdem_cli.interrupts.deferred`) and flushed as it finishes.
 * ``--resume``: the same file is reopened; its config must ask for the same numbers (the
-  executor may differ); items already there are skipped. The final file holds what an
+  executor may differ) and its input files must hold what they held when it started
+  (``io/inputs.py``); items already there are skipped. The final file holds what an
   uninterrupted run writes (items are stored by name, summaries rebuilt from the file).
 * SIGINT / SIGTERM: ``status = interrupted``, the file is closed valid, and
   :class:`~femdem_cli.errors.Interrupted` says how many items it keeps.
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import h5py
 from pydantic import BaseModel
@@ -33,6 +34,7 @@ from pydantic import BaseModel
 from femdem_cli import interrupts
 from femdem_cli.config.base import dump_config, same_experiment
 from femdem_cli.errors import InputError, Interrupted, RunFailed
+from femdem_cli.io import inputs as input_files
 from femdem_cli.io.h5 import TMP, create, open_result, write_provenance
 from femdem_cli.io.outputs import Destination
 from femdem_cli.status import Status, is_unfinished, write as write_status
@@ -68,9 +70,12 @@ class BatchFile:
     def open(cls, out: Path | str, kind: str, cfg: BaseModel, *, seed: int | None = None,
              overwrite: bool = False, resume: bool = False, inputs=(),
              groups: tuple[str, ...] = ()) -> "BatchFile":
-        dest = Destination.open(out, inputs=inputs, overwrite=overwrite, resume=resume,
-                                kind=kind)
+        """``inputs``: the files the run reads, {role: path} (a sequence: each its own role)."""
+        roles = dict(inputs) if isinstance(inputs, Mapping) else {str(p): p for p in inputs}
+        dest = Destination.open(out, inputs=list(roles.values()), overwrite=overwrite,
+                                resume=resume, kind=kind)
         try:
+            found = input_files.digests(roles)
             free = _free(dest.work.parent)
             if free is not None and free < MIN_FREE:
                 raise InputError(f"{out}: only {free / 2**20:.1f} MiB left on its disk (at least "
@@ -85,11 +90,17 @@ class BatchFile:
                     f.close()
                     raise InputError(f"{dest.work}: was written with a different config; cannot "
                                      "--resume it (pass --overwrite to start again)")
+                try:
+                    input_files.check(f.attrs, found, dest.work)
+                except InputError:
+                    f.close()
+                    raise
                 if is_unfinished(f.attrs.get("status", "")):
                     write_status(f.attrs, Status.RUNNING)
             else:
                 f = create(dest.work)
                 write_provenance(f, kind, dump_config(cfg), seed, status=Status.RUNNING)
+                input_files.record(f.attrs, found)
             for g in groups:
                 if g not in f:
                     f.create_group(g)
