@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from femdem_cli.config.base import StrictModel
-from femdem_cli.config.common import Executor
+from femdem_cli.config.common import ExecutorConfig
 from femdem_cli.errors import Interrupted, RunFailed
 from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
 from femdem_cli.progress import Reporter
@@ -19,7 +19,7 @@ NAMES = [f"{k:03d}" for k in range(5)]
 class Cfg(StrictModel):
     n: int = 5
     bad: int = -1          # the item that fails (none when -1)
-    executor: Executor = Executor(kind="serial")
+    executor: ExecutorConfig = ExecutorConfig(kind="serial")
 
 
 class Log(Reporter):
@@ -85,7 +85,7 @@ def test_items_are_written_as_they_finish_and_a_resume_skips_them(tmp_path):
 
     calls.clear()
     log = Log()
-    threads = cfg.model_copy(update={"executor": Executor(kind="threads", workers=2)})
+    threads = cfg.model_copy(update={"executor": ExecutorConfig(kind="threads", workers=2)})
     res = run_batch(spec(threads, work=lambda t: (calls.append(t[0]), square(t))[1]), out,
                     resume=True, reporter=log)
     assert sorted(calls) == [2, 3, 4]                  # finished items are not run again
@@ -120,5 +120,5 @@ def test_serial_hooks_see_each_item_start_then_finish_in_order(tmp_path):
                       ("done", "001", 1), ("start", "002"), ("done", "002", 4)]
     assert closed == [(True, 3)]
     with pytest.raises(ValueError, match="serial"):
-        run_batch(spec(Cfg(executor=Executor(kind="threads")), on_item_start=print),
+        run_batch(spec(Cfg(executor=ExecutorConfig(kind="threads")), on_item_start=print),
                   tmp_path / "no.h5")

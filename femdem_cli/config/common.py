@@ -47,7 +47,7 @@ class DemNumerics(_TimeStep):
     LE: int = Field(2, ge=0, le=5, description="equilibrium level of Table I")
 
 
-class Executor(StrictModel):
+class ExecutorConfig(StrictModel):
     """Where the work runs: serial, threads (a thread pool over GIL-free kernels), a process
     pool, or dask."""
 

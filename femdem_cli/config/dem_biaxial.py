@@ -7,7 +7,7 @@ from typing import List, Literal, Optional
 from pydantic import Field, model_validator
 
 from femdem_cli.config.base import StrictModel
-from femdem_cli.config.common import DemNumerics, Executor
+from femdem_cli.config.common import DemNumerics, ExecutorConfig
 
 
 class DemBiaxialConfig(StrictModel):
@@ -25,7 +25,7 @@ class DemBiaxialConfig(StrictModel):
     servo_rate_factor: float = Field(100.0, ge=1.0,
                                      description="lateral strain-rate cap / axial strain rate")
     dem: DemNumerics = DemNumerics()
-    executor: Executor = Executor()
+    executor: ExecutorConfig = ExecutorConfig()
 
     @model_validator(mode="after")
     def _sampling(self):

@@ -13,7 +13,7 @@ from typing import Annotated, List, Literal, Optional
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from femdem_cli.config.base import StrictModel
-from femdem_cli.config.common import DemNumerics, Executor
+from femdem_cli.config.common import DemNumerics, ExecutorConfig
 from femdem_cli.fem.tangent_methods import TANGENT_METHODS
 
 PosFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -166,7 +166,7 @@ class FemBiaxialConfig(StrictModel):
     loading: LoadingConfig = LoadingConfig()
     dem: DemConfig = DemConfig()
     fem: FemConfig = FemConfig()
-    executor: Executor = Executor()
+    executor: ExecutorConfig = ExecutorConfig()
     scale: ScaleConfig = ScaleConfig()
 
     @model_validator(mode="after")

@@ -7,7 +7,7 @@ from typing import Literal, Optional
 from pydantic import Field
 
 from femdem_cli.config.base import StrictModel
-from femdem_cli.config.common import DemMaterial, Executor
+from femdem_cli.config.common import DemMaterial, ExecutorConfig
 
 
 class PreparationConfig(StrictModel):
@@ -33,4 +33,4 @@ class GenerateConfig(StrictModel):
     pressure: float = Field(1.0, gt=0)
     dem: DemMaterial = DemMaterial()
     preparation: PreparationConfig = PreparationConfig()
-    executor: Executor = Executor()
+    executor: ExecutorConfig = ExecutorConfig()

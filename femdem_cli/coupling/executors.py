@@ -8,9 +8,8 @@ offers the shard operations over all n points (arguments and results in point or
 * ``threads`` – one shard in this process, numba ``prange`` over its REVs on ``workers``
   threads;
 * ``process`` – one shard per spawned worker process (one numba thread each), resident: the
-  driver sends strain increments and receives stresses (``resident=False`` instead ships the
-  committed states with every call and takes the trial states back — kept to measure what
-  residency saves, see ``femdem bench``);
+  driver sends strain increments and receives stresses (what residency saves is measured by
+  ``femdem bench`` with a stateless variant, ``experiments/bench_coupled.ShippingExecutor``);
 * ``dask``    – one shard per dask worker as a dask actor (resident too): an existing scheduler
   (``address``), a ``LocalCluster``, or a dask-jobqueue ``SLURMCluster`` from
   ``executor.cluster`` (``{kind: slurm, cores: .., memory: .., ...}``).
@@ -30,7 +29,7 @@ from femdem_cli.coupling.worker import serve
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.dem.state import DemParams, RevState
 
-KINDS = ("serial", "threads", "process", "dask")
+EXECUTOR_KINDS = ("serial", "threads", "process", "dask")  # executor.kind
 
 
 def chunks(n: int, parts: int) -> list[slice]:
@@ -119,10 +118,8 @@ class WorkerError(RuntimeError):
 class ProcessExecutor(Executor):
     kind = "process"
 
-    def __init__(self, states, material, point, workers: int = 2, resident: bool = True,
-                 shard_class=RevShard):
+    def __init__(self, states, material, point, workers: int = 2, shard_class=RevShard):
         super().__init__(states, material, point, workers)
-        self.resident = resident
         ctx = mp.get_context("spawn")
         self.conns, self.procs = [], []
         try:
@@ -133,33 +130,13 @@ class ProcessExecutor(Executor):
                 child.close()
                 self.conns.append(parent)
                 self.procs.append(p)
-            self._call("init", [(shard_class, states[s], material, point, 0)
-                                for s in self.slices])
+            self._rpc("init", [(shard_class, states[s], material, point, 0)
+                               for s in self.slices])
         except BaseException:
             self.close()
             raise
-        self.held = [st.copy() for st in states] if not resident else None
-        self.trial_held = None
 
     def _call(self, op, args):
-        if not self.resident and op in ("evaluate", "perturb", "operator"):
-            # stateless workers: ship the states the call starts from with it
-            src = self.held
-            if op == "operator" and args[0][0] == "trial" and self.trial_held is not None:
-                src, args = self.trial_held, [("committed",) + a[1:] for a in args]
-            self._rpc("load", [(src[s],) for s in self.slices])
-            out = self._rpc(op, args)
-            if op == "evaluate":
-                self.trial_held = [st for part in self._rpc("trial_states", [()] * len(args))
-                                   for st in part]
-            return out
-        if not self.resident and op == "commit":
-            self.held, self.trial_held = self.trial_held, None
-            return [None] * len(args)
-        if not self.resident and op == "states":
-            return [[st.copy() for st in self.held[s]] for s in self.slices]
-        if not self.resident and op == "load":
-            self.held = [st.copy() for a in args for st in a[0]]
         return self._rpc(op, args)
 
     def _rpc(self, op, args):
@@ -329,7 +306,7 @@ def slurm_job_script(cluster: dict) -> str:
 
 def make_executor(kind: str, states: list[RevState], material: DemParams, point: PointParams,
                   workers: int = 1, address: str | None = None, cluster: dict | None = None,
-                  resident: bool = True, shard_class=RevShard) -> Executor:
+                  shard_class=RevShard) -> Executor:
     """The executor of ``kind``; ``shard_class`` (default :class:`RevShard`) is what each
     shard is (tests put an analytic stand-in for the REV there)."""
     if kind == "serial" or (kind == "process" and workers <= 1):
@@ -337,8 +314,7 @@ def make_executor(kind: str, states: list[RevState], material: DemParams, point:
     if kind == "threads":
         return LocalExecutor(states, material, point, threads=workers, shard_class=shard_class)
     if kind == "process":
-        return ProcessExecutor(states, material, point, workers, resident=resident,
-                               shard_class=shard_class)
+        return ProcessExecutor(states, material, point, workers, shard_class=shard_class)
     if kind == "dask":
         return DaskExecutor(states, material, point, workers, address, cluster, shard_class)
-    raise ValueError(f"unknown executor kind {kind!r}; expected one of {KINDS}")
+    raise ValueError(f"unknown executor kind {kind!r}; expected one of {EXECUTOR_KINDS}")

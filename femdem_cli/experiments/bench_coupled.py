@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from femdem_cli.coupling.executors import make_executor
+from femdem_cli.coupling.executors import ProcessExecutor, make_executor
 from femdem_cli.coupling.rev_law import DemLaw
 from femdem_cli.dem.prepare import measures
 from femdem_cli.dem.rev import PointParams
@@ -30,11 +30,49 @@ from femdem_cli.progress import SILENT, Reporter
 PAPER_PARTICLE_STEPS = 1.2e12   # SPEC §13: 200 Gauss points × 400 disks × ~1 500 calls × ~1e4
 
 
+class ShippingExecutor(ProcessExecutor):
+    """The process executor without residency, for ``state_transfer`` only: stateless
+    workers, sent the committed states with every call that reads them and asked for the
+    trial states back, which this driver holds (what a pool of stateless tasks would do).
+    Bitwise the resident executor's answers (tests/coupling/test_executors.py)."""
+
+    def __init__(self, states, material, point, workers: int = 2, **kw):
+        super().__init__(states, material, point, workers, **kw)
+        self.held = [st.copy() for st in states]
+        self.trial_held = None
+
+    def _call(self, op, args):
+        if op in ("evaluate", "perturb", "operator"):
+            # ship the states the call starts from with it
+            src = self.held
+            if op == "operator" and args[0][0] == "trial" and self.trial_held is not None:
+                src, args = self.trial_held, [("committed",) + a[1:] for a in args]
+            self._rpc("load", [(src[s],) for s in self.slices])
+            out = self._rpc(op, args)
+            if op == "evaluate":
+                self.trial_held = [st for part in self._rpc("trial_states", [()] * len(args))
+                                   for st in part]
+            return out
+        if op == "commit":
+            self.held, self.trial_held = self.trial_held, None
+            return [None] * len(args)
+        if op == "states":
+            return [[st.copy() for st in self.held[s]] for s in self.slices]
+        if op == "load":
+            self.held = [st.copy() for a in args for st in a[0]]
+        return self._rpc(op, args)
+
+
 def _law(st, mat, point, workers, resident=True) -> DemLaw:
     m = measures(st, mat)
+
+    def executor(states):
+        if resident:
+            return make_executor("process", states, mat, point, workers)
+        return ShippingExecutor(states, mat, point, workers)
+
     return DemLaw({"bench": st}, {"bench": np.asarray(m["stress"])}, {"bench": float(m["cn"])},
-                  lambda states: make_executor("process", states, mat, point, workers,
-                                               resident=resident))
+                  executor)
 
 
 def coupled_run(st, mat, point, workers, nx, ny, steps) -> dict:

@@ -53,13 +53,13 @@ from typing import Any, Callable, Mapping
 import h5py
 from pydantic import BaseModel
 
-from femdem_cli.config.common import Executor
+from femdem_cli.config.common import ExecutorConfig
 from femdem_cli.errors import RunFailed
 from femdem_cli.io.batch import BatchFile
 from femdem_cli.parallel import pmap
 from femdem_cli.progress import SILENT, Reporter
 
-SERIAL = Executor(kind="serial", workers=1)  # items one after another, in this process
+SERIAL = ExecutorConfig(kind="serial", workers=1)  # items one after another, in this process
 
 
 @dataclass
@@ -73,7 +73,7 @@ class BatchRun:
     write: Callable[[h5py.File, str, Any], None]  # store one item's result under its name
     summarise: Callable[[h5py.File], Any]   # summaries + ``status`` from the file; returned
     groups: tuple[str, ...]                 # groups items are stored in (done = their union)
-    executor: Executor = field(default_factory=lambda: SERIAL)
+    executor: ExecutorConfig = field(default_factory=lambda: SERIAL)
     title: str | None = None                # progress task; None: none (items draw their own)
     info: Callable[[Any], str] | None = None      # progress text of a finished item's result
     noun: str = "items done"                # "resuming X: 3 of 6 <noun>"

@@ -24,7 +24,7 @@ from femdem_cli.errors import InputError
 from femdem_cli.status import Status
 
 SCHEMA = "femdem/1"
-KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")
+RESULT_KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")  # root `kind`
 # prefix of a group being written: renamed to its final name once complete, so a group with a
 # final name is whole (a kill mid-write leaves only a TMP group, which a resume removes)
 TMP = ".tmp-"
@@ -105,7 +105,7 @@ def _package_versions() -> str:
 
 def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int | None = None,
                      status: Status | str = Status.RUNNING) -> None:
-    if kind not in KINDS:
+    if kind not in RESULT_KINDS:
         raise ValueError(f"unknown result kind {kind!r}")
     a = f.attrs
     a["schema"] = SCHEMA

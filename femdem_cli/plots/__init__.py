@@ -28,7 +28,7 @@ from typing import Callable
 from matplotlib.figure import Figure
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import KINDS, open_result, reading
+from femdem_cli.io.h5 import RESULT_KINDS, open_result, reading
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import read_fem
 from femdem_cli.io.sweep_file import read_sweep
@@ -57,7 +57,7 @@ CHECKS: dict[str, Callable] = {
 
 
 def kind_of(path: Path) -> str:
-    with open_result(path, KINDS) as f:  # missing, truncated, foreign: one-line InputError
+    with open_result(path, RESULT_KINDS) as f:  # missing, truncated, foreign: one-line InputError
         kind = str(f.attrs["kind"])
     if kind not in PLOTTERS:
         raise InputError(f"{path}: no figures for a {kind!r} file yet "

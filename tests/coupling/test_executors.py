@@ -65,9 +65,11 @@ def test_every_backend_gives_the_same_bits(revs):
 
 
 def test_non_resident_workers_give_the_same_bits(revs):
+    from femdem_cli.experiments.bench_coupled import ShippingExecutor
+
     states, mat = revs
-    a = make_executor("process", states, mat, FAST, 2, resident=True)
-    b = make_executor("process", states, mat, FAST, 2, resident=False)
+    a = make_executor("process", states, mat, FAST, 2)
+    b = ShippingExecutor(states, mat, FAST, 2)   # the bench's stateless variant
     try:
         ra, rb = exercise(a, len(states)), exercise(b, len(states))
     finally:
