@@ -9,7 +9,7 @@ import pytest
 from femdem_cli.config.base import StrictModel
 from femdem_cli.config.common import ExecutorConfig
 from femdem_cli.errors import Interrupted, RunFailed
-from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
+from femdem_cli.experiments.runner import BatchRun, run_batch, starmap
 from femdem_cli.progress import Reporter
 from tests.faults.helpers import assert_same_file
 
@@ -109,16 +109,12 @@ def test_a_failed_item_is_recorded_and_fails_the_run_with_the_file_in_place(tmp_
     assert not out.with_name("bad.h5.lock").exists()   # committed and released before raising
 
 
-def test_serial_hooks_see_each_item_start_then_finish_in_order(tmp_path):
-    events, closed = [], []
-    s = spec(Cfg(n=3), executor=SERIAL, title=None,
-             on_item_start=lambda name: events.append(("start", name)),
-             on_item_done=lambda name, r: events.append(("done", name, r["value"])),
-             on_closed=lambda b, res: closed.append((b.dest.work.exists(), len(res["values"]))))
-    run_batch(s, tmp_path / "hooks.h5")
-    assert events == [("start", "000"), ("done", "000", 0), ("start", "001"),
-                      ("done", "001", 1), ("start", "002"), ("done", "002", 4)]
-    assert closed == [(True, 3)]
-    with pytest.raises(ValueError, match="serial"):
-        run_batch(spec(Cfg(executor=ExecutorConfig(kind="threads")), on_item_start=print),
-                  tmp_path / "no.h5")
+@pytest.mark.parametrize("kind,workers", [("serial", 1), ("threads", 2), ("process", 2)])
+def test_starmap_reduces_every_result_under_its_name(kind, workers):
+    """The map: every task run once on the backend, each result handed to the reduce with its
+    own name (in finishing order, which a pool may shuffle)."""
+    tasks = {f"n{k}": (k, -1) for k in range(5)}
+    got: dict = {}
+    starmap(square, tasks, ExecutorConfig(kind=kind, workers=workers),
+            lambda name, r: got.__setitem__(name, got.get(name, []) + [r["value"]]))
+    assert got == {f"n{k}": [k * k] for k in range(5)}

@@ -44,7 +44,7 @@ from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import RunSpec, SweepConfig
 from femdem_cli.errors import InputError, RunFailed
-from femdem_cli.experiments.runner import SERIAL, BatchRun, run_batch
+from femdem_cli.io.batch import BatchFile
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
 from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.progress import SILENT, Reporter
@@ -337,100 +337,93 @@ def run_sweep(cfg: SweepConfig, out: Path, *, config_path: Path | None = None,
               overwrite: bool = False, resume: bool = False, workers: int | None = None,
               reporter: Reporter = SILENT) -> list[dict]:
     """Run the sweep into ``out`` (sweep.h5); returns the summary rows. Raises RunFailed (file
-    complete) when the reference did not finish. One item of :func:`run_batch` per run."""
+    complete) when the reference did not finish. A loop over the runs, each recorded in the
+    file as it ends (``io/batch.BatchFile``: lock, --resume, --overwrite, statuses)."""
     out = Path(out)
     runs, base = plan(cfg, config_path, workers)
-    by_name = {r.name: r for r in runs}
     stored = cfg.model_copy(update={"base": base})  # a resume checks the base's numbers too
     inputs = {getattr(r.config, k, None) for r in runs for k in ("revs", "ranking")} - {None}
-    where: dict = {}       # the runs' folder, known once the destination is open
-    ref_rec: dict = {}
-
-    def on_open(b) -> None:
-        # A result and the runs' folder it refers to are replaced together: a replacement
-        # (--overwrite) writes its runs into a folder name the old result does not refer to
-        # and records it in the new file (RUNS_ATTR, each run's `result`); the rename of the
-        # finished file is the one moment the new pair takes the place of the old; the old
-        # folder is removed after it. A kill at any moment leaves the old result and every
-        # file it refers to as they were.
-        names = _folder_names(out)
-        replacing = b.dest.work != out
-        old = set()
-        if replacing:
-            old = _referenced(out)
-            if old is None:  # unreadable: anything that exists may be what it refers to
-                old = {n for n in names if runs_folder(out, n).exists()}
-        if b.dest.resuming:
-            stored = b.f.attrs.get(RUNS_ATTR)
-            if stored is not None and _text(stored) not in names:
-                raise InputError(f"{b.dest.work}: its {RUNS_ATTR} attribute {_text(stored)!r} is "
-                                 "not a runs' folder of this sweep (damaged file?)")
-            folder = (runs_folder(out, _text(stored)) if stored is not None
-                      else b.dest.work.with_suffix(".runs"))  # a file of the earlier layout
-        elif not replacing:
-            folder = runs_folder(out)
-            if folder.exists() and any(folder.iterdir()):
-                raise InputError(f"{folder}: exists without its sweep file; remove it or choose "
-                                 "another --out")
-        else:
-            name = next((n for n in names if n not in old), None)
-            if name is None:
-                raise InputError(f"{out}: refers to every runs' folder name a replacement could "
-                                 f"use ({names[0]}-2 ... -{GENERATIONS - 1}); remove the old "
-                                 "sweep first")
-            folder = runs_folder(out, name)
-            shutil.rmtree(folder, ignore_errors=True)  # left by a killed replacement: unused
+    with BatchFile.open(out, "sweep", stored, overwrite=overwrite, resume=resume,
+                        inputs=tuple(inputs), groups=("runs",)) as b:
         if not b.dest.resuming:
-            b.f.attrs[RUNS_ATTR] = folder.name
-            b.f.flush()
-        folder.mkdir(parents=True, exist_ok=True)
-        where["folder"] = folder
-        where["old"] = {n for n in old if n in names and n != folder.name}
-        ref_rec.update(finished_runs(b.f).get(runs[0].name) or {})
+            for k, v in {"experiment": cfg.experiment, "reference": runs[0].name,
+                         "keys": yaml.safe_dump(sorted({k for r in runs for k in r.overrides}))
+                         }.items():
+                b.f.attrs[k] = v
+        folder, old = _open_runs_folder(b, out)
+        ref_rec = finished_runs(b.f).get(runs[0].name) or {}
+        if not b.complete:
+            todo = b.todo({r.name: r for r in runs}, "runs recorded", reporter)
+            for run in todo.values():
+                reporter.log(f"[bold]sweep {cfg.name}[/]: run {run.index + 1}/{len(runs)} "
+                             f"{run.name}" + (" (reference)" if run.reference else ""))
+                path = folder / f"{run.index:03d}.h5"
+                t0 = time.perf_counter()
+                rec = run_one(run, cfg.experiment, path, reporter)
+                if not np.isfinite(rec["wall_time"]):
+                    rec["wall_time"] = time.perf_counter() - t0
+                b.write(lambda f: write_run(f, run.name, rec))
+                if run.reference:
+                    ref_rec = rec
+                reporter.log(_line(run, rec, ref_rec or None))
+                if not cfg.keep_results:
+                    path.unlink(missing_ok=True)
+        rows = b.finish(lambda f: _finish(f, runs))
+        failed = status_of(b.f.attrs["status"]) is Status.FAILED
+        cause = str(b.f.attrs["status_cause"])
+        if cause and not failed:   # the reference stopped early: errors cover what it reached
+            reporter.warn(cause)
+    # the new result is in place (committed): the old one's folder is no longer referred to
+    for name in old:
+        shutil.rmtree(runs_folder(out, name), ignore_errors=True)
+    reporter.summary(summary_markdown(rows, cfg.name, out))
+    if failed:
+        raise RunFailed(f"{out}: {cause}; the other runs are recorded")
+    return rows
 
-    def work(run: Run) -> dict:
-        t0 = time.perf_counter()
-        rec = run_one(run, cfg.experiment, where["folder"] / f"{run.index:03d}.h5", reporter)
-        if not np.isfinite(rec["wall_time"]):
-            rec["wall_time"] = time.perf_counter() - t0
-        return rec
 
-    def started(name: str) -> None:
-        run = by_name[name]
-        reporter.log(f"[bold]sweep {cfg.name}[/]: run {run.index + 1}/{len(runs)} {name}"
-                     + (" (reference)" if run.reference else ""))
+def _open_runs_folder(b: BatchFile, out: Path) -> tuple[Path, set[str]]:
+    """The folder this sweep writes its runs' files into, and the names of the old result's
+    folders to remove once the new result is committed.
 
-    def done(name: str, rec: dict) -> None:
-        run = by_name[name]
-        if run.reference:
-            ref_rec.update(rec)
-        reporter.log(_line(run, rec, ref_rec or None))
-        if not cfg.keep_results:
-            (where["folder"] / f"{run.index:03d}.h5").unlink(missing_ok=True)
-
-    def closed(b, rows: list[dict]) -> None:
-        # the new result is in place (committed): the old one's folder is no longer referred to
-        for name in where.get("old", ()):
-            shutil.rmtree(runs_folder(out, name), ignore_errors=True)
-        reporter.summary(summary_markdown(rows, cfg.name, out))
-
-    def failure(f, rows: list[dict]) -> str | None:
-        if status_of(f.attrs["status"]) is not Status.FAILED:
-            if f.attrs["status_cause"]:
-                reporter.warn(str(f.attrs["status_cause"]))
-            return None
-        return f"{out}: {f.attrs['status_cause']}; the other runs are recorded"
-
-    spec = BatchRun(
-        kind="sweep", cfg=stored, items=by_name, work=work,
-        write=lambda f, name, rec: write_run(f, name, rec),
-        summarise=lambda f: _finish(f, runs), groups=("runs",), executor=SERIAL, title=None,
-        noun="runs recorded", inputs=tuple(inputs),
-        attrs={"experiment": cfg.experiment, "reference": runs[0].name,
-               "keys": yaml.safe_dump(sorted({k for r in runs for k in r.overrides}))},
-        failure=failure, on_open=on_open, on_item_start=started, on_item_done=done,
-        on_closed=closed)
-    return run_batch(spec, out, overwrite=overwrite, resume=resume, reporter=reporter)
+    A result and the runs' folder it refers to are replaced together: a replacement
+    (--overwrite) writes its runs into a folder name the old result does not refer to and
+    records it in the new file (RUNS_ATTR, each run's `result`); the rename of the finished
+    file is the one moment the new pair takes the place of the old; the old folder is removed
+    after it. A kill at any moment leaves the old result and every file it refers to as they
+    were."""
+    names = _folder_names(out)
+    replacing = b.dest.work != out
+    old = set()
+    if replacing:
+        old = _referenced(out)
+        if old is None:  # unreadable: anything that exists may be what it refers to
+            old = {n for n in names if runs_folder(out, n).exists()}
+    if b.dest.resuming:
+        stored = b.f.attrs.get(RUNS_ATTR)
+        if stored is not None and _text(stored) not in names:
+            raise InputError(f"{b.dest.work}: its {RUNS_ATTR} attribute {_text(stored)!r} is "
+                             "not a runs' folder of this sweep (damaged file?)")
+        folder = (runs_folder(out, _text(stored)) if stored is not None
+                  else b.dest.work.with_suffix(".runs"))  # a file of the earlier layout
+    elif not replacing:
+        folder = runs_folder(out)
+        if folder.exists() and any(folder.iterdir()):
+            raise InputError(f"{folder}: exists without its sweep file; remove it or choose "
+                             "another --out")
+    else:
+        name = next((n for n in names if n not in old), None)
+        if name is None:
+            raise InputError(f"{out}: refers to every runs' folder name a replacement could "
+                             f"use ({names[0]}-2 ... -{GENERATIONS - 1}); remove the old "
+                             "sweep first")
+        folder = runs_folder(out, name)
+        shutil.rmtree(folder, ignore_errors=True)  # left by a killed replacement: unused
+    if not b.dest.resuming:
+        b.f.attrs[RUNS_ATTR] = folder.name
+        b.f.flush()
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder, {n for n in old if n in names and n != folder.name}
 
 
 def _line(run: Run, rec: dict, ref_rec: dict | None) -> str:

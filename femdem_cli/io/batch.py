@@ -1,12 +1,14 @@
 """A result file written item by item as a batch runs, so a kill loses only the items in flight.
 
-Used by ``generate-revs`` (one REV per item) and ``dem-biaxial`` (one test per item)::
+Used by ``generate-revs`` (one REV per item) and ``dem-biaxial`` (one test per item), both
+through ``experiments/runner.run_batch``, and by ``sweep`` (one run per item, a plain loop)::
 
-    with BatchFile.open(out, "revs", cfg, overwrite=..., resume=..., inputs=[...]) as b:
+    with BatchFile.open(out, "revs", cfg, overwrite=..., resume=..., inputs={...}) as b:
         if not b.complete:
-            todo = [k for k in tasks if name(k) not in b.done("revs")]
-            pmap(..., on_result=lambda i, r: b.write(lambda f: write_item(f, r)))
-            stats = b.finish(summarise)            # from the file, in name order
+            for name, task in b.todo(items, "REVs done", reporter).items():   # or starmap
+                r = work(task)
+                b.write(lambda f: write_item(f, name, r))
+        stats = b.finish(summarise)                # from the file, in name order
     # outside: RunFailed when items failed (the file says which)
 
 * Fresh: the file is created with provenance and ``status = running``; each item is written
@@ -112,6 +114,14 @@ class BatchFile:
 
     def done(self, group: str) -> set[str]:
         return {n for n in self.f[group] if not n.startswith(TMP)}
+
+    def todo(self, items: dict, noun: str, reporter) -> dict:
+        """The items (name -> task, in the given order) the file does not hold yet; says how
+        many it holds when it holds some (a resume)."""
+        done = set().union(*(self.done(g) for g in self.groups))
+        if done:
+            reporter.log(f"resuming {self.dest.work}: {len(done)} of {len(items)} {noun}")
+        return {n: t for n, t in items.items() if n not in done}
 
     def _room(self) -> None:
         """Stop cleanly before an item that the disk may not hold: HDF5 hitting a full disk in
