@@ -126,8 +126,9 @@ class FemConfig(StrictModel):
                                 "each REV strained once along its path (SPEC §7b)")
     explicit: ExplicitConfig = ExplicitConfig()
     checkpoint_every: Annotated[float, Field(ge=0, allow_inf_nan=False, description=(
-        "explicit scheme: seconds between checkpoints of the result file (and at the end); "
-        "the implicit scheme checkpoints after every converged step"))] = 60.0
+        "seconds between writes of the result file with its checkpoint (and at the end), both "
+        "schemes; 0: after every row. A SIGKILL loses at most this much work, which --resume "
+        "redoes"))] = 60.0
     tangent: TangentConfig = TangentConfig()
     ED: Optional[PosFloat] = 0.01
     EF: Optional[PosFloat] = None

@@ -3,7 +3,8 @@
 Tangent methods: ``fem/tangent_methods.py`` (one table: the Newton policy and the DEM "how"
 of each). ``fem.scheme: explicit`` runs ``fem/explicit.py`` instead of the Newton loop.
 
-Files: a run writes its result whole after every converged step (``io/fem_file.py``). A new
+Files: a run writes its result whole at most every ``fem.checkpoint_every`` seconds and at the
+end, both schemes (``io/fem_file.py`` gives the reasons). A new
 result is written in place; one that replaces an existing result (``--overwrite``) is written
 beside it as ``<out>.part`` and renamed over it only once finished (completed or stopped with a
 recorded status), so an interrupted overwrite loses nothing. ``--resume`` continues the
@@ -199,6 +200,11 @@ def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, conti
     if continuing:
         writer, ck = FemWriter.resume(work)
         sim.restore(ck)
+        if sim.step == 0 and isinstance(sim, BiaxialSimulation):
+            # the operator of step 1 is computed with row 0 (initial_record) and counted in
+            # row 0; the checkpoint does not hold it, so compute it the same way again, or
+            # step 1 would compute it and count it twice (dem_steps not the uninterrupted run's)
+            sim.initial_record()
         reporter.log(f"resuming {cfg.name} at row {sim.step} (axial strain "
                      f"{sim.top_displacement / mesh.height:.4g})")
         return writer
@@ -215,16 +221,27 @@ def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, conti
 def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text: str,
          continuing: bool, reporter: Reporter, warnings: list[str], inputs: dict
          ) -> tuple[str, str, FemWriter]:
+    """The implicit scheme's run: a row per converged step, its checkpoint taken in memory
+    (so a stop at any step keeps every step), the file written at most every
+    ``fem.checkpoint_every`` seconds and at the end (``io/fem_file.py``)."""
+    import time
+
     mesh = sim.mesh
     target = cfg.loading.max_axial_strain * mesh.height
+    every = cfg.fem.checkpoint_every
     writer = _open_writer(cfg, sim, work, config_text, continuing, reporter, inputs)
+    last_write = [time.monotonic()]
     law = sim.law
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
             done = [int(1000 * sim.top_displacement / target)]
 
             def on_step(rec: StepRecord) -> None:
-                writer.append(rec.scalars, _fields(rec), sim.checkpoint())
+                # the end is written by finish (with the checkpoint of the last step)
+                due = time.monotonic() - last_write[0] >= every
+                writer.append(rec.scalars, _fields(rec), sim.checkpoint(), write=due)
+                if due:
+                    last_write[0] = time.monotonic()
                 if not any(w.startswith("dem.min_iterations") for w in warnings):
                     w = min_iterations_warning(cfg, law)
                     if w is not None:
@@ -240,11 +257,11 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
                 reporter.debug(f"step {sim.step + 1}: size {delta:.3g} failed: {res.cause}")
 
             status, cause = sim.run(target, on_step, on_cut)
-    except KeyboardInterrupt:
-        writer.finish(Status.INTERRUPTED.value, "interrupted by the user")
+    except KeyboardInterrupt:  # rows of the last checkpoint: a stop inside on_step cannot split
+        writer.finish(Status.INTERRUPTED.value, "interrupted by the user", to_checkpoint=True)
         raise
     except Exception as exc:
-        writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}")
+        writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}", to_checkpoint=True)
         raise
     steps = writer.rows
     writer.finish(status, cause, **_totals(steps),

@@ -1,4 +1,4 @@
-"""fem_<name>.h5 (kind ``fem_biaxial``, SPEC §11): complete after every step, whatever kills it.
+"""fem_<name>.h5 (kind ``fem_biaxial``, SPEC §11): always a complete file, whatever kills it.
 
 Layout::
 
@@ -11,19 +11,25 @@ Layout::
     /checkpoint/...   everything needed to continue after the last row
 
 Every dataset carries the CRC-32 of its bytes and every reader (plot, --resume, sweep) checks
-what it reads, so a damaged file is an exit 2 naming it and the dataset, not other numbers; the
-file is flushed to disk before the rename that publishes it. Row 0 is the initial state. ``kinetic_ratio`` and ``macro_steps`` are the explicit scheme's
-(kinetic energy over platen work, macro steps since the last row; 0 in implicit runs, which
-are static), and so is ``EF`` as the out-of-balance ratio of the row's macro step.
-Decision: after every converged step the whole file is written
-under a temporary name and renamed over the old one (SPEC §7: temp file + rename). A SIGKILL at
-any instant, in the middle of a checkpoint included, therefore leaves the previous complete
-file — rows and checkpoint of one and the same step — and a reader never sees a half-written
-one. The cost is rewriting the rows each step: about 14 kB of fields per step and 35 kB per
-REV state for the paper's mesh, a few tens of ms per step against the minutes a step of DEM
-takes. ``wall_time``, ``material_time`` (DEM), ``fe_time`` and ``io_time`` split the cost;
-``io_time`` of row k is known only once row k is written, so it reaches the file with the next
-write (the final one included).
+what it reads, so a damaged file is an exit 2 naming it and the dataset, not other numbers. Row 0
+is the initial state. ``kinetic_ratio`` and ``macro_steps`` are the explicit scheme's (kinetic
+energy over platen work, macro steps since the last row; 0 in implicit runs, which are
+static), and so is ``EF`` as the out-of-balance ratio of the row's macro step.
+
+Decision: the rows and the latest checkpoint are kept in memory and the whole file is written
+under a temporary name, flushed to disk and renamed over the old one (SPEC §7: temp file +
+rename) at most every ``fem.checkpoint_every`` seconds (default 60; 0: after every row) and at
+the end, both schemes. A SIGKILL at any instant, in the middle of a write included, therefore
+leaves the previous complete file — rows and checkpoint of one and the same state — and a
+reader never sees a half-written one; it loses at most ``checkpoint_every`` seconds of work,
+which ``--resume`` redoes to the same bits. Writing less often is what keeps the cost bounded:
+a write rewrites every row and every REV state (35 kB per REV: 28 MB for the 800 of a 10 × 20
+mesh), so writing after every step cost rows × states. The implicit scheme takes the
+checkpoint of every converged step in memory (a Ctrl-C or a stop keeps every step); the
+explicit one only when it writes (its rows are cheap, a checkpoint is not).
+``wall_time``, ``material_time`` (DEM), ``fe_time`` and ``io_time`` split the cost; ``io_time``
+of row k is the write that followed it (0 for a row kept in memory), known only once written,
+so it reaches the file with the next write (the final write's own time is in no row).
 
 Root attributes ``status`` (running, completed, min_step_reached, interrupted, error) and
 ``status_cause`` say how it ended; a file that says ``running`` while no live run holds its
@@ -57,7 +63,8 @@ _STR = h5py.string_dtype("utf-8")
 
 
 class FemWriter:
-    """The run's rows and latest checkpoint in memory, written out whole after every step."""
+    """The run's rows and latest checkpoint in memory, written out whole at each checkpoint
+    the runner asks for and at the end."""
 
     def __init__(self, path: Path, config_text: str, *, nodes: np.ndarray, elements: np.ndarray,
                  gauss_points: np.ndarray, element_rev: np.ndarray, seed: int | None = None):
@@ -94,16 +101,22 @@ class FemWriter:
     def n_rows(self) -> int:
         return len(self.rows["axial_strain"])
 
-    def append(self, scalars: dict, fields: dict, checkpoint: dict | None) -> float:
-        """Add one row and the checkpoint of the same state; write the file. Returns the
-        seconds the write took (stored as the row's io_time at the next write). Without a
-        checkpoint the row is only kept in memory (the explicit scheme writes at most every
-        ``fem.checkpoint_every`` seconds); the next write takes it along."""
+    def append(self, scalars: dict, fields: dict, checkpoint: dict | None,
+               write: bool = True) -> float:
+        """Add one row and the checkpoint of the same state; write the file when ``write``.
+        Returns the seconds the write took (the row's io_time; 0 when nothing was written).
+        Without a checkpoint the row is only kept in memory (the explicit scheme takes one
+        only when it writes); the next write takes it along. A checkpoint kept without a
+        write is copied: the file may be written from it much later."""
         for k in STEP_KEYS:
             self.rows[k].append(float(scalars.get(k, 0.0)))
         for k in FIELD_KEYS:
             self.rows[k].append(np.asarray(fields[k], dtype=float))
         if checkpoint is None:
+            return 0.0
+        if not write:
+            self.checkpoint = {k: np.array(v, copy=True) for k, v in checkpoint.items()}
+            self.ck_rows = self.n_rows
             return 0.0
         self.checkpoint, self.ck_rows = checkpoint, self.n_rows
         t0 = time.perf_counter()

@@ -276,15 +276,3 @@ def reading(path: Path | str, what: str = "it"):
         raise InputError(f"{path}: cannot read {what} (damaged or inconsistent file): "
                          f"{first}") from None
 
-
-def append_rows(group: h5py.Group, name: str, rows: np.ndarray) -> None:
-    """Append rows along axis 0 to a resizable dataset, creating it on first use."""
-    rows = np.asarray(rows)
-    if name not in group:
-        group.create_dataset(name, data=rows, maxshape=(None,) + rows.shape[1:],
-                             chunks=True)
-        return
-    ds = group[name]
-    n = ds.shape[0]
-    ds.resize(n + rows.shape[0], axis=0)
-    ds[n:] = rows

@@ -127,11 +127,11 @@ def test_overwrite_replaces_only_when_finished(tmp_path, fem_cfg):
     real = runner.FemWriter.append
     calls = [0]
 
-    def failing(self, *a):
+    def failing(self, *a, **k):
         calls[0] += 1
         if calls[0] == 2:
             raise KeyboardInterrupt
-        return real(self, *a)
+        return real(self, *a, **k)
 
     runner.FemWriter.append = failing
     try:
@@ -212,8 +212,10 @@ KILLER = textwrap.dedent("""
 
 
 def test_kill_and_resume_equals_uninterrupted(tmp_path, selected, fem_cfg):
+    # a checkpoint written after every step, so that each seeded kill lands between writes
     cfg_path = write(tmp_path, "k.yaml", revs=str(selected),
-                     **{"executor": {"kind": "process", "workers": 2}})
+                     **{"executor": {"kind": "process", "workers": 2},
+                        "fem.checkpoint_every": 0.0})
     from femdem_cli.config.base import load_config
     from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 
@@ -249,6 +251,33 @@ def test_kill_and_resume_equals_uninterrupted(tmp_path, selected, fem_cfg):
         assert b.status == "completed"
         assert same_results(a, b) == [], mode
         assert not list(tmp_path.glob(f"{mode}.h5.tmp"))
+
+
+def test_kill_between_checkpoints_resumes_bitwise(tmp_path, fem_cfg, monkeypatch):
+    """fem.checkpoint_every > 0 (the default scheme of writing): the file on disk after row 3
+    is still the one of row 0 (what a SIGKILL there leaves), and --resume from it redoes every
+    step to the same bits, REV states included."""
+    import shutil
+
+    from femdem_cli.io import fem_file
+
+    cfg = fem_cfg(**{"fem.checkpoint_every": 3600.0})
+    ref, snap = tmp_path / "ref.h5", tmp_path / "killed.h5"
+    real = fem_file.FemWriter.append
+
+    def append(self, *a, **k):
+        dt = real(self, *a, **k)
+        if self.n_rows == 4:
+            shutil.copyfile(self.path, snap)
+        return dt
+
+    monkeypatch.setattr(fem_file.FemWriter, "append", append)
+    run_fem_biaxial(cfg, ref)
+    monkeypatch.undo()
+    a = read_fem(ref)
+    assert a.n_steps > 4 and read_fem(snap).n_steps == 1
+    assert run_fem_biaxial(cfg, snap, resume=True) == "completed"
+    assert same_results(a, read_fem(snap)) == []
 
 
 def test_an_unstable_rev_cuts_the_step_and_names_its_gauss_points(cli, tmp_path, selected):

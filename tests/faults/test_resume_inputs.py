@@ -82,11 +82,11 @@ def _interrupted_fem(cfg, out, after_rows: int = 2):
     real = runner.FemWriter.append
     calls = [0]
 
-    def stopping(self, *a):
+    def stopping(self, *a, **k):
         calls[0] += 1
         if calls[0] > after_rows:
             raise KeyboardInterrupt
-        return real(self, *a)
+        return real(self, *a, **k)
 
     runner.FemWriter.append = stopping
     try:

@@ -173,6 +173,59 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path):
     assert r.exit_code == 0 and "already completed" in r.output
 
 
+def _killed_at(cfg, out, row: int, monkeypatch) -> tuple[Path, int]:
+    """Run cfg into out; return what a SIGKILL right after row ``row`` would leave on disk (a
+    copy of the file at that moment) and how many times the whole file was written."""
+    import shutil
+
+    from femdem_cli.io import fem_file
+
+    snap = out.with_name("killed.h5")
+    real_append, real_write = fem_file.FemWriter.append, fem_file.FemWriter.write
+    writes = [0]
+
+    def append(self, *a, **k):
+        dt = real_append(self, *a, **k)
+        if self.n_rows == row + 1:
+            shutil.copyfile(self.path, snap)
+        return dt
+
+    def write(self, *a, **k):
+        writes[0] += 1
+        return real_write(self, *a, **k)
+
+    monkeypatch.setattr(fem_file.FemWriter, "append", append)
+    monkeypatch.setattr(fem_file.FemWriter, "write", write)
+    run_fem_biaxial(cfg, out)
+    monkeypatch.undo()
+    return snap, writes[0]
+
+
+@pytest.mark.parametrize("every,rows_on_disk", [(0.0, 5), (3600.0, 1)])
+def test_implicit_checkpoints_every_seconds_and_a_kill_resumes_bitwise(tmp_path, monkeypatch,
+                                                                       every, rows_on_disk):
+    """Implicit scheme: the file is written at most every fem.checkpoint_every seconds and at
+    the end (0: after every step); a SIGKILL between writes leaves the last written file, and
+    --resume from it redoes the rest to the same bits."""
+    cfg = load_config(SMOKE, FemBiaxialConfig, [f"fem.checkpoint_every={every}"])
+    ref = tmp_path / "ref.h5"
+    snap, writes = _killed_at(cfg, ref, 4, monkeypatch)
+    a = read_fem(ref)
+    assert a.status == "completed" and a.n_steps > 5
+    # every row written (row 0 and each step) and the final status; or the first and the end
+    assert writes == (a.n_steps + 1 if every == 0 else 2)
+    killed = read_fem(snap)
+    assert killed.status == "interrupted" and killed.n_steps == rows_on_disk
+    assert run_fem_biaxial(cfg, snap, resume=True) == "completed"
+    b = read_fem(snap)
+    skip = ("wall_time", "material_time", "fe_time", "io_time")
+    for k in a.steps:
+        if k not in skip:
+            assert np.array_equal(a.steps[k], b.steps[k]), k
+    for k in a.fields:   # gp_cn is NaN for a law without grains
+        assert np.array_equal(a.fields[k], b.fields[k], equal_nan=True), k
+
+
 def test_resume_refuses_a_different_config(tmp_path):
     out = tmp_path / "x.h5"
     assert invoke("fem-biaxial", SMOKE, "--out", out, "-q", "--set", "loading.max_axial_strain=0.001").exit_code == 0
