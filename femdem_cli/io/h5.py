@@ -24,7 +24,7 @@ from femdem_cli.errors import InputError
 from femdem_cli.status import Status
 
 SCHEMA = "femdem/1"
-KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")
+RESULT_KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")  # root `kind`
 # prefix of a group being written: renamed to its final name once complete, so a group with a
 # final name is whole (a kill mid-write leaves only a TMP group, which a resume removes)
 TMP = ".tmp-"
@@ -105,7 +105,7 @@ def _package_versions() -> str:
 
 def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int | None = None,
                      status: Status | str = Status.RUNNING) -> None:
-    if kind not in KINDS:
+    if kind not in RESULT_KINDS:
         raise ValueError(f"unknown result kind {kind!r}")
     a = f.attrs
     a["schema"] = SCHEMA
@@ -276,15 +276,3 @@ def reading(path: Path | str, what: str = "it"):
         raise InputError(f"{path}: cannot read {what} (damaged or inconsistent file): "
                          f"{first}") from None
 
-
-def append_rows(group: h5py.Group, name: str, rows: np.ndarray) -> None:
-    """Append rows along axis 0 to a resizable dataset, creating it on first use."""
-    rows = np.asarray(rows)
-    if name not in group:
-        group.create_dataset(name, data=rows, maxshape=(None,) + rows.shape[1:],
-                             chunks=True)
-        return
-    ds = group[name]
-    n = ds.shape[0]
-    ds.resize(n + rows.shape[0], axis=0)
-    ds[n:] = rows
