@@ -1,4 +1,4 @@
-"""The shear band of a fem_biaxial.h5, measured (``fem/bands.py``) for its figures and tables.
+"""The shear band of a fem_biaxial.h5, measured (:mod:`.band_geometry`) for its figures and tables.
 
 * :func:`band_rows`: per chosen row, whether the specimen is localised, the band's inclination
   and width, plus the run's onset strains: the ε_d-contrast onset and the first loss of
@@ -13,9 +13,7 @@ from __future__ import annotations
 import numpy as np
 import yaml
 
-from femdem_cli.fem import bands
-from femdem_cli.fem import element_q8 as q8
-from femdem_cli.fem.quadrature import gauss_square
+from femdem_cli.plots import band_geometry as bands
 from femdem_cli.plots.localisation import first_loss
 
 COLUMNS = ("axial_strain", "localised", "contrast", "inclination_deg", "width_elements",
@@ -27,11 +25,22 @@ HEADER = ("ε_a", "localised", "ε_d contrast", "inclination (°)", "width (elem
 
 
 def gauss_coordinates(result, k: int) -> np.ndarray:
-    """(ng, 2) Gauss-point positions in the configuration of row k."""
-    nodes, elements = result.mesh["nodes"], result.mesh["elements"]
-    x = np.asarray(nodes, dtype=float) + np.asarray(result.fields["displacement"][k], dtype=float)
-    n = q8.shape(gauss_square(2)[0])                        # (4, 8)
-    return np.einsum("ga,eai->egi", n, x[np.asarray(elements)]).reshape(-1, 2)
+    """(ng, 2) Gauss-point positions in the configuration of row k: the reference positions
+    (``/mesh/gauss_points``) moved by the bilinear interpolation of their element's corner
+    displacements. The Q8 mid-side terms, left out (plots read results, not ``fem/``), bend an
+    element's edges; they move a Gauss point by a fraction of the mid-side nodes' offset from
+    the chords, far below the element size the band is measured in."""
+    nodes = np.asarray(result.mesh["nodes"], dtype=float)
+    corners = np.asarray(result.mesh["elements"])[:, :4]          # counter-clockwise from (−1, −1)
+    xg = np.asarray(result.mesh["gauss_points"], dtype=float).reshape(len(corners), -1, 2)
+    c = nodes[corners]                                             # (ne, 4, 2)
+    lo, hi = c.min(axis=1), c.max(axis=1)                          # rectangles in the reference
+    xi = 2.0 * (xg - ((lo + hi) / 2)[:, None]) / (hi - lo)[:, None]  # (ne, ngp, 2) in [−1, 1]
+    sx = np.array([-1.0, 1.0, 1.0, -1.0])
+    sy = np.array([-1.0, -1.0, 1.0, 1.0])
+    n = 0.25 * (1 + xi[..., :1] * sx) * (1 + xi[..., 1:] * sy)     # (ne, ngp, 4)
+    u = np.asarray(result.fields["displacement"][k], dtype=float)[corners]
+    return (xg + np.einsum("egc,eci->egi", n, u)).reshape(-1, 2)
 
 
 def element_size(result) -> float:

@@ -242,7 +242,7 @@ def plot_fem_biaxial(path: Path, steps: list[int] | None = None,
 
 BAND_FORMATS = {"inclination_deg": ".1f", "width_elements": ".1f", "contrast": ".2f",
                 "weak_share": ".2f"}
-BAND_NOTE = ("\nBand measured from the cumulative ε_d of the row (femdem_cli/fem/bands.py: top "
+BAND_NOTE = ("\nBand measured from the cumulative ε_d of the row (femdem_cli/plots/band_geometry.py: top "
              "decile, Hough strip and centre line, FWHM width); onset: the first of three rows "
              "whose ε_d increment has a top decile ≥ 2 × its mean; ellipticity lost: the first "
              "row with a Gauss point whose step secant operator has det A ≤ 0 (row 0 left out).\n")

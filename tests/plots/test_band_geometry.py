@@ -1,9 +1,9 @@
-"""Shear-band measurements on synthetic Gauss-point fields with a known band (fem/bands.py)."""
+"""Shear-band measurements on synthetic Gauss-point fields with a known band (plots/band_geometry.py)."""
 
 import numpy as np
 import pytest
 
-from femdem_cli.fem import bands
+from femdem_cli.plots import band_geometry as bands
 
 H = 0.1                                       # element size of a 10 × 20 grid on 1 × 2
 

@@ -7,16 +7,18 @@ Definitions (decisions; the paper draws bands but does not measure them):
 
 * **band points**: the top decile of ε_d (at least 4 points).
 * **localised**: their mean ε_d is at least ``LOCALISED`` = 2 × the median over the specimen
-  (measured: a 5 × 10 CN-A specimen stays at 1.03-1.10 before its peak).
-* **the band's line**: a Hough search over oblique directions (10°-80° from the horizontal either
-  way, 0.5° apart) and offsets for the strip holding the largest ε_d excess over the median of
-  the band points: first strips one element wide, then strips as wide as the band measured
-  about that line (a strip narrower than the band fits inside it over a range of angles; one
-  as wide fits only when aligned), then turned onto the line through the band's centres
-  along its length (``_centreline``). The element rows touching the platens are left out of the
-  fit: under a smooth platen they carry as much ε_d as the band (measured on 5 × 10 CN-A), a
-  boundary layer that would pull the line towards the horizontal. One line is fitted: a band
-  reflected at a platen or an X of two bands gives the dominant branch.
+  (a 5 × 10 CN-A specimen: 1.03-1.10 in its rows' increments before the peak).
+* **the band's line**: a Hough search over oblique directions (10°-80° from the horizontal
+  either way, 0.5° apart) and offsets for the strip holding the most band points (each counts
+  once, so a long band beats a short cluster of large ε_d): first strips one element wide,
+  then strips as wide as the band measured about that line (a strip narrower than the band
+  fits inside it over a range of angles; one as wide fits only when aligned), then turned onto
+  the line through the band's centres along its length (``_centreline``). The element rows
+  touching the platens are left out of the fit: under a smooth platen they carry as much ε_d
+  as the band (measured on 5 × 10 CN-A), a boundary layer that would pull the line towards the
+  horizontal. One line is fitted: a band reflected at a platen, an X of two bands or a wedge
+  under the platen gives its dominant branch (5 × 10 CN-A at 8 %: −18°, where the strain has
+  spread over the top three rows; −37° to −47° from 3 to 6 %).
 * **inclination**: of that line from the horizontal, in degrees, signed: > 0 rising to the
   right, < 0 falling; |θ| is what the paper's 45° ± φ/2 discussion compares.
 * **width**: full width at half maximum of the ε_d excess across the line (points within the
@@ -65,16 +67,16 @@ def contrast(dev: np.ndarray) -> float:
     return top / med if med > 0 else (np.inf if top > 0 else 1.0)
 
 
-def _dominant_strip(x: np.ndarray, excess: np.ndarray, width: float) -> tuple[float, float]:
+def _dominant_strip(x: np.ndarray, weight: np.ndarray, width: float) -> tuple[float, float]:
     """(angle of the line's direction, offset along its normal) of the strip of this width
-    that holds the largest Σ excess (eight phases of the strips' grid per direction)."""
+    that holds the largest Σ weight (eight phases of the strips' grid per direction)."""
     best = (-np.inf, 0.0, 0.0)
     for a in _ANGLES:
         d = x @ np.array([-np.sin(a), np.cos(a)])
         lo = d.min()
         for shift in np.arange(8) / 8.0:
             b = np.floor((d - lo) / width + shift).astype(int)
-            sums = np.bincount(b, weights=excess)
+            sums = np.bincount(b, weights=weight)
             j = int(np.argmax(sums))
             if sums[j] > best[0]:
                 best = (float(sums[j]), float(a), float(lo + (j + 0.5 - shift) * width))
@@ -97,7 +99,7 @@ def measure(x: np.ndarray, dev: np.ndarray, h: float) -> Band:
         fit, interior = top, np.ones(len(y), bool)
     width = h
     for _ in range(2):     # a strip as wide as the band is the one aligned with it
-        a, off = _dominant_strip(x[fit], excess[fit], width)
+        a, off = _dominant_strip(x[fit], np.ones(int(fit.sum())), width)
         normal = np.array([-np.sin(a), np.cos(a)])
         dist = x @ normal - off
         along = x @ np.array([np.cos(a), np.sin(a)])
