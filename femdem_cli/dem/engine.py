@@ -1,7 +1,7 @@
 """One DEM time step over a REV's kernel state, and the status codes every kernel returns.
 
-The state travels through numba as one named tuple (``kernel_state.KernelState``); scalar
-parameters as one float array ``prm`` indexed by the constants below.
+The state travels through numba as one named tuple (``kernel_state.KernelState``), the scalar
+parameters as another (``prm``, a ``scalars.DemScalars``).
 """
 
 from __future__ import annotations
@@ -13,10 +13,6 @@ from femdem_cli.dem.cell import area, inverse, wrap
 from femdem_cli.dem.contact import contact_forces, finite_sum
 from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog, max_of
 from femdem_cli.dem.neighbours import MIN_IMAGE_LOST, affine_reach, reach_used, rebuild
-
-# prm indices
-KN, KT, MU, ALPHA, DT, SKIN, INTEG, REACH, PRESSURE, DMEAN, OVERLAP_MAX, ESTAR_MAX = range(12)
-N_PRM = 12
 
 # status codes
 OK = 0
@@ -40,7 +36,7 @@ STATUS_TEXT = {
 @njit(cache=True)
 def force_rebuild(ks, prm):
     """Rebuild the neighbour list now (at the start of every kernel call); returns a status."""
-    np_ = rebuild(ks, prm[SKIN], prm[REACH], prm[KN], prm[ALPHA])
+    np_ = rebuild(ks, prm.skin, prm.reach, prm.kn, prm.alpha)
     if np_ == MIN_IMAGE_LOST:
         return MIN_IMAGE
     if np_ < 0:
@@ -65,12 +61,12 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
     ``want_stress``: also the stress sums (``stress_of`` reads them; else they are NaN).
     """
     s, v, w, hc, hinv = ks.s, ks.v, ks.w, ks.hc, ks.hinv
-    dt = prm[DT]
-    gear = int(prm[INTEG]) == GEAR3
+    dt = prm.dt
+    gear = prm.integrator == GEAR3
     inverse(hc, hinv)
     if gear:
         gear_predict(s, v, w, ks.acc, ks.jerk, ks.wacc, ks.wjerk, hinv, dt)
-    nbig = contact_forces(ks, L, prm[KN], prm[KT], prm[MU], dt, prm[OVERLAP_MAX], want_stiff,
+    nbig = contact_forces(ks, L, prm.kn, prm.kt, prm.mu, dt, prm.overlap_max, want_stiff,
                           measure, want_stress)
     fl = ks.fl
     if want_stress or measure:
@@ -99,10 +95,10 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
     hc[1, 0] = h10
     hc[1, 1] = h11
     if gear:
-        used = reach_used(s, ks.s_ref, hc, ks.hc_ref, prm[REACH])
+        used = reach_used(s, ks.s_ref, hc, ks.hc_ref, prm.reach)
     else:
-        used = 2.0 * np.sqrt(dmax2) + affine_reach(hc, ks.hc_ref, prm[REACH])
-    if used > prm[SKIN]:
+        used = 2.0 * np.sqrt(dmax2) + affine_reach(hc, ks.hc_ref, prm.reach)
+    if used > prm.skin:
         return force_rebuild(ks, prm)
     return OK
 
@@ -136,7 +132,7 @@ def kinetic_estar(ks, prm):
         if ncont[i] > 0:
             e += ek
             nc += 1
-    scale = prm[PRESSURE] * prm[DMEAN] ** 2
+    scale = prm.pressure * prm.dmean ** 2
     e_all /= n * scale
     if nc == 0:
         return np.inf, 0, e_all

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from femdem_cli.dem.engine import DMEAN, PRESSURE, kinetic_estar
+from femdem_cli.dem.engine import kinetic_estar
 from femdem_cli.dem.kernel_state import ST_CONTACTS, ST_ELASTIC, ST_SLIDING
 
 # level -> (max E*, max sliding fraction, max single-contact fraction, max force ratio)
@@ -66,7 +66,7 @@ def criteria(ks, prm, out):
     out[C_GRAINS] = nc_grains
     out[C_RATTLERS] = n - nc_grains
     out[C_KINETIC_ALL] = e_all
-    out[C_MECHANICAL] = e_all + stats[ST_ELASTIC] / (n * prm[PRESSURE] * prm[DMEAN] ** 2)
+    out[C_MECHANICAL] = e_all + stats[ST_ELASTIC] / (n * prm.pressure * prm.dmean ** 2)
 
 
 @njit(cache=True)

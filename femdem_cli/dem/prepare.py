@@ -123,14 +123,14 @@ def prepare(rng: np.random.Generator, prep: Preparation, material: DemParams,
     _check(status, "compaction")
     if not reached:
         raise RuntimeError("compaction: mean pressure never reached P")
-    mask = np.array([1, 1, 0, 0], dtype=np.int64)
-    target_sig = -material.pressure * np.eye(2)
+    hold = protocols.make_hold(
+        mask=protocols.BOTH_AXES, target=-material.pressure * np.eye(2), gain=prep.servo_gain,
+        ki=prep.servo_gain / 100.0, max_rate=rate, level=prep.LE,
+        min_steps=prep.min_iterations, max_steps=prep.max_iterations,
+        check_every=prep.check_every, stress_tol=prep.stress_tolerance)
     crit = np.zeros(N_CRIT)
     sig = np.zeros((2, 2))
-    status, n_hold, eq = protocols.relax(
-        pk.st, pk.prm, mask, target_sig, prep.servo_gain, prep.servo_gain / 100.0, rate,
-        prep.LE, prep.min_iterations, prep.max_iterations, prep.check_every,
-        prep.stress_tolerance, crit, sig)
+    status, n_hold, eq = protocols.relax(pk.st, pk.prm, hold, crit, sig)
     _check(status, "servo hold")
     st = pk.sync()
     info = {"steps_shake": int(n_shake), "steps_compaction": int(n_comp),

@@ -1,8 +1,7 @@
 """Time-loop kernels: each runs a whole loading or relaxation phase inside numba.
 
-Every kernel takes the kernel state ``ks`` (``kernel_state.KernelState``) and parameters ``prm``
-(see ``engine``), mutates the
-state in place and returns ``(status, steps)`` plus what it measured in output arrays. Phases:
+Every kernel takes the kernel state ``ks`` (``kernel_state.KernelState``) and the scalar
+parameters ``prm`` (``scalars.DemScalars``), mutates the state in place and returns ``(status, steps)`` plus what it measured in output arrays. Phases:
 ``shake`` (fixed cell, until every grain has travelled a distance), ``compress`` (isotropic
 strain rate until a mean pressure), ``relax`` (servo on chosen components or a fixed cell, until
 an equilibrium level), ``apply_h`` (a displacement-gradient increment at a constant rate, cell
@@ -14,12 +13,14 @@ thread pool runs them in parallel.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
 from femdem_cli.dem.contact import contact_loop
-from femdem_cli.dem.engine import (DT, ENERGY_GROWTH, ESTAR_MAX, INTEG, KINETIC_BLOWUP, KN, KT, MU,
-                                   OK, OVERLAP_MAX, PRESSURE, force_rebuild, step, stress_of)
+from femdem_cli.dem.engine import (ENERGY_GROWTH, KINETIC_BLOWUP, OK, force_rebuild, step,
+                                   stress_of)
 from femdem_cli.dem.equilibrium import (C_KINETIC_ALL, C_MECHANICAL, N_CRIT, criteria,
                                         level_met)
 from femdem_cli.dem.integrators import GEAR3
@@ -35,7 +36,7 @@ def shake(ks, prm, target, travelled, max_steps):
     if status != OK:
         return status, 0
     v = ks.v
-    dt = prm[DT]
+    dt = prm.dt
     L = np.zeros((2, 2))
     n = v.shape[0]
     for k in range(max_steps):
@@ -75,22 +76,45 @@ def compress(ks, prm, rate, p_target, max_steps):
     return OK, max_steps, False
 
 
-@njit(cache=True, nogil=True)
-def relax(ks, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps,
-          check_every, stress_tol, crit, sig):
-    """Relax to an equilibrium level; servo the masked components to ``target`` meanwhile.
+# what ``relax`` is asked: the servo (mask (4,) int64 of the controlled components xx, yy, xy,
+# yx, their target stress (2, 2), proportional and integral gains per step, the rate cap), the
+# equilibrium level and its checks (after min_steps, every check_every, at most max_steps), and
+# the stress tolerance of the controlled components, in units of P
+Hold = namedtuple("Hold", ("mask", "target", "gain", "ki", "max_rate", "level", "min_steps",
+                           "max_steps", "check_every", "stress_tol"))
+NO_SERVO = np.zeros(4, np.int64)
+BOTH_AXES = np.array([1, 1, 0, 0], np.int64)  # sigma_xx and sigma_yy servoed, no shear
 
-    Criteria are checked every ``check_every`` steps once ``min_steps`` have run; the phase
-    ends when the level is met and every controlled component is within ``stress_tol * P``.
-    Fills crit (N_CRIT,) and sig (2, 2) from the last check. Returns (status, steps, reached).
+
+def make_hold(*, mask, target, gain, ki, max_rate, level, min_steps, max_steps, check_every,
+         stress_tol) -> Hold:
+    """A :data:`Hold` of one numba type whatever the caller's number types (an int where a
+    float is meant would compile ``relax`` a second time)."""
+    return Hold(np.ascontiguousarray(mask, np.int64), np.ascontiguousarray(target, np.float64),
+                float(gain), float(ki), float(max_rate), int(level), int(min_steps),
+                int(max_steps), int(check_every), float(stress_tol))
+
+
+@njit(cache=True, nogil=True)
+def relax(ks, prm, hold, crit, sig):
+    """Relax to an equilibrium level; servo the masked components to their target meanwhile.
+
+    ``hold`` (:data:`Hold`): criteria are checked every ``check_every`` steps once
+    ``min_steps`` have run; the phase ends when the level is met and every controlled
+    component is within ``stress_tol * P``. Fills crit (N_CRIT,) and sig (2, 2) from the last
+    check. Returns (status, steps, reached).
     """
+    mask, target, gain, ki, max_rate = (hold.mask, hold.target, hold.gain, hold.ki,
+                                        hold.max_rate)
+    level, min_steps, max_steps = hold.level, hold.min_steps, hold.max_steps
+    check_every, stress_tol = hold.check_every, hold.stress_tol
     status = force_rebuild(ks, prm)
     if status != OK:
         return status, 0, False
     L = np.zeros((2, 2))
     integ = np.zeros(4)
-    dt = prm[DT]
-    P = prm[PRESSURE]
+    dt = prm.dt
+    P = prm.pressure
     servo = mask.sum() > 0
     hc = ks.hc
     stiff = ks.stiff
@@ -109,7 +133,7 @@ def relax(ks, prm, mask, target, gain, ki, max_rate, level, min_steps, max_steps
             return status, k + 1, False
         if check:
             criteria(ks, prm, crit)
-            if crit[C_KINETIC_ALL] > prm[ESTAR_MAX]:
+            if crit[C_KINETIC_ALL] > prm.estar_max:
                 return KINETIC_BLOWUP, k + 1, False
             # in a fixed cell no work enters: dissipation only lowers the energy, and the
             # leapfrog's energy error is far below 1% (0.07% at f_dt 0.1 without damping)
@@ -156,7 +180,7 @@ def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
         if status != OK:
             return status, 0, 0.0, 0.0
     hc = ks.hc
-    dt = prm[DT]
+    dt = prm.dt
     hc0 = hc.copy()
     dH = np.zeros((2, 2))
     for a in range(2):
@@ -213,7 +237,7 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
         return status, 0, 0
     hc = ks.hc
     stiff = ks.stiff
-    dt = prm[DT]
+    dt = prm.dt
     H0 = hc[1, 1]
     L = np.zeros((2, 2))
     L[1, 1] = -rate
@@ -223,7 +247,7 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
     target[0, 0] = sigma_lat
     state = np.zeros(N_STATE)
     onset = np.zeros(2)
-    predict_onsets = int(prm[INTEG]) != GEAR3
+    predict_onsets = prm.integrator != GEAR3
     hc_last = hc.copy()  # the cell of the last force evaluation
     hc_ref = ks.hc_ref.copy()  # a change means the pair list was rebuilt since
     sig = np.zeros((2, 2))
@@ -260,7 +284,7 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
                     for b in range(2):
                         relisted = relisted or ks.hc_ref[a, b] != hc_ref[a, b]
                         hc_ref[a, b] = ks.hc_ref[a, b]
-                contact_onsets(ks, L, 0, 0, hc_last, dt, relisted, prm[KN], onset)
+                contact_onsets(ks, L, 0, 0, hc_last, dt, relisted, prm.kn, onset)
             predictive_rate(sig, stiff, area(hc), 0, target, gain, max_rate, dt, onset, state, L)
         a_start = area(hc)
         hc_last[:, :] = hc
@@ -277,7 +301,7 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
             err_sum += e
         if take:
             criteria(ks, prm, crit)
-            if crit[C_KINETIC_ALL] > prm[ESTAR_MAX]:
+            if crit[C_KINETIC_ALL] > prm.estar_max:
                 return KINETIC_BLOWUP, k, ns
             samples[ns, 0] = eps
             samples[ns, 1] = sig[0, 0]
@@ -307,7 +331,7 @@ def measure(ks, prm, crit, sig):
         return status
     keep = ks.ft.copy()
     L = np.zeros((2, 2))
-    contact_loop(ks, L, prm[KN], prm[KT], prm[MU], prm[DT], prm[OVERLAP_MAX], True, True)
+    contact_loop(ks, L, prm.kn, prm.kt, prm.mu, prm.dt, prm.overlap_max, True, True)
     ks.ft[:] = keep
     criteria(ks, prm, crit)
     stress_of(ks, sig)

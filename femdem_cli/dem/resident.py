@@ -8,7 +8,8 @@ cost little more than its DEM steps. A :class:`ResidentBatch` therefore holds, f
 * their :class:`~femdem_cli.dem.state.RevState` (the arrays the kernels mutate in place),
 * their kernel states (``kernel_state.KernelState``, views of those arrays plus the derived and
   scratch arrays) in one numba typed list, built once,
-* the parameter rows ``prm`` (m, N_PRM) and the strain rates of ``dem.IN`` (m,),
+* their scalar parameters (``scalars.DemScalars``, a typed list) and the strain rates of
+  ``dem.IN`` (m,),
 
 and :meth:`ResidentBatch.advance` strains every REV b through its increment h_b (2, 2) in
 max(1, ceil(ε_b / (rate_b dt_b))) steps, ε_b its major compressive principal strain (see
@@ -47,21 +48,20 @@ from numba import njit, prange
 from numba.typed import List
 
 from femdem_cli import interrupts
-from femdem_cli.dem.engine import DT
 from femdem_cli.dem.equilibrium import coordination_number
 from femdem_cli.dem.kernel_state import kernel_state
 from femdem_cli.dem.prepare import inertial_rate
 from femdem_cli.dem.protocols import strain_through
-from femdem_cli.dem.state import DemParams, RevState, prm_array
+from femdem_cli.dem.state import DemParams, RevState, dem_params
 
 
 @njit(cache=True, parallel=True)
-def _advance(kss, prm_all, h_all, n_all, rebuild, measure, sig_all, status_all, steps_all,
+def _advance(kss, prms, h_all, n_all, rebuild, measure, sig_all, status_all, steps_all,
              contacts_all, grains_all):
-    m = prm_all.shape[0]
+    m = h_all.shape[0]
     for b in prange(m):
-        status, k, c, g = strain_through(kss[np.int64(b)], prm_all[b], h_all[b], n_all[b], rebuild,
-                                         measure, sig_all[b])
+        status, k, c, g = strain_through(kss[np.int64(b)], prms[np.int64(b)], h_all[b],
+                                         n_all[b], rebuild, measure, sig_all[b])
         status_all[b] = status
         steps_all[b] = k
         contacts_all[b] = c
@@ -100,8 +100,9 @@ class ResidentBatch:
             raise ValueError("the resident REV batch runs the leapfrog (verlet) integrator only")
         self.states = states
         self.material = material
-        self.prm = np.ascontiguousarray(np.stack([prm_array(st, material) for st in states]))
-        self.dt = np.ascontiguousarray(self.prm[:, DT])
+        params = [dem_params(st, material) for st in states]
+        self.prm = List(params)
+        self.dt = np.array([p.dt for p in params])
         self.rate = np.array([inertial_rate(IN, st.mean_diameter(), material.density,
                                             material.pressure) for st in states])
         self.npair = [np.array([st.npair], np.int64) for st in states]

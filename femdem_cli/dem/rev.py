@@ -18,12 +18,13 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from numba.typed import List
 
 from femdem_cli.dem import engine, protocols
 from femdem_cli.dem.equilibrium import N_CRIT, criteria_dict
 from femdem_cli.dem.kernel_state import kernel_state
 from femdem_cli.dem.prepare import inertial_rate
-from femdem_cli.dem.state import DemParams, Packed, RevState, prm_array
+from femdem_cli.dem.state import DemParams, Packed, RevState, dem_params
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,10 +66,11 @@ def _point(st, prm, h, n_strain, level, min_relax, max_relax, check_every, crit,
     status, k1 = protocols.apply_h(st, prm, h, n_strain)
     if status != engine.OK:
         return status, k1, 0, False
-    mask = np.zeros(4, dtype=np.int64)
-    target = np.zeros((2, 2))
-    status, k2, reached = protocols.relax(st, prm, mask, target, 0.0, 0.0, 0.0, level,
-                                          min_relax, max_relax, check_every, 0.0, crit, sig)
+    # a fixed cell: no servo, hence no target, gains or tolerance
+    fixed = protocols.Hold(mask=np.zeros(4, dtype=np.int64), target=np.zeros((2, 2)), gain=0.0,
+                           ki=0.0, max_rate=0.0, level=level, min_steps=min_relax,
+                           max_steps=max_relax, check_every=check_every, stress_tol=0.0)
+    status, k2, reached = protocols.relax(st, prm, fixed, crit, sig)
     if status == engine.OK and not reached:
         # relaxation ended on max_iterations: report the stress of its last state
         status = protocols.measure(st, prm, crit, sig)
@@ -96,10 +98,10 @@ def rev_point(state: RevState, h: np.ndarray, material: DemParams,
 
 @njit(cache=True, parallel=True)
 def _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff, goff,
-           prm_all, h_all, n_strain, level, min_relax, max_relax, check_every, density,
+           prms, h_all, n_strain, level, min_relax, max_relax, check_every, density,
            crit_all, sig_all, status_all, k1_all, k2_all, reached_all):
     """prange over REVs b: grains off[b]:off[b+1], pair slots poff[b]:poff[b+1], Gear slots
-    goff[b]:goff[b+1] (empty for leapfrog)."""
+    goff[b]:goff[b+1] (empty for leapfrog), scalar parameters prms[b] (a typed list)."""
     B = off.shape[0] - 1
     for b in prange(B):
         a0, a1 = off[b], off[b + 1]
@@ -108,7 +110,7 @@ def _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff,
         st = kernel_state(s[a0:a1], v[a0:a1], w[a0:a1], acc[g0:g1], jerk[g0:g1], wacc[g0:g1],
                           wjerk[g0:g1], r[a0:a1], hc[b], pi[p0:p1], pj[p0:p1], ft[p0:p1],
                           npair[b:b + 1], density)
-        status, k1, k2, reached = _point(st, prm_all[b], h_all[b], n_strain[b], level,
+        status, k1, k2, reached = _point(st, prms[np.int64(b)], h_all[b], n_strain[b], level,
                                          min_relax[b], max_relax, check_every, crit_all[b],
                                          sig_all[b])
         status_all[b] = status
@@ -147,11 +149,12 @@ def rev_point_batch(states: list[RevState], hs: np.ndarray, material: DemParams,
     else:
         acc = jerk = np.zeros((0, 2))
         wacc = wjerk = np.zeros(0)
-    prm_all = np.stack([prm_array(st, material) for st in states])
+    params = [dem_params(st, material) for st in states]
+    prms = List(params)
     rates = np.array([inertial_rate(point.IN, st.mean_diameter(), material.density,
                                     material.pressure) for st in states])
     hs = np.ascontiguousarray(hs, dtype=np.float64)
-    n_strain = np.array([strain_steps(hs[b], rates[b], prm_all[b, engine.DT]) for b in range(B)],
+    n_strain = np.array([strain_steps(hs[b], rates[b], params[b].dt) for b in range(B)],
                         dtype=np.int64)
     min_relax = np.maximum(1, point.min_iterations - n_strain).astype(np.int64)
     crit = np.zeros((B, N_CRIT))
@@ -160,7 +163,7 @@ def rev_point_batch(states: list[RevState], hs: np.ndarray, material: DemParams,
     k1 = np.zeros(B, np.int64)
     k2 = np.zeros(B, np.int64)
     reached = np.zeros(B, np.bool_)
-    _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff, goff, prm_all,
+    _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff, goff, prms,
            hs, n_strain, point.LE, min_relax, point.max_iterations, point.check_every,
            material.density, crit, sig, status, k1, k2, reached)
     new, stats = [], []

@@ -14,9 +14,9 @@ import math
 import numpy as np
 
 from femdem_cli import interrupts
-from femdem_cli.dem import engine
 from femdem_cli.dem.integrators import INTEGRATORS
 from femdem_cli.dem.kernel_state import kernel_state
+from femdem_cli.dem.scalars import DemScalars, dem_scalars
 
 PAIR_CAPACITY_PER_GRAIN = 8  # Verlet pairs per grain: dense packings need about 3
 # unsigned pair indices: the compiled contact loop then skips negative-index wraparound (-5%)
@@ -136,27 +136,21 @@ def time_step(radius: np.ndarray, p: DemParams) -> float:
     return p.f_dt * math.sqrt(m_min / p.kn)
 
 
-def prm_array(st: RevState, p: DemParams) -> np.ndarray:
-    prm = np.zeros(engine.N_PRM)
+def dem_params(st: RevState, p: DemParams) -> DemScalars:
+    """The kernels' scalar parameters of state st under p (``scalars.DemScalars``)."""
     dmean = st.mean_diameter()
-    prm[engine.KN] = p.kn
-    prm[engine.KT] = p.kt
-    prm[engine.MU] = p.friction
-    prm[engine.ALPHA] = p.damping
-    prm[engine.DT] = time_step(st.radius, p)
-    prm[engine.SKIN] = p.skin_factor * dmean
-    prm[engine.INTEG] = INTEGRATORS[p.integrator]
-    prm[engine.REACH] = 2.0 * float(st.radius.max()) + prm[engine.SKIN]
-    prm[engine.PRESSURE] = p.pressure
-    prm[engine.DMEAN] = dmean
-    prm[engine.OVERLAP_MAX] = p.overlap_max
-    prm[engine.ESTAR_MAX] = p.estar_max
-    return prm
+    skin = p.skin_factor * dmean
+    return dem_scalars(kn=p.kn, kt=p.kt, mu=p.friction, alpha=p.damping,
+                       dt=time_step(st.radius, p), skin=skin,
+                       reach=2.0 * float(st.radius.max()) + skin, pressure=p.pressure,
+                       dmean=dmean, overlap_max=p.overlap_max, estar_max=p.estar_max,
+                       integrator=INTEGRATORS[p.integrator])
 
 
 class Packed:
     """The numba view of a RevState: its kernel state (``kernel_state.KernelState``, views of
-    the state's arrays plus derived and scratch arrays) and the parameter array.
+    the state's arrays plus derived and scratch arrays) and its scalar parameters ``.prm``
+    (``scalars.DemScalars``).
 
     Build it, run kernels on ``.st`` (also ``.ks``), then call :meth:`sync` to copy the pair
     count back.
@@ -169,7 +163,7 @@ class Packed:
                 if getattr(state, k) is None:
                     setattr(state, k, np.zeros(shape))
         self.state = state
-        self.prm = prm_array(state, p)
+        self.prm = dem_params(state, p)
         self.npair = np.array([state.npair], dtype=np.int64)
         # leapfrog: one empty array per Gear field (each field its own memory, see kernel_state)
         gear = [getattr(state, k) if getattr(state, k) is not None else np.zeros(shape)
@@ -187,7 +181,7 @@ class Packed:
 
     @property
     def dt(self) -> float:
-        return float(self.prm[engine.DT])
+        return self.prm.dt
 
     def sync(self) -> RevState:
         self.state.npair = int(self.npair[0])

@@ -24,8 +24,9 @@ def warm_up(integrator: str = "verlet") -> None:
     crit, sig = np.zeros(N_CRIT), np.zeros((2, 2))
     protocols.shake(pk.st, pk.prm, np.zeros(2), np.zeros(2), 1)
     protocols.compress(pk.st, pk.prm, 1e-3, 1e9, 1)
-    protocols.relax(pk.st, pk.prm, np.array([1, 1, 0, 0]), -np.eye(2), 0.1, 0.0, 1e-3, 2, 1, 1, 1,
-                    1e-3, crit, sig)
+    protocols.relax(pk.st, pk.prm, protocols.make_hold(
+        mask=protocols.BOTH_AXES, target=-np.eye(2), gain=0.1, ki=0.0, max_rate=1e-3, level=2,
+        min_steps=1, max_steps=1, check_every=1, stress_tol=1e-3), crit, sig)
     protocols.apply_h(pk.st, pk.prm, np.zeros((2, 2)), 1)
     protocols.biaxial(pk.st, pk.prm, 1e-3, False, -1.0, 0.5, 1e-2, 1e-9, 1e-9,
                       np.zeros((2, 6 + N_CRIT)), np.zeros(4))

@@ -33,6 +33,8 @@ from femdem_cli.status import Status, is_completed, write as write_status
 
 RESIDUAL_WINDOW = 0.02
 SETTLE_MIN, SETTLE_MAX = 10_000, 200_000  # steps of the settling hold (Table I minimum)
+# the settling servo: the preparation's defaults (prepare.Preparation), checks every 100 steps
+SETTLE_GAIN, SETTLE_CHECK_EVERY, SETTLE_STRESS_TOL = 0.2, 100, 1e-3
 
 
 def residual_window(max_strain: float) -> float:
@@ -72,9 +74,11 @@ def biaxial_one(task: tuple) -> dict:
     rate = inertial_rate(cfg.IN, st.mean_diameter(), mat.density, mat.pressure)
     # settle at sigma = -sigma0 I with the test friction to level dem.LE before loading
     crit0, sig0 = np.zeros(N_CRIT), np.zeros((2, 2))
-    status0, steps0, settled = protocols.relax(
-        pk.st, pk.prm, np.array([1, 1, 0, 0]), -mat.pressure * np.eye(2), 0.2, 0.002, rate,
-        cfg.dem.LE, SETTLE_MIN, SETTLE_MAX, 100, 1e-3, crit0, sig0)
+    settle = protocols.make_hold(
+        mask=protocols.BOTH_AXES, target=-mat.pressure * np.eye(2), gain=SETTLE_GAIN,
+        ki=SETTLE_GAIN / 100.0, max_rate=rate, level=cfg.dem.LE, min_steps=SETTLE_MIN,
+        max_steps=SETTLE_MAX, check_every=SETTLE_CHECK_EVERY, stress_tol=SETTLE_STRESS_TOL)
+    status0, steps0, settled = protocols.relax(pk.st, pk.prm, settle, crit0, sig0)
     if status0 != engine.OK:
         return {"label": label, "status": Status.FAILED.value, "cause": engine.STATUS_TEXT[int(status0)],
                 "dem_steps": int(steps0), "particle_steps": int(steps0) * st.n,

@@ -56,7 +56,7 @@ def test_binned_list_is_the_all_pairs_list(dense, gamma):
     n = st.n
     i, j = np.triu_indices(n, 1)
     _, d, _ = pair_geometry(st.s, st.hc, st.radius, i, j)
-    within = d < st.radius[i] + st.radius[j] + pk.prm[engine.SKIN]
+    within = d < st.radius[i] + st.radius[j] + pk.prm.skin
     npair = int(pk.npair[0])
     assert np.array_equal(st.pi[:npair], i[within]) and np.array_equal(st.pj[:npair], j[within])
     # history survives a second rebuild of the same list
