@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from femdem_cli import interrupts
 from femdem_cli.dem.cell import area, inverse, wrap
 from femdem_cli.dem.contact import contact_forces, finite_sum
 from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog, max_of
@@ -22,6 +23,7 @@ OVERLAP_BLOWUP = 3
 KINETIC_BLOWUP = 4
 ENERGY_GROWTH = 5
 MIN_IMAGE = 6
+STOPPED = 7  # SIGINT or SIGTERM (interrupts.STOP): never a result, see raise_if_stopped
 STATUS_TEXT = {
     OK: "ok",
     PAIR_OVERFLOW: "neighbour list capacity exceeded",
@@ -30,7 +32,16 @@ STATUS_TEXT = {
     KINETIC_BLOWUP: "kinetic energy blow-up (unstable time step or too fast loading)",
     ENERGY_GROWTH: "mechanical energy grows in a fixed cell (unstable time step)",
     MIN_IMAGE: "cell too sheared for the minimum image (2 r_max + skin >= half a cell height)",
+    STOPPED: "stopped by a signal",
 }
+
+
+def raise_if_stopped(status) -> None:
+    """Raise the signal's KeyboardInterrupt or Terminated when a kernel (or any REV of a
+    batch: ``status`` a code or an array of them) stopped on ``interrupts.STOP``: the state is
+    half-way through a call, so the caller must not record it as a result or a failure."""
+    if np.any(np.asarray(status) == STOPPED):
+        interrupts.raise_stopped()
 
 
 @njit(cache=True)
@@ -59,7 +70,11 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
     then particles are integrated, wrapped, the cell is moved by ``dt*L@hc`` and the neighbour
     list is rebuilt when the skin is used up. ``want_stiff``: also the servo's stiffness sums;
     ``want_stress``: also the stress sums (``stress_of`` reads them; else they are NaN).
+    Returns STOPPED, before moving anything, once a signal has set ``ks.stop`` (every time
+    loop returns on a status that is not OK, so each stops within a step).
     """
+    if ks.stop[0] != 0:
+        return STOPPED
     s, v, w, hc, hinv = ks.s, ks.v, ks.w, ks.hc, ks.hinv
     dt = prm.dt
     gear = prm.integrator == GEAR3

@@ -62,6 +62,8 @@ FIELDS = (
     "pdl",      # (cap,) overlap delta of a touching pair, else 0
     "pinvd",    # (cap,) 1 / centre distance
     "pfn",      # (cap,) normal force (0 when not touching)
+    # the process's interrupts.STOP (1,) int64, shared by every REV: non-zero stops each step
+    "stop",
 )
 KernelState = namedtuple("KernelState", FIELDS)
 
@@ -75,12 +77,12 @@ N_STIFF = 7  # see contact.stiffness_sums
 
 
 @njit(cache=True)
-def kernel_state(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, density):
+def kernel_state(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, density, stop):
     """Assemble the kernel state of one REV from its own arrays (used in place, not copied).
 
     s, v (n, 2), w, r (n,), hc (2, 2), pi, pj (cap,) uint32, ft (cap,), npair (1,) int64;
     acc, jerk (g, 2), wacc, wjerk (g,) with g = n for gear3, 0 for the leapfrog. Derives the
-    masses (density pi r^2, unit thickness) and allocates the scratch.
+    masses (density pi r^2, unit thickness) and allocates the scratch. stop: interrupts.STOP.
     """
     n = s.shape[0]
     cap = pi.shape[0]
@@ -93,4 +95,4 @@ def kernel_state(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, dens
         hc, hc.copy(), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(N_STIFF), np.zeros(N_STATS),
         pi, pj, ft, np.zeros(cap), np.zeros(cap), np.zeros(cap), npair,
         np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap),
-        np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap))
+        np.zeros(cap), np.zeros(cap), np.zeros(cap), np.zeros(cap), stop)

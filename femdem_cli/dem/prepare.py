@@ -72,6 +72,7 @@ def inertial_rate(IN: float, dmean: float, density: float, pressure: float) -> f
 
 
 def _check(status: int, phase: str) -> None:
+    engine.raise_if_stopped(status)  # a signal, not a failed REV
     if status != engine.OK:
         raise RuntimeError(f"{phase}: {engine.STATUS_TEXT[status]}")
 

@@ -48,6 +48,7 @@ from numba import njit, prange
 from numba.typed import List
 
 from femdem_cli import interrupts
+from femdem_cli.dem.engine import raise_if_stopped
 from femdem_cli.dem.equilibrium import coordination_number
 from femdem_cli.dem.kernel_state import kernel_state
 from femdem_cli.dem.prepare import inertial_rate
@@ -55,7 +56,7 @@ from femdem_cli.dem.protocols import strain_through
 from femdem_cli.dem.state import DemParams, RevState, dem_params
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)  # nogil: the signal watcher runs meanwhile
 def _advance(kss, prms, h_all, n_all, rebuild, measure, sig_all, status_all, steps_all,
              contacts_all, grains_all):
     m = h_all.shape[0]
@@ -113,7 +114,7 @@ class ResidentBatch:
             for st, npair in zip(states, self.npair):
                 kss.append(kernel_state(st.s, st.v, st.w, empty2, empty2.copy(), empty1,
                                         empty1.copy(), st.radius, st.hc, st.pi, st.pj, st.ft,
-                                        npair, material.density))
+                                        npair, material.density, interrupts.STOP))
         self.kss = kss
 
     def steps_for(self, hs: np.ndarray) -> np.ndarray:
@@ -135,6 +136,7 @@ class ResidentBatch:
         _advance(self.kss, self.prm, hs, n, bool(rebuild), bool(measure), sig, status, steps,
                  contacts, grains)
         kernel = time.perf_counter() - t0
+        raise_if_stopped(status)
         cn = coordination_number(contacts, grains) if measure else np.full(m, np.nan)
         # the kernel's wall time spread over the points, so that summing over points (and
         # shards) gives the time spent in compiled DEM code (the bench's overhead fraction)

@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit, prange
 from numba.typed import List
 
+from femdem_cli import interrupts
 from femdem_cli.dem import engine, protocols
 from femdem_cli.dem.equilibrium import N_CRIT, criteria_dict
 from femdem_cli.dem.kernel_state import kernel_state
@@ -90,15 +91,16 @@ def rev_point(state: RevState, h: np.ndarray, material: DemParams,
     status, k1, k2, reached = _point(pk.st, pk.prm, np.asarray(h, dtype=np.float64), n_strain,
                                      point.LE, min_relax, point.max_iterations,
                                      point.check_every, crit, sig)
+    engine.raise_if_stopped(status)
     pk.sync()
     return sig, new, PointStats(int(status), int(k1), int(k2), bool(reached), criteria_dict(crit))
 
 
 # ---- batched form -------------------------------------------------------------------------
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)  # nogil: the signal watcher runs meanwhile
 def _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff, goff,
-           prms, h_all, n_strain, level, min_relax, max_relax, check_every, density,
+           prms, h_all, n_strain, level, min_relax, max_relax, check_every, density, stop,
            crit_all, sig_all, status_all, k1_all, k2_all, reached_all):
     """prange over REVs b: grains off[b]:off[b+1], pair slots poff[b]:poff[b+1], Gear slots
     goff[b]:goff[b+1] (empty for leapfrog), scalar parameters prms[b] (a typed list)."""
@@ -109,7 +111,7 @@ def _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff,
         g0, g1 = goff[b], goff[b + 1]
         st = kernel_state(s[a0:a1], v[a0:a1], w[a0:a1], acc[g0:g1], jerk[g0:g1], wacc[g0:g1],
                           wjerk[g0:g1], r[a0:a1], hc[b], pi[p0:p1], pj[p0:p1], ft[p0:p1],
-                          npair[b:b + 1], density)
+                          npair[b:b + 1], density, stop)
         status, k1, k2, reached = _point(st, prms[np.int64(b)], h_all[b], n_strain[b], level,
                                          min_relax[b], max_relax, check_every, crit_all[b],
                                          sig_all[b])
@@ -165,7 +167,8 @@ def rev_point_batch(states: list[RevState], hs: np.ndarray, material: DemParams,
     reached = np.zeros(B, np.bool_)
     _batch(s, v, w, acc, jerk, wacc, wjerk, r, hc, pi, pj, ft, npair, off, poff, goff, prms,
            hs, n_strain, point.LE, min_relax, point.max_iterations, point.check_every,
-           material.density, crit, sig, status, k1, k2, reached)
+           material.density, interrupts.STOP, crit, sig, status, k1, k2, reached)
+    engine.raise_if_stopped(status)
     new, stats = [], []
     for b, st in enumerate(states):
         a0, a1, p0, p1 = off[b], off[b + 1], poff[b], poff[b + 1]

@@ -173,7 +173,8 @@ class Packed:
         # segfaulted the process (seen in 2 of 5 Ctrl-C tests; tests/dem/test_packed_sigint.py)
         with interrupts.deferred():
             self.st = kernel_state(state.s, state.v, state.w, *gear, state.radius, state.hc,
-                                   state.pi, state.pj, state.ft, self.npair, p.density)
+                                   state.pi, state.pj, state.ft, self.npair, p.density,
+                                   interrupts.STOP)
 
     @property
     def ks(self):

@@ -79,6 +79,7 @@ def biaxial_one(task: tuple) -> dict:
         ki=SETTLE_GAIN / 100.0, max_rate=rate, level=cfg.dem.LE, min_steps=SETTLE_MIN,
         max_steps=SETTLE_MAX, check_every=SETTLE_CHECK_EVERY, stress_tol=SETTLE_STRESS_TOL)
     status0, steps0, settled = protocols.relax(pk.st, pk.prm, settle, crit0, sig0)
+    engine.raise_if_stopped(status0)  # a signal, not a failed test
     if status0 != engine.OK:
         return {"label": label, "status": Status.FAILED.value, "cause": engine.STATUS_TEXT[int(status0)],
                 "dem_steps": int(steps0), "particle_steps": int(steps0) * st.n,
@@ -92,6 +93,7 @@ def biaxial_one(task: tuple) -> dict:
         pk.st, pk.prm, rate, cfg.lateral == "constant_volume", -mat.pressure, cfg.servo_gain,
         cfg.servo_rate_factor * rate, cfg.max_axial_strain,
         cfg.sample_every, samples, err)
+    engine.raise_if_stopped(status)
     wall = time.perf_counter() - t0
     if cfg.lateral == "constant_volume":  # the lateral stress is free: no servo error
         err[:] = np.nan

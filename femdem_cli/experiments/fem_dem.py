@@ -20,8 +20,9 @@ def point_params(cfg: FemBiaxialConfig) -> PointParams:
                        max_iterations=d.max_iterations)
 
 
-# Most DEM steps one REV call may take: a compiled call does not return to Python (and so sees
-# no Ctrl-C) until it ends, and 1e7 steps of a 400-disk REV are about 90 s on one core.
+# Most DEM steps one REV call may take (1e7 steps of a 400-disk REV are about 90 s on one
+# core): a signal stops a call within a step (interrupts.STOP), but the call's work is lost, as
+# nothing is kept between converged steps.
 MAX_STEPS_PER_CALL = 10_000_000
 
 
@@ -47,7 +48,7 @@ def check_call_length(cfg: FemBiaxialConfig, revs: dict, material) -> None:
             raise InputError(f"dem.IN={d.IN:g} asks {n:.2g} DEM steps per REV call ({name}: a "
                              f"strain of {strain:.3g} at that rate, plus up to {relax} of "
                              f"relaxation), beyond the {MAX_STEPS_PER_CALL:.0e} a call may take "
-                             "(it could not be stopped meanwhile): raise dem.IN or lower the "
+                             "(an interrupted call loses all of it): raise dem.IN or lower the "
                              "step")
 
 

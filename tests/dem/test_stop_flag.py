@@ -1,0 +1,73 @@
+"""interrupts.STOP stops every DEM path within a step, and the Python side raises the signal's
+exception instead of recording a half-done REV (the CLI-level bound: tests/faults/
+test_stop_in_kernels.py)."""
+
+from __future__ import annotations
+
+import signal
+
+import numpy as np
+import pytest
+
+from femdem_cli import interrupts
+from femdem_cli.dem import engine, protocols
+from femdem_cli.dem.equilibrium import N_CRIT
+from femdem_cli.dem.resident import ResidentBatch
+from femdem_cli.dem.rev import PointParams, rev_point, rev_point_batch
+from femdem_cli.dem.state import Packed
+from femdem_cli.errors import Terminated
+
+H = np.array([[0.0, 0.0], [0.0, -1e-3]])
+
+
+@pytest.fixture
+def stopped():
+    """STOP set as the watcher sets it on SIGTERM; cleared after (it is process-wide)."""
+    interrupts.STOP[0] = signal.SIGTERM
+    try:
+        yield
+    finally:
+        interrupts.STOP[0] = 0
+
+
+def test_every_time_loop_returns_stopped_before_a_step(dense, stopped):
+    st, mat = dense
+    before = st.copy()
+    pk = Packed(st, mat)
+    crit, sig = np.zeros(N_CRIT), np.zeros((2, 2))
+    hold = protocols.make_hold(mask=protocols.BOTH_AXES, target=-np.eye(2), gain=0.2, ki=0.002,
+                               max_rate=1e-3, level=2, min_steps=10, max_steps=10 ** 9,
+                               check_every=100, stress_tol=1e-3)
+    samples, err = np.zeros((10, 6 + N_CRIT)), np.zeros(4)
+    runs = {
+        "shake": protocols.shake(pk.st, pk.prm, np.full(st.n, np.inf), np.zeros(st.n), 10 ** 9),
+        "compress": protocols.compress(pk.st, pk.prm, 1e-6, 1e9, 10 ** 9),
+        "relax": protocols.relax(pk.st, pk.prm, hold, crit, sig),
+        "apply_h": protocols.apply_h(pk.st, pk.prm, H, 10 ** 9),
+        "biaxial": protocols.biaxial(pk.st, pk.prm, 1e-6, False, -1.0, 0.5, 1e-5, 0.5, 0.1,
+                                     samples, err),
+    }
+    for name, r in runs.items():
+        assert r[0] == engine.STOPPED and r[1] <= 1, (name, r)
+    # the one step each loop began returned before moving a grain
+    assert np.array_equal(st.s, before.s) and np.array_equal(st.hc, before.hc)
+
+
+def test_the_python_side_raises_the_signal_not_a_failed_rev(dense, stopped):
+    st, mat = dense
+    with pytest.raises(Terminated):
+        rev_point(st, H, mat, PointParams())
+    with pytest.raises(Terminated):
+        rev_point_batch([st, st.copy()], np.stack([H, H]), mat, PointParams())
+    with pytest.raises(Terminated):
+        ResidentBatch([st.copy()], mat, 1e-3).advance(H[None])
+    interrupts.STOP[0] = signal.SIGINT
+    with pytest.raises(KeyboardInterrupt) as exc:
+        rev_point(st, H, mat, PointParams())
+    assert not isinstance(exc.value, Terminated)
+
+
+def test_without_a_signal_the_same_calls_run(dense):
+    st, mat = dense
+    sig, new, stats = rev_point(st, H, mat, PointParams(min_iterations=50, max_iterations=100))
+    assert stats.status == engine.OK and stats.steps > 1 and not np.array_equal(new.s, st.s)
