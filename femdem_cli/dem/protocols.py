@@ -1,7 +1,8 @@
 """Time-loop kernels: each runs a whole loading or relaxation phase inside numba.
 
 Every kernel takes the kernel state ``ks`` (``kernel_state.KernelState``) and the scalar
-parameters ``prm`` (``scalars.DemScalars``), mutates the state in place and returns ``(status, steps)`` plus what it measured in output arrays. Phases:
+parameters ``prm`` (``scalars.DemScalars``), mutates the state in place and returns
+``(status, steps)`` plus what it measured in output arrays. Phases:
 ``shake`` (fixed cell, until every grain has travelled a distance), ``compress`` (isotropic
 strain rate until a mean pressure), ``relax`` (servo on chosen components or a fixed cell, until
 an equilibrium level), ``apply_h`` (a displacement-gradient increment at a constant rate, cell
