@@ -1,7 +1,7 @@
 """One DEM time step over a REV's kernel state, and the status codes every kernel returns.
 
-The state travels through numba as one named tuple (``kernel_state.KernelState``); scalar
-parameters as one float array ``prm`` indexed by the constants below.
+The state travels through numba as one named tuple (``kernel_state.KernelState``), the scalar
+parameters as another (``prm``, a ``scalars.DemScalars``).
 """
 
 from __future__ import annotations
@@ -9,14 +9,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from femdem_cli import interrupts
 from femdem_cli.dem.cell import area, inverse, wrap
 from femdem_cli.dem.contact import contact_forces, finite_sum
 from femdem_cli.dem.integrators import GEAR3, gear_correct, gear_predict, leapfrog, max_of
 from femdem_cli.dem.neighbours import MIN_IMAGE_LOST, affine_reach, reach_used, rebuild
-
-# prm indices
-KN, KT, MU, ALPHA, DT, SKIN, INTEG, REACH, PRESSURE, DMEAN, OVERLAP_MAX, ESTAR_MAX = range(12)
-N_PRM = 12
 
 # status codes
 OK = 0
@@ -26,6 +23,7 @@ OVERLAP_BLOWUP = 3
 KINETIC_BLOWUP = 4
 ENERGY_GROWTH = 5
 MIN_IMAGE = 6
+STOPPED = 7  # SIGINT or SIGTERM (interrupts.STOP): never a result, see raise_if_stopped
 STATUS_TEXT = {
     OK: "ok",
     PAIR_OVERFLOW: "neighbour list capacity exceeded",
@@ -34,13 +32,22 @@ STATUS_TEXT = {
     KINETIC_BLOWUP: "kinetic energy blow-up (unstable time step or too fast loading)",
     ENERGY_GROWTH: "mechanical energy grows in a fixed cell (unstable time step)",
     MIN_IMAGE: "cell too sheared for the minimum image (2 r_max + skin >= half a cell height)",
+    STOPPED: "stopped by a signal",
 }
+
+
+def raise_if_stopped(status) -> None:
+    """Raise the signal's KeyboardInterrupt or Terminated when a kernel (or any REV of a
+    batch: ``status`` a code or an array of them) stopped on ``interrupts.STOP``: the state is
+    half-way through a call, so the caller must not record it as a result or a failure."""
+    if np.any(np.asarray(status) == STOPPED):
+        interrupts.raise_stopped()
 
 
 @njit(cache=True)
 def force_rebuild(ks, prm):
     """Rebuild the neighbour list now (at the start of every kernel call); returns a status."""
-    np_ = rebuild(ks, prm[SKIN], prm[REACH], prm[KN], prm[ALPHA])
+    np_ = rebuild(ks, prm.skin, prm.reach, prm.kn, prm.alpha)
     if np_ == MIN_IMAGE_LOST:
         return MIN_IMAGE
     if np_ < 0:
@@ -63,14 +70,18 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
     then particles are integrated, wrapped, the cell is moved by ``dt*L@hc`` and the neighbour
     list is rebuilt when the skin is used up. ``want_stiff``: also the servo's stiffness sums;
     ``want_stress``: also the stress sums (``stress_of`` reads them; else they are NaN).
+    Returns STOPPED, before moving anything, once a signal has set ``ks.stop`` (every time
+    loop returns on a status that is not OK, so each stops within a step).
     """
+    if ks.stop[0] != 0:
+        return STOPPED
     s, v, w, hc, hinv = ks.s, ks.v, ks.w, ks.hc, ks.hinv
-    dt = prm[DT]
-    gear = int(prm[INTEG]) == GEAR3
+    dt = prm.dt
+    gear = prm.integrator == GEAR3
     inverse(hc, hinv)
     if gear:
         gear_predict(s, v, w, ks.acc, ks.jerk, ks.wacc, ks.wjerk, hinv, dt)
-    nbig = contact_forces(ks, L, prm[KN], prm[KT], prm[MU], dt, prm[OVERLAP_MAX], want_stiff,
+    nbig = contact_forces(ks, L, prm.kn, prm.kt, prm.mu, dt, prm.overlap_max, want_stiff,
                           measure, want_stress)
     fl = ks.fl
     if want_stress or measure:
@@ -99,10 +110,10 @@ def step(ks, prm, L, measure, want_stiff, want_stress):
     hc[1, 0] = h10
     hc[1, 1] = h11
     if gear:
-        used = reach_used(s, ks.s_ref, hc, ks.hc_ref, prm[REACH])
+        used = reach_used(s, ks.s_ref, hc, ks.hc_ref, prm.reach)
     else:
-        used = 2.0 * np.sqrt(dmax2) + affine_reach(hc, ks.hc_ref, prm[REACH])
-    if used > prm[SKIN]:
+        used = 2.0 * np.sqrt(dmax2) + affine_reach(hc, ks.hc_ref, prm.reach)
+    if used > prm.skin:
         return force_rebuild(ks, prm)
     return OK
 
@@ -136,7 +147,7 @@ def kinetic_estar(ks, prm):
         if ncont[i] > 0:
             e += ek
             nc += 1
-    scale = prm[PRESSURE] * prm[DMEAN] ** 2
+    scale = prm.pressure * prm.dmean ** 2
     e_all /= n * scale
     if nc == 0:
         return np.inf, 0, e_all
