@@ -24,6 +24,14 @@ ELEMENT_BYTES = 160_000
 # scalars: 48 + 4 * 56 bytes, rounded up
 ELEMENT_STEP_BYTES = 300
 BASE_BYTES = 100 * 2**20  # the interpreter, numpy, scipy, numba, h5py (90 MB measured)
+# A DEM material's REVs, one per Gauss point, where they live (the workers, or the driver with
+# the serial and threads executors). Measured 2026-12-18 on the paper's explicit 5 x 10 run
+# (200 REVs of 400 disks on 2 process workers): 411 MB per worker, against 210 MB for a worker
+# of the smoke run (4 REVs of 40 disks) -- 201 MB for 100 x 400 grains, 5.3 kB a grain
+# (kernel arrays, neighbour lists, committed and trial copies); the driver 238 MB.
+GRAIN_BYTES = 5_500
+WORKER_BYTES = 210 * 2**20  # a worker process with its compiled kernels
+DEM_DRIVER_BYTES = 100 * 2**20  # the driver's DEM imports and kernels (smoke driver: 197 MB)
 DEFAULT_FRACTION = 0.8    # of physical memory: the rest for the system and other processes
 ENV = "FEMDEM_MAX_MEMORY"
 
@@ -36,10 +44,34 @@ def fem_steps(cfg) -> int:
     return max(1, math.ceil(cfg.loading.max_axial_strain / cfg.fem.max_step))
 
 
-def fem_memory_bytes(cfg) -> int:
-    """Estimated peak memory (bytes) of a fem-biaxial run: its mesh and its fewest steps."""
+def rev_grains(cfg) -> int:
+    """Grains of the largest REV the config's pattern names in its REV file (0: no DEM
+    material, or a file the run's own reading will refuse with its own message)."""
+    if getattr(cfg, "material", None) is None or cfg.material.kind != "dem" or not cfg.revs:
+        return 0
+    import h5py
+
+    try:
+        with h5py.File(cfg.revs, "r") as f:
+            revs = f["revs"]
+            return max((revs[k]["radius"].shape[0] for k in revs
+                        if isinstance(revs[k], h5py.Group) and "radius" in revs[k]), default=0)
+    except (OSError, KeyError, TypeError, ValueError, IndexError):
+        return 0
+
+
+def fem_memory_bytes(cfg, grains: int | None = None) -> int:
+    """Estimated peak memory (bytes) of a fem-biaxial run: its mesh and its fewest steps, and
+    with a DEM material one REV of ``grains`` (default: read from the REV file) per Gauss point
+    plus the executor's worker processes."""
     ne = cfg.mesh.nx * cfg.mesh.ny
-    return int(BASE_BYTES + ne * (ELEMENT_BYTES + ELEMENT_STEP_BYTES * (fem_steps(cfg) + 1)))
+    need = BASE_BYTES + ne * (ELEMENT_BYTES + ELEMENT_STEP_BYTES * (fem_steps(cfg) + 1))
+    grains = rev_grains(cfg) if grains is None else grains
+    if grains:
+        ex = getattr(cfg, "executor", None)
+        workers = ex.workers if ex is not None and ex.kind in ("process", "dask") else 0
+        need += DEM_DRIVER_BYTES + workers * WORKER_BYTES + 4 * ne * grains * GRAIN_BYTES
+    return int(need)
 
 
 def physical_memory() -> int | None:
@@ -92,6 +124,8 @@ def check(cfg, max_memory_option: str | None = None) -> None:
     need = fem_memory_bytes(cfg)
     if need > limit:
         m = cfg.mesh
-        raise InputError(f"mesh.nx={m.nx}, mesh.ny={m.ny}: {m.nx * m.ny} elements need about "
-                         f"{_size(need)} by the memory estimate, more than {source}, "
+        grains = rev_grains(cfg)
+        revs = f" with {4 * m.nx * m.ny} REVs of {grains} grains" if grains else ""
+        raise InputError(f"mesh.nx={m.nx}, mesh.ny={m.ny}: {m.nx * m.ny} elements{revs} need "
+                         f"about {_size(need)} by the memory estimate, more than {source}, "
                          f"{_size(limit)}; use a coarser mesh or raise --max-memory")

@@ -117,3 +117,26 @@ def test_a_rev_call_too_long_to_stop_is_refused_naming_dem_IN(cli, tmp_path, smo
     assert r.exit_code == 2, r.output
     assert "dem.IN=1e-09 asks" in one_line(r.output) and "DEM steps per REV call" in r.output
     assert not out.exists()
+
+
+def test_the_estimate_counts_the_revs_read_from_their_file(cli, tmp_path, smoke_files):
+    """A DEM run's REVs (one per Gauss point, grains from the REV file) and its workers are in
+    the estimate: the smoke REVs have 40 disks; a mesh whose REVs alone exceed the limit is
+    refused naming them, while the same mesh with an elastic material is not."""
+    base = ["revs=" + str(smoke_files[1]), "executor.kind=process", "executor.workers=2"]
+    cfg = load_config(SMOKE / "fem_explicit.yaml", FemBiaxialConfig, base)
+    assert limits.rev_grains(cfg) == 40
+    more = load_config(SMOKE / "fem_explicit.yaml", FemBiaxialConfig,
+                       base + ["mesh.nx=20", "mesh.ny=40"])
+    # 3200 REVs of 40 grains at 5.5 kB a grain: 0.7 GB more than an elastic mesh of 800 elements
+    elastic = load_config(ELASTIC, FemBiaxialConfig, ["mesh.nx=20", "mesh.ny=40"])
+    assert limits.fem_memory_bytes(more) - limits.fem_memory_bytes(elastic) > 0.7e9
+    args = ("fem-biaxial", SMOKE / "fem_explicit.yaml", "--revs", smoke_files[1],
+            "--set", "mesh.nx=20", "--set", "mesh.ny=40", "--max-memory", "500M")
+    r = cli(*args, "--out", tmp_path / "f.h5")
+    assert r.exit_code == 2
+    assert "800 elements with 3200 REVs of 40 grains need about" in one_line(r.output)
+    assert not (tmp_path / "f.h5").exists()
+    r = cli("fem-biaxial", ELASTIC, "--set", "mesh.nx=20", "--set", "mesh.ny=40",
+            "--max-memory", "500M", "--out", tmp_path / "e.h5", "--set", "loading.max_axial_strain=1e-4")
+    assert r.exit_code == 0, r.output
