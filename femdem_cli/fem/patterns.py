@@ -19,7 +19,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-KINDS = ("homogeneous", "checkerboard", "random", "imperfection", "map")
+PATTERN_KINDS = ("homogeneous", "checkerboard", "random", "imperfection", "map")
 
 
 def homogeneous(nx: int, ny: int, label: str) -> np.ndarray:
@@ -72,7 +72,7 @@ def build_pattern(kind: str, nx: int, ny: int, labels: Sequence[str] | None = No
         return imperfection(nx, ny, labels[0], labels[1], element)
     if kind == "map":
         return from_map(nx, ny, rows)
-    raise ValueError(f"unknown pattern kind {kind!r}; expected one of {KINDS}")
+    raise ValueError(f"unknown pattern kind {kind!r}; expected one of {PATTERN_KINDS}")
 
 
 def resolve_labels(labels: np.ndarray, mapping: Mapping[str, str]) -> np.ndarray:
