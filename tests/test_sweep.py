@@ -210,3 +210,28 @@ def test_a_run_that_stopped_early_is_compared_as_far_as_it_went():
     assert rows["short"]["common_strain"] == pytest.approx(0.004)
     assert np.isnan(rows["none"]["error_rms"])
     assert not any(r["pareto"] for r in rows.values())   # none finished
+
+
+def test_a_damaged_sweep_file_is_refused_by_plot_and_resume(tmp_path, smoke_files, cli):
+    """One flipped bit in a finished sweep's summary: `plot` and `sweep --resume` both stop with
+    exit 2 naming the file and the dataset (issue 19 item 4: before, --resume rewrote the
+    summary from the damaged numbers and plot drew them)."""
+    import h5py
+
+    _, selected = smoke_files
+    cfg = _dem_sweep(tmp_path, selected)
+    out = tmp_path / "s.h5"
+    assert cli("sweep", cfg, "--out", out, "-q").exit_code == 0
+    with h5py.File(out, "r") as f:
+        offset = f["summary"].id.get_offset()
+    assert offset is not None                      # contiguous: its bytes are where we flip one
+    data = bytearray(out.read_bytes())
+    data[offset + 3] ^= 0x10
+    out.write_bytes(bytes(data))
+    before = out.read_bytes()
+    for args in (("plot", out, "--out", tmp_path / "figs"), ("sweep", cfg, "--out", out, "--resume")):
+        r = cli(*args)
+        assert r.exit_code == 2, r.output
+        lines = [ln for ln in r.output.strip().splitlines() if ln.strip()]
+        assert len(lines) == 1 and str(out) in lines[0] and "summary" in lines[0], r.output
+    assert out.read_bytes() == before

@@ -194,7 +194,7 @@ def _open_error(path: Path, exc: OSError) -> InputError:
 
 
 # kinds small enough to read whole on opening (a few MB at paper size; FE files are not)
-VERIFIED_KINDS = ("revs", "selected", "dem_biaxial")
+VERIFIED_KINDS = ("revs", "selected", "dem_biaxial", "sweep")
 
 
 def verify(f: h5py.File, path: Path) -> None:
