@@ -45,17 +45,23 @@ SECANT_FLOOR = 0.25   # × the mean ‖h‖ of the step: below it, Δσ is mostl
 def secant_operator(C: np.ndarray, h: np.ndarray, dsig: np.ndarray,
                     floor: float = SECANT_FLOOR) -> np.ndarray:
     """C (n, 4, 4) base operator, h (n, 2, 2) the step's displacement gradient, dsig (n, 2, 2)
-    its stress increment -> (n, 4, 4) C + (Δσ − C h) hᵀ / (hᵀ h), which maps h to Δσ exactly
-    and acts as C on every direction orthogonal to h. Points whose ‖h‖ is below ``floor`` × the
-    mean ‖h‖ (unloading, hardly strained) keep C: there Δσ/‖h‖ would be DEM noise amplified."""
+    its stress increment -> (n, 4, 4) C + (Δσ − C h) ⊗ e / (e : e), e = sym(h): it maps h to
+    Δσ exactly and acts as C on every gradient whose symmetric part is orthogonal to e,
+    rotations included (an objective C gives a rotation no stiffness; a correction along the
+    whole of h would: on 5 × 10 CN-B, whose rows' h are up to half rotation past 0.7 %, it
+    flagged 55 of 200 points at 0.35 %, the symmetric one none before 0.65 %). Points whose
+    ‖e‖ is below ``floor`` × the mean (unloading, hardly strained) keep C: there Δσ/‖e‖ would
+    be DEM noise amplified."""
     C = np.asarray(C, dtype=float)
-    hv = np.asarray(h, dtype=float).reshape(-1, 4)
+    h = np.asarray(h, dtype=float)
+    hv = h.reshape(-1, 4)
+    ev = (0.5 * (h + np.swapaxes(h, 1, 2))).reshape(-1, 4)
     r = np.asarray(dsig, dtype=float).reshape(-1, 4) - np.einsum("nij,nj->ni", C, hv)
-    hh = np.einsum("ni,ni->n", hv, hv)
-    norm = np.sqrt(hh)
-    use = norm > floor * norm.mean() if norm.size and norm.mean() > 0 else np.zeros(len(hh), bool)
+    ee = np.einsum("ni,ni->n", ev, ev)
+    norm = np.sqrt(ee)
+    use = norm > floor * norm.mean() if norm.size and norm.mean() > 0 else np.zeros(len(ee), bool)
     out = C.copy()
-    out[use] += np.einsum("ni,nj->nij", r[use], hv[use]) / hh[use, None, None]
+    out[use] += np.einsum("ni,nj->nij", r[use], ev[use]) / ee[use, None, None]
     return out
 
 

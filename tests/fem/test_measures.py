@@ -23,10 +23,25 @@ def test_secant_reproduces_the_step_and_keeps_the_base_across_it():
     S = measures.secant_operator(C, h, dsig, floor=0.0)
     hv = h.reshape(5, 4)
     np.testing.assert_allclose(np.einsum("nij,nj->ni", S, hv), dsig.reshape(5, 4), rtol=1e-12)
+    ev = (0.5 * (h + np.swapaxes(h, 1, 2))).reshape(5, 4)
     v = rng.normal(size=(5, 4))
-    v -= (np.einsum("ni,ni->n", v, hv) / np.einsum("ni,ni->n", hv, hv))[:, None] * hv  # ⊥ h
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", S, v), np.einsum("nij,nj->ni", C, v),
-                               rtol=1e-10, atol=1e-12)
+    v -= (np.einsum("ni,ni->n", v, ev) / np.einsum("ni,ni->n", ev, ev))[:, None] * ev  # ⊥ sym h
+    w = np.zeros((5, 2, 2))
+    w[:, 0, 1], w[:, 1, 0] = 1.0, -1.0                                              # rotations
+    for d in (v, w.reshape(5, 4)):
+        np.testing.assert_allclose(np.einsum("nij,nj->ni", S, d), np.einsum("nij,nj->ni", C, d),
+                                   rtol=1e-10, atol=1e-12)
+
+
+def test_an_objective_base_stays_blind_to_rotation():
+    """The isotropic operator gives a rigid rotation no stress; so must its correction along a
+    step that rotates as much as it strains."""
+    h = _shear_path(1)
+    h[0, 0, 1], h[0, 1, 0] = 1e-3, -1e-3
+    dsig = -0.3 * np.einsum("ij,nj->ni", C_EL, h.reshape(1, 4)).reshape(1, 2, 2)
+    S = measures.secant_operator(C_EL[None], h, dsig)
+    w = np.array([0.0, 1.0, -1.0, 0.0])
+    assert np.allclose(C_EL @ w, 0.0) and np.allclose(S[0] @ w, 0.0)
 
 
 def test_elastic_step_leaves_the_indicator_unchanged():
@@ -50,8 +65,8 @@ def test_softening_step_loses_ellipticity_and_hardening_does_not():
 
 
 def test_hardly_strained_points_keep_the_base_operator():
-    """An unloading point whose increment is a tenth of the others' keeps C: its Δσ/‖h‖ would
-    be noise amplified."""
+    """An unloading point whose increment is a tenth of the others' keeps C: its Δσ/‖sym h‖
+    would be noise amplified."""
     C = np.repeat(C_EL[None], 4, 0)
     h = _shear_path(4)
     h[3] *= 0.1
