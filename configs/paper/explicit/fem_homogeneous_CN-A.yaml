@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 38 144 macro steps, 1.02e11 particle-steps (2.43 x the floor), 3 735 s in two invocations on 2 cores shared with tests; peak q/sigma0 1.617 at 0.55 %, residual 0.979 (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.

@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 36 210 macro steps, 9.32e10 particle-steps (2.22 x the floor), 2 563 s on 2 cores shared with tests; peak q/sigma0 1.677 at 1.65 %, residual 0.972 (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.

@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 37 475 macro steps, 9.56e10 particle-steps (2.27 x the floor), 3 290 s on 2 cores shared with tests (load 3-5); peak q/sigma0 1.673 at 1.50 %, residual 0.964; the band starts at the top-left corner and never enters the weak element (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
