@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 import re
+from pathlib import Path
 
 from femdem_cli.errors import InputError
 
@@ -48,6 +49,8 @@ def rev_grains(cfg) -> int:
     """Grains of the largest REV the config's pattern names in its REV file (0: no DEM
     material, or a file the run's own reading will refuse with its own message)."""
     if getattr(cfg, "material", None) is None or cfg.material.kind != "dem" or not cfg.revs:
+        return 0
+    if not Path(cfg.revs).is_file():   # a FIFO or a device would block the open: refused later
         return 0
     import h5py
 

@@ -187,7 +187,7 @@ class ExplicitSimulation:
         operator, not the row's bound: a rank-one correction of the elastic operator is the
         form of an elasto-plastic tangent, while the bound of a strained REV is anisotropic
         enough (measured: it loses ellipticity by itself at 2.6 % in 5 × 10 CN-A) that the
-        correction flagged 72 of 200 points of a CN-B specimen at 0.3 %, half-way to its peak."""
+        correction flagged 72 of 200 points of the IMP specimen at 0.3 %, half-way to its peak."""
         x0, u0, sig0 = self._row0
         c0 = self._c_base
         geo = step_geometry(x0, self.mesh.elements)
@@ -332,7 +332,7 @@ class ExplicitSimulation:
                 if "cn" in ev.stats:
                     self.cn = np.asarray(ev.stats["cn"], dtype=float)
                 t3 = time.perf_counter()
-                c = self._bound()
+                self._bound()                     # the next row's time step
                 self.loc = measures.localisation(self._row_secant())
                 self._start_row()
                 tf += time.perf_counter() - t3
