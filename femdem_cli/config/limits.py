@@ -124,10 +124,10 @@ def check(cfg, max_memory_option: str | None = None) -> None:
     limit, source = max_memory(max_memory_option)
     if limit is None:
         return
-    need = fem_memory_bytes(cfg)
+    grains = rev_grains(cfg)
+    need = fem_memory_bytes(cfg, grains)
     if need > limit:
         m = cfg.mesh
-        grains = rev_grains(cfg)
         revs = f" with {4 * m.nx * m.ny} REVs of {grains} grains" if grains else ""
         raise InputError(f"mesh.nx={m.nx}, mesh.ny={m.ny}: {m.nx * m.ny} elements{revs} need "
                          f"about {_size(need)} by the memory estimate, more than {source}, "

@@ -67,16 +67,16 @@ def contrast(dev: np.ndarray) -> float:
     return top / med if med > 0 else (np.inf if top > 0 else 1.0)
 
 
-def _dominant_strip(x: np.ndarray, weight: np.ndarray, width: float) -> tuple[float, float]:
+def _dominant_strip(x: np.ndarray, width: float) -> tuple[float, float]:
     """(angle of the line's direction, offset along its normal) of the strip of this width
-    that holds the largest Σ weight (eight phases of the strips' grid per direction)."""
+    that holds the most points x (eight phases of the strips' grid per direction)."""
     best = (-np.inf, 0.0, 0.0)
     for a in _ANGLES:
         d = x @ np.array([-np.sin(a), np.cos(a)])
         lo = d.min()
         for shift in np.arange(8) / 8.0:
             b = np.floor((d - lo) / width + shift).astype(int)
-            sums = np.bincount(b, weights=weight)
+            sums = np.bincount(b)
             j = int(np.argmax(sums))
             if sums[j] > best[0]:
                 best = (float(sums[j]), float(a), float(lo + (j + 0.5 - shift) * width))
@@ -99,7 +99,7 @@ def measure(x: np.ndarray, dev: np.ndarray, h: float) -> Band:
         fit, interior = top, np.ones(len(y), bool)
     width = h
     for _ in range(2):     # a strip as wide as the band is the one aligned with it
-        a, off = _dominant_strip(x[fit], np.ones(int(fit.sum())), width)
+        a, off = _dominant_strip(x[fit], width)
         normal = np.array([-np.sin(a), np.cos(a)])
         dist = x @ normal - off
         along = x @ np.array([np.cos(a), np.sin(a)])

@@ -104,7 +104,7 @@ def band_rows(result, rows: list[int]) -> list[dict]:
                     "contrast": b.contrast, "inclination_deg": b.inclination,
                     "width_elements": b.width, "through_weak": through, "weak_share": share,
                     "onset_strain": _strain(ea, start), "ellipticity_lost_strain": _strain(ea, lost),
-                    "first_loss_in_weak": in_weak, "_band": b})
+                    "first_loss_in_weak": in_weak})
     for row in out:                              # no weak REV: nothing to say, not "None"
         for key in ("through_weak", "weak_share", "first_loss_in_weak"):
             if row[key] is None:
