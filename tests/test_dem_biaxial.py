@@ -122,3 +122,21 @@ def test_file_layout(stress_run):
         for name in ("q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction"):
             assert g[name].shape == (k,)
         assert 0.5 < g["pf"][0] < 0.95 and 3.0 < g["cn"][0] < 6.0
+
+
+def test_free_shear_holds_the_shear_stress_at_zero(tmp_path, smoke_files, stress_run):
+    """``shear: free`` servoes sigma_xy to 0 (the cell shears, as a homogeneous FE specimen
+    between smooth platens lets its Gauss points do); ``fixed`` keeps the cell's shear, so an
+    anisotropic REV carries a shear stress under load. Same REV, same loading otherwise."""
+    out, _ = run(tmp_path, smoke_files[1], "free.h5", shear="free", labels=["CN-B"])
+    (free,) = read_runs(out)
+    (fixed,) = [r for r in read_runs(stress_run[0]) if r["label"] == "CN-B"]
+    sxy_free = np.abs(free["stress"][1:, 0, 1])        # under load (sample 0 is at rest)
+    sxy_fixed = np.abs(fixed["stress"][1:, 0, 1])
+    # the servo's tolerance is the lateral one (SPEC 5: 1 % of sigma0 at every step, mean 0.5 %)
+    assert free["shear_error_max"] <= 0.01 and free["shear_error_mean"] <= 0.005
+    assert np.max(np.abs(free["stress"][:, 0, 1])) <= 0.01   # released at rest already
+    # this 40-disk REV carries -0.17 sigma0 of shear stress at rest in a fixed cell, and keeps it
+    assert np.min(sxy_fixed) > 0.05 and np.min(sxy_fixed) > 5 * np.max(sxy_free)
+    assert np.isnan(fixed["shear_error_max"])
+    assert free["lateral_error_max"] <= 0.01             # the lateral servo unaffected

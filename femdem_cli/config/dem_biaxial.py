@@ -17,6 +17,12 @@ class DemBiaxialConfig(StrictModel):
     max_axial_strain: float = Field(0.08, gt=0, lt=0.5)
     sample_every: float = Field(1.0e-4, gt=0)
     lateral: Literal["constant_stress", "constant_volume"] = "constant_stress"
+    # "fixed" (the paper's test): the cell never shears, so the REV may carry a shear stress
+    # (the paper REVs start at |sigma_xy| up to 0.06 sigma0 and reach 0.14); "free": sigma_xy is
+    # servoed to 0 and the cell shears, the state a homogeneous FE specimen between smooth
+    # platens gives its Gauss points (the reference for a FEM x DEM homogeneous run)
+    shear: Literal["fixed", "free"] = Field(
+        "fixed", description="cell shear: fixed (L_xy = 0) or free (sigma_xy servoed to 0)")
     # the lateral servo predicts the next step's stress (servo.predictive_rate); gain 1 removes
     # the whole predicted error in that step. The cap is a safety net: it must let the servo
     # answer collapse events after the peak

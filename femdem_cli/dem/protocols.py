@@ -85,6 +85,7 @@ Hold = namedtuple("Hold", ("mask", "target", "gain", "ki", "max_rate", "level", 
                            "max_steps", "check_every", "stress_tol"))
 NO_SERVO = np.zeros(4, np.int64)
 BOTH_AXES = np.array([1, 1, 0, 0], np.int64)  # sigma_xx and sigma_yy servoed, no shear
+AXES_AND_SHEAR = np.array([1, 1, 1, 0], np.int64)  # and sigma_xy through L_xy (the cell shears)
 
 
 def make_hold(*, mask, target, gain, ki, max_rate, level, min_steps, max_steps, check_every,
@@ -217,20 +218,23 @@ def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
 
 
 @njit(cache=True, nogil=True)
-def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strain,
+def biaxial(ks, prm, rate, constant_volume, free_shear, sigma_lat, gain, max_rate, max_strain,
             sample_every, samples, servo_err):
-    """Biaxial compression: L_yy = -rate, L_xy = L_yx = 0, lateral servo or constant area.
+    """Biaxial compression: L_yy = -rate, L_yx = 0, lateral servo or constant area, and either
+    L_xy = 0 (``free_shear`` False: the cell keeps its shear, the REV may carry a shear stress)
+    or L_xy servoed to sigma_xy = 0 (the cell shears freely, as a homogeneous FE specimen
+    between smooth platens lets its Gauss points do).
 
-    The lateral servo is ``servo.predictive_rate`` (gain: the fraction of the predicted error
-    removed per step; max_rate: cap on |L_xx|), told of the contacts about to close by
-    ``servo.contact_onsets`` (leapfrog only: the Gear predictor moves the grains inside the
+    The servos are ``servo.predictive_rate`` (gain: the fraction of the predicted error
+    removed per step; max_rate: cap on |L_xx| and |L_xy|), told of the contacts about to close
+    by ``servo.contact_onsets`` (leapfrog only: the Gear predictor moves the grains inside the
     step, after the servo has run).
 
     Samples every ``sample_every`` of axial strain eps_a = 1 - hc_yy / hc_yy(0) into
     samples (k, 6+N_CRIT): [eps_a, sxx, sxy, syx, syy, area, *criteria]; sample 0 is the REV at
-    rest before loading, the others are taken under load (dashpot stresses included). servo_err (4,) gets
-    the max and mean of |sxx - sigma_lat| / |sigma_lat| over all steps, the step count and the
-    axial strain of the max.
+    rest before loading, the others are taken under load (dashpot stresses included). servo_err (6,) gets
+    the max and mean of |sxx - sigma_lat| / |sigma_lat| over all steps, the step count, the
+    axial strain of the max, and the max and mean of |sxy| / |sigma_lat| (with ``free_shear``).
     Returns (status, steps, n_samples).
     """
     status = force_rebuild(ks, prm)
@@ -248,6 +252,9 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
     target[0, 0] = sigma_lat
     state = np.zeros(N_STATE)
     onset = np.zeros(2)
+    shear_state = np.zeros(N_STATE)
+    shear_onset = np.zeros(2)
+    lateral_servo = not constant_volume
     predict_onsets = prm.integrator != GEAR3
     hc_last = hc.copy()  # the cell of the last force evaluation
     hc_ref = ks.hc_ref.copy()  # a change means the pair list was rebuilt since
@@ -271,6 +278,8 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
     err_max = 0.0
     err_at = 0.0
     err_sum = 0.0
+    shear_max = 0.0
+    shear_sum = 0.0
     k = 0
     while True:
         eps = 1.0 - hc[1, 1] / H0
@@ -278,18 +287,26 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
             break
         take = eps >= next_sample - 1e-12 and ns < cap
         stress_of(ks, sig)
-        if not constant_volume and k > 0:
+        if (lateral_servo or free_shear) and k > 0:
+            relisted = False
             if predict_onsets:
-                relisted = False
                 for a in range(2):
                     for b in range(2):
                         relisted = relisted or ks.hc_ref[a, b] != hc_ref[a, b]
                         hc_ref[a, b] = ks.hc_ref[a, b]
-                contact_onsets(ks, L, 0, 0, hc_last, dt, relisted, prm.kn, onset)
-            predictive_rate(sig, stiff, area(hc), 0, target, gain, max_rate, dt, onset, state, L)
+            if lateral_servo:
+                if predict_onsets:
+                    contact_onsets(ks, L, 0, 0, hc_last, dt, relisted, prm.kn, onset)
+                predictive_rate(sig, stiff, area(hc), 0, target, gain, max_rate, dt, onset,
+                                state, L)
+            if free_shear:
+                if predict_onsets:
+                    contact_onsets(ks, L, 0, 1, hc_last, dt, relisted, prm.kn, shear_onset)
+                predictive_rate(sig, stiff, area(hc), 2, target, gain, max_rate, dt,
+                                shear_onset, shear_state, L)
         a_start = area(hc)
         hc_last[:, :] = hc
-        status = step(ks, prm, L, take, not constant_volume, True)
+        status = step(ks, prm, L, take, lateral_servo or free_shear, True)
         if status != OK:
             return status, k + 1, ns
         k += 1
@@ -300,6 +317,10 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
                 err_max = e
                 err_at = eps
             err_sum += e
+            es = abs(sig[0, 1]) / abs(sigma_lat)
+            if es > shear_max:
+                shear_max = es
+            shear_sum += es
         if take:
             criteria(ks, prm, crit)
             if crit[C_KINETIC_ALL] > prm.estar_max:
@@ -318,6 +339,8 @@ def biaxial(ks, prm, rate, constant_volume, sigma_lat, gain, max_rate, max_strai
     servo_err[1] = err_sum / max(k - 1, 1)
     servo_err[2] = k
     servo_err[3] = err_at
+    servo_err[4] = shear_max
+    servo_err[5] = shear_sum / max(k - 1, 1)
     return OK, k, ns
 
 

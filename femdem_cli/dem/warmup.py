@@ -28,7 +28,7 @@ def warm_up(integrator: str = "verlet") -> None:
         mask=protocols.BOTH_AXES, target=-np.eye(2), gain=0.1, ki=0.0, max_rate=1e-3, level=2,
         min_steps=1, max_steps=1, check_every=1, stress_tol=1e-3), crit, sig)
     protocols.apply_h(pk.st, pk.prm, np.zeros((2, 2)), 1)
-    protocols.biaxial(pk.st, pk.prm, 1e-3, False, -1.0, 0.5, 1e-2, 1e-9, 1e-9,
-                      np.zeros((2, 6 + N_CRIT)), np.zeros(4))
+    protocols.biaxial(pk.st, pk.prm, 1e-3, False, False, -1.0, 0.5, 1e-2, 1e-9, 1e-9,
+                      np.zeros((2, 6 + N_CRIT)), np.zeros(6))
     protocols.measure(pk.st, pk.prm, crit, sig)
     _done.add(integrator)

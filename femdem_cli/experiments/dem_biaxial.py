@@ -72,10 +72,12 @@ def biaxial_one(task: tuple) -> dict:
     t0 = time.perf_counter()
     pk = Packed(st, mat)
     rate = inertial_rate(cfg.IN, st.mean_diameter(), mat.density, mat.pressure)
-    # settle at sigma = -sigma0 I with the test friction to level dem.LE before loading
+    # settle at sigma = -sigma0 I with the test friction to level dem.LE before loading; with
+    # free shear the shear stress the REV carries at rest is released here too (released in the
+    # first loading steps instead, it kicks the lateral servo past its 1 % on small REVs)
     crit0, sig0 = np.zeros(N_CRIT), np.zeros((2, 2))
     settle = protocols.make_hold(
-        mask=protocols.BOTH_AXES, target=-mat.pressure * np.eye(2), gain=SETTLE_GAIN,
+        mask=protocols.AXES_AND_SHEAR if cfg.shear == "free" else protocols.BOTH_AXES, target=-mat.pressure * np.eye(2), gain=SETTLE_GAIN,
         ki=SETTLE_GAIN / 100.0, max_rate=rate, level=cfg.dem.LE, min_steps=SETTLE_MIN,
         max_steps=SETTLE_MAX, check_every=SETTLE_CHECK_EVERY, stress_tol=SETTLE_STRESS_TOL)
     status0, steps0, settled = protocols.relax(pk.st, pk.prm, settle, crit0, sig0)
@@ -84,25 +86,30 @@ def biaxial_one(task: tuple) -> dict:
         return {"label": label, "status": Status.FAILED.value, "cause": engine.STATUS_TEXT[int(status0)],
                 "dem_steps": int(steps0), "particle_steps": int(steps0) * st.n,
                 "wall_time": time.perf_counter() - t0, "lateral_error_max": np.nan,
-                "lateral_error_mean": np.nan, "lateral_error_max_at": np.nan, "settled": False,
+                "lateral_error_mean": np.nan, "lateral_error_max_at": np.nan,
+                "shear_error_max": np.nan, "shear_error_mean": np.nan, "settled": False,
                 "curves": None, "peak_q": np.nan, "strain_at_peak": np.nan, "residual_q": np.nan}
     cap = int(np.floor(cfg.max_axial_strain / cfg.sample_every + 1e-9)) + 2
     samples = np.zeros((cap, 6 + N_CRIT))
-    err = np.zeros(4)
+    err = np.zeros(6)
     status, steps, ns = protocols.biaxial(
-        pk.st, pk.prm, rate, cfg.lateral == "constant_volume", -mat.pressure, cfg.servo_gain,
+        pk.st, pk.prm, rate, cfg.lateral == "constant_volume", cfg.shear == "free",
+        -mat.pressure, cfg.servo_gain,
         cfg.servo_rate_factor * rate, cfg.max_axial_strain,
         cfg.sample_every, samples, err)
     engine.raise_if_stopped(status)
     wall = time.perf_counter() - t0
     if cfg.lateral == "constant_volume":  # the lateral stress is free: no servo error
-        err[:] = np.nan
+        err[:4] = np.nan
+    if cfg.shear == "fixed":  # the shear stress is free: no servo error
+        err[4:] = np.nan
     steps += steps0
     res = {"label": label, "status": (Status.COMPLETED if status == engine.OK else Status.FAILED).value,
            "cause": engine.STATUS_TEXT[int(status)], "dem_steps": int(steps),
            "particle_steps": int(steps) * st.n, "wall_time": wall, "settled": bool(settled),
            "lateral_error_max": float(err[0]), "lateral_error_mean": float(err[1]),
-           "lateral_error_max_at": float(err[3])}
+           "lateral_error_max_at": float(err[3]), "shear_error_max": float(err[4]),
+           "shear_error_mean": float(err[5])}
     if ns < 2:
         res.update(status=Status.FAILED.value, curves=None, peak_q=np.nan, strain_at_peak=np.nan,
                    residual_q=np.nan)
@@ -114,8 +121,8 @@ def biaxial_one(task: tuple) -> dict:
 
 
 RESULT_ATTRS = ("peak_q", "strain_at_peak", "residual_q", "wall_time", "dem_steps",
-                "particle_steps", "lateral_error_max", "lateral_error_mean", "status", "cause",
-                "settled")
+                "particle_steps", "lateral_error_max", "lateral_error_mean", "shear_error_max",
+                "shear_error_mean", "status", "cause", "settled")
 
 
 def _write_item(f, label: str, r: dict, meta: dict) -> None:

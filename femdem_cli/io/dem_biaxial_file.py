@@ -3,8 +3,8 @@
 Layout (schema femdem/1, kind ``dem_biaxial``): ``/runs/<label>/`` with datasets
 ``axial_strain, q_over_p, volumetric_strain (k)``, ``stress (k,2,2)``, ``pf, cn,
 sliding_fraction, kinetic_energy (k)``; attributes ``peak_q, strain_at_peak, residual_q,
-wall_time, dem_steps, lateral_error_max, lateral_error_mean, status, cause, rank`` (strong/weak)
-and the REV's ``rev_pf, rev_cn, rev_rs``. ``/summary`` is a table of label, peak, strain at
+wall_time, dem_steps, lateral_error_max, lateral_error_mean, shear_error_max,
+shear_error_mean, status, cause, rank`` (strong/weak) and the REV's ``rev_pf, rev_cn, rev_rs``. ``/summary`` is a table of label, peak, strain at
 peak, residual, rank; root attributes ``strong`` and ``weak`` name the extremes by peak.
 """
 
@@ -22,7 +22,8 @@ from femdem_cli.status import spelled
 CURVES = ("axial_strain", "q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction",
           "kinetic_energy")
 RUN_ATTRS = ("peak_q", "strain_at_peak", "residual_q", "wall_time", "dem_steps",
-             "lateral_error_max", "lateral_error_mean", "status", "cause", "rank",
+             "lateral_error_max", "lateral_error_mean", "shear_error_max", "shear_error_mean",
+             "status", "cause", "rank",
              "rev_pf", "rev_cn", "rev_rs")
 SUMMARY_DTYPE = np.dtype([("label", "S32"), ("peak_q", "f8"), ("strain_at_peak", "f8"),
                           ("residual_q", "f8"), ("rank", "S8")])

@@ -40,13 +40,13 @@ def test_every_time_loop_returns_stopped_before_a_step(dense, stopped):
     hold = protocols.make_hold(mask=protocols.BOTH_AXES, target=-np.eye(2), gain=0.2, ki=0.002,
                                max_rate=1e-3, level=5, min_steps=10, max_steps=n,
                                check_every=100, stress_tol=1e-3)
-    samples, err = np.zeros((10, 6 + N_CRIT)), np.zeros(4)
+    samples, err = np.zeros((10, 6 + N_CRIT)), np.zeros(6)
     runs = {
         "shake": protocols.shake(pk.st, pk.prm, np.full(st.n, np.inf), np.zeros(st.n), n),
         "compress": protocols.compress(pk.st, pk.prm, 1e-6, 1e9, n),
         "relax": protocols.relax(pk.st, pk.prm, hold, crit, sig),
         "apply_h": protocols.apply_h(pk.st, pk.prm, H, n),
-        "biaxial": protocols.biaxial(pk.st, pk.prm, 1e-2, False, -1.0, 0.5, 1e-1,
+        "biaxial": protocols.biaxial(pk.st, pk.prm, 1e-2, False, False, -1.0, 0.5, 1e-1,
                                      n * 1e-2 * pk.dt, 1.0, samples, err),
     }
     for name, r in runs.items():
