@@ -10,7 +10,7 @@ in the run's executor; the state the FE holds is a small mapping::
     stress_rev (n, 2, 2)  the same in each REV's frame
     rotation (n, 2, 2)    R_n, REV frame -> global
     cn (n,)               coordination number
-    token ()              which evaluation a trial state came from (commit checks it)
+    token ()              which evaluation a trial state came from (commit and tangent check it)
 
 An h that is not finite, inverts the cell (det(I + h) ≤ 0), or stretches it by more than
 ``H_MAX`` in one load step fails that point at once, with its cause, before any DEM runs.
@@ -19,7 +19,9 @@ How C is computed (``how``): ``perturbation`` (forward differences of magnitude 
 extra REV runs per point from the state the operator is asked at, relaxed to LE like every
 call),
 ``contact_stiffness`` or ``condensed`` (from the contact list, ``dem/stiffness.py``). When it is
-asked for is the Newton policy's business (``fem/newton.py``).
+asked for is the Newton policy's business (``fem/newton.py``). The state it is asked at is the
+committed one (no trial) or the trial handed in; the executor holds only the last evaluation's
+trial REVs, so an older trial is re-evaluated first (its REV runs counted like any other).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from femdem_cli.coupling.executors import Executor
 from femdem_cli.coupling.frames import EYE, operator_to_global, to_global, to_rev_frame
 from femdem_cli.dem import engine
 from femdem_cli.dem.state import RevState
-from femdem_cli.fem.material import Evaluation, LawCost, State
+from femdem_cli.fem.material import LawCost, State, Trial, check_base
 from femdem_cli.fem.tangent_methods import HOWS
 
 # Largest stretch |U − I|_max one load step may ask of an REV. A biaxial step of the paper is
@@ -63,7 +65,7 @@ class DemLaw:
         self.tangent_fallbacks = 0
         self.kernel_time = 0.0             # explicit calls: seconds in the DEM kernel, all workers
         self._token = 0
-        self._last: tuple[np.ndarray, dict] | None = None
+        self._last: Trial | None = None    # the trial whose REVs the executor holds
 
     # -- states ---------------------------------------------------------------------------
     def initial_state(self, labels: np.ndarray, sigma0: float) -> State:
@@ -76,6 +78,7 @@ class DemLaw:
         if self.executor is not None:
             self.executor.close()
         self.executor = self.make_executor(states)
+        self._last = None
         n = len(labels)
         sig = np.stack([np.asarray(self.rev_stress[str(l)], dtype=float) for l in labels])
         return {"stress": sig, "stress_rev": sig.copy(), "rotation": np.tile(EYE, (n, 1, 1)),
@@ -95,9 +98,13 @@ class DemLaw:
         out["token"] = np.array(-1)
         return out
 
-    def commit(self, state: State) -> None:
-        if self._last is None or int(state["token"]) != int(self._last[1]["token"]):
-            raise RuntimeError("commit of a state that is not the last evaluation's trial")
+    def _is_last(self, trial: Trial) -> bool:
+        last = self._last
+        return last is not None and int(trial.state["token"]) == int(last.state["token"])
+
+    def commit(self, trial: Trial) -> None:
+        if not self._is_last(trial):
+            raise RuntimeError("commit of a trial that is not the last evaluation's")
         self.executor.commit()
         self._last = None
 
@@ -142,11 +149,12 @@ class DemLaw:
         self.forced_particle_steps += float(np.sum(grains * res["forced"]))
         self.rev_calls += int(steps.size)
 
-    def evaluate(self, state: State, h: np.ndarray) -> Evaluation:
+    def evaluate(self, state: State, h: np.ndarray) -> Trial:
         n = h.shape[0]
+        h = np.array(h, copy=True)      # the trial's h must stay what was run (tangent reruns it)
         h_r, rot, failed, cause = self._guard(h, state["rotation"])
         if failed.any():
-            return Evaluation(np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
+            return Trial(state, h, np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
         res = self.executor.evaluate(h_r)
         self._count(res)
         bad = res["status"] != engine.OK
@@ -156,21 +164,24 @@ class DemLaw:
         self.not_equilibrium_calls += not_eq
         self._token += 1
         sig = to_global(res["stress"], rot)
-        trial = {"stress": sig, "stress_rev": res["stress"], "rotation": rot, "cn": res["cn"],
-                 "token": np.array(self._token)}
-        self._last = (np.array(h, copy=True), trial)
-        return Evaluation(sig, trial, bad, {"cn": res["cn"], "cause": cause,
-                                            "not_equilibrium": not_eq})
+        new = {"stress": sig, "stress_rev": res["stress"], "rotation": rot, "cn": res["cn"],
+               "token": np.array(self._token)}
+        self._last = Trial(state, h, sig, new, bad, {"cn": res["cn"], "cause": cause,
+                                                    "not_equilibrium": not_eq})
+        return self._last
 
     def advance(self, state: State, h: np.ndarray, measure: bool = False,
-                refresh: bool = False) -> Evaluation:
+                refresh: bool = False) -> Trial:
         """The explicit scheme's call: each REV strained by h (in its co-rotational frame)
-        from where it is, in place, at ``dem.IN`` and without relaxation; the state returned is
-        the new committed one (``cn`` only with ``measure``, else the last measured)."""
+        from where it is, in place, at ``dem.IN`` and without relaxation; the Trial returned
+        is already committed, its state the new committed one (``cn`` only with ``measure``,
+        else the last measured)."""
         n = h.shape[0]
         h_r, rot, failed, cause = self._guard(h, state["rotation"])
         if failed.any():
-            return Evaluation(np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
+            return Trial(state, h, np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
+        # the committed REVs move in place: no earlier evaluation's trial may be committed now
+        self._last = None
         res = self.executor.advance(h_r, refresh, measure)
         self._count(res)
         self.kernel_time += float(np.sum(res["kernel_s"]))
@@ -184,7 +195,7 @@ class DemLaw:
         stats = {"cause": cause, "not_equilibrium": 0}
         if measure:
             stats["cn"] = cn
-        return Evaluation(sig, new, bad, stats)
+        return Trial(state, h, sig, new, bad, stats)
 
     def stiffness_bound(self, state: State) -> np.ndarray:
         """The affine contact operator of every REV where it is (sliding contacts keep their
@@ -192,32 +203,31 @@ class DemLaw:
         c_r = self.executor.operator("committed", False)
         return operator_to_global(c_r, state["stress_rev"], state["rotation"])
 
-    # -- tangent --------------------------------------------------------------------------
-    def _at(self, state: State, h: np.ndarray) -> dict:
-        """The state C is asked at: the committed one for h = 0, else the trial of h."""
-        if not np.any(h):
-            return state
-        if self._last is None or not np.array_equal(self._last[0], h):
-            self.evaluate(state, h)
-        return self._last[1]
-
-    def tangent(self, state: State, h: np.ndarray) -> np.ndarray:
-        at = self._at(state, h)
-        which = "committed" if at is state else "trial"
+    # -- tangent ---------------------------------------------------------------------------
+    def tangent(self, state: State, trial: Trial | None = None) -> np.ndarray:
+        check_base(state, trial)
+        if trial is not None and not self._is_last(trial):
+            # the executor holds only the last evaluation's trial REVs: rebuild this one's
+            trial = self.evaluate(trial.base, trial.h)
+            if trial is not self._last:           # the guard refused h: no REVs to ask
+                raise ValueError("tangent asked at a trial whose h no REV may run: "
+                                 + next(c for c in trial.stats["cause"] if c))
+        at = state if trial is None else trial.state
+        which = "committed" if trial is None else "trial"
         if self.how == "perturbation":
-            c_r = self._perturbed(state, h, at, which)
+            c_r = self._perturbed(state, trial, at, which)
         else:
             c_r = self.executor.operator(which, self.how == "condensed")
         return operator_to_global(c_r, at["stress_rev"], at["rotation"])
 
-    def _perturbed(self, state: State, h: np.ndarray, at: State, which: str) -> np.ndarray:
+    def _perturbed(self, state: State, trial: Trial | None, at: State, which: str) -> np.ndarray:
         """C_r (n, 4, 4) in the REV frames by forward differences: three runs per point from
-        the committed REV with the stretch of h plus PM times a symmetric basis stretch. The
-        REV never sees a rotation (``frames``), so C_r acts on sym(h_r) alone and a fourth run
-        would only repeat the shear one; the spin of the prestress is added analytically
-        (``operator_to_global``)."""
-        n = h.shape[0]
-        base = np.zeros((n, 2, 2)) if at is state else to_rev_frame(h, state["rotation"])[0]
+        the committed REV with the stretch of the trial's h (none at the committed state) plus
+        PM times a symmetric basis stretch. The REV never sees a rotation (``frames``), so C_r
+        acts on sym(h_r) alone and a fourth run would only repeat the shear one; the spin of
+        the prestress is added analytically (``operator_to_global``)."""
+        n = at["stress_rev"].shape[0]
+        base = np.zeros((n, 2, 2)) if trial is None else to_rev_frame(trial.h, state["rotation"])[0]
         res = self.executor.perturb(base[:, None] + self.PM * _SYM[None])
         self._count(res)
         d = ((res["stress"] - at["stress_rev"][:, None]) / self.PM).reshape(n, 3, 4)

@@ -34,11 +34,11 @@ def bench_fe(repeats: int = 5, iterations: int = 20) -> dict:
     h = kin.h.reshape(-1, 2, 2)
 
     def material():
-        ev = sim.law.evaluate(sim.committed, h)
-        return ev, sim.law.tangent(sim.committed, h)
+        trial = sim.law.evaluate(sim.committed, h)
+        return trial, sim.law.tangent(sim.committed, trial)
 
-    ev, c = material()
-    sig, c4 = ev.stress.reshape(ne, 4, 2, 2), c.reshape(ne, 4, 4, 4)
+    trial, c = material()
+    sig, c4 = trial.stress.reshape(ne, 4, 2, 2), c.reshape(ne, 4, 4, 4)
 
     def fe_iteration():
         k = asm.kinematics(geo, du)

@@ -120,25 +120,25 @@ class BiaxialSimulation:
 
     def commit(self, res: StepResult, info: dict) -> StepRecord:
         """Accept a converged step: new displacement, committed states, ε_d; return its record."""
+        self.law.commit(res.trial)
         self.u = self.u + res.du
         sig0 = self.committed["stress"]
-        self.committed = res.evaluation.state
-        self.law.commit(self.committed)
+        self.committed = res.trial.state
         self.dev_strain = self.dev_strain + measures.deviatoric_strain_increment(res.h)
         self.policy.converged(res.operator)       # the step operator unless the policy is exact
         self.step += 1
         secant = measures.secant_operator(res.operator, res.h,
                                           self.committed["stress"] - sig0)
-        return self._record(res.residual, res.dv.sum(), secant, info, res.evaluation, res.history)
+        return self._record(res.residual, res.dv.sum(), secant, info, res.trial, res.history)
 
-    def _record(self, r, area, c, info, ev, history) -> StepRecord:
+    def _record(self, r, area, c, info, trial, history) -> StepRecord:
         """c (ng, 4, 4): the operator whose localisation indicator the row carries."""
         scal = measures.global_response(self.x, self.u, r, self.mesh.top, self.bc.top_v, float(area),
                                         self.area0, self.mesh.height, self.sigma0)
         scal.update(info)
         cn = np.full(self.mesh.n_gauss, np.nan)
-        if ev is not None and "cn" in ev.stats:
-            cn = np.asarray(ev.stats["cn"], dtype=float)
+        if trial is not None and "cn" in trial.stats:
+            cn = np.asarray(trial.stats["cn"], dtype=float)
         return StepRecord(self.step, scal, self.u.copy(), self.committed["stress"].copy(),
                           self.dev_strain.copy(), cn, measures.localisation(c), history)
 

@@ -2,20 +2,29 @@
 
 A law is a batched session over Gauss points with explicit trial handles::
 
-    evaluate(committed_state, h) -> Evaluation(stress, trial_state, failed, stats)
-    tangent(committed_state, h)  -> C            # (n, 4, 4), C[2i+j, 2k+l] = dσ_ij/dh_kl
-    commit(trial_state)                          # the step converged with this trial
+    evaluate(state, h)         -> Trial(base=state, h, stress, state=trial_state, failed, stats)
+    tangent(state, trial=None) -> C     # (n, 4, 4), C[2i+j, 2k+l] = dσ_ij/dh_kl
+    commit(trial)                       # the step converged with this trial
+
+``state`` is always the *committed* state. Issue 16's ``tangent(trial | None)`` is read as
+``tangent(state, trial | None)``: an analytic law holds no state of its own, so the operator at
+the committed state (``trial`` None) needs it passed, and a trial must say it was computed from
+that very state (``trial.base is state``, else ``ValueError``).
 
 Its *answers* are pure — a function of the committed state and h, whatever ran before (so any
 backend gives bitwise the same numbers) — but it need not be stateless: the DEM law keeps its
-REVs resident in workers and ``commit`` promotes the trial it is handed, which must be the
-last evaluation's (it checks). The analytic laws hold nothing; their states are the arrays.
+REVs resident in workers, and ``commit`` promotes the trial it is handed, which must be the
+last evaluation's (it checks, and raises otherwise). A tangent asked at an older trial is
+still that trial's: the DEM law re-evaluates ``trial.h`` from ``trial.base`` first (counted in
+its cost). The analytic laws hold nothing; their states are the arrays.
 
 * ``h`` (n, 2, 2) is the *total* displacement-gradient increment of the current step,
   h = ∂Δu/∂x_n on the step-start configuration (full, non-symmetric: it carries rotation).
   Every Newton iterate re-evaluates every point from its committed (step-start) state.
-* Stress is Cauchy, tension positive. C is the full non-symmetric 4 × 4 operator; nobody
-  symmetrises it.
+* A :class:`Trial` carries what it is a trial of (``base``, the committed state it was computed
+  from, and ``h``), its Cauchy ``stress`` (tension positive), the trial ``state``, ``failed``
+  and ``stats``. After ``commit(trial)`` the committed state is ``trial.state``.
+* C is the full non-symmetric 4 × 4 operator; nobody symmetrises it.
 * A state is a mapping whose ``state["stress"]`` (n, 2, 2) is the stress of that state, so the
   residual at h = 0 needs no evaluation; everything else in it is the law's own business (the
   DEM law keeps its REVs in its executor, which need not share one leading axis). Because
@@ -29,8 +38,8 @@ last evaluation's (it checks). The analytic laws hold nothing; their states are 
 
 Declared members every law has (:class:`AnalyticLaw` gives the trivial ones):
 
-* ``commit(trial_state)`` — the step converged with this trial state (the one returned by the
-  last ``evaluate``); a law that keeps REVs resident in workers promotes its trial copies then;
+* ``commit(trial)`` — the step converged with this trial (the one returned by the last
+  ``evaluate``); a law that keeps REVs resident in workers promotes its trial copies then;
 * ``close()`` — release workers (called once, at the end of a run or on any error);
 * ``particle_steps`` — cumulative DEM particle-steps (grains × time steps, tangent runs
   included): the machine-independent cost read around each step for ``dem_steps``;
@@ -43,17 +52,18 @@ Declared members every law has (:class:`AnalyticLaw` gives the trivial ones):
 
 The explicit scheme (``fem/explicit.py``) uses two more members:
 
-* ``advance(state, h, measure=False, refresh=False)`` — strain every point by h (n, 2, 2) *from its current
-  state* and keep the result: the returned Evaluation's state is already committed (there is
-  no trial, nothing to restore: an explicit step is never retried). For an REV this is one
-  call of a few DEM steps at ``dem.IN`` with no relaxation (``dem/resident.py``); ``measure``
-  asks for per-point statistics (``cn``) on this call; ``refresh`` marks the driver's fixed
-  sync points (its first call, and the first after each output row or a restore), where a
-  law may refresh its caches (an REV rebuilds its neighbour lists) so that a resumed run
-  does so exactly where the uninterrupted one did;
+* ``advance(state, h, measure=False, refresh=False) -> Trial`` — strain every point by h
+  (n, 2, 2) *from its current state* and keep the result: the returned Trial (``base`` the
+  state it advanced from) is already committed, its ``state`` the new committed state; it is
+  not handed to ``commit`` (nothing to restore: an explicit step is never retried). For an
+  REV this is one call of a few DEM steps at ``dem.IN`` with no relaxation
+  (``dem/resident.py``); ``measure`` asks for per-point statistics (``cn``) on this call;
+  ``refresh`` marks the driver's fixed sync points (its first call, and the first after each
+  output row or a restore), where a law may refresh its caches (an REV rebuilds its neighbour
+  lists) so that a resumed run does so exactly where the uninterrupted one did;
 * ``stiffness_bound(state)`` — an operator C (n, 4, 4) at least as stiff as the material at
   ``state``, for the stable time step (the affine contact operator of an REV; an analytic
-  law's exact tangent).
+  law's exact tangent at ``state``).
 """
 
 from __future__ import annotations
@@ -67,11 +77,22 @@ State = Mapping  # at least "stress" (n, 2, 2)
 
 
 @dataclass
-class Evaluation:
+class Trial:
+    """A law's answer at ``h`` from the committed state ``base``: the handle that ``tangent``
+    and ``commit`` take, so a law never has to guess which evaluation is meant."""
+    base: State                              # the committed state it was computed from
+    h: np.ndarray                            # (n, 2, 2) the increment it is a trial of
     stress: np.ndarray                       # (n, 2, 2) Cauchy, tension positive
-    state: State                             # trial state
+    state: State                             # trial state (the committed one once committed)
     failed: np.ndarray                       # (n,) bool
     stats: dict = field(default_factory=dict)
+
+
+def check_base(state: State, trial: Trial | None) -> None:
+    """``tangent``'s guard: an operator at a trial of another state would be silently wrong."""
+    if trial is not None and trial.base is not state:
+        raise ValueError("tangent asked at a trial that was not evaluated from the given "
+                         "state")
 
 
 @dataclass
@@ -96,13 +117,13 @@ class GaussPointLaw(Protocol):
     def initial_state(self, labels: np.ndarray, sigma0: float) -> State:
         """Committed state for points with REV labels (n,), confined at σ0."""
 
-    def evaluate(self, state: State, h: np.ndarray) -> Evaluation:
+    def evaluate(self, state: State, h: np.ndarray) -> Trial:
         ...
 
-    def tangent(self, state: State, h: np.ndarray) -> np.ndarray:
+    def tangent(self, state: State, trial: Trial | None = None) -> np.ndarray:
         ...
 
-    def commit(self, state: State) -> None:
+    def commit(self, trial: Trial) -> None:
         ...
 
     def close(self) -> None:
@@ -115,7 +136,7 @@ class GaussPointLaw(Protocol):
         ...
 
     def advance(self, state: State, h: np.ndarray, measure: bool = False,
-                refresh: bool = False) -> Evaluation:
+                refresh: bool = False) -> Trial:
         ...
 
     def stiffness_bound(self, state: State) -> np.ndarray:
@@ -127,22 +148,33 @@ class GaussPointLaw(Protocol):
 
 class AnalyticLaw:
     """Base of the verification laws: states are dicts of arrays with leading axis n, nothing
-    is resident anywhere, no DEM cost."""
+    is resident anywhere, no DEM cost. A subclass gives ``_evaluate(state, h) -> (stress,
+    trial_state, failed)`` and ``_tangent(state, h) -> C`` (the operator at h from ``state``);
+    the base builds the :class:`Trial`."""
 
     particle_steps = 0.0
     not_equilibrium_calls = 0
     calls = 0
 
-    def commit(self, state: State) -> None:
+    def evaluate(self, state: State, h: np.ndarray) -> Trial:
+        stress, trial_state, failed = self._evaluate(state, h)
+        return Trial(state, np.array(h, copy=True), stress, trial_state, failed)
+
+    def tangent(self, state: State, trial: Trial | None = None) -> np.ndarray:
+        check_base(state, trial)
+        h = np.zeros((state["stress"].shape[0], 2, 2)) if trial is None else trial.h
+        return self._tangent(state, h)
+
+    def commit(self, trial: Trial) -> None:
         pass
 
     def advance(self, state: State, h: np.ndarray, measure: bool = False,
-                refresh: bool = False) -> Evaluation:
+                refresh: bool = False) -> Trial:
         self.calls += h.shape[0]
         return self.evaluate(state, h)
 
     def stiffness_bound(self, state: State) -> np.ndarray:
-        return self.tangent(state, np.zeros((state["stress"].shape[0], 2, 2)))
+        return self.tangent(state)
 
     def cost(self) -> LawCost:
         return LawCost(0.0, int(self.calls), 0)

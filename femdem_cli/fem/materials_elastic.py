@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femdem_cli.fem.material import AnalyticLaw, Evaluation, State
+from femdem_cli.fem.material import AnalyticLaw, State
 
 
 def lame(E: float, nu: float) -> tuple[float, float]:
@@ -43,11 +43,11 @@ class LinearElastic(AnalyticLaw):
         n = len(labels)
         return {"stress": np.broadcast_to(-sigma0 * np.eye(2), (n, 2, 2)).copy()}
 
-    def evaluate(self, state: State, h: np.ndarray) -> Evaluation:
+    def _evaluate(self, state: State, h: np.ndarray):
         n = h.shape[0]
         dsig = (self._c @ h.reshape(n, 4, 1)).reshape(n, 2, 2)
         stress = state["stress"] + dsig
-        return Evaluation(stress, {"stress": stress}, np.zeros(n, dtype=bool))
+        return stress, {"stress": stress}, np.zeros(n, dtype=bool)
 
-    def tangent(self, state: State, h: np.ndarray) -> np.ndarray:
+    def _tangent(self, state: State, h: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self._c, (h.shape[0], 4, 4)).copy()

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femdem_cli.fem.material import AnalyticLaw, Evaluation, State
+from femdem_cli.fem.material import AnalyticLaw, State
 from femdem_cli.fem.materials_elastic import lame
 
 _I = np.eye(2)
@@ -55,12 +55,12 @@ class NeoHookean(AnalyticLaw):
         sig[bad] = np.nan
         return sig, Js, bad
 
-    def evaluate(self, state: State, h: np.ndarray) -> Evaluation:
+    def _evaluate(self, state: State, h: np.ndarray):
         F = (_I + h) @ state["F"]
         sig, _, bad = self._stress(F, state["sigma0"])
-        return Evaluation(sig, {"F": F, "stress": sig, "sigma0": state["sigma0"]}, bad)
+        return sig, {"F": F, "stress": sig, "sigma0": state["sigma0"]}, bad
 
-    def tangent(self, state: State, h: np.ndarray) -> np.ndarray:
+    def _tangent(self, state: State, h: np.ndarray) -> np.ndarray:
         Fn = state["F"]
         dF = _I + h
         F = dF @ Fn

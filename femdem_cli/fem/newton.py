@@ -33,9 +33,10 @@ small ω cannot fake convergence.
 
 Operator policies (``OPERATORS``), i.e. which C enters K:
 
-* ``exact``        – the law's tangent at every iterate (full Newton; quadratic for an exact law);
+* ``exact``        – the law's tangent at every iterate's trial (full Newton; quadratic for an
+  exact law);
 * ``initial``      – the tangent at the initial state, frozen for the whole run;
-* ``every_step``   – the tangent at the committed state (h = 0), once per step;
+* ``every_step``   – the tangent at the committed state (no trial), once per step;
 * ``averaged_first_n`` – per step the tangent at the committed state for the first n converged
   steps, then their average frozen (the paper's modified Newton).
 """
@@ -50,7 +51,7 @@ import scipy.sparse.linalg as spla
 
 from femdem_cli.fem.assembly import Assembler, StepGeometry
 from femdem_cli.fem.boundary import BiaxialBC
-from femdem_cli.fem.material import Evaluation, GaussPointLaw, State
+from femdem_cli.fem.material import GaussPointLaw, State, Trial
 
 OPERATORS = ("exact", "initial", "every_step", "averaged_first_n")
 ACCELERATIONS = ("none", "aitken")
@@ -71,9 +72,9 @@ class TangentPolicy:
         self._cache: tuple[int, np.ndarray] | None = None
         self.tangent_calls = 0
 
-    def _tangent(self, law, committed, h):
+    def _tangent(self, law, committed, trial=None):
         self.tangent_calls += 1
-        return law.tangent(committed, h)
+        return law.tangent(committed, trial)
 
     def step_operator(self, law: GaussPointLaw, committed: State, step_id: int) -> np.ndarray:
         """C (ng, 4, 4) for the predictor (and, unless exact, the whole step). Cached per
@@ -82,16 +83,16 @@ class TangentPolicy:
             return self.frozen
         if self._cache is not None and self._cache[0] == step_id:
             return self._cache[1]
-        ng = committed["stress"].shape[0]
-        c = self._tangent(law, committed, np.zeros((ng, 2, 2)))
+        c = self._tangent(law, committed)
         if self.kind == "initial":
             self.frozen = c
         self._cache = (step_id, c)
         return c
 
-    def iterate_operator(self, law: GaussPointLaw, committed: State, h: np.ndarray,
+    def iterate_operator(self, law: GaussPointLaw, committed: State, trial: Trial,
                          c_step: np.ndarray) -> np.ndarray:
-        return self._tangent(law, committed, h) if self.kind == "exact" else c_step
+        """C at the iterate's trial (exact), else the step operator."""
+        return self._tangent(law, committed, trial) if self.kind == "exact" else c_step
 
     def converged(self, c_step: np.ndarray) -> None:
         if self.kind != "averaged_first_n" or self.frozen is not None:
@@ -177,7 +178,7 @@ class StepResult:
     converged: bool
     cause: str                                # "" when converged
     du: np.ndarray                            # (nn, 2) step increment (last iterate)
-    evaluation: Evaluation | None             # accepted material evaluation
+    trial: Trial | None                       # accepted material trial (to commit)
     residual: np.ndarray | None               # (ndof,) at the accepted iterate
     h: np.ndarray | None                      # (ng, 2, 2)
     dv: np.ndarray | None                     # (ng,) current Gauss-point volumes
@@ -241,17 +242,17 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         h = kin.h.reshape(-1, 2, 2)
         t0 = time.perf_counter()
-        ev = law.evaluate(committed, h)
+        trial = law.evaluate(committed, h)
         tm += time.perf_counter() - t0
-        if np.any(ev.failed):
-            bad = np.nonzero(ev.failed)[0]
-            causes = ev.stats.get("cause")
+        if np.any(trial.failed):
+            bad = np.nonzero(trial.failed)[0]
+            causes = trial.stats.get("cause")
             why = f": {causes[bad[0]]}" if causes is not None else ""
             return _fail(f"material failure at Gauss point(s) {bad[:5].tolist()}"
                          + (f" (+{len(bad) - 5})" if len(bad) > 5 else "") + why,
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         t0 = time.perf_counter()
-        sig = ev.stress.reshape(ne, 4, 2, 2)
+        sig = trial.stress.reshape(ne, 4, 2, 2)
         r = asm.residual(geo, kin, sig, du.reshape(nn, 2))
         ed = _norm_ratio(d, du[free])
         ef = _norm_ratio(r[free], r[cons])
@@ -260,7 +261,7 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
         if not (np.isfinite(ed) and np.isfinite(ef)):
             return _fail("NaN or inf in the residual", du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         if (opts.ED is None or ed <= opts.ED) and (opts.EF is None or ef <= opts.EF):
-            return StepResult(True, "", du.reshape(nn, 2), ev, r, h, kin.dv.ravel(), c_used,
+            return StepResult(True, "", du.reshape(nn, 2), trial, r, h, kin.dv.ravel(), c_used,
                               it, ed, ef, hist, tm, tf)
         if it >= opts.max_iterations:
             return _fail(f"no convergence in {it} iterations (E_D={ed:.3g}, E_F={ef:.3g})",
@@ -278,7 +279,7 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
                          f"iteration {it})",
                          du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         t0 = time.perf_counter()
-        c_used = policy.iterate_operator(law, committed, h, c_step)
+        c_used = policy.iterate_operator(law, committed, trial, c_step)
         tm += time.perf_counter() - t0
         t0 = time.perf_counter()
         ke = asm.element_matrices(kin, sig, c_used.reshape(ne, 4, 4, 4))

@@ -79,9 +79,12 @@ def test_pair_capacity_overflow_grows_and_reruns_bitwise(selected):
 def test_commit_takes_only_the_last_trial(selected):
     law, st = dem_law(selected, ["CN-A"])
     a = law.evaluate(st, np.full((1, 2, 2), 1e-4))
-    law.evaluate(st, np.full((1, 2, 2), 2e-4))
+    b = law.evaluate(st, np.full((1, 2, 2), 2e-4))
     with pytest.raises(RuntimeError, match="not the last evaluation"):
-        law.commit(a.state)
+        law.commit(a)
+    law.commit(b)
+    with pytest.raises(RuntimeError, match="not the last evaluation"):
+        law.commit(b)                                      # committed once, then stale
     law.close()
 
 
@@ -104,12 +107,11 @@ def test_perturbation_agrees_with_condensed_at_small_strain(selected):
     point = PointParams(IN=1e-4, LE=2, min_iterations=10000, max_iterations=200000)
     labels = ["CN-A", "RS-B"]
     law, st = dem_law(selected, labels, point=point, PM=1e-5)
-    zero = np.zeros((2, 2, 2))
-    c_pert = law.tangent(st, zero)
+    c_pert = law.tangent(st)
     law.how = "condensed"
-    c_cond = law.tangent(st, zero)
+    c_cond = law.tangent(st)
     law.how = "contact_stiffness"
-    c_aff = law.tangent(st, zero)
+    c_aff = law.tangent(st)
     law.close()
     for i in range(2):
         err = np.linalg.norm(c_pert[i] - c_cond[i]) / np.linalg.norm(c_cond[i])

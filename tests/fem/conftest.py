@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from femdem_cli.fem.material import Evaluation
+from femdem_cli.fem.material import AnalyticLaw
 from femdem_cli.fem.materials_elastic import LinearElastic
 from femdem_cli.fem.mesh import RectangleMesh
 
@@ -25,7 +25,7 @@ def distorted(mesh: RectangleMesh, amount: float, seed: int = 0) -> RectangleMes
     return replace(mesh, nodes=x)
 
 
-class ConstantStress:
+class ConstantStress(AnalyticLaw):
     """A 'law' whose stress never changes and whose operator is zero: the stiffness of the
     assembled problem is then purely geometric (+ follower)."""
     name = "constant_stress"
@@ -36,11 +36,10 @@ class ConstantStress:
     def initial_state(self, labels, sigma0):
         return {"stress": np.broadcast_to(self.stress, (len(labels), 2, 2)).copy()}
 
-    def evaluate(self, state, h):
-        return Evaluation(state["stress"].copy(), {"stress": state["stress"].copy()},
-                          np.zeros(len(h), bool))
+    def _evaluate(self, state, h):
+        return state["stress"].copy(), {"stress": state["stress"].copy()}, np.zeros(len(h), bool)
 
-    def tangent(self, state, h):
+    def _tangent(self, state, h):
         return np.zeros((len(h), 4, 4))
 
 
@@ -59,11 +58,11 @@ class BreakingElastic(LinearElastic):
         return st
 
     def evaluate(self, state, h):
-        ev = super().evaluate({"stress": state["stress"]}, h)
+        trial = super().evaluate(state, h)
         eyy = state["eyy"] - h[:, 1, 1]
-        ev.state["eyy"] = eyy
-        ev.failed = eyy > self.limit
-        return ev
+        trial.state["eyy"] = eyy
+        trial.failed = eyy > self.limit
+        return trial
 
 
 @pytest.fixture

@@ -123,8 +123,8 @@ def test_time_step_matches_the_bound_of_the_lumped_system():
 
     geo = step_geometry(sim.x, sim.mesh.elements)
     ne = sim.mesh.n_elements
-    c = np.broadcast_to(LinearElastic(E, NU).tangent({"stress": np.zeros((1, 2, 2))},
-                                                     np.zeros((1, 2, 2)))[0], (ne, 4, 4, 4))
+    c = np.broadcast_to(LinearElastic(E, NU).tangent({"stress": np.zeros((1, 2, 2))})[0],
+                        (ne, 4, 4, 4))
     ke = element_stiffness(np.zeros((ne, 4, 2, 2)), np.ascontiguousarray(c),
                            kinematics(geo, np.zeros((ne, 8, 2))))
     from femdem_cli.fem.assembly import Assembler

@@ -56,11 +56,11 @@ def test_modified_newton_converges_linearly():
 class Recording(NeoHookean):
     def __init__(self, *a):
         super().__init__(*a)
-        self.calls = []
+        self.asked = []                                   # (trial or None, C) per tangent
 
-    def tangent(self, state, h):
-        c = super().tangent(state, h)
-        self.calls.append((np.abs(h).max(), c))
+    def tangent(self, state, trial=None):
+        c = super().tangent(state, trial)
+        self.asked.append((trial, c))
         return c
 
 
@@ -69,20 +69,20 @@ def test_averaged_first_n_freezes_the_mean_of_n_step_operators():
     sim = sim_for("averaged_first_n", law, n=3, step=(0.01, 1e-3, 0.01),
                   opts=NewtonOptions(ED=1e-8, EF=1e-8, max_iterations=40))
     assert sim.run(0.06)[0] == "completed"
-    assert sim.step == 6 and len(law.calls) == 3          # one operator per step, n steps only
-    assert all(hmax == 0 for hmax, _ in law.calls)        # at the committed state (h = 0)
-    assert np.allclose(sim.policy.frozen, np.mean([c for _, c in law.calls], axis=0), rtol=1e-14)
+    assert sim.step == 6 and len(law.asked) == 3          # one operator per step, n steps only
+    assert all(t is None for t, _ in law.asked)           # at the committed state (no trial)
+    assert np.allclose(sim.policy.frozen, np.mean([c for _, c in law.asked], axis=0), rtol=1e-14)
 
 
 def test_exact_policy_asks_every_iterate_and_initial_once():
     law = Recording(400.0, 0.3)
     sim = sim_for("exact", law, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
     sim.run(0.02)
-    assert any(hmax > 0 for hmax, _ in law.calls)
+    assert any(t is not None and np.abs(t.h).max() > 0 for t, _ in law.asked)
     law2 = Recording(400.0, 0.3)
     sim = sim_for("initial", law2, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
     sim.run(0.03)
-    assert len(law2.calls) == 1
+    assert len(law2.asked) == 1
 
 
 def test_controller_grows_halves_and_stops():
@@ -104,8 +104,8 @@ def test_controller_grows_halves_and_stops():
 class SoftOperator(LinearElastic):
     """Right stress, operator 5× too soft: each correction overshoots 4× — Newton diverges."""
 
-    def tangent(self, state, h):
-        return 0.2 * super().tangent(state, h)
+    def _tangent(self, state, h):
+        return 0.2 * super()._tangent(state, h)
 
 
 class NaNLaw(LinearElastic):
@@ -214,8 +214,8 @@ class StiffTangent(LinearElastic):
         super().__init__(E, nu)
         self.factor = factor
 
-    def tangent(self, state, h):
-        return self.factor * super().tangent(state, h)
+    def _tangent(self, state, h):
+        return self.factor * super()._tangent(state, h)
 
 
 def _iterations(factor, acceleration, ed=1e-8):

@@ -50,5 +50,5 @@ def test_patch_homogeneous_deformation_exact(law, F):
     assert np.abs(res.du - u_exact).max() < 1e-11 * scale
     # every Gauss point sees h = F − I and the same stress
     assert np.abs(res.h - (F - np.eye(2))).max() < 1e-11
-    s = res.evaluation.stress
+    s = res.trial.stress
     assert np.abs(s - s[0]).max() < 1e-10 * np.abs(s).max()

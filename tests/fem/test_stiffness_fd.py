@@ -44,8 +44,9 @@ def compare(law, pressure):
     m, asm, state, geo, du = setup(law, pressure)
     kin = asm.kinematics(geo, du)
     h = kin.h.reshape(-1, 2, 2)
-    ev = law.evaluate(state, h)
-    ke = asm.element_matrices(kin, ev.stress.reshape(-1, 4, 2, 2), law.tangent(state, h).reshape(-1, 4, 4, 4))
+    trial = law.evaluate(state, h)
+    ke = asm.element_matrices(kin, trial.stress.reshape(-1, 4, 2, 2),
+                              law.tangent(state, trial).reshape(-1, 4, 4, 4))
     k = asm.full_matrix(ke).toarray()
     v = du.ravel()
     kfd = np.column_stack([(residual(asm, law, state, geo, v + EPS * e)
@@ -106,5 +107,5 @@ def test_material_operator_matches_finite_difference(law, rng):
     st = law.initial_state(np.zeros(6), 1.0)
     st = law.evaluate(st, 0.1 * rng.standard_normal((6, 2, 2))).state
     h = 0.05 * rng.standard_normal((6, 2, 2))
-    c, cfd = law.tangent(st, h), numerical_tangent(law, st, h)
+    c, cfd = law.tangent(st, law.evaluate(st, h)), numerical_tangent(law, st, h)
     assert np.abs(c - cfd).max() < 1e-7 * np.abs(c).max()
