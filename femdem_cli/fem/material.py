@@ -47,8 +47,10 @@ Declared members every law has (:class:`AnalyticLaw` gives the trivial ones):
   without their equilibrium level (recorded per step, never hidden);
 * ``state_arrays(state)`` / ``restore_state(arrays)`` — a state as a flat dict of arrays for
   the checkpoint, and back (bitwise);
-* ``cost()`` — a :class:`LawCost` record (particle-steps, calls, calls without equilibrium),
-  the same on every law, so a cost chart never mixes counted and uncounted runs.
+* ``cost()`` — a :class:`LawCost` record (particle-steps, point calls, calls without
+  equilibrium, ...), the same on every law, the verification laws included (their ``calls``
+  count every point of every ``evaluate`` and ``advance``), so a cost chart never mixes
+  counted and uncounted runs.
 
 The explicit scheme (``fem/explicit.py``) uses two more members:
 
@@ -150,13 +152,14 @@ class AnalyticLaw:
     """Base of the verification laws: states are dicts of arrays with leading axis n, nothing
     is resident anywhere, no DEM cost. A subclass gives ``_evaluate(state, h) -> (stress,
     trial_state, failed)`` and ``_tangent(state, h) -> C`` (the operator at h from ``state``);
-    the base builds the :class:`Trial`."""
+    the base builds the :class:`Trial` and counts the calls, so no law can forget to."""
 
     particle_steps = 0.0
     not_equilibrium_calls = 0
     calls = 0
 
     def evaluate(self, state: State, h: np.ndarray) -> Trial:
+        self.calls += h.shape[0]
         stress, trial_state, failed = self._evaluate(state, h)
         return Trial(state, np.array(h, copy=True), stress, trial_state, failed)
 
@@ -170,7 +173,6 @@ class AnalyticLaw:
 
     def advance(self, state: State, h: np.ndarray, measure: bool = False,
                 refresh: bool = False) -> Trial:
-        self.calls += h.shape[0]
         return self.evaluate(state, h)
 
     def stiffness_bound(self, state: State) -> np.ndarray:

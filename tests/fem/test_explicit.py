@@ -102,6 +102,14 @@ def test_halving_the_rate_changes_little_at_a_slow_rate():
     assert np.abs(curves[0] - curves[1]).max() < 1e-2 * curves[1].max()
 
 
+def test_a_verification_law_counts_every_point_it_advances():
+    law = LinearElastic(E, NU)
+    sim = explicit(law, transit_strain=1e-3)
+    status, _ = run_rows(sim, 0.002)
+    assert status == ("completed", "") and sim.macro_step > 0
+    assert law.cost().calls == sim.mesh.n_gauss * sim.macro_step
+
+
 def test_stability_guard_trips_above_the_time_step_bound():
     """safety 1.5: dt is 1.5 times the bound 2/ω_max of the (here exact) stiffness; the run
     must stop as unstable with its cause, not blow up silently; 0.9 runs."""

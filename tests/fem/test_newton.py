@@ -7,6 +7,7 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import RunFailed
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.fem.biaxial import BiaxialSimulation
+from femdem_cli.fem.material import LawCost
 from femdem_cli.fem.materials_elastic import LinearElastic
 from femdem_cli.fem.mesh import rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
@@ -83,6 +84,17 @@ def test_exact_policy_asks_every_iterate_and_initial_once():
     sim = sim_for("initial", law2, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
     sim.run(0.03)
     assert len(law2.asked) == 1
+
+
+@pytest.mark.parametrize("law", [LinearElastic(400.0, 0.3), NeoHookean(400.0, 0.3)])
+def test_a_verification_law_counts_every_point_it_evaluates(law):
+    sim = sim_for("exact", law, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
+    rows = []
+    assert sim.run(0.03, rows.append)[0] == "completed"
+    assert len(rows) == 3 and all(r.scalars["step_cuts"] == 0 for r in rows)
+    # with no cut step every Newton iteration evaluated every Gauss point once
+    evaluations = sum(r.scalars["iterations"] for r in rows)
+    assert law.cost() == LawCost(0.0, sim.mesh.n_gauss * evaluations, 0)
 
 
 def test_controller_grows_halves_and_stops():
