@@ -88,6 +88,27 @@ def test_commit_takes_only_the_last_trial(selected):
     law.close()
 
 
+def test_tangent_takes_only_a_trial_of_the_given_state(selected):
+    law, st = dem_law(selected, ["CN-A"])
+    a = law.evaluate(st, np.full((1, 2, 2), 1e-4))
+    steps = law.particle_steps
+    with pytest.raises(ValueError, match="not evaluated from the given state"):
+        law.tangent(a.state, a)                            # a trial state is not its base
+    assert law.particle_steps == steps                     # refused before any REV ran
+    law.close()
+
+
+def test_tangent_at_an_older_trial_reruns_it_bitwise(selected):
+    law, st = dem_law(selected, ["CN-A"], how="condensed")
+    a = law.evaluate(st, np.full((1, 2, 2), 1e-4))
+    c_a = law.tangent(st, a)
+    law.evaluate(st, np.full((1, 2, 2), 2e-4))
+    calls = law.rev_calls
+    assert np.array_equal(law.tangent(st, a), c_a)       # a's, not the last evaluation's
+    assert law.rev_calls == calls + 1                      # rebuilt by one counted rerun
+    law.close()
+
+
 def test_unstable_rev_is_a_failed_point_with_its_cause(selected):
     law, st = dem_law(selected, ["CN-A", "CN-B"], f_dt=2.0)
     ev = law.evaluate(st, np.tile(np.diag([1e-3, -2e-3]), (2, 1, 1)))

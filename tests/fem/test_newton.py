@@ -86,6 +86,18 @@ def test_exact_policy_asks_every_iterate_and_initial_once():
     assert len(law2.asked) == 1
 
 
+def test_tangent_takes_only_a_trial_of_the_given_state():
+    law = NeoHookean(400.0, 0.3)
+    st = law.initial_state(np.zeros(3), 1.0)
+    trial = law.evaluate(st, np.full((3, 2, 2), 1e-3))
+    assert np.array_equal(law.tangent(st, trial), law._tangent(st, trial.h))
+    assert np.array_equal(law.tangent(st), law._tangent(st, np.zeros((3, 2, 2))))
+    with pytest.raises(ValueError, match="not evaluated from the given state"):
+        law.tangent(trial.state, trial)                   # a trial state is not its base
+    with pytest.raises(ValueError, match="not evaluated from the given state"):
+        law.tangent(dict(st), trial)                      # equal arrays are not the same state
+
+
 @pytest.mark.parametrize("law", [LinearElastic(400.0, 0.3), NeoHookean(400.0, 0.3)])
 def test_a_verification_law_counts_every_point_it_evaluates(law):
     sim = sim_for("exact", law, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
