@@ -7,6 +7,7 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import RunFailed
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.fem.biaxial import BiaxialSimulation
+from femdem_cli.fem.material import LawCost
 from femdem_cli.fem.materials_elastic import LinearElastic
 from femdem_cli.fem.mesh import rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
@@ -56,11 +57,11 @@ def test_modified_newton_converges_linearly():
 class Recording(NeoHookean):
     def __init__(self, *a):
         super().__init__(*a)
-        self.calls = []
+        self.asked = []                                   # (trial or None, C) per tangent
 
-    def tangent(self, state, h):
-        c = super().tangent(state, h)
-        self.calls.append((np.abs(h).max(), c))
+    def tangent(self, state, trial=None):
+        c = super().tangent(state, trial)
+        self.asked.append((trial, c))
         return c
 
 
@@ -69,20 +70,43 @@ def test_averaged_first_n_freezes_the_mean_of_n_step_operators():
     sim = sim_for("averaged_first_n", law, n=3, step=(0.01, 1e-3, 0.01),
                   opts=NewtonOptions(ED=1e-8, EF=1e-8, max_iterations=40))
     assert sim.run(0.06)[0] == "completed"
-    assert sim.step == 6 and len(law.calls) == 3          # one operator per step, n steps only
-    assert all(hmax == 0 for hmax, _ in law.calls)        # at the committed state (h = 0)
-    assert np.allclose(sim.policy.frozen, np.mean([c for _, c in law.calls], axis=0), rtol=1e-14)
+    assert sim.step == 6 and len(law.asked) == 3          # one operator per step, n steps only
+    assert all(t is None for t, _ in law.asked)           # at the committed state (no trial)
+    assert np.allclose(sim.policy.frozen, np.mean([c for _, c in law.asked], axis=0), rtol=1e-14)
 
 
 def test_exact_policy_asks_every_iterate_and_initial_once():
     law = Recording(400.0, 0.3)
     sim = sim_for("exact", law, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
     sim.run(0.02)
-    assert any(hmax > 0 for hmax, _ in law.calls)
+    assert any(t is not None and np.abs(t.h).max() > 0 for t, _ in law.asked)
     law2 = Recording(400.0, 0.3)
     sim = sim_for("initial", law2, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
     sim.run(0.03)
-    assert len(law2.calls) == 1
+    assert len(law2.asked) == 1
+
+
+def test_tangent_takes_only_a_trial_of_the_given_state():
+    law = NeoHookean(400.0, 0.3)
+    st = law.initial_state(np.zeros(3), 1.0)
+    trial = law.evaluate(st, np.full((3, 2, 2), 1e-3))
+    assert np.array_equal(law.tangent(st, trial), law._tangent(st, trial.h))
+    assert np.array_equal(law.tangent(st), law._tangent(st, np.zeros((3, 2, 2))))
+    with pytest.raises(ValueError, match="not evaluated from the given state"):
+        law.tangent(trial.state, trial)                   # a trial state is not its base
+    with pytest.raises(ValueError, match="not evaluated from the given state"):
+        law.tangent(dict(st), trial)                      # equal arrays are not the same state
+
+
+@pytest.mark.parametrize("law", [LinearElastic(400.0, 0.3), NeoHookean(400.0, 0.3)])
+def test_a_verification_law_counts_every_point_it_evaluates(law):
+    sim = sim_for("exact", law, step=(0.01, 1e-3, 0.01), opts=NewtonOptions(ED=1e-8, EF=1e-8))
+    rows = []
+    assert sim.run(0.03, rows.append)[0] == "completed"
+    assert len(rows) == 3 and all(r.scalars["step_cuts"] == 0 for r in rows)
+    # with no cut step every Newton iteration evaluated every Gauss point once
+    evaluations = sum(r.scalars["iterations"] for r in rows)
+    assert law.cost() == LawCost(0.0, sim.mesh.n_gauss * evaluations, 0)
 
 
 def test_controller_grows_halves_and_stops():
@@ -104,8 +128,8 @@ def test_controller_grows_halves_and_stops():
 class SoftOperator(LinearElastic):
     """Right stress, operator 5× too soft: each correction overshoots 4× — Newton diverges."""
 
-    def tangent(self, state, h):
-        return 0.2 * super().tangent(state, h)
+    def _tangent(self, state, h):
+        return 0.2 * super()._tangent(state, h)
 
 
 class NaNLaw(LinearElastic):
@@ -214,8 +238,8 @@ class StiffTangent(LinearElastic):
         super().__init__(E, nu)
         self.factor = factor
 
-    def tangent(self, state, h):
-        return self.factor * super().tangent(state, h)
+    def _tangent(self, state, h):
+        return self.factor * super()._tangent(state, h)
 
 
 def _iterations(factor, acceleration, ed=1e-8):
