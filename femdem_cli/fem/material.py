@@ -6,10 +6,10 @@ A law is a batched session over Gauss points with explicit trial handles::
     tangent(state, trial=None) -> C     # (n, 4, 4), C[2i+j, 2k+l] = dσ_ij/dh_kl
     commit(trial)                       # the step converged with this trial
 
-``state`` is always the *committed* state. Issue 16's ``tangent(trial | None)`` is read as
-``tangent(state, trial | None)``: an analytic law holds no state of its own, so the operator at
-the committed state (``trial`` None) needs it passed, and a trial must say it was computed from
-that very state (``trial.base is state``, else ``ValueError``).
+``state`` is always the *committed* state. ``tangent`` takes it beside the trial because an
+analytic law holds no state of its own, so the operator at the committed state (``trial``
+None) needs it passed; a trial must say it was computed from that very state
+(``trial.base is state``, else ``ValueError``).
 
 Its *answers* are pure — a function of the committed state and h, whatever ran before (so any
 backend gives bitwise the same numbers) — but it need not be stateless: the DEM law keeps its
