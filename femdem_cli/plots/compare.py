@@ -129,23 +129,37 @@ def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
     explicit scheme, each named with its scheme) against the pure DEM tests of that label
     ((stem, run) pairs)."""
     label = runs[0].labels[0]
-    fig, (a, b) = style.panels(2)
+    reach = max(float(np.nanmax(_arrays(r)[0])) for r in runs)
+    peak = max((float(d["axial_strain"][np.argmax(d["q_over_p"])]) for _, d in dem), default=reach)
+    # Fig. 6 is about following the DEM test to its peak: when the runs go far past it, a third
+    # panel shows the curves up to 1.5 times the peak strain, where the whole run squeezes them
+    zoom = reach > 3.0 * peak > 0.0
+    fig, axes = style.panels(3 if zoom else 2)
+    a, b = axes[:2]
+    q_axes = (a, axes[2]) if zoom else (a,)
     for k, run in enumerate(runs):
         ea, q, ev = _arrays(run)
         colour = style.colour(label) if len(runs) == 1 else style.FALLBACK[k % len(style.FALLBACK)]
         text = f"FEM×DEM {run.name}" + (f" ({_scheme(run)})" if len(runs) > 1 else "")
-        for ax, y in ((a, q), (b, ev)):
+        for ax, y in [(b, ev)] + [(ax, q) for ax in q_axes]:
             ax.plot(ea, y, color=colour, lw=2.0 if len(runs) == 1 else 1.5,
                     label=text + _status(run), gid="fem")
     for n, (stem, d) in enumerate(dem):
         tag = f"pure DEM {label}" + (f" ({stem})" if len(dem) > 1 else "")
-        for ax, key in ((a, "q_over_p"), (b, "volumetric_strain")):
+        for ax, key in [(b, "volumetric_strain")] + [(ax, "q_over_p") for ax in q_axes]:
             ax.plot(d["axial_strain"], d[key], color=DEM_COLOUR, lw=1.0,
                     ls=DEM_STYLES[n % len(DEM_STYLES)], label=tag, gid="dem")
     a.set_title(style.wrap(f"(a) {label}: FEM×DEM against pure DEM",
                            PANEL_IN - style.AXIS_LABELS_IN), fontsize=10)
     b.set_title("(b) volumetric strain", fontsize=10)
     _response_axes(fig, a, b)
+    if zoom:
+        c = axes[2]
+        c.set_xlim(0.0, 1.5 * peak)
+        c.set_title(style.wrap(f"(c) q/σ0 to 1.5 × the DEM peak strain ({100 * peak:.2f} %)",
+                               PANEL_IN - style.AXIS_LABELS_IN), fontsize=10)
+        c.set_xlabel(style.AXIAL_STRAIN)
+        c.grid(alpha=0.3)
     return fig
 
 

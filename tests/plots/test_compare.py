@@ -67,8 +67,13 @@ def test_fig6_fem_dem_against_pure_dem_per_label(cng):
     dem = {r["label"]: r for r in read_runs(cng["dem"])}
     fem = read_fem(cng["CN-A"])
     fig = items["compare_fig6_CN-A"]
-    assert len(fig.axes) == 2
-    for ax, key in zip(fig.axes, ("q_over_p", "volumetric_strain")):
+    # a run far past the DEM peak gets a third panel: q/σ0 up to 1.5 × the peak strain
+    peak = dem["CN-A"]["axial_strain"][np.argmax(dem["CN-A"]["q_over_p"])]
+    zoom = fem.steps["axial_strain"].max() > 3 * peak
+    assert len(fig.axes) == (3 if zoom else 2)
+    if zoom:
+        assert fig.axes[2].get_xlim() == pytest.approx((0.0, 1.5 * peak))
+    for ax, key in zip(fig.axes, ("q_over_p", "volumetric_strain", "q_over_p")):
         (f,), (d,) = lines(ax, "fem"), lines(ax, "dem")
         np.testing.assert_array_equal(f.get_xdata(), fem.steps["axial_strain"])
         np.testing.assert_array_equal(f.get_ydata(), fem.steps[key])
