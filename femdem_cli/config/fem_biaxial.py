@@ -27,7 +27,7 @@ class MeshConfig(StrictModel):
 
 
 class PatternConfig(StrictModel):
-    kind: Literal["homogeneous", "checkerboard", "random", "imperfection", "map"] = "homogeneous"
+    kind: Literal["homogeneous", "checkerboard", "random", "draw", "imperfection", "map"] = "homogeneous"
     labels: Optional[List[Annotated[str, Field(min_length=1)]]] = None
     weak_fraction: Optional[Annotated[float, Field(ge=0, le=1)]] = None
     seed: Optional[Annotated[int, Field(ge=0)]] = None
@@ -38,7 +38,7 @@ class PatternConfig(StrictModel):
     def _per_kind(self):
         need_labels = {"homogeneous": 1, "checkerboard": 2, "random": 2, "imperfection": 2}
         allowed = {"homogeneous": {"labels"}, "checkerboard": {"labels"},
-                   "random": {"labels", "weak_fraction", "seed"},
+                   "random": {"labels", "weak_fraction", "seed"}, "draw": {"labels", "seed"},
                    "imperfection": {"labels", "element"}, "map": {"rows"}}[self.kind]
         for key in ("labels", "weak_fraction", "seed", "element", "rows"):
             if getattr(self, key) is not None and key not in allowed:
@@ -48,6 +48,12 @@ class PatternConfig(StrictModel):
             if self.labels is None or len(self.labels) != n:
                 what = "[label]" if n == 1 else "[strong, weak]"
                 raise ValueError(f"pattern.labels: kind {self.kind} needs {n} label(s) {what}")
+        if self.kind == "draw":
+            if self.labels is None or len(set(self.labels)) < 2 or self.seed is None:
+                raise ValueError("pattern: kind draw needs labels (two or more distinct REVs) "
+                                 "and seed")
+            if len(set(self.labels)) != len(self.labels):
+                raise ValueError("pattern.labels: kind draw takes each REV once")
         if self.kind == "random" and (self.weak_fraction is None or self.seed is None):
             raise ValueError("pattern: kind random needs weak_fraction and seed")
         if self.kind == "imperfection" and self.element is None:

@@ -208,7 +208,7 @@ def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, conti
         reporter.log(f"resuming {cfg.name} at row {sim.step} (axial strain "
                      f"{sim.top_displacement / mesh.height:.4g})")
         return writer
-    seed = cfg.pattern.seed if cfg.pattern.kind == "random" else None
+    seed = cfg.pattern.seed if cfg.pattern.kind in ("random", "draw") else None
     writer = FemWriter(work, config_text, nodes=mesh.nodes, elements=mesh.elements,
                        gauss_points=gauss_point_coordinates(mesh),
                        element_rev=sim.gp_labels[::4], seed=seed)

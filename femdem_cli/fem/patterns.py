@@ -8,6 +8,12 @@ interprets them. Element e = iy·nx + ix, iy = 0 the bottom row.
 * ``checkerboard``: labels[0] where ix + iy is even (the bottom-left element), labels[1] elsewhere.
 * ``random``: exactly round(weak_fraction · ne) elements get labels[1] (weak), drawn without
   replacement by ``numpy.random.default_rng(seed)``; the rest labels[0].
+* ``draw``: each element's REV drawn from a set of k ≥ 2 labels (e.g. 12 of the 24 REVs of a
+  revs.h5, the paper's "more REVs"), balanced — every label on ⌊ne/k⌋ or ⌈ne/k⌉ elements, the
+  first ne mod k labels once more — and placed by a permutation of
+  ``numpy.random.default_rng(seed)``. Balanced rather than independent draws, so that a run
+  holds every REV of the set and no REV dominates by chance (50 independent draws of 12 labels
+  leave one out with probability 0.15).
 * ``imperfection``: labels[1] at element (ix, iy), labels[0] elsewhere.
 * ``map``: an explicit ny × nx array of labels, rows written **top row first** (as the
   specimen is drawn), columns left to right.
@@ -19,7 +25,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-PATTERN_KINDS = ("homogeneous", "checkerboard", "random", "imperfection", "map")
+PATTERN_KINDS = ("homogeneous", "checkerboard", "random", "draw", "imperfection", "map")
 
 
 def homogeneous(nx: int, ny: int, label: str) -> np.ndarray:
@@ -38,6 +44,12 @@ def random_pattern(nx: int, ny: int, strong: str, weak: str, weak_fraction: floa
     out = np.full(ne, strong, dtype=object)
     out[np.random.default_rng(seed).choice(ne, size=n_weak, replace=False)] = weak
     return out
+
+
+def draw(nx: int, ny: int, labels: Sequence[str], seed: int) -> np.ndarray:
+    ne = nx * ny
+    out = np.array([labels[e % len(labels)] for e in range(ne)], dtype=object)
+    return out[np.random.default_rng(seed).permutation(ne)]
 
 
 def imperfection(nx: int, ny: int, strong: str, weak: str, element: Sequence[int]) -> np.ndarray:
@@ -68,6 +80,8 @@ def build_pattern(kind: str, nx: int, ny: int, labels: Sequence[str] | None = No
         return checkerboard(nx, ny, labels[0], labels[1])
     if kind == "random":
         return random_pattern(nx, ny, labels[0], labels[1], float(weak_fraction), int(seed))
+    if kind == "draw":
+        return draw(nx, ny, labels, int(seed))
     if kind == "imperfection":
         return imperfection(nx, ny, labels[0], labels[1], element)
     if kind == "map":

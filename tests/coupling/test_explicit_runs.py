@@ -188,3 +188,19 @@ def test_implicit_rows_add_up_to_the_whole_cost(tmp_path, selected, method, monk
     assert np.sum(r.steps["dem_steps"]) == laws[0].particle_steps == r.attrs["dem_steps_total"]
     if method != "condensed":
         assert r.steps["dem_steps"][0] > 0        # the perturbed operator of step 1
+
+
+def test_a_draw_pattern_runs_on_rev_ids_of_a_revs_file(tmp_path, smoke_files):
+    """The paper's "more REVs": each element's REV drawn from a set of a revs.h5's REVs (here
+    3 of the 6 smoke REVs on 4 elements), read by id; every REV of the set is in the run."""
+    cfg = config(tmp_path, smoke_files[0], **{
+        "mesh.nx": 2, "mesh.ny": 2,
+        "pattern": {"kind": "draw", "labels": ["000", "002", "004"], "seed": 3},
+        "loading.max_axial_strain": 0.001})
+    out = tmp_path / "draw.h5"
+    run_fem_biaxial(cfg, out)
+    r = read_fem(out)
+    assert r.status == "completed"
+    assert sorted(np.unique(r.mesh["element_rev"], return_counts=True)[1]) == [1, 1, 2]
+    assert set(r.mesh["element_rev"]) == {"000", "002", "004"}
+    assert r.steps["q_over_p"][-1] > 0.1                  # the REVs carry the deviator

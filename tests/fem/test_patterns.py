@@ -56,3 +56,28 @@ def test_resolve_hook():
     assert needs_resolution(lab)
     out = resolve_labels(lab, {"strong": "CN-B", "weak": "CN-A"})
     assert list(out) == ["CN-B", "CN-A", "CN-A", "CN-B"] and not needs_resolution(out)
+
+
+def test_draw_holds_every_rev_of_its_set_balanced_and_seeded():
+    ids = [f"{i:03d}" for i in range(0, 24, 2)]                 # 12 REVs of a revs.h5
+    a = build_pattern("draw", 5, 10, ids, seed=7)
+    counts = {i: int((a == i).sum()) for i in ids}
+    # 50 elements over 12 REVs: 2 of them on 5 elements, the other 10 on 4, each REV present
+    assert sorted(counts.values()) == [4] * 10 + [5] * 2
+    assert np.array_equal(a, build_pattern("draw", 5, 10, ids, seed=7))
+    assert not np.array_equal(a, build_pattern("draw", 5, 10, ids, seed=8))
+    # placed by the permutation, not in label order along the rows
+    assert not np.array_equal(a[:12], np.array(ids, dtype=object))
+
+
+def test_draw_config_wants_distinct_labels_and_a_seed():
+    from pydantic import ValidationError
+
+    from femdem_cli.config.fem_biaxial import PatternConfig
+
+    PatternConfig(kind="draw", labels=["000", "001", "002"], seed=1)
+    for bad in ({"labels": ["000", "000"], "seed": 1}, {"labels": ["000"], "seed": 1},
+                {"labels": ["000", "001"]}, {"labels": ["000", "001"], "seed": 1,
+                                             "weak_fraction": 0.5}):
+        with pytest.raises(ValidationError):
+            PatternConfig(kind="draw", **bad)
