@@ -2,6 +2,7 @@
 # the state a homogeneous FE specimen between smooth platens gives its Gauss points, hence the
 # like-for-like reference of a homogeneous FEM x DEM run (docs/reproduction.md, "explicit
 # against the DEM test"). Otherwise configs/paper/dem_biaxial.yaml.
+# Scale: 6 tests of 400 disks to 8 %; measured 3.4 min on 2 cores shared with a paper-scale run.
 revs: results/paper/selected.h5
 labels: [PF-A, PF-B, CN-A, CN-B, RS-A, RS-B]
 IN: 1.0e-4
