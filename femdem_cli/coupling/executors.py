@@ -1,8 +1,15 @@
 """Where the Gauss points' REVs live and run: one executor per run, created once, closed at the
 run's end or on any error.
 
-Every executor splits the n points into contiguous chunks, one :class:`RevShard` each, and
-offers the shard operations over all n points (arguments and results in point order):
+Every executor deals the n points out to its shards (one :class:`RevShard` each) like cards —
+point i to shard i mod k — and offers the shard operations over all n points (arguments and
+results in point order). Dealt, not cut into contiguous blocks: the Gauss points of a band
+cost several times the others (their REVs strain faster, so each call takes more DEM steps),
+and a band is a contiguous region of the mesh. On the paper-scale 5 × 10 runs to 8 %, the
+upper half of the Gauss points did 84–87 % of the DEM work, so with two contiguous shards one
+worker idled for 40 % of the run; dealt, the two shares differ by under 1.5 %. The one shard
+of ``threads`` holds its points in the same dealt order, as numba's ``prange`` cuts its range
+into one contiguous block per thread.
 
 * ``serial``  – one shard in this process, one numba thread;
 * ``threads`` – one shard in this process, numba ``prange`` over its REVs on ``workers``
@@ -32,15 +39,19 @@ from femdem_cli.dem.state import DemParams, RevState
 EXECUTOR_KINDS = ("serial", "threads", "process", "dask")  # executor.kind
 
 
-def chunks(n: int, parts: int) -> list[slice]:
-    """Contiguous, balanced slices of range(n) (no empty one)."""
+def deal(n: int, parts: int) -> list[np.ndarray]:
+    """Point indices (int64) of each of ``parts`` shards, point i to shard i mod parts (no empty
+    shard: at most n of them)."""
     parts = max(1, min(parts, n))
-    edges = [round(k * n / parts) for k in range(parts + 1)]
-    return [slice(edges[k], edges[k + 1]) for k in range(parts)]
+    return [np.arange(k, n, parts, dtype=np.int64) for k in range(parts)]
 
 
-def _merge(parts: list[dict]) -> dict:
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+def _scatter(parts: list[np.ndarray], index: list[np.ndarray], n: int) -> np.ndarray:
+    """The shards' arrays (their points first) back in point order (n, ...)."""
+    out = np.empty((n,) + parts[0].shape[1:], dtype=parts[0].dtype)
+    for p, idx in zip(parts, index):
+        out[idx] = p
+    return out
 
 
 class Executor:
@@ -51,7 +62,7 @@ class Executor:
     def __init__(self, states: list[RevState], material: DemParams, point: PointParams,
                  workers: int = 1):
         self.material, self.point = material, point
-        self.slices = chunks(len(states), workers)
+        self.parts = deal(len(states), workers)     # point indices of each shard
         self.n = len(states)
         self.grains = np.array([st.n for st in states], np.int64)
 
@@ -60,32 +71,49 @@ class Executor:
         raise NotImplementedError
 
     def _split(self, a: np.ndarray) -> list[tuple]:
-        return [(a[s],) for s in self.slices]
+        return [(a[idx],) for idx in self.parts]
+
+    def pick(self, items: list) -> list[list]:
+        """A list over the points (e.g. REV states) as one list per shard."""
+        return [[items[i] for i in idx] for idx in self.parts]
+
+    def gather(self, per_shard: list[list]) -> list:
+        """One list per shard back to one list in point order."""
+        out = [None] * self.n
+        for part, idx in zip(per_shard, self.parts):
+            for i, item in zip(idx, part):
+                out[i] = item
+        return out
+
+    def _merge(self, results: list[dict]) -> dict:
+        return {k: _scatter([r[k] for r in results], self.parts, self.n) for k in results[0]}
 
     def evaluate(self, hs: np.ndarray) -> dict:
         """hs (n, 2, 2) -> stress (n, 2, 2), status, steps, reached, cn (n,); trials kept."""
-        return _merge(self._call("evaluate", self._split(hs)))
+        return self._merge(self._call("evaluate", self._split(hs)))
 
     def commit(self) -> None:
-        self._call("commit", [() for _ in self.slices])
+        self._call("commit", [() for _ in self.parts])
 
     def advance(self, hs: np.ndarray, rebuild: bool = False, measure: bool = False) -> dict:
         """hs (n, 2, 2) -> stress (n, 2, 2), status, steps, cn (n,); the REVs advanced in place
         (explicit scheme: no trial, nothing to commit)."""
-        return _merge(self._call("advance", [(a, rebuild, measure) for (a,) in self._split(hs)]))
+        return self._merge(self._call("advance", [(a, rebuild, measure)
+                                                  for (a,) in self._split(hs)]))
 
     def perturb(self, hs: np.ndarray) -> dict:
         """hs (n, k, 2, 2) -> stress (n, k, 2, 2), status, steps (n, k); nothing kept."""
-        return _merge(self._call("perturb", self._split(hs)))
+        return self._merge(self._call("perturb", self._split(hs)))
 
     def operator(self, which: str, condensed: bool) -> np.ndarray:
-        return np.concatenate(self._call("operator", [(which, condensed) for _ in self.slices]))
+        return _scatter(self._call("operator", [(which, condensed) for _ in self.parts]),
+                        self.parts, self.n)
 
     def states(self) -> list[RevState]:
-        return [st for part in self._call("states", [() for _ in self.slices]) for st in part]
+        return self.gather(self._call("states", [() for _ in self.parts]))
 
     def load(self, states: list[RevState]) -> None:
-        self._call("load", [(states[s],) for s in self.slices])
+        self._call("load", [(part,) for part in self.pick(states)])
 
     def close(self) -> None:
         pass
@@ -103,7 +131,9 @@ class LocalExecutor(Executor):
     def __init__(self, states, material, point, threads: int = 0, shard_class=RevShard):
         super().__init__(states, material, point, 1)
         self.kind = "threads" if threads > 1 else "serial"
-        self.shard = shard_class(states, material, point, threads)
+        # one shard holding its points dealt over the threads (prange's blocks, module doc)
+        self.parts = [np.concatenate(deal(self.n, max(threads, 1)))]
+        self.shard = shard_class(self.pick(states)[0], material, point, threads)
 
     def _call(self, op, args):
         return [getattr(self.shard, op)(*args[0])]
@@ -123,15 +153,15 @@ class ProcessExecutor(Executor):
         ctx = mp.get_context("spawn")
         self.conns, self.procs = [], []
         try:
-            for _ in self.slices:
+            for _ in self.parts:
                 parent, child = ctx.Pipe()
                 p = ctx.Process(target=serve, args=(child,), daemon=True)
                 p.start()
                 child.close()
                 self.conns.append(parent)
                 self.procs.append(p)
-            self._rpc("init", [(shard_class, states[s], material, point, 0)
-                               for s in self.slices])
+            self._rpc("init", [(shard_class, part, material, point, 0)
+                               for part in self.pick(states)])
         except BaseException:
             self.close()
             raise
@@ -201,12 +231,12 @@ class DaskExecutor(Executor):
         self.shard_class = shard_class
         self.recoveries = 0
         # per shard: committed states known here, and the stateful calls made since
-        self._base = [list(states[s]) for s in self.slices]
-        self._log: list[list[tuple]] = [[] for _ in self.slices]
-        self.client, self.cluster = _dask_client(address, cluster, len(self.slices))
+        self._base = self.pick(states)
+        self._log: list[list[tuple]] = [[] for _ in self.parts]
+        self.client, self.cluster = _dask_client(address, cluster, len(self.parts))
         try:
-            names = self._wait(self.client, len(self.slices))
-            futs = [self._submit(k, names[k % len(names)]) for k in range(len(self.slices))]
+            names = self._wait(self.client, len(self.parts))
+            futs = [self._submit(k, names[k % len(names)]) for k in range(len(self.parts))]
             self.actors = [f.result() for f in futs]
             who = self.client.who_has(futs)
             self.placement = [sorted(who[f.key])[0] for f in futs]  # shard k's worker

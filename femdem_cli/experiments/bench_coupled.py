@@ -47,19 +47,18 @@ class ShippingExecutor(ProcessExecutor):
             src = self.held
             if op == "operator" and args[0][0] == "trial" and self.trial_held is not None:
                 src, args = self.trial_held, [("committed",) + a[1:] for a in args]
-            self._rpc("load", [(src[s],) for s in self.slices])
+            self._rpc("load", [(part,) for part in self.pick(src)])
             out = self._rpc(op, args)
             if op == "evaluate":
-                self.trial_held = [st for part in self._rpc("trial_states", [()] * len(args))
-                                   for st in part]
+                self.trial_held = self.gather(self._rpc("trial_states", [()] * len(args)))
             return out
         if op == "commit":
             self.held, self.trial_held = self.trial_held, None
             return [None] * len(args)
         if op == "states":
-            return [[st.copy() for st in self.held[s]] for s in self.slices]
+            return [[st.copy() for st in part] for part in self.pick(self.held)]
         if op == "load":
-            self.held = [st.copy() for a in args for st in a[0]]
+            self.held = [st.copy() for st in self.gather([a[0] for a in args])]
         return self._rpc(op, args)
 
 

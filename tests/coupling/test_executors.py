@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from femdem_cli.coupling.executors import chunks, make_executor, slurm_job_script
+from femdem_cli.coupling.executors import deal, make_executor, slurm_job_script
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.io.revs_file import load_revs
 
@@ -16,11 +16,15 @@ FAST = PointParams(IN=1e-3, LE=1, min_iterations=300, max_iterations=20000)
 LABELS = ["PF-A", "PF-B", "CN-A", "CN-B", "RS-A"]
 
 
-def test_chunks_cover_in_order():
+def test_points_are_dealt_to_the_shards():
     for n, parts in ((5, 2), (8, 3), (2, 5), (200, 16)):
-        sl = chunks(n, parts)
-        assert [i for s in sl for i in range(n)[s]] == list(range(n))
-        assert all(s.stop > s.start for s in sl)
+        d = deal(n, parts)
+        assert sorted(np.concatenate(d).tolist()) == list(range(n))     # each point once
+        assert len(d) == min(n, parts) and all(len(p) > 0 for p in d)
+        assert all((p % len(d) == k).all() for k, p in enumerate(d))   # point i to i mod k
+    # a band in one contiguous half of the points costs each of two shards half of it
+    cost = np.r_[np.ones(100), 6 * np.ones(100)]
+    assert [cost[p].sum() for p in deal(200, 2)] == [350.0, 350.0]
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +91,7 @@ def test_a_worker_exception_is_raised_in_the_driver(revs):
     ex = make_executor("process", states, mat, FAST, 2)
     try:
         with pytest.raises(WorkerError, match="Traceback"):
-            ex.evaluate(np.zeros((1, 2, 2)))            # wrong shape: the shards' slices are empty
+            ex.evaluate(np.full((len(states), 2, 2), "x"))  # not numbers: fails in the shard
     finally:
         ex.close()
     assert not descendants()
