@@ -8,6 +8,8 @@ mid 4, corner 1, mid 5, 2, 6, 3, 7: see :mod:`femdem_cli.fem.element_q8`) at ref
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.colors import to_hex
 
 from femdem_cli.plots import style
 
@@ -40,8 +42,14 @@ def element_minima(gp_values: np.ndarray, n_elements: int) -> np.ndarray:
 
 
 def label_colours(labels) -> dict:
-    """label → colour, labels in the paper's order (others alphabetically after)."""
-    return {lab: style.colour(lab, k) for k, lab in enumerate(style.ordered(set(labels)))}
+    """label → colour, labels in the paper's order (others alphabetically after). More labels
+    than the fallback palette holds (a ``draw`` pattern of 12 REVs) take tab20's colours, so no
+    two REVs of a map share one."""
+    names = style.ordered(set(labels))
+    if len(names) > len(style.FALLBACK):
+        tab = colormaps["tab20"]
+        return {lab: to_hex(tab(k % tab.N)) for k, lab in enumerate(names)}
+    return {lab: style.colour(lab, k) for k, lab in enumerate(names)}
 
 
 def mesh_axes(ax, outlines: np.ndarray) -> None:

@@ -303,3 +303,14 @@ def test_band_planted_in_the_fields_is_measured_and_drawn(fem_copy, tmp_path):
     table = (tmp_path / "edited_band.csv").read_text().splitlines()
     assert table[0].startswith("axial_strain,localised") and "True" in table[-1]
     assert any(p.name == "edited_band.md" for p in written)
+
+
+def test_label_colours_stay_distinct_past_the_palette():
+    from femdem_cli.plots.mesh_maps import label_colours
+
+    # a draw pattern of 12 REVs (fem/patterns.py): 12 distinct colours, not the palette's 6 twice
+    twelve = label_colours([f"{i:03d}" for i in range(12)] * 4)
+    assert len(twelve) == 12 and len(set(twelve.values())) == 12
+    # the paper's labels keep their own colours
+    assert label_colours(["CN-A", "CN-B"]) == {"CN-A": style.COLOURS["CN-A"],
+                                               "CN-B": style.COLOURS["CN-B"]}
