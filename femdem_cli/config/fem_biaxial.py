@@ -123,6 +123,9 @@ class ExplicitConfig(StrictModel):
         "kinetic energy over platen work that stops the run as unstable"))] = 1.0
     max_macro_steps: Annotated[int, Field(ge=1, le=10**9, description=(
         "bound on the run's macro steps (refused at config time when the run needs more)"))] = 10_000_000
+    stress_window: Annotated[float, Field(ge=0, le=1, description=(
+        "each REV call returns the mean stress of this fraction of its last DEM steps (0: the "
+        "last step's), to damp the stress noise the FE sees"))] = 0.0
 
 
 class FemConfig(StrictModel):

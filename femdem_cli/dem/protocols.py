@@ -164,17 +164,18 @@ def apply_h(ks, prm, h, n_steps):
     Returns (status, steps).
     """
     sig = np.zeros((2, 2))
-    status, k, _, _ = strain_through(ks, prm, h, n_steps, True, False, sig)
+    status, k, _, _ = strain_through(ks, prm, h, n_steps, True, False, 1, sig)
     return status, k
 
 
 @njit(cache=True, nogil=True)
-def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
+def strain_through(ks, prm, h, n_steps, rebuild, measure, mean_steps, sig):
     """Strain one REV by h (2, 2) over n_steps at a constant rate, in place.
 
     The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0 (``apply_h``
     is this with a rebuild first; the explicit scheme's resident REVs call it without, see
-    ``resident.py``). sig (2, 2) gets the stress of the last step's force evaluation.
+    ``resident.py``). sig (2, 2) gets the stress of the last step's force evaluation, or with
+    mean_steps m > 1 the mean of the stresses of the last min(m, n_steps) force evaluations.
     Returns (status, steps, contacts, grains_in_contact); the last two only with ``measure``.
     """
     if rebuild:
@@ -189,6 +190,10 @@ def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
         for b in range(2):
             dH[a, b] = h[a, 0] * hc0[0, b] + h[a, 1] * hc0[1, b]
     L = np.zeros((2, 2))
+    averaged = mean_steps > 1
+    first = n_steps - min(mean_steps, n_steps)   # the first step whose stress is averaged
+    one = np.zeros((2, 2))
+    total = np.zeros((2, 2))
     for k in range(n_steps):
         det = hc[0, 0] * hc[1, 1] - hc[0, 1] * hc[1, 0]
         c = 1.0 / (n_steps * dt * det)
@@ -196,17 +201,25 @@ def strain_through(ks, prm, h, n_steps, rebuild, measure, sig):
             L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
             L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
         last = k == n_steps - 1
-        status = step(ks, prm, L, last and measure, False, last)
+        status = step(ks, prm, L, last and measure, False, last or (averaged and k >= first))
         if status != OK:
             return status, k + 1, 0.0, 0.0
         f = (k + 1.0) / n_steps
         for a in range(2):
             for b in range(2):
                 hc[a, b] = hc0[a, b] + f * dH[a, b]
+        if averaged and k >= first and not last:
+            stress_of(ks, one)
+            total += one
     for a in range(2):
         for b in range(2):
             hc[a, b] = hc0[a, b] + dH[a, b]
     stress_of(ks, sig)
+    if averaged:
+        total += sig
+        for a in range(2):
+            for b in range(2):
+                sig[a, b] = total[a, b] / (n_steps - first)
     contacts = 0.0
     grains = 0.0
     if measure:

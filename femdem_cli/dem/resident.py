@@ -35,8 +35,11 @@ moved on), so it ends the run as unstable with that cause; the capacity (8 pairs
 about 3 times what the paper's dense REVs use (983 pairs for 400 grains).
 
 Stress: the homogenised stress of the force evaluation of the call's last step (dashpots
-included, as the pure DEM biaxial test samples it), in the REV's own frame; with ``measure``
-the last step also counts contacts, for the coordination number.
+included, as the pure DEM biaxial test samples it), in the REV's own frame — or, with
+``stress_window`` w > 0, the mean over the call's last ceil(w n) force evaluations, which
+damps the step-to-step noise of the stress the FE sees (its lag, half the window's strain
+times the REV's stiffness, is ~1e-4 sigma0 for a call of 2e-6 strain); with ``measure`` the
+last step also counts contacts, for the coordination number.
 """
 
 from __future__ import annotations
@@ -57,12 +60,13 @@ from femdem_cli.dem.state import DemParams, RevState, dem_params
 
 
 @njit(cache=True, parallel=True, nogil=True)  # nogil: the signal watcher runs meanwhile
-def _advance(kss, prms, h_all, n_all, rebuild, measure, sig_all, status_all, steps_all,
+def _advance(kss, prms, h_all, n_all, rebuild, measure, window, sig_all, status_all, steps_all,
              contacts_all, grains_all):
     m = h_all.shape[0]
     for b in prange(m):
+        mean_steps = max(1, int(np.ceil(window * n_all[b]))) if window > 0.0 else 1
         status, k, c, g = strain_through(kss[np.int64(b)], prms[np.int64(b)], h_all[b],
-                                         n_all[b], rebuild, measure, sig_all[b])
+                                         n_all[b], rebuild, measure, mean_steps, sig_all[b])
         status_all[b] = status
         steps_all[b] = k
         contacts_all[b] = c
@@ -96,11 +100,13 @@ class ResidentBatch:
     """m REVs strained in place; see the module docstring. ``states`` are adopted (not copied:
     the batch owns them from now on)."""
 
-    def __init__(self, states: list[RevState], material: DemParams, IN: float):
+    def __init__(self, states: list[RevState], material: DemParams, IN: float,
+                 stress_window: float = 0.0):
         if material.integrator == "gear3":
             raise ValueError("the resident REV batch runs the leapfrog (verlet) integrator only")
         self.states = states
         self.material = material
+        self.stress_window = float(stress_window)
         params = [dem_params(st, material) for st in states]
         self.prm = List(params)
         self.dt = np.array([p.dt for p in params])
@@ -133,8 +139,8 @@ class ResidentBatch:
         contacts = np.zeros(m)
         grains = np.zeros(m)
         t0 = time.perf_counter()
-        _advance(self.kss, self.prm, hs, n, bool(rebuild), bool(measure), sig, status, steps,
-                 contacts, grains)
+        _advance(self.kss, self.prm, hs, n, bool(rebuild), bool(measure), self.stress_window,
+                 sig, status, steps, contacts, grains)
         kernel = time.perf_counter() - t0
         raise_if_stopped(status)
         cn = coordination_number(contacts, grains) if measure else np.full(m, np.nan)

@@ -35,6 +35,9 @@ class PointParams:
     min_iterations: int = 10_000
     max_iterations: int = 200_000
     check_every: int = 100
+    # explicit calls (dem/resident.py): the stress returned is the mean over this fraction of
+    # the call's last steps (0: the last step's)
+    stress_window: float = 0.0
 
 
 def strain_steps(h: np.ndarray, rate: float, dt: float) -> int:

@@ -77,7 +77,8 @@ def element_labels(cfg: FemBiaxialConfig) -> np.ndarray:
 
 
 def explicit_options(cfg: FemBiaxialConfig) -> ExplicitOptions:
-    return ExplicitOptions(**cfg.fem.explicit.model_dump())
+    # stress_window is the REV call's business (experiments/fem_dem.point_params), not the FE's
+    return ExplicitOptions(**cfg.fem.explicit.model_dump(exclude={"stress_window"}))
 
 
 def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None

@@ -204,3 +204,37 @@ def test_a_draw_pattern_runs_on_rev_ids_of_a_revs_file(tmp_path, smoke_files):
     assert sorted(np.unique(r.mesh["element_rev"], return_counts=True)[1]) == [1, 1, 2]
     assert set(r.mesh["element_rev"]) == {"000", "002", "004"}
     assert r.steps["q_over_p"][-1] > 0.1                  # the REVs carry the deviator
+
+
+def test_stress_window_is_the_mean_of_the_calls_last_steps(selected):
+    """fem.explicit.stress_window 1: one resident call returns the mean of the stresses of its
+    n force evaluations — the same as n one-step calls along the same cell path, averaged
+    (each one-step call's increment chosen so its cell ends where the long call's step k
+    did)."""
+    from femdem_cli.dem.prepare import inertial_rate
+    from femdem_cli.dem.resident import ResidentBatch
+    from femdem_cli.dem.state import time_step
+    from femdem_cli.io.revs_file import load_revs
+
+    (_, st, mat, _), = load_revs(selected, ["CN-A"])
+    rate_dt = inertial_rate(1e-3, st.mean_diameter(), mat.density, mat.pressure) * \
+        time_step(st.radius, mat)
+    h = 19.5 * rate_dt * np.array([[0.5, 0.1], [0.1, -1.0]]) / 1.0099  # 20 steps
+    whole = ResidentBatch([st.copy()], mat, 1e-3, stress_window=1.0)
+    n = int(whole.steps_for(h[None])[0])
+    assert n == 20
+    mean = whole.advance(h[None], rebuild=True)["stress"][0]
+    parts = ResidentBatch([st.copy()], mat, 1e-3)
+    hc0 = parts.states[0].hc.copy()
+    dH = h @ hc0
+    stresses = []
+    for k in range(n):
+        hc = parts.synced_states()[0].hc
+        target = hc0 + (k + 1) / n * dH
+        hk = (target - hc) @ np.linalg.inv(hc)          # this step's increment from where it is
+        r = parts.advance(hk[None], rebuild=(k == 0))
+        assert r["steps"][0] == 1
+        stresses.append(r["stress"][0])
+    np.testing.assert_allclose(mean, np.mean(stresses, axis=0), rtol=1e-9, atol=1e-12)
+    # and it is not the last step's stress (the window does something)
+    assert np.max(np.abs(mean - stresses[-1])) > 1e-6
