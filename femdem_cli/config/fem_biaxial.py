@@ -125,7 +125,8 @@ class ExplicitConfig(StrictModel):
         "bound on the run's macro steps (refused at config time when the run needs more)"))] = 10_000_000
     stress_window: Annotated[float, Field(ge=0, le=1, description=(
         "each REV call returns the mean stress of this fraction of its last DEM steps (0: the "
-        "last step's), to damp the stress noise the FE sees"))] = 0.0
+        "last step's). Measured not to help: its lag doubles the pre-peak error at 0.5 "
+        "(docs/explicit.md)"))] = 0.0
 
 
 class FemConfig(StrictModel):
