@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 35 979 macro steps, 9.54e10 particle-steps (2.27 x the floor), 2 733 s on 2 cores (contiguous shards, partly shared); peak q/sigma0 1.656 at 1.80 %, residual 0.970; the band (-53 to -42 deg) runs through the CN-A elements (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.

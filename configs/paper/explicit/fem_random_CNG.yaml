@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18 (one row above the out-of-balance threshold, at 7 %): 34 851 macro steps, 9.49e10 particle-steps (2.26 x the floor), 1 762 s on 2 cores (points dealt to the workers); peak q/sigma0 1.689 at 1.70 %, residual 0.921; the band rises to the right (+35 to +45 deg) through the CN-A elements (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
