@@ -18,7 +18,8 @@ class DemBiaxialConfig(StrictModel):
     sample_every: float = Field(1.0e-4, gt=0)
     lateral: Literal["constant_stress", "constant_volume"] = "constant_stress"
     # "fixed" (the paper's test): the cell never shears, so the REV may carry a shear stress
-    # (the paper REVs start at |sigma_xy| up to 0.06 sigma0 and reach 0.14); "free": sigma_xy is
+    # (the paper REVs start at |sigma_xy| up to 0.055 sigma0 and reach 0.05-0.15 before their
+    # peaks); "free": sigma_xy is
     # servoed to 0 and the cell shears, the state a homogeneous FE specimen between smooth
     # platens gives its Gauss points (the reference for a FEM x DEM homogeneous run)
     shear: Literal["fixed", "free"] = Field(

@@ -36,10 +36,10 @@ about 3 times what the paper's dense REVs use (983 pairs for 400 grains).
 
 Stress: the homogenised stress of the force evaluation of the call's last step (dashpots
 included, as the pure DEM biaxial test samples it), in the REV's own frame — or, with
-``stress_window`` w > 0, the mean over the call's last ceil(w n) force evaluations, which
-damps the step-to-step noise of the stress the FE sees (its lag, half the window's strain
-times the REV's stiffness, is ~1e-4 sigma0 for a call of 2e-6 strain); with ``measure`` the
-last step also counts contacts, for the coordination number.
+``stress_window`` w > 0, the mean over the call's last ceil(w n) force evaluations (meant to
+damp the stress noise the FE sees; measured, its lag makes the macro answer worse:
+docs/explicit.md); with ``measure`` the last step also counts contacts, for the coordination
+number.
 """
 
 from __future__ import annotations
