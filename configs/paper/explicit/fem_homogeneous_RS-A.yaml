@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 33 128 macro steps, 9.32e10 particle-steps (2.22 x the floor), 1 593 s on 2 cores (points dealt, nearly quiet); peak q/sigma0 2.038 at 1.35 %, residual 1.107; one band at -49 deg from 1.4 % (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
