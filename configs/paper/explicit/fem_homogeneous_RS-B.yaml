@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 33 085 macro steps, 8.94e10 particle-steps (2.13 x the floor), 1 348 s on 2 quiet cores (points dealt); peak q/sigma0 1.713 at 1.75 %, residual 1.076; one band at -48 deg from 0.75 % (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
