@@ -9,7 +9,8 @@ only reading the file finds what is wrong with it).
 
 Given several files, :func:`femdem_cli.plots.compare.compare_items` then draws the figures and
 tables across them, after every per-file one, named without a stem: ``compare_fig6_<label>``
-(FEM×DEM against pure DEM), ``compare_fig7_homogeneous``, ``compare_fig9-12_<stem>`` (an
+(FEM×DEM against pure DEM), ``compare_fig7_homogeneous``, ``compare_fig8_patterns`` (the
+strong/weak layouts), ``compare_fig9-12_<stem>`` (an
 inhomogeneous run with its homogeneous counterparts and its maps) and ``compare_table6.md/.csv``
 (see that module for when each is drawn). A sweep.h5 gives ``<stem>_pareto``, ``_failures``,
 ``_curves`` and ``_table.md/.csv`` (:mod:`.sweep`).

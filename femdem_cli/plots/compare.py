@@ -12,6 +12,11 @@ distinct name, as the per-file figures use it):
   scheme (implicit, explicit): one plot of the two schemes and the DEM test.
 * ``compare_fig7_homogeneous`` (Fig. 7): every homogeneous FEM×DEM run together (two or more),
   one curve per run (gid: its stem) in the paper's colour of its label, q/σ0 and ε_v.
+* ``compare_fig8_patterns`` (Fig. 8): the distinct strong/weak layouts of the two-REV
+  inhomogeneous runs, strong elements dark grey and weak ones light grey as the paper draws
+  them; strong and weak are the config's ``pattern.labels`` order ([strong, weak]), so runs of
+  different groups with one layout (the checkerboards, the random patterns of one seed) share a
+  panel, titled with their names. Drawn when there are two layouts or more.
 * ``compare_fig9-12_<stem>`` (Figs. 9–12): each **inhomogeneous run** (more than one label:
   checkerboard, random, imperfection, map) with its **homogeneous counterparts**: the
   homogeneous runs among the inputs, of the same material kind, whose label is in its pattern.
@@ -40,12 +45,15 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import FemResult, read_fem
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_fields, draw_pattern
+from femdem_cli.plots.mesh_maps import element_outlines, mesh_axes
 from femdem_cli.status import Status
 
 INHOMOGENEOUS_COLOUR = "k"
@@ -62,6 +70,7 @@ class FemRun:
     labels: list       # distinct element labels, paper order first
     material: str
     pattern: str
+    roles: list        # the config's pattern.labels ([strong, weak] for two-REV patterns)
 
     @property
     def homogeneous(self) -> bool:
@@ -83,7 +92,8 @@ def fem_run(path: Path, stem: str) -> FemRun:
     material = str((cfg.get("material") or {}).get("kind", "dem"))
     pattern = str((cfg.get("pattern") or {}).get("kind",
                                                  "homogeneous" if len(labels) == 1 else "map"))
-    return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern)
+    roles = [str(lab) for lab in (cfg.get("pattern") or {}).get("labels") or []]
+    return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern, roles)
 
 
 def counterparts(run: FemRun, runs: list[FemRun]) -> list[FemRun]:
@@ -240,6 +250,49 @@ def fig9_12(run: FemRun, homs: list[FemRun], rows: list[int],
     return fig
 
 
+STRONG_GREY, WEAK_GREY = "0.35", "0.82"  # the paper's Fig. 8: dark strong, light weak
+
+
+def layouts(runs: list[FemRun]) -> list[tuple[np.ndarray, list[FemRun]]]:
+    """(weak mask per element, the runs with it) of each distinct layout among the two-REV
+    inhomogeneous runs whose config names [strong, weak], in first-seen order."""
+    found: list[tuple[np.ndarray, list[FemRun]]] = []
+    for r in runs:
+        if r.homogeneous or len(r.roles) != 2 or set(r.roles) != set(r.labels):
+            continue
+        weak = np.array([str(lab) == r.roles[1] for lab in r.result.mesh["element_rev"]])
+        for mask, members in found:
+            if mask.shape == weak.shape and np.array_equal(mask, weak):
+                members.append(r)
+                break
+        else:
+            found.append((weak, [r]))
+    return found
+
+
+def fig8(groups: list[tuple[np.ndarray, list[FemRun]]]) -> Figure:
+    """One panel per layout: strong elements dark, weak light, the runs that use it."""
+    width = _mesh_width(groups[0][1][0].result, FIG9_HEIGHT)
+    fig = Figure(figsize=(width * len(groups) + LEGEND_IN, FIG9_HEIGHT), layout="constrained")
+    axes = fig.subplots(1, len(groups), squeeze=False)[0]
+    for k, (ax, (weak, members)) in enumerate(zip(axes, groups)):
+        mesh = members[0].result.mesh
+        outlines = element_outlines(mesh["nodes"], mesh["elements"])
+        ax.add_collection(PolyCollection(
+            outlines, facecolors=[WEAK_GREY if w else STRONG_GREY for w in weak],
+            edgecolors="k", linewidths=0.6, gid="elements"))
+        mesh_axes(ax, outlines)
+        names = ", ".join(m.name for m in members)
+        ax.set_title(style.wrap(f"({chr(97 + k)}) {members[0].pattern}: {int(weak.sum())} of "
+                                f"{len(weak)} weak\n{names}", width, 9), fontsize=9)
+    for ax in axes[1:]:
+        ax.set_ylabel("")
+    fig.legend(handles=[Patch(facecolor=STRONG_GREY, edgecolor="k", label="strong REV"),
+                        Patch(facecolor=WEAK_GREY, edgecolor="k", label="weak REV")],
+               loc="outside right center", fontsize=8)
+    return fig
+
+
 # ------------------------------------------------------------------------------- Table VI
 TABLE6_COLUMNS = ("comparison", "specimen", "pattern", "revs", "status", "axial_strain",
                   "wall_time", "time_cost_pct", "dem_steps", "dem_steps_pct", "iterations",
@@ -315,6 +368,9 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
                           fig6([r for r in homs if r.labels[0] == lab], tests)))
     if len(homs) > 1:
         items.append(("compare_fig7_homogeneous", fig7(homs)))
+    groups = layouts(fem)
+    if len(groups) > 1:
+        items.append(("compare_fig8_patterns", fig8(groups)))
     pairs = [(r, counterparts(r, fem)) for r in fem if not r.homogeneous]
     pairs = [(r, hs) for r, hs in pairs if hs]
     for r, hs in pairs:

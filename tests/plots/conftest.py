@@ -120,7 +120,8 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
     mesh = rectangle_mesh(FEM_W, FEM_H, FEM_NX, FEM_NY)
     ne = mesh.n_elements
     labels = np.array([labels] * ne if isinstance(labels, str) else list(labels), dtype=object)
-    config = {"name": name, "pattern": {"kind": pattern, "labels": sorted(set(labels))},
+    roles = sorted(set(labels) - {weak}) + ([weak] if weak in set(labels) else [])  # [strong, weak]
+    config = {"name": name, "pattern": {"kind": pattern, "labels": roles},
               "material": {"kind": material},
               "mesh": {"width": FEM_W, "height": FEM_H, "nx": FEM_NX, "ny": FEM_NY},
               "fem": {"max_iterations": 25, "min_step": 5.0e-5, "max_step": 2.0e-3}}

@@ -143,6 +143,27 @@ def test_fig9_12_inhomogeneous_with_counterparts_and_maps(cng):
     assert not any(k.startswith("compare_fig9-12") for k in items_of(cng, ["checker", "PF-A"]))
 
 
+def test_fig8_one_panel_per_layout_strong_dark_weak_light(cng, tmp_path):
+    # a second group's checkerboard has the same layout: it shares the checkerboard's panel
+    pfg = write_fem(tmp_path / "fem_C-PFG.h5",
+                    build_pattern("checkerboard", NX, NY, ["PF-A", "PF-B"]),
+                    name="checkerboard-PFG", pattern="checkerboard", weak="PF-B")
+    files = {**cng, "pfg": pfg}
+    fig = items_of(files, ["CN-A", "checker", "imp", "pfg"])["compare_fig8_patterns"]
+    board, imp = fig.axes
+    assert "checkerboard-CNG, checkerboard-PFG" in board.get_title()
+    assert "imperfection-IMP" in imp.get_title() and "1 of 50 weak" in imp.get_title()
+    checker = read_fem(cng["checker"]).mesh["element_rev"]
+    faces = board.collections[0].get_facecolors()
+    weak = np.array([str(lab) == "CN-A" for lab in checker])
+    np.testing.assert_array_equal(faces[weak], [to_rgba("0.82")] * int(weak.sum()))
+    np.testing.assert_array_equal(faces[~weak], [to_rgba("0.35")] * int((~weak).sum()))
+    assert imp.collections[0].get_facecolors()[IMP_ELEMENT] == pytest.approx(to_rgba("0.82"))
+    assert clipped_texts(fig) == []
+    # one layout alone is the per-file pattern figure
+    assert "compare_fig8_patterns" not in items_of(files, ["checker", "pfg"])
+
+
 def test_table6_relative_cost_of_imp(cng):
     items = items_of(cng, ["CN-B", "imp", "CN-A"])
     rows = list(csv.DictReader(io.StringIO(items["compare_table6.csv"])))
