@@ -21,10 +21,13 @@ from femdem_cli.dem.state import DemParams, Packed, RevState
 st = RevState.new(np.array([0.5, 0.5]), np.array([[0.25, 0.5], [0.74, 0.5]]), np.diag([2.0, 2.0]))
 p = DemParams()
 Packed(st, p)  # compiled or loaded before the signals start
-done = threading.Event()
+done, go = threading.Event(), threading.Event()
 rng = np.random.default_rng(0)
 
 def pester():
+    # not before the main thread is inside the try: on a loaded machine a signal once landed
+    # during Thread.start, outside it
+    go.wait()
     while not done.is_set():
         time.sleep(0.0002 + 0.001 * rng.random())
         os.kill(os.getpid(), signal.SIGINT)
@@ -34,14 +37,15 @@ packs = caught = 0
 end = time.monotonic() + 2.0
 while True:
     try:
+        go.set()
         while time.monotonic() < end:
             Packed(st, p)
             packs += 1
+        done.set()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a signal still in flight
         break
     except KeyboardInterrupt:
         caught += 1
-done.set()
-signal.signal(signal.SIGINT, signal.SIG_IGN)  # a signal still in flight
 print(packs, caught)
 """
 
