@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18 (one row above the out-of-balance threshold, at 5.1 %): 32 162 macro steps, 8.73e10 particle-steps (2.08 x the floor), 1 553 s on 2 cores (points dealt; a CI run beside its first 15 min); peak q/sigma0 1.635 at 1.25 %, residual 1.147; crossing bands, +44 deg at 4 %, -46 deg at 8 % (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.

@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 36 936 macro steps, 9.71e10 particle-steps (2.31 x the floor), 1 350 s on 2 nearly quiet cores (points dealt); peak q/sigma0 1.943 at 0.75 %, residual 0.919; the strain gathers under the platen, a band at +10 deg through the top two rows (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
