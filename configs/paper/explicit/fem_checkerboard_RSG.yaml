@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 34 947 macro steps, 8.79e10 particle-steps (2.09 x the floor), 1 228 s on 2 nearly quiet cores (points dealt); peak q/sigma0 1.815 at 1.45 %, residual 1.001; a band at -54 to -49 deg from the top-left corner from 4 %, 60-65 % of its points in RS-B elements (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.

@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 36 886 macro steps, 9.41e10 particle-steps (2.24 x the floor), 1 293 s on 2 nearly quiet cores (points dealt); peak q/sigma0 1.752 at 1.25 %, residual 0.973; the band rises to the right (+48 to +50 deg) through the RS-B elements, as in random CNG with the same layout (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
