@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 37 193 macro steps, 9.70e10 particle-steps (2.31 x the floor), 1 468 s on 2 cores (points dealt); peak q/sigma0 1.707 at 0.95 %, residual 0.955; the strain gathers in the top two rows under the platen (-32 deg at 4 %, -6 deg at 8 %), half of it in PF-A elements: no preference (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
