@@ -1,3 +1,4 @@
+# Measured: completed to 8 % on 2026-12-18: 38 880 macro steps, 9.69e10 particle-steps (2.31 x the floor), 1 363 s on 2 nearly quiet cores (points dealt); peak q/sigma0 1.657 at 0.75 %, residual 0.959; the band rises to the right (+46 to +50 deg) through the PF-A elements, as in random CNG and RSG with the same layout (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
