@@ -45,15 +45,13 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import FemResult, read_fem
 from femdem_cli.plots import style, tables
-from femdem_cli.plots.fem_biaxial import chosen_steps, draw_fields, draw_pattern
-from femdem_cli.plots.mesh_maps import element_outlines, mesh_axes
+from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
 from femdem_cli.status import Status
 
 INHOMOGENEOUS_COLOUR = "k"
@@ -90,9 +88,9 @@ def fem_run(path: Path, stem: str) -> FemRun:
     cfg = _config(result)
     labels = style.ordered({str(lab) for lab in result.mesh["element_rev"]})
     material = str((cfg.get("material") or {}).get("kind", "dem"))
-    pattern = str((cfg.get("pattern") or {}).get("kind",
-                                                 "homogeneous" if len(labels) == 1 else "map"))
-    roles = [str(lab) for lab in (cfg.get("pattern") or {}).get("labels") or []]
+    pat = cfg.get("pattern") or {}
+    pattern = str(pat.get("kind", "homogeneous" if len(labels) == 1 else "map"))
+    roles = [str(lab) for lab in pat.get("labels") or []]
     return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern, roles)
 
 
@@ -262,7 +260,7 @@ def layouts(runs: list[FemRun]) -> list[tuple[np.ndarray, list[FemRun]]]:
             continue
         weak = np.array([str(lab) == r.roles[1] for lab in r.result.mesh["element_rev"]])
         for mask, members in found:
-            if mask.shape == weak.shape and np.array_equal(mask, weak):
+            if np.array_equal(mask, weak):
                 members.append(r)
                 break
         else:
@@ -276,12 +274,8 @@ def fig8(groups: list[tuple[np.ndarray, list[FemRun]]]) -> Figure:
     fig = Figure(figsize=(width * len(groups) + LEGEND_IN, FIG9_HEIGHT), layout="constrained")
     axes = fig.subplots(1, len(groups), squeeze=False)[0]
     for k, (ax, (weak, members)) in enumerate(zip(axes, groups)):
-        mesh = members[0].result.mesh
-        outlines = element_outlines(mesh["nodes"], mesh["elements"])
-        ax.add_collection(PolyCollection(
-            outlines, facecolors=[WEAK_GREY if w else STRONG_GREY for w in weak],
-            edgecolors="k", linewidths=0.6, gid="elements"))
-        mesh_axes(ax, outlines)
+        draw_elements(ax, members[0].result.mesh,
+                      [WEAK_GREY if w else STRONG_GREY for w in weak])
         names = ", ".join(m.name for m in members)
         ax.set_title(style.wrap(f"({chr(97 + k)}) {members[0].pattern}: {int(weak.sum())} of "
                                 f"{len(weak)} weak\n{names}", width, 9), fontsize=9)

@@ -148,15 +148,20 @@ def convergence_figure(result: FemResult) -> Figure:
     return fig
 
 
+def draw_elements(ax, mesh: dict, facecolors: list) -> None:
+    """The undeformed mesh into ``ax``, element e filled with ``facecolors[e]``."""
+    outlines = element_outlines(mesh["nodes"], mesh["elements"])
+    ax.add_collection(PolyCollection(outlines, facecolors=facecolors, edgecolors="k",
+                                     linewidths=0.6, gid="elements"))
+    mesh_axes(ax, outlines)
+
+
 def draw_pattern(fig, ax, result: FemResult) -> None:
     """The REV label of each element on the undeformed mesh into ``ax``, legend on ``fig`` (a
     Figure or SubFigure)."""
     labels = [str(lab) for lab in result.mesh["element_rev"]]
     colours = label_colours(labels)
-    outlines = element_outlines(result.mesh["nodes"], result.mesh["elements"])
-    ax.add_collection(PolyCollection(outlines, facecolors=[colours[lab] for lab in labels],
-                                     edgecolors="k", linewidths=0.6, gid="elements"))
-    mesh_axes(ax, outlines)
+    draw_elements(ax, result.mesh, [colours[lab] for lab in labels])
     ax.set_title(f"REV pattern ({len(labels)} elements)", fontsize=10)
     counts = {lab: labels.count(lab) for lab in colours}
     handles = [Patch(facecolor=c, edgecolor="k", label=f"{lab} ({counts[lab]})")
