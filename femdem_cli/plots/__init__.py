@@ -11,8 +11,9 @@ Given several files, :func:`femdem_cli.plots.compare.compare_items` then draws t
 tables across them, after every per-file one, named without a stem: ``compare_fig6_<label>``
 (FEM×DEM against pure DEM), ``compare_fig7_homogeneous``, ``compare_fig8_patterns`` (the
 strong/weak layouts), ``compare_fig9-12_<stem>`` (an
-inhomogeneous run with its homogeneous counterparts and its maps) and ``compare_table6.md/.csv``
-(see that module for when each is drawn). A sweep.h5 gives ``<stem>_pareto``, ``_failures``,
+inhomogeneous run with its homogeneous counterparts and its maps), ``compare_table6.md/.csv``
+and ``compare_schemes_<stem>`` / ``compare_schemes.md/.csv`` (one specimen run with both
+schemes; see that module for when each is drawn). A sweep.h5 gives ``<stem>_pareto``, ``_failures``,
 ``_curves`` and ``_table.md/.csv`` (:mod:`.sweep`).
 
 ``<stem>`` is the file's stem, lengthened by its parent folders where two inputs share a stem

@@ -30,6 +30,9 @@ distinct name, as the per-file figures use it):
   a block of two rows: the counterpart (100 %) and the run, with wall time, DEM particle-steps
   (sum of ``/steps/dem_steps``), Newton iterations and step cuts, each also relative to the
   counterpart's, the axial strain reached and the status.
+* ``compare_schemes_<stem>``, ``compare_schemes.md`` / ``.csv``: the runs of one specimen made
+  with different schemes (implicit, explicit) on one plot with their cost to each strain, and
+  what each cost to the strain all of them reached (:mod:`.schemes`).
 
 Costs are read from the per-step rows (they survive an interrupted or resumed run), falling
 back to the root ``*_total`` attributes of a file without them. Nothing is drawn for inputs that
@@ -40,58 +43,23 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from femdem_cli.io.dem_biaxial_file import read_runs
-from femdem_cli.io.fem_file import FemResult, read_fem
+from femdem_cli.io.fem_file import FemResult
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
-from femdem_cli.status import Status
+from femdem_cli.plots.fem_runs import FemRun, curves, fem_run, status_tag
+from femdem_cli.plots.schemes import scheme_items
 
 INHOMOGENEOUS_COLOUR = "k"
 DEM_COLOUR = "0.45"
 DEM_STYLES = ("-", ":", "-.", "--")
 PANEL_IN = 4.2  # style.panels' default panel width
-
-
-@dataclass
-class FemRun:
-    result: FemResult
-    stem: str
-    name: str          # the stored config's name (else the stem)
-    labels: list       # distinct element labels, paper order first
-    material: str
-    pattern: str
-    roles: list        # the config's pattern.labels ([strong, weak] for two-REV patterns)
-
-    @property
-    def homogeneous(self) -> bool:
-        return len(self.labels) == 1
-
-
-def _config(result: FemResult) -> dict:
-    try:
-        cfg = yaml.safe_load(str(result.attrs.get("config", ""))) or {}
-        return cfg if isinstance(cfg, dict) else {}
-    except yaml.YAMLError:
-        return {}
-
-
-def fem_run(path: Path, stem: str) -> FemRun:
-    result = read_fem(path)
-    cfg = _config(result)
-    labels = style.ordered({str(lab) for lab in result.mesh["element_rev"]})
-    material = str((cfg.get("material") or {}).get("kind", "dem"))
-    pat = cfg.get("pattern") or {}
-    pattern = str(pat.get("kind", "homogeneous" if len(labels) == 1 else "map"))
-    roles = [str(lab) for lab in pat.get("labels") or []]
-    return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern, roles)
 
 
 def counterparts(run: FemRun, runs: list[FemRun]) -> list[FemRun]:
@@ -103,16 +71,6 @@ def counterparts(run: FemRun, runs: list[FemRun]) -> list[FemRun]:
 
 def safe(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._+=-]+", "_", text)
-
-
-def _arrays(run: FemRun):
-    s = run.result.steps
-    return (np.asarray(s["axial_strain"], float), np.asarray(s["q_over_p"], float),
-            np.asarray(s["volumetric_strain"], float))
-
-
-def _status(run: FemRun) -> str:
-    return "" if run.result.status == Status.COMPLETED else f" [{run.result.status}]"
 
 
 def _response_axes(fig, a, b, ncols: int = 2) -> None:
@@ -128,16 +86,12 @@ def _response_axes(fig, a, b, ncols: int = 2) -> None:
 
 
 # ---------------------------------------------------------------------------------- Fig. 6
-def _scheme(run: FemRun) -> str:
-    return str((_config(run.result).get("fem") or {}).get("scheme", "implicit"))
-
-
 def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
     """The homogeneous FEM×DEM runs of one label (one, or several: e.g. the implicit and the
     explicit scheme, each named with its scheme) against the pure DEM tests of that label
     ((stem, run) pairs)."""
     label = runs[0].labels[0]
-    reach = max(float(np.nanmax(_arrays(r)[0])) for r in runs)
+    reach = max(float(np.nanmax(curves(r)[0])) for r in runs)
     peak = max((float(d["axial_strain"][np.argmax(d["q_over_p"])]) for _, d in dem), default=reach)
     # Fig. 6 is about following the DEM test to its peak: when the runs go far past it, a third
     # panel shows the curves up to 1.5 times the peak strain, where the whole run squeezes them
@@ -146,12 +100,12 @@ def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
     a, b = axes[:2]
     q_axes = (a, axes[2]) if zoom else (a,)
     for k, run in enumerate(runs):
-        ea, q, ev = _arrays(run)
+        ea, q, ev = curves(run)
         colour = style.colour(label) if len(runs) == 1 else style.FALLBACK[k % len(style.FALLBACK)]
-        text = f"FEM×DEM {run.name}" + (f" ({_scheme(run)})" if len(runs) > 1 else "")
+        text = f"FEM×DEM {run.name}" + (f" ({run.scheme})" if len(runs) > 1 else "")
         for ax, y in [(b, ev)] + [(ax, q) for ax in q_axes]:
             ax.plot(ea, y, color=colour, lw=2.0 if len(runs) == 1 else 1.5,
-                    label=text + _status(run), gid="fem")
+                    label=text + status_tag(run), gid="fem")
     for n, (stem, d) in enumerate(dem):
         tag = f"pure DEM {label}" + (f" ({stem})" if len(dem) > 1 else "")
         for ax, key in [(b, "volumetric_strain")] + [(ax, "q_over_p") for ax in q_axes]:
@@ -181,8 +135,8 @@ def fig7(runs: list[FemRun]) -> Figure:
     fig, (a, b) = style.panels(2)
     for k, r in enumerate(runs):
         lab = r.labels[0]
-        text = (f"{lab} ({r.name})" if lab in shared else lab) + _status(r)
-        ea, q, ev = _arrays(r)
+        text = (f"{lab} ({r.name})" if lab in shared else lab) + status_tag(r)
+        ea, q, ev = curves(r)
         # a label met twice (two runs of one REV) gets distinct fallback colours
         colour = style.FALLBACK[k % len(style.FALLBACK)] if lab in shared else style.colour(lab, k)
         for ax, y in ((a, q), (b, ev)):
@@ -221,16 +175,16 @@ def fig9_12(run: FemRun, homs: list[FemRun], rows: list[int],
     fig = Figure(figsize=(sum(widths), FIG9_HEIGHT), layout="constrained")
     left, middle, right = fig.subfigures(1, 3, width_ratios=widths, wspace=0.02)
     a, b = left.subplots(2, 1, sharex=True)
-    ea, q, ev = _arrays(run)
+    ea, q, ev = curves(run)
     for ax, y in ((a, q), (b, ev)):
         ax.plot(ea, y, color=INHOMOGENEOUS_COLOUR, lw=2.0,
-                label=f"{run.name} ({run.pattern}){_status(run)}", gid="inhomogeneous")
+                label=f"{run.name} ({run.pattern}){status_tag(run)}", gid="inhomogeneous")
     for k, h in enumerate(homs):
         lab = h.labels[0]
-        hea, hq, hev = _arrays(h)
+        hea, hq, hev = curves(h)
         for ax, y in ((a, hq), (b, hev)):
             ax.plot(hea, y, color=style.colour(lab, k), ls=style.linestyle(lab), lw=1.2,
-                    label=f"homogeneous {lab}{_status(h)}", gid="homogeneous")
+                    label=f"homogeneous {lab}{status_tag(h)}", gid="homogeneous")
     _response_axes(left, a, b, ncols=1)
     a.set_xlabel("")
     a.set_title(style.wrap(f"(a) {run.name} and its homogeneous specimens",
@@ -375,4 +329,4 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
         items.append(("compare_table6.md", tables.markdown(rows, TABLE6_COLUMNS, TABLE6_HEADER,
                                                           TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
         items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
-    return items
+    return items + scheme_items(fem)

@@ -107,13 +107,15 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
               material: str = "dem", peak: float = 1.5, e_peak: float = 0.02, n: int = 17,
               weak: str | None = None, wall_per_step: float = 1.0,
               dem_per_step: float = 1.0e6, iterations: int = 3,
-              loss: tuple[int, int] | None = None, status: str = "completed") -> Path:
+              loss: tuple[int, int] | None = None, status: str = "completed",
+              scheme: str = "implicit") -> Path:
     """A fem_biaxial.h5 written with FemWriter, without running anything: a 5 x 10 mesh whose
     element e carries ``labels[e]`` (a single string: every element), q/σ0 of
     :func:`synthetic_run`, an affine deformation, a deviatoric strain growing with ε_a (4× in
     the elements of label ``weak``), constant per-step costs, and Rice's indicator
     positive everywhere except, with ``loss=(row, gauss_point)``, -1 at that point from that
-    row on. The stored config names ``material.kind`` (what the Fig. 6 matching reads)."""
+    row on. The stored config names ``material.kind`` (what the Fig. 6 matching reads) and
+    ``fem.scheme``."""
     from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
     from femdem_cli.io.fem_file import FemWriter
 
@@ -124,7 +126,8 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
     config = {"name": name, "pattern": {"kind": pattern, "labels": roles},
               "material": {"kind": material},
               "mesh": {"width": FEM_W, "height": FEM_H, "nx": FEM_NX, "ny": FEM_NY},
-              "fem": {"max_iterations": 25, "min_step": 5.0e-5, "max_step": 2.0e-3}}
+              "fem": {"scheme": scheme, "max_iterations": 25, "min_step": 5.0e-5,
+                      "max_step": 2.0e-3}}
     import yaml
 
     w = FemWriter(path, yaml.safe_dump(config, sort_keys=False), nodes=mesh.nodes,

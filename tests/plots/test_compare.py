@@ -15,7 +15,9 @@ from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import read_fem
 from femdem_cli.plots import PLOTTERS, plot_files, style
 from femdem_cli.plots.compare import compare_items
-from tests.plots.conftest import clipped_texts, write_biaxial, write_fem
+from femdem_cli.plots.fem_runs import fem_run
+from femdem_cli.plots.schemes import cost_to
+from tests.plots.conftest import clipped_texts, synthetic_run, write_biaxial, write_fem
 
 NX, NY = 5, 10
 IMP_ELEMENT = 3 * NX + 1  # element (ix, iy) = (1, 3): row-major, ix fastest
@@ -205,3 +207,47 @@ def test_plot_files_adds_comparisons_after_the_per_file_figures(cng, tmp_path, m
     assert (out / "compare_fig9-12_fem_IMP.png").read_bytes()[:4] == b"\x89PNG"
     # a single file: no comparison
     assert plot_files([cng["imp"]], tmp_path / "one") == [tmp_path / "one" / "fem_IMP_stub.md"]
+
+
+def test_schemes_one_specimen_both_schemes_cost_to_common_strain(cng, tmp_path):
+    # the CN-B specimen again with the explicit scheme: twice the rows, a quarter of the
+    # particle-steps a row, half the wall time a row, a lower peak
+    files = dict(cng)
+    files["CN-B-ex"] = write_fem(tmp_path / "fem_CN-B-ex.h5", "CN-B", name="homogeneous-CN-B-ex",
+                                 peak=1.6, e_peak=0.025, n=33, dem_per_step=0.5e6,
+                                 wall_per_step=0.5, scheme="explicit")
+    items = items_of(files, ["CN-A", "CN-B", "CN-B-ex", "imp", "elastic"])
+    # one specimen has two schemes; CN-A, the IMP layout and the elastic run have one each
+    assert [k for k in items if k.startswith("compare_schemes")] == [
+        "compare_schemes_fem_CN-B-ex", "compare_schemes.md", "compare_schemes.csv"]
+    rows = list(csv.DictReader(io.StringIO(items["compare_schemes.csv"])))
+    assert [(r["run"], r["scheme"]) for r in rows] == [("homogeneous-CN-B-ex", "explicit"),
+                                                       ("homogeneous-CN-B", "implicit")]
+    ex, im = rows
+    for r in rows:
+        assert float(r["common_strain"]) == pytest.approx(0.08)
+    # to 8 %: explicit 32 rows x 0.5e6 = 1.6e7, implicit 16 rows x 2e6 = 3.2e7 (200 %);
+    # wall 32 x 0.5 = 16 s against 16 x 1 = 16 s (100 %)
+    assert float(ex["dem_steps"]) == pytest.approx(1.6e7) and float(ex["dem_steps_pct"]) == 100
+    assert float(im["dem_steps"]) == pytest.approx(3.2e7)
+    assert float(im["dem_steps_pct"]) == pytest.approx(200.0)
+    assert float(im["wall_time_pct"]) == pytest.approx(100.0)
+    # the implicit curve (rows every 0.5 %) at the explicit rows, peaks 1.7 against 1.6: the
+    # difference is 0.1 of the hump's shape wherever a row falls on both (every other row), and
+    # at most 0.1 anywhere
+    assert float(ex["rms_q"]) == 0.0
+    q_ex, q_im = (synthetic_run(peak, 0.025, n=33)[0]["q_over_p"] for peak in (1.6, 1.7))
+    on_both = np.sqrt(np.mean((q_im - q_ex)[::2] ** 2))
+    assert 0.5 * on_both < float(im["rms_q"]) < 0.1
+    # a run stopped early is costed to the strain of the shorter run, the crossing row in
+    # proportion: 3.75 % is half-way through the implicit run's eighth row
+    steps, wall = cost_to(fem_run(files["CN-B"], "fem_CN-B"), 0.0375)
+    assert steps == pytest.approx(7.5 * 2.0e6) and wall == pytest.approx(7.5)
+    fig = items["compare_schemes_fem_CN-B-ex"]
+    a, b, c = fig.axes
+    assert [ln.get_gid() for ln in lines(a) if ln.get_gid()] == ["fem_CN-B-ex", "fem_CN-B"]
+    cost_ex, cost_im = [ln for ln in lines(c) if ln.get_gid()]
+    assert cost_ex.get_ydata()[-1] == pytest.approx(1.6e7)
+    assert cost_im.get_ydata()[-1] == pytest.approx(3.2e7) and c.get_yscale() == "log"
+    assert clipped_texts(fig) == []
+    assert not any(k.startswith("compare_schemes") for k in items_of(cng, ["CN-A", "CN-B"]))

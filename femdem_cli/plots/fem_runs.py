@@ -1,0 +1,63 @@
+"""One fem_biaxial input of a cross-file plot: its result and what its stored config says of it
+(name, REV labels, material, pattern and its [strong, weak] roles, time-integration scheme)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from femdem_cli.io.fem_file import FemResult, read_fem
+from femdem_cli.plots import style
+from femdem_cli.status import Status
+
+
+@dataclass
+class FemRun:
+    result: FemResult
+    stem: str
+    name: str          # the stored config's name (else the stem)
+    labels: list       # distinct element labels, paper order first
+    material: str
+    pattern: str
+    roles: list        # the config's pattern.labels ([strong, weak] for two-REV patterns)
+    scheme: str        # fem.scheme: implicit (the default) or explicit
+
+    @property
+    def homogeneous(self) -> bool:
+        return len(self.labels) == 1
+
+
+def _config(result: FemResult) -> dict:
+    try:
+        cfg = yaml.safe_load(str(result.attrs.get("config", ""))) or {}
+        return cfg if isinstance(cfg, dict) else {}
+    except yaml.YAMLError:
+        return {}
+
+
+def fem_run(path: Path, stem: str) -> FemRun:
+    result = read_fem(path)
+    cfg = _config(result)
+    labels = style.ordered({str(lab) for lab in result.mesh["element_rev"]})
+    material = str((cfg.get("material") or {}).get("kind", "dem"))
+    pat = cfg.get("pattern") or {}
+    pattern = str(pat.get("kind", "homogeneous" if len(labels) == 1 else "map"))
+    roles = [str(lab) for lab in pat.get("labels") or []]
+    scheme = str((cfg.get("fem") or {}).get("scheme", "implicit"))
+    return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern, roles,
+                  scheme)
+
+
+def curves(run: FemRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ε_a, q/σ0 and ε_v of the run's rows, shape (n_rows,) each."""
+    s = run.result.steps
+    return (np.asarray(s["axial_strain"], float), np.asarray(s["q_over_p"], float),
+            np.asarray(s["volumetric_strain"], float))
+
+
+def status_tag(run: FemRun) -> str:
+    """`` [status]`` for a legend entry, empty for a completed run."""
+    return "" if run.result.status == Status.COMPLETED else f" [{run.result.status}]"

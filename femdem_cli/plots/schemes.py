@@ -1,0 +1,140 @@
+"""Implicit against explicit: the runs of one specimen made with different schemes, on one plot,
+and what each cost to the strain they all reached.
+
+A *specimen* is a FEM×DEM mesh and its REV layout: runs whose ``/mesh/nodes`` shape and
+``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
+holds more than one scheme (:func:`scheme_groups`). The cost of a run to a strain is the sum of
+its rows' ``dem_steps`` and ``wall_time`` up to that strain, the row that crosses it counted in
+proportion (rows are what survive an interrupted or resumed run, the ``*_total`` attributes are
+not). The difference of two curves is the RMS of q/σ0 over the common range, at the reference
+run's rows, the other run interpolated linearly there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from femdem_cli.plots import style, tables
+from femdem_cli.plots.fem_runs import FemRun, curves, status_tag
+
+COLUMNS = ("specimen", "run", "scheme", "status", "axial_strain", "common_strain", "dem_steps",
+           "dem_steps_pct", "wall_time", "wall_time_pct", "rms_q")
+HEADER = ("specimen", "run", "scheme", "status", "ε_a reached", "to ε_a", "DEM particle-steps",
+          "particle-steps [%]", "wall time [s]", "wall time [%]", "RMS Δq/σ0")
+FORMATS = {"axial_strain": ".4g", "common_strain": ".4g", "dem_steps": ".4g",
+           "dem_steps_pct": ".3g", "wall_time": ".4g", "wall_time_pct": ".3g", "rms_q": ".3g"}
+NOTE = ("\nEach specimen's runs to the strain all of them reached (to ε_a); particle-steps and "
+        "wall time relative to the group's reference, its first explicit run (= 100 %); RMS "
+        "Δq/σ0: q/σ0 of the run against the reference over 0 to that strain. Wall times compare "
+        "only between runs on one machine under the same load.\n")
+
+
+def _specimen(run: FemRun) -> tuple:
+    mesh = run.result.mesh
+    return (np.shape(mesh["nodes"]), tuple(str(lab) for lab in mesh["element_rev"]))
+
+
+def scheme_groups(runs: list[FemRun]) -> list[list[FemRun]]:
+    """The FEM×DEM runs of each specimen that was run with more than one scheme, in first-seen
+    order, each group sorted explicit first (its reference), then by stem."""
+    found: dict[tuple, list[FemRun]] = {}
+    for r in runs:
+        if r.material == "dem":
+            found.setdefault(_specimen(r), []).append(r)
+    return [sorted(g, key=lambda r: (r.scheme != "explicit", r.scheme, r.stem))
+            for g in found.values() if len({r.scheme for r in g}) > 1]
+
+
+def cumulative(run: FemRun, key: str) -> np.ndarray:
+    """The running sum of the rows' ``key`` (dem_steps, wall_time), shape (n_rows,): 0 at the
+    initial row; NaN where the file has no such column."""
+    s = run.result.steps
+    if key not in s:
+        return np.full(len(s["axial_strain"]), math.nan)
+    return np.concatenate([[0.0], np.cumsum(np.asarray(s[key], float)[1:])])
+
+
+def cost_to(run: FemRun, strain: float) -> tuple[float, float]:
+    """(DEM particle-steps, wall time) of ``run`` up to axial strain ``strain``."""
+    ea = curves(run)[0]
+    return tuple(float(np.interp(strain, ea, cumulative(run, key)))
+                 for key in ("dem_steps", "wall_time"))
+
+
+def rms_difference(run: FemRun, ref: FemRun, strain: float) -> float:
+    """RMS of q/σ0 of ``run`` against ``ref`` at ``ref``'s rows up to ``strain``."""
+    ea_r, q_r, _ = curves(ref)
+    ea, q, _ = curves(run)
+    at = ea_r <= strain
+    if not at.any():
+        return math.nan
+    return float(np.sqrt(np.mean((np.interp(ea_r[at], ea, q) - q_r[at]) ** 2)))
+
+
+def common_strain(group: list[FemRun]) -> float:
+    return min(float(np.nanmax(curves(r)[0])) for r in group)
+
+
+def scheme_rows(groups: list[list[FemRun]]) -> list[dict]:
+    rows = []
+    for group in groups:
+        ref, reach = group[0], common_strain(group)
+        ref_steps, ref_wall = cost_to(ref, reach)
+        for r in group:
+            steps, wall = cost_to(r, reach)
+            rows.append({"specimen": "/".join(group[0].labels), "run": r.name, "scheme": r.scheme,
+                         "status": r.result.status,
+                         "axial_strain": float(np.nanmax(curves(r)[0])),
+                         "common_strain": reach, "dem_steps": steps,
+                         "dem_steps_pct": 100.0 * steps / ref_steps if ref_steps else math.nan,
+                         "wall_time": wall,
+                         "wall_time_pct": 100.0 * wall / ref_wall if ref_wall else math.nan,
+                         "rms_q": rms_difference(r, ref, reach)})
+    return rows
+
+
+def figure(group: list[FemRun]) -> Figure:
+    """(a) q/σ0, (b) ε_v and (c) cumulative particle-steps against ε_a of each run of one
+    specimen (gid: its stem), a dotted line at the strain all of them reached."""
+    fig, (a, b, c) = style.panels(3)
+    reach = common_strain(group)
+    for k, r in enumerate(group):
+        ea, q, ev = curves(r)
+        colour = style.FALLBACK[k % len(style.FALLBACK)]
+        text = f"{r.name} ({r.scheme}){status_tag(r)}"
+        steps = cumulative(r, "dem_steps")
+        for ax, y in ((a, q), (b, ev)):
+            ax.plot(ea, y, color=colour, lw=1.5, label=text, gid=r.stem)
+        c.plot(ea[1:], steps[1:], color=colour, lw=1.5, gid=r.stem)
+    specimen = "/".join(group[0].labels)
+    a.set_title(style.wrap(f"(a) {specimen}: the schemes on one specimen",
+                           4.2 - style.AXIS_LABELS_IN), fontsize=10)
+    b.set_title("(b) volumetric strain", fontsize=10)
+    c.set_title("(c) cost to each strain", fontsize=10)
+    a.set_ylabel(style.two_lines(style.DEVIATOR))
+    b.set_ylabel(style.two_lines(style.VOLUMETRIC))
+    c.set_ylabel("DEM particle-steps")
+    c.set_yscale("log")
+    for ax in (a, b, c):
+        ax.axvline(reach, color="0.5", ls=":", lw=1.0)
+        ax.set_xlabel(style.AXIAL_STRAIN)
+        ax.grid(alpha=0.3)
+    style.legend_below(fig, a, 2)
+    return fig
+
+
+def scheme_items(runs: list[FemRun]) -> list[tuple[str, Figure | str]]:
+    """``compare_schemes_<stem>`` per specimen (its reference's stem), and the cost table."""
+    groups = scheme_groups(runs)
+    if not groups:
+        return []
+    items: list[tuple[str, Figure | str]] = [(f"compare_schemes_{g[0].stem}", figure(g))
+                                             for g in groups]
+    rows = scheme_rows(groups)
+    items.append(("compare_schemes.md",
+                  tables.markdown(rows, COLUMNS, HEADER, FORMATS, ".4g") + NOTE))
+    items.append(("compare_schemes.csv", tables.csv(rows, COLUMNS)))
+    return items
