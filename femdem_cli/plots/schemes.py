@@ -4,8 +4,8 @@ and what each cost to the strain they all reached.
 A *specimen* is a FEM×DEM mesh and its REV layout: runs whose ``/mesh/nodes`` shape and
 ``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
 holds more than one scheme (:func:`scheme_groups`). The cost of a run to a strain is the sum of
-its rows' ``dem_steps`` and ``wall_time`` up to that strain, the row that crosses it counted in
-proportion (rows are what survive an interrupted or resumed run, the ``*_total`` attributes are
+its rows' ``dem_steps`` and ``wall_time`` up to that strain (the initial row's included), the
+row that crosses it counted in proportion (rows are what survive an interrupted or resumed run, the ``*_total`` attributes are
 not). The difference of two curves is the RMS of q/σ0 over the common range, at the reference
 run's rows, the other run interpolated linearly there.
 """
@@ -49,12 +49,13 @@ def scheme_groups(runs: list[FemRun]) -> list[list[FemRun]]:
 
 
 def cumulative(run: FemRun, key: str) -> np.ndarray:
-    """The running sum of the rows' ``key`` (dem_steps, wall_time), shape (n_rows,): 0 at the
-    initial row; NaN where the file has no such column."""
+    """The running sum of the rows' ``key`` (dem_steps, wall_time), shape (n_rows,); the
+    initial row's is the cost of the state before any strain (an implicit run's first
+    tangent); NaN where the file has no such column."""
     s = run.result.steps
     if key not in s:
         return np.full(len(s["axial_strain"]), math.nan)
-    return np.concatenate([[0.0], np.cumsum(np.asarray(s[key], float)[1:])])
+    return np.cumsum(np.asarray(s[key], float))
 
 
 def cost_to(run: FemRun, strain: float) -> tuple[float, float]:
