@@ -1,3 +1,4 @@
+# Measured with --set dem.min_iterations=0, 2026-12-22, quiet 2-core machine: 25 min reached 0.656 % (13 load steps, 48 Newton iterations, 6 cuts, 5.35e10 particle-steps; docs/reproduction.md, "The implicit scheme at 5 x 10")
 # Homogeneous FEM×DEM biaxial test, every element CN-B (paper Fig. 6-7).
 # Paper Table A.4: IN 1e-4, LE 2, PM 15e-6, to 8 % axial strain (ED|EF: see fem); 5 x 10 Q8 mesh,
 # 200 Gauss points of 400-disk REVs. Scale: about 1.2e12 particle-steps (SPEC §13): hours on

@@ -1,3 +1,4 @@
+# Measured: 2026-12-22, alone on the quiet 2-core machine: 4 runs in 23.4 min; the reference 479 s, 1.41e10 particle-steps, 8 006 macro steps (docs/reproduction.md, claim 8)
 # The explicit scheme's counterparts of Tables A.1 and A.3 on CN-A, at the paper's scale (5 x 10
 # Q8 mesh, 200 Gauss points of 400-disk REVs), to 2 % (past the peak) instead of 2 % / 8 %:
 # dem.IN is Table A.1's IN (LE does not apply: the explicit REV is loaded continuously, never
