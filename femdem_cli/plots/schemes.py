@@ -5,8 +5,8 @@ A *specimen* is a FEM×DEM mesh and its REV layout: runs whose ``/mesh/nodes`` s
 ``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
 holds more than one scheme (:func:`scheme_groups`). The cost of a run to a strain is the sum of
 its rows' ``dem_steps`` and ``wall_time`` up to that strain (the initial row's included), the
-row that crosses it counted in proportion (rows are what survive an interrupted or resumed run, the ``*_total`` attributes are
-not). The difference of two curves is the RMS of q/σ0 over the common range, at the reference
+row that crosses it counted in proportion (rows are what survive an interrupted or resumed
+run, the ``*_total`` attributes are not). The difference of two curves is the RMS of q/σ0 over the common range, at the reference
 run's rows, the other run interpolated linearly there.
 """
 
