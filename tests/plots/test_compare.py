@@ -239,8 +239,8 @@ def test_schemes_one_specimen_both_schemes_cost_to_common_strain(cng, tmp_path):
     q_ex, q_im = (synthetic_run(peak, 0.025, n=33)[0]["q_over_p"] for peak in (1.6, 1.7))
     on_both = np.sqrt(np.mean((q_im - q_ex)[::2] ** 2))
     assert 0.5 * on_both < float(im["rms_q"]) < 0.1
-    # a run stopped early is costed to the strain of the shorter run, the crossing row in
-    # proportion: 3.75 % is half-way through the implicit run's eighth row
+    # the cost to a strain between two rows counts the row that crosses it in proportion:
+    # 3.75 % is half-way through the implicit run's eighth row
     steps, wall = cost_to(fem_run(files["CN-B"], "fem_CN-B"), 0.0375)
     assert steps == pytest.approx(7.5 * 2.0e6) and wall == pytest.approx(7.5)
     fig = items["compare_schemes_fem_CN-B-ex"]
