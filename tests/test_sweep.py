@@ -96,6 +96,25 @@ def test_a_bad_override_is_refused_before_anything_runs(tmp_path, cli):
     assert not (tmp_path / "s.h5").exists()
 
 
+def test_set_overrides_one_dotted_key_of_set_and_grid(tmp_path, cli):
+    data = {"name": "g", "experiment": "dem-biaxial",
+            "base": {"revs": "x.h5", "labels": ["PF-A"]}, "set": {"dem.LE": 2},
+            "grid": {"IN": [1e-3, 1e-4]}, "reference": {"name": "r", "set": {"IN": 1e-4}}}
+    path = _write(tmp_path, data)
+    cfg = load_config(path, SweepConfig, ["set.max_axial_strain=0.012", "grid.IN=[2.0e-4]",
+                                          "name=h"], flat=("set", "grid"))
+    # the file's own set key stays; the grid key is replaced; a plain key as everywhere
+    assert cfg.set == {"dem.LE": 2, "max_axial_strain": 0.012}
+    assert cfg.grid == {"IN": [2.0e-4]} and cfg.name == "h"
+    runs, _ = sweep_mod.plan(cfg, path)
+    assert [(r.config.IN, r.config.max_axial_strain, r.config.dem.LE) for r in runs] == [
+        (1e-4, 0.012, 2), (2e-4, 0.012, 2)]
+    # on the command line: a bad value set that way is refused, naming the key, before anything
+    r = cli("sweep", path, "--set", "set.dem.f_dt=-1", "--out", tmp_path / "s.h5")
+    assert r.exit_code == 2 and "dem.f_dt" in r.output
+    assert not (tmp_path / "s.h5").exists()
+
+
 def test_an_unknown_base_key_names_the_key(tmp_path):
     data = {"name": "b", "experiment": "fem-biaxial", "base": {"name": "x", "meshh": {}},
             "runs": [{"name": "a"}], "reference": "a"}

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
 
@@ -22,6 +22,10 @@ def sweep(
     out: Optional[str] = OutStrOpt,
     overwrite: bool = OverwriteOpt,
     resume: bool = ResumeOpt,
+    sets: Optional[List[str]] = typer.Option(
+        None, "--set", help="Override a key of the sweep config: dotted.key=value (YAML value). "
+                            "set.KEY=V and grid.KEY=[..] set one key of every run's overrides or "
+                            "of the grid (e.g. set.loading.max_axial_strain=0.012). Repeatable."),
     workers: Optional[int] = WorkersOpt,
     max_memory: Optional[str] = MaxMemoryOpt,
     quiet: bool = QuietOpt,
@@ -32,7 +36,7 @@ def sweep(
     on; --resume skips the runs already recorded."""
     from femdem_cli.experiments.sweep import plan, run_sweep
 
-    cfg = load_config(config, SweepConfig)
+    cfg = load_config(config, SweepConfig, list(sets or []), flat=("set", "grid"))
     base = [Path(config).parent / cfg.base] if isinstance(cfg.base, str) else []
     path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5", inputs=[config] + base)
     for run in plan(cfg, config, workers)[0]:  # every run's config, before anything runs

@@ -221,8 +221,11 @@ def validate(model: type[M], data: dict, source: str, lines: dict | None = None,
         raise InputError("; ".join(msgs[:3]) + (f" (+{len(msgs) - 3} more)" if len(msgs) > 3 else ""))
 
 
-def load_config(path: Path | str, model: type[M], overrides: list[str] | None = None) -> M:
-    """Load, override and validate a YAML config file."""
+def load_config(path: Path | str, model: type[M], overrides: list[str] | None = None,
+                flat: tuple[str, ...] = ()) -> M:
+    """Load, override and validate a YAML config file. ``flat``: top-level keys whose mappings
+    are keyed by dotted keys themselves (a sweep's ``set`` and ``grid``): an override
+    ``set.dem.IN=1e-3`` sets the key ``dem.IN`` of ``set``, not ``set: {dem: {IN: ...}}``."""
     path = Path(path)
     data, lines = read_yaml(path)
     if not data:
@@ -233,7 +236,13 @@ def load_config(path: Path | str, model: type[M], overrides: list[str] | None = 
                          "default, to run the defaults on purpose")
     overridden = {}
     for key, value in parse_overrides(overrides or []):
-        set_dotted(data, key, value)
+        head, _, rest = key.partition(".")
+        if head in flat and rest:
+            if not isinstance(data.get(head), dict):
+                data[head] = {}
+            data[head][rest] = value
+        else:
+            set_dotted(data, key, value)
         overridden[key] = value
     return validate(model, data, str(path), lines, overridden)
 

@@ -5,6 +5,9 @@
 * ``dem_step_us_by_n``: the same for 400, 1600 and 6400 disks (the 400-disk REV tiled 2 x 2
   and 4 x 4: the same packing, so the same contacts per grain) and
   ``dem_step_ns_per_particle_by_n`` / ``dem_step_per_particle_ratio`` (largest over 400);
+  ``single_rev_vs_step_ratio`` (rev_point's REV-steps per second over 1 / dem_step) and
+  ``dem_step_repeat_ratio`` (the size series' first figure over dem_step): the same speed
+  measured twice, about 1 on a quiet machine;
 * ``batched_rev_steps_per_s`` (16 and 200 REVs, all cores, numba prange over REVs) and the
   ``parallel_efficiency`` = throughput on all threads / (threads x throughput on one), the
   median over rounds that time the two back to back;
@@ -224,6 +227,11 @@ def dem_keys(st: RevState, mat: DemParams, quick: bool, repeats: int,
     res["single_rev_steps_per_s_1thread"] = single
     res["batch_cost_ratio"] = single / res[f"batched_rev_steps_per_s_{big}_1thread"]
     res["batch_cost_ratio_target"] = 1.1
+    # the same REV's speed measured twice by other code (a bare engine step and REV calls
+    # through rev_point; the engine step again in the size series): reported, not asserted,
+    # since on a shared machine either can be taken while other processes hold the cores
+    res["single_rev_vs_step_ratio"] = single * res["dem_step_us"] / 1e6
+    res["dem_step_repeat_ratio"] = res["dem_step_us_by_n"][str(st.n)] / res["dem_step_us"]
     res["rev_state_bytes"] = int(sum(a.nbytes for a in st.to_arrays().values()))
     res["rev_state_target_bytes"] = 100_000
     res["load_average_after"] = list(os.getloadavg())

@@ -108,24 +108,27 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
               weak: str | None = None, wall_per_step: float = 1.0,
               dem_per_step: float = 1.0e6, iterations: int = 3,
               loss: tuple[int, int] | None = None, status: str = "completed",
-              scheme: str = "implicit") -> Path:
+              scheme: str = "implicit", rows: int | None = None,
+              initial_dem_steps: float = 0.0, width: float = FEM_W) -> Path:
     """A fem_biaxial.h5 written with FemWriter, without running anything: a 5 x 10 mesh whose
     element e carries ``labels[e]`` (a single string: every element), q/σ0 of
     :func:`synthetic_run`, an affine deformation, a deviatoric strain growing with ε_a (4× in
     the elements of label ``weak``), constant per-step costs, and Rice's indicator
     positive everywhere except, with ``loss=(row, gauss_point)``, -1 at that point from that
     row on. The stored config names ``material.kind`` (what the Fig. 6 matching reads) and
-    ``fem.scheme``."""
+    ``fem.scheme``. ``rows``: only the first so many rows written (a run stopped early; give
+    a ``status`` other than completed); ``initial_dem_steps``: the initial row's cost (an
+    implicit run's first tangent); ``width``: the specimen's (the mesh stays 5 x 10)."""
     from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
     from femdem_cli.io.fem_file import FemWriter
 
-    mesh = rectangle_mesh(FEM_W, FEM_H, FEM_NX, FEM_NY)
+    mesh = rectangle_mesh(width, FEM_H, FEM_NX, FEM_NY)
     ne = mesh.n_elements
     labels = np.array([labels] * ne if isinstance(labels, str) else list(labels), dtype=object)
     roles = sorted(set(labels) - {weak}) + ([weak] if weak in set(labels) else [])  # [strong, weak]
     config = {"name": name, "pattern": {"kind": pattern, "labels": roles},
               "material": {"kind": material},
-              "mesh": {"width": FEM_W, "height": FEM_H, "nx": FEM_NX, "ny": FEM_NY},
+              "mesh": {"width": width, "height": FEM_H, "nx": FEM_NX, "ny": FEM_NY},
               "fem": {"scheme": scheme, "max_iterations": 25, "min_step": 5.0e-5,
                       "max_step": 2.0e-3}}
     import yaml
@@ -138,9 +141,9 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
     max_strain = float(ea[-1])
     weak = np.repeat(labels == weak, 4)
     x, y = mesh.nodes[:, 0], mesh.nodes[:, 1]
-    for k in range(n):
+    for k in range(n if rows is None else rows):
         first = k == 0
-        u = np.column_stack([FEM_NU * ea[k] * (x - FEM_W / 2), -ea[k] * y])
+        u = np.column_stack([FEM_NU * ea[k] * (x - width / 2), -ea[k] * y])
         dev = ea[k] * np.where(weak, 4.0, 1.0)
         loc = np.full(4 * ne, 1.0e4 * (1.0 - 0.5 * ea[k] / max_strain))
         if loss is not None and k >= loss[0]:
@@ -150,7 +153,7 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
                   "iterations": 0 if first else iterations,
                   "step_size": 0.0 if first else max_strain * FEM_H / (n - 1),
                   "wall_time": 0.0 if first else wall_per_step,
-                  "dem_steps": 0.0 if first else dem_per_step},
+                  "dem_steps": initial_dem_steps if first else dem_per_step},
                  {"displacement": u, "gp_stress": np.zeros((4 * ne, 2, 2)), "gp_dev_strain": dev,
                   "gp_cn": np.full(4 * ne, 4.0), "gp_localisation": loc}, {})
     w.finish(status, "" if status == "completed" else "stopped for the test")

@@ -251,3 +251,26 @@ def test_schemes_one_specimen_both_schemes_cost_to_common_strain(cng, tmp_path):
     assert cost_im.get_ydata()[-1] == pytest.approx(3.2e7) and c.get_yscale() == "log"
     assert clipped_texts(fig) == []
     assert not any(k.startswith("compare_schemes") for k in items_of(cng, ["CN-A", "CN-B"]))
+
+
+def test_schemes_common_strain_is_the_shortest_run_and_counts_the_first_tangent(tmp_path):
+    # an explicit run stopped at 3 % (13 of 33 rows, every 0.25 %), an implicit one to 8 % whose
+    # initial row cost 5e6 particle-steps (its first tangent), and an explicit run of a specimen
+    # twice as wide (the same 5 x 10 elements and REVs): another specimen, in no group
+    ex = write_fem(tmp_path / "fem_ex.h5", "CN-B", name="ex", n=33, rows=13,
+                   status="interrupted", dem_per_step=0.5e6, scheme="explicit")
+    im = write_fem(tmp_path / "fem_im.h5", "CN-B", name="im", n=17, dem_per_step=2.0e6,
+                   initial_dem_steps=5.0e6)
+    wide = write_fem(tmp_path / "fem_wide.h5", "CN-B", name="wide", width=2.0,
+                     scheme="explicit")
+    items = items_of({"ex": ex, "im": im, "wide": wide}, ["ex", "im", "wide"])
+    assert [k for k in items if k.startswith("compare_schemes_")] == ["compare_schemes_fem_ex"]
+    rows = list(csv.DictReader(io.StringIO(items["compare_schemes.csv"])))
+    assert [r["run"] for r in rows] == ["ex", "im"]
+    for r in rows:
+        assert float(r["common_strain"]) == pytest.approx(0.03)
+    assert [float(r["axial_strain"]) for r in rows] == pytest.approx([0.03, 0.08])
+    # to 3 %: explicit 12 rows x 0.5e6 = 6e6; implicit 5e6 + 6 rows x 2e6 = 1.7e7 (283 %)
+    assert float(rows[0]["dem_steps"]) == pytest.approx(6.0e6)
+    assert float(rows[1]["dem_steps"]) == pytest.approx(1.7e7)
+    assert float(rows[1]["dem_steps_pct"]) == pytest.approx(100 * 1.7e7 / 6.0e6)
