@@ -5,7 +5,8 @@
   ellipticity of the step's secant operator (``/fields/gp_localisation``), and whether the band
   and the first Gauss points to lose ellipticity lie in the weak REV's elements.
 * the weak label is the pattern's second one (``labels: [strong, weak]`` of a checkerboard,
-  random or imperfection pattern); a homogeneous run has none.
+  random or imperfection pattern), or a two-REV map's label of fewer elements (the
+  imperfection drawn as a map); a homogeneous run has none.
 """
 
 from __future__ import annotations
@@ -65,6 +66,13 @@ def weak_label(result) -> str | None:
     labels = pattern.get("labels") or []
     if pattern.get("kind") in ("checkerboard", "random", "imperfection") and len(labels) == 2:
         return str(labels[1])
+    if pattern.get("kind") == "map":
+        # a map of two REVs names no roles: the one of fewer elements is the inclusion (an
+        # imperfection drawn as a map, e.g. on a finer mesh); equal counts name none
+        names, counts = np.unique([str(lab) for lab in result.mesh["element_rev"]],
+                                  return_counts=True)
+        if len(names) == 2 and counts[0] != counts[1]:
+            return str(names[np.argmin(counts)])
     return None
 
 

@@ -19,9 +19,11 @@ distinct name, as the per-file figures use it):
   panel, titled with their names. Drawn when there are two layouts or more.
 * ``compare_fig9-12_<stem>`` (Figs. 9–12): each **inhomogeneous run** (more than one label:
   checkerboard, random, imperfection, map) with its **homogeneous counterparts**: the
-  homogeneous runs among the inputs, of the same material kind, whose label is in its pattern.
-  Left: q/σ0 and ε_v against ε_a (the inhomogeneous run black, gid ``inhomogeneous``; each
-  counterpart in its label's colour, gid ``homogeneous``); middle: its REV pattern; right: the
+  homogeneous runs among the inputs, of the same material kind and the same mesh (Table VI
+  compares costs on one mesh; runs on other meshes are :mod:`.meshes`' comparison), whose
+  label is in its pattern. Left: q/σ0 and ε_v against ε_a (the inhomogeneous run black, gid
+  ``inhomogeneous``; each counterpart in its label's colour, gid ``homogeneous``); middle: its
+  REV pattern; right: the
   cumulative deviatoric strain on the deformed mesh at the rows the ``steps``/``strains``
   options choose (default the last), as the per-file ``fields`` figure draws them. Drawn only
   when it has a counterpart (alone it is the per-file figures). The paper puts the checkerboard
@@ -33,6 +35,10 @@ distinct name, as the per-file figures use it):
 * ``compare_schemes_<stem>``, ``compare_schemes.md`` / ``.csv``: the runs of one specimen made
   with different schemes (implicit, explicit) on one plot with their cost to each strain, and
   what each cost to the strain all of them reached (:mod:`.schemes`).
+* ``compare_meshes_<stem>``, ``compare_meshes.md`` / ``.csv``: one specimen on several meshes
+  (the same REV layout in space, or the same pattern drawn anew on each): the curves together,
+  each mesh's ε_d map at the strain all reached, and each run's band at 2, 4, 8 % with its
+  width in elements and in the specimen's width, peak, residual and cost (:mod:`.meshes`).
 
 Costs are read from the per-step rows (they survive an interrupted or resumed run), falling
 back to the root ``*_total`` attributes of a file without them. Nothing is drawn for inputs that
@@ -53,7 +59,8 @@ from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import FemResult
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
-from femdem_cli.plots.fem_runs import FemRun, curves, fem_run, status_tag
+from femdem_cli.plots.fem_runs import FemRun, curves, fem_run, mesh_key, status_tag
+from femdem_cli.plots.meshes import mesh_items
 from femdem_cli.plots.schemes import scheme_items
 
 INHOMOGENEOUS_COLOUR = "k"
@@ -63,9 +70,10 @@ PANEL_IN = 4.2  # style.panels' default panel width
 
 
 def counterparts(run: FemRun, runs: list[FemRun]) -> list[FemRun]:
-    """The homogeneous runs of ``run``'s material whose label is in its pattern."""
+    """The homogeneous runs of ``run``'s material and mesh whose label is in its pattern."""
+    key = mesh_key(run)
     found = [h for h in runs if h.homogeneous and h.material == run.material
-             and h.labels[0] in run.labels]
+             and h.labels[0] in run.labels and mesh_key(h) == key]
     return sorted(found, key=lambda h: (run.labels.index(h.labels[0]), h.stem))
 
 
@@ -329,4 +337,4 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
         items.append(("compare_table6.md", tables.markdown(rows, TABLE6_COLUMNS, TABLE6_HEADER,
                                                           TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
         items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
-    return items + scheme_items(fem)
+    return items + scheme_items(fem) + mesh_items(fem)

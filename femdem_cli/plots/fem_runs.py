@@ -30,7 +30,8 @@ class FemRun:
         return len(self.labels) == 1
 
 
-def _config(result: FemResult) -> dict:
+def stored_config(result: FemResult) -> dict:
+    """The run's config as its file stores it ({} when unreadable)."""
     try:
         cfg = yaml.safe_load(str(result.attrs.get("config", ""))) or {}
         return cfg if isinstance(cfg, dict) else {}
@@ -40,7 +41,7 @@ def _config(result: FemResult) -> dict:
 
 def fem_run(path: Path, stem: str) -> FemRun:
     result = read_fem(path)
-    cfg = _config(result)
+    cfg = stored_config(result)
     labels = style.ordered({str(lab) for lab in result.mesh["element_rev"]})
     material = str((cfg.get("material") or {}).get("kind", "dem"))
     pat = cfg.get("pattern") or {}
@@ -49,6 +50,16 @@ def fem_run(path: Path, stem: str) -> FemRun:
     scheme = str((cfg.get("fem") or {}).get("scheme", "implicit"))
     return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern, roles,
                   scheme)
+
+
+def mesh_key(run: FemRun) -> tuple:
+    """What makes two runs' meshes one: the node array's shape and coordinates (to 1e-9 of the
+    specimen's size, so a mesh written again keys the same) and the element connectivity."""
+    mesh = run.result.mesh
+    nodes = np.asarray(mesh["nodes"], float)
+    size = float(np.ptp(nodes)) or 1.0
+    return (nodes.shape, np.round(nodes / size, 9).tobytes(),
+            np.asarray(mesh["elements"]).tobytes())
 
 
 def curves(run: FemRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

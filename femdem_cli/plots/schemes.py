@@ -1,8 +1,8 @@
 """Implicit against explicit: the runs of one specimen made with different schemes, on one plot,
 and what each cost to the strain they all reached.
 
-A *specimen* is a FEM×DEM mesh and its REV layout: runs whose ``/mesh/nodes`` (coordinates, to
-1e-9 of the specimen's size) and ``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
+A *specimen* is a FEM×DEM mesh and its REV layout: runs whose mesh (:func:`.fem_runs.mesh_key`:
+node coordinates and elements) and ``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
 holds more than one scheme (:func:`scheme_groups`). The cost of a run to a strain is the sum of
 its rows' ``dem_steps`` and ``wall_time`` up to that strain (the initial row's included), the
 row that crosses it counted in proportion (rows are what survive an interrupted or resumed
@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from femdem_cli.plots import style, tables
-from femdem_cli.plots.fem_runs import FemRun, curves, status_tag
+from femdem_cli.plots.fem_runs import FemRun, curves, mesh_key, status_tag
 
 COLUMNS = ("specimen", "run", "scheme", "status", "axial_strain", "common_strain", "dem_steps",
            "dem_steps_pct", "wall_time", "wall_time_pct", "rms_q")
@@ -33,12 +33,7 @@ NOTE = ("\nEach specimen's runs to the strain all of them reached (to ε_a); par
 
 
 def _specimen(run: FemRun) -> tuple:
-    mesh = run.result.mesh
-    nodes = np.asarray(mesh["nodes"], float)
-    size = float(np.ptp(nodes)) or 1.0
-    # rounded so that a mesh written again (another run, another machine) keys the same
-    return (nodes.shape, np.round(nodes / size, 9).tobytes(),
-            tuple(str(lab) for lab in mesh["element_rev"]))
+    return mesh_key(run) + (tuple(str(lab) for lab in run.result.mesh["element_rev"]),)
 
 
 def scheme_groups(runs: list[FemRun]) -> list[list[FemRun]]:

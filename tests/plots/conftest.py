@@ -109,7 +109,8 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
               dem_per_step: float = 1.0e6, iterations: int = 3,
               loss: tuple[int, int] | None = None, status: str = "completed",
               scheme: str = "implicit", rows: int | None = None,
-              initial_dem_steps: float = 0.0, width: float = FEM_W) -> Path:
+              initial_dem_steps: float = 0.0, width: float = FEM_W, nx: int = FEM_NX,
+              ny: int = FEM_NY, band_angle: float | None = None) -> Path:
     """A fem_biaxial.h5 written with FemWriter, without running anything: a 5 x 10 mesh whose
     element e carries ``labels[e]`` (a single string: every element), q/σ0 of
     :func:`synthetic_run`, an affine deformation, a deviatoric strain growing with ε_a (4× in
@@ -118,17 +119,20 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
     row on. The stored config names ``material.kind`` (what the Fig. 6 matching reads) and
     ``fem.scheme``. ``rows``: only the first so many rows written (a run stopped early; give
     a ``status`` other than completed); ``initial_dem_steps``: the initial row's cost (an
-    implicit run's first tangent); ``width``: the specimen's (the mesh stays 5 x 10)."""
+    implicit run's first tangent); ``width``, ``nx``, ``ny``: the specimen's width and mesh;
+    ``band_angle``: a band of 6× the deviatoric strain (above the weak elements' 4×) through
+    the specimen's centre at that angle (degrees from the horizontal), the Gauss points within
+    one element of its line (more than a tenth of all: the top decile lies in it)."""
     from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
     from femdem_cli.io.fem_file import FemWriter
 
-    mesh = rectangle_mesh(width, FEM_H, FEM_NX, FEM_NY)
+    mesh = rectangle_mesh(width, FEM_H, nx, ny)
     ne = mesh.n_elements
     labels = np.array([labels] * ne if isinstance(labels, str) else list(labels), dtype=object)
     roles = sorted(set(labels) - {weak}) + ([weak] if weak in set(labels) else [])  # [strong, weak]
     config = {"name": name, "pattern": {"kind": pattern, "labels": roles},
               "material": {"kind": material},
-              "mesh": {"width": width, "height": FEM_H, "nx": FEM_NX, "ny": FEM_NY},
+              "mesh": {"width": width, "height": FEM_H, "nx": nx, "ny": ny},
               "fem": {"scheme": scheme, "max_iterations": 25, "min_step": 5.0e-5,
                       "max_step": 2.0e-3}}
     import yaml
@@ -140,11 +144,17 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
     ea = curves["axial_strain"]
     max_strain = float(ea[-1])
     weak = np.repeat(labels == weak, 4)
+    gauss = gauss_point_coordinates(mesh)
+    boost = np.where(weak, 4.0, 1.0)
+    if band_angle is not None:
+        a = np.deg2rad(band_angle)
+        dist = np.abs((gauss[:, 0] - width / 2) * np.sin(a) - (gauss[:, 1] - FEM_H / 2) * np.cos(a))
+        boost = np.where(dist <= min(width / nx, FEM_H / ny), 6.0, boost)
     x, y = mesh.nodes[:, 0], mesh.nodes[:, 1]
     for k in range(n if rows is None else rows):
         first = k == 0
         u = np.column_stack([FEM_NU * ea[k] * (x - width / 2), -ea[k] * y])
-        dev = ea[k] * np.where(weak, 4.0, 1.0)
+        dev = ea[k] * boost
         loc = np.full(4 * ne, 1.0e4 * (1.0 - 0.5 * ea[k] / max_strain))
         if loss is not None and k >= loss[0]:
             loc[loss[1]] = -1.0

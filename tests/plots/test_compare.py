@@ -274,3 +274,56 @@ def test_schemes_common_strain_is_the_shortest_run_and_counts_the_first_tangent(
     assert float(rows[0]["dem_steps"]) == pytest.approx(6.0e6)
     assert float(rows[1]["dem_steps"]) == pytest.approx(1.7e7)
     assert float(rows[1]["dem_steps_pct"]) == pytest.approx(100 * 1.7e7 / 6.0e6)
+
+
+def _imperfection(nx, ny, block):
+    """CN-B everywhere, CN-A in the elements (ix, iy) of ``block``; element e = iy nx + ix."""
+    labels = ["CN-B"] * (nx * ny)
+    for ix, iy in block:
+        labels[iy * nx + ix] = "CN-A"
+    return labels
+
+
+def test_meshes_one_specimen_on_two_meshes_band_per_mesh(tmp_path):
+    # IMP on 5 x 10 (element [1, 3]) and drawn as a map on 10 x 20 over the same square, both
+    # with a band at -45° through the centre; a 10 x 20 map with the block elsewhere and a
+    # homogeneous 5 x 10 run are other specimens (no group with them)
+    same = [(2, 6), (3, 6), (2, 7), (3, 7)]
+    coarse = write_fem(tmp_path / "fem_c.h5", _imperfection(5, 10, [(1, 3)]), name="IMP",
+                       pattern="imperfection", weak="CN-A", band_angle=-45.0, scheme="explicit")
+    fine = write_fem(tmp_path / "fem_f.h5", _imperfection(10, 20, same), name="IMP-10x20",
+                     pattern="map", nx=10, ny=20, band_angle=-45.0, scheme="explicit",
+                     dem_per_step=4.0e6)
+    moved = write_fem(tmp_path / "fem_m.h5", _imperfection(10, 20, [(x + 4, y) for x, y in same]),
+                      name="moved", pattern="map", nx=10, ny=20, scheme="explicit")
+    hom = write_fem(tmp_path / "fem_h.h5", "CN-B", name="CN-B", scheme="explicit")
+    files = {"c": coarse, "f": fine, "m": moved, "h": hom}
+    items = items_of(files, ["c", "f", "m", "h"])
+    assert [k for k in items if k.startswith("compare_meshes_")] == ["compare_meshes_fem_c"]
+    rows = list(csv.DictReader(io.StringIO(items["compare_meshes.csv"])))
+    # the band at 2, 4 and 8 % (rows every 0.5 %: all three met), the last row being 8 %
+    assert [(r["run"], r["mesh"], r["gauss_points"], float(r["at_strain"])) for r in rows] == [
+        (run, mesh, pts, e) for run, mesh, pts in (("IMP", "5 × 10", "200"),
+                                                   ("IMP-10x20", "10 × 20", "800"))
+        for e in (0.02, 0.04, 0.08)]
+    q = synthetic_run(1.5, 0.02, n=17)[0]
+    ea, qq = q["axial_strain"], q["q_over_p"]
+    for r in rows:
+        assert float(r["peak_q"]) == pytest.approx(qq.max())
+        assert float(r["residual_q"]) == pytest.approx(qq[ea >= 0.06 - 1e-12].mean())
+        assert abs(float(r["inclination_deg"]) + 45.0) < 3.0
+        h = 0.2 if r["mesh"] == "5 × 10" else 0.1          # element side; the specimen is 1 wide
+        assert float(r["width_fraction"]) == pytest.approx(float(r["width_elements"]) * h)
+        # the band misses the weak square (x 0.2-0.4, y 0.6-0.8): the line x + y = 1.5 passes
+        # its nearest corner at 0.21, the band is 0.2 (coarse) or 0.1 (fine) wide each side
+        assert float(r["weak_share"]) == 0.0
+    # 16 rows of constant cost: 1e6 and 4e6 per row, over 200 and 800 Gauss points
+    per_point = [float(r["dem_steps_per_point"]) for r in rows[::3]]
+    assert per_point == pytest.approx([16e6 / 200, 64e6 / 800])
+    fig = items["compare_meshes_fem_c"]
+    a = fig.subfigs[0].axes[0]
+    assert [ln.get_gid() for ln in lines(a) if ln.get_gid()] == ["fem_c", "fem_f"]
+    assert clipped_texts(fig) == []
+    # Table VI pairs only runs of one mesh: the 5 x 10 homogeneous CN-B with the 5 x 10 IMP
+    table6 = list(csv.DictReader(io.StringIO(items["compare_table6.csv"])))
+    assert {r["specimen"] for r in table6} == {"IMP", "CN-B"}
