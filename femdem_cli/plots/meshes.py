@@ -204,12 +204,5 @@ def figure(group: list[FemRun]) -> Figure:
 def mesh_items(runs: list[FemRun]) -> list[tuple[str, Figure | str]]:
     """``compare_meshes_<stem>`` per specimen (its coarsest run's stem) and the table."""
     groups = mesh_groups(runs)
-    if not groups:
-        return []
-    items: list[tuple[str, Figure | str]] = [(f"compare_meshes_{g[0].stem}", figure(g))
-                                             for g in groups]
-    rows = mesh_rows(groups)
-    items.append(("compare_meshes.md", tables.markdown(rows, COLUMNS, HEADER, FORMATS, ".4g")
-                  + NOTE))
-    items.append(("compare_meshes.csv", tables.csv(rows, COLUMNS)))
-    return items
+    return tables.grouped_items("compare_meshes", groups, figure, mesh_rows(groups), COLUMNS,
+                                HEADER, FORMATS, NOTE)

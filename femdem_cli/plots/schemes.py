@@ -129,12 +129,5 @@ def figure(group: list[FemRun]) -> Figure:
 def scheme_items(runs: list[FemRun]) -> list[tuple[str, Figure | str]]:
     """``compare_schemes_<stem>`` per specimen (its reference's stem), and the cost table."""
     groups = scheme_groups(runs)
-    if not groups:
-        return []
-    items: list[tuple[str, Figure | str]] = [(f"compare_schemes_{g[0].stem}", figure(g))
-                                             for g in groups]
-    rows = scheme_rows(groups)
-    items.append(("compare_schemes.md",
-                  tables.markdown(rows, COLUMNS, HEADER, FORMATS, ".4g") + NOTE))
-    items.append(("compare_schemes.csv", tables.csv(rows, COLUMNS)))
-    return items
+    return tables.grouped_items("compare_schemes", groups, figure, scheme_rows(groups), COLUMNS,
+                                HEADER, FORMATS, NOTE)

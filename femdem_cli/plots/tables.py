@@ -70,3 +70,15 @@ def csv(rows: list[dict], columns=BIAXIAL_COLUMNS) -> str:
     w.writerow(columns)
     w.writerows([cell(row[c]) for c in columns] for row in rows)
     return out.getvalue()
+
+
+def grouped_items(prefix: str, groups: list, figure, rows: list[dict], columns, header,
+                  formats: dict, note: str) -> list:
+    """``<prefix>_<stem>`` figure per group (its first run's stem), then ``<prefix>.md`` (the
+    rows and ``note``) and ``<prefix>.csv``; nothing without groups."""
+    if not groups:
+        return []
+    items = [(f"{prefix}_{g[0].stem}", figure(g)) for g in groups]
+    items.append((f"{prefix}.md", markdown(rows, columns, header, formats, ".4g") + note))
+    items.append((f"{prefix}.csv", csv(rows, columns)))
+    return items
