@@ -3,7 +3,10 @@
 # elements ix 2-3, iy 6-7 here), so only the mesh changes.
 # Scale: 800 Gauss points x about one pure DEM test of a 400-disk REV to 8 % (1.7e11 particle-
 # steps at the floor, 2.2-2.4x that once the specimen localises, as on 5 x 10): about 4 x the
-# 5 x 10 run, 2-4 h on 2 cores. Not run yet.
+# 5 x 10 run, 2-4 h on 2 cores.
+# Measured: interrupted by us at 3.35 % on 2026-12-22: 27 373 macro steps, 1.87e11 particle-steps, 6 576 s
+# on 2 cores, quiet; peak q/sigma0 1.686 at 1.30 %; band -48 deg at 2 % (1.0 element), a wedge under the top
+# platen, never in the weak block (docs/reproduction.md, claim 9). To 8 %: about 5 h more by its last rows' pace.
 name: imperfection-IMP-explicit-10x20
 revs: results/paper/selected.h5
 pattern:
