@@ -19,9 +19,9 @@ distinct name, as the per-file figures use it):
   panel, titled with their names. Drawn when there are two layouts or more.
 * ``compare_fig9-12_<stem>`` (Figs. 9–12): each **inhomogeneous run** (more than one label:
   checkerboard, random, imperfection, map) with its **homogeneous counterparts**: the
-  homogeneous runs among the inputs, of the same material kind and the same mesh (Table VI
-  compares costs on one mesh; runs on other meshes are :mod:`.meshes`' comparison), whose
-  label is in its pattern. Left: q/σ0 and ε_v against ε_a (the inhomogeneous run black, gid
+  homogeneous runs among the inputs, of the same material kind, whose label is in its
+  pattern; only those on its mesh when there are any (Table VI then compares costs on one
+  mesh; runs on several meshes are :mod:`.meshes`' comparison). Left: q/σ0 and ε_v against ε_a (the inhomogeneous run black, gid
   ``inhomogeneous``; each counterpart in its label's colour, gid ``homogeneous``); middle: its
   REV pattern; right: the
   cumulative deviatoric strain on the deformed mesh at the rows the ``steps``/``strains``
@@ -70,10 +70,13 @@ PANEL_IN = 4.2  # style.panels' default panel width
 
 
 def counterparts(run: FemRun, runs: list[FemRun]) -> list[FemRun]:
-    """The homogeneous runs of ``run``'s material and mesh whose label is in its pattern."""
-    key = mesh_key(run)
+    """The homogeneous runs of ``run``'s material whose label is in its pattern, those on its
+    mesh only when there are any (else those of other meshes, as the demo's 2 x 4 imperfection
+    against its 1 x 2 homogeneous runs)."""
     found = [h for h in runs if h.homogeneous and h.material == run.material
-             and h.labels[0] in run.labels and mesh_key(h) == key]
+             and h.labels[0] in run.labels]
+    key = mesh_key(run)
+    found = [h for h in found if mesh_key(h) == key] or found
     return sorted(found, key=lambda h: (run.labels.index(h.labels[0]), h.stem))
 
 

@@ -14,7 +14,7 @@ from femdem_cli.fem.patterns import build_pattern
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import read_fem
 from femdem_cli.plots import PLOTTERS, plot_files, style
-from femdem_cli.plots.compare import compare_items
+from femdem_cli.plots.compare import compare_items, counterparts
 from femdem_cli.plots.fem_runs import fem_run
 from femdem_cli.plots.schemes import cost_to
 from tests.plots.conftest import clipped_texts, synthetic_run, write_biaxial, write_fem
@@ -324,6 +324,12 @@ def test_meshes_one_specimen_on_two_meshes_band_per_mesh(tmp_path):
     a = fig.subfigs[0].axes[0]
     assert [ln.get_gid() for ln in lines(a) if ln.get_gid()] == ["fem_c", "fem_f"]
     assert clipped_texts(fig) == []
-    # Table VI pairs only runs of one mesh: the 5 x 10 homogeneous CN-B with the 5 x 10 IMP
-    table6 = list(csv.DictReader(io.StringIO(items["compare_table6.csv"])))
-    assert {r["specimen"] for r in table6} == {"IMP", "CN-B"}
+    # counterparts (Fig. 12, Table VI): those on the run's own mesh when there are any, else
+    # those of another mesh
+    hom_fine = write_fem(tmp_path / "fem_hf.h5", "CN-B", name="CN-B-fine", nx=10, ny=20,
+                         scheme="explicit")
+    runs = {k: fem_run(p, p.stem) for k, p in {**files, "hf": hom_fine}.items()}
+    both = list(runs.values())
+    assert [h.name for h in counterparts(runs["c"], both)] == ["CN-B"]
+    assert [h.name for h in counterparts(runs["f"], both)] == ["CN-B-fine"]
+    assert [h.name for h in counterparts(runs["f"], [runs["f"], runs["h"]])] == ["CN-B"]
