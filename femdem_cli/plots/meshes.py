@@ -138,7 +138,8 @@ def band_strain_rows(run: FemRun) -> list[int]:
 
 
 def summary(run: FemRun) -> dict:
-    """Peak, its strain, the residual (mean over the last 2 % reached), particle-steps and wall
+    """Peak, its strain, the residual (mean over the last 2 % reached, and only of a completed
+    run: a run stopped early ends past its peak, not at its residual), particle-steps and wall
     time (sums of the rows)."""
     ea, q, _ = curves(run)
     s = run.result.steps
@@ -146,7 +147,8 @@ def summary(run: FemRun) -> dict:
     tail = ea >= ea[-1] - 0.02
     steps = float(np.sum(s["dem_steps"])) if "dem_steps" in s else math.nan
     return {"axial_strain": float(ea[-1]), "peak_q": float(q[k]), "peak_strain": float(ea[k]),
-            "residual_q": float(np.mean(q[tail])), "dem_steps": steps,
+            "residual_q": float(np.mean(q[tail])) if run.result.status == "completed" else math.nan,
+            "dem_steps": steps,
             "dem_steps_per_point": steps / len(run.result.mesh["gauss_points"]),
             "wall_time": float(np.sum(s["wall_time"])) if "wall_time" in s else math.nan}
 

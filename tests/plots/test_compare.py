@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 
 import numpy as np
 import pytest
@@ -320,6 +321,13 @@ def test_meshes_one_specimen_on_two_meshes_band_per_mesh(tmp_path):
     # 16 rows of constant cost: 1e6 and 4e6 per row, over 200 and 800 Gauss points
     per_point = [float(r["dem_steps_per_point"]) for r in rows[::3]]
     assert per_point == pytest.approx([16e6 / 200, 64e6 / 800])
+    # a run stopped early has no residual: its last 2 % are post-peak, not residual
+    short = write_fem(tmp_path / "fem_s.h5", _imperfection(10, 20, same), name="IMP-short",
+                      pattern="map", nx=10, ny=20, band_angle=-45.0, scheme="explicit",
+                      rows=12, status="interrupted")
+    short_rows = list(csv.DictReader(io.StringIO(items_of({**files, "s": short}, ["c", "s"])[
+        "compare_meshes.csv"])))
+    assert [math.isnan(float(r["residual_q"])) for r in short_rows] == [False] * 3 + [True] * 3
     fig = items["compare_meshes_fem_c"]
     a = fig.subfigs[0].axes[0]
     assert [ln.get_gid() for ln in lines(a) if ln.get_gid()] == ["fem_c", "fem_f"]
