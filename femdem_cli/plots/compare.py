@@ -59,7 +59,7 @@ from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import FemResult
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
-from femdem_cli.plots.fem_runs import FemRun, curves, fem_run, mesh_key, status_tag
+from femdem_cli.plots.fem_runs import FemRun, costs, curves, fem_run, mesh_key, status_tag
 from femdem_cli.plots.meshes import mesh_items
 from femdem_cli.plots.schemes import scheme_items
 
@@ -261,22 +261,6 @@ TABLE6_HEADER = ("comparison", "specimen", "pattern", "REVs", "status", "ε_a re
                  "Newton iterations", "iterations [%]", "step cuts")
 TABLE6_FORMATS = {"axial_strain": ".4g", "wall_time": ".3g", "time_cost_pct": ".3g",
                   "dem_steps": ".4g", "dem_steps_pct": ".3g", "iterations_pct": ".3g"}
-
-
-def costs(run: FemRun) -> dict:
-    """Wall time, DEM particle-steps, Newton iterations, step cuts and strain reached."""
-    s, attrs = run.result.steps, run.result.attrs
-
-    def total(key, attr):
-        if key in s:
-            return float(np.sum(s[key]))
-        return float(attrs.get(attr, math.nan))
-    ea = np.asarray(s["axial_strain"], float)
-    return {"wall_time": total("wall_time", "wall_time_total"),
-            "dem_steps": total("dem_steps", "dem_steps_total"),
-            "iterations": total("iterations", "newton_iterations_total"),
-            "step_cuts": total("step_cuts", "step_cuts_total"),
-            "axial_strain": float(np.nanmax(ea)) if len(ea) else math.nan}
 
 
 def _pct(x: float, ref: float) -> float:

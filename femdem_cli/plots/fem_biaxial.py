@@ -41,8 +41,7 @@ from femdem_cli.errors import InputError
 from femdem_cli.io.fem_file import FemResult, read_fem
 from femdem_cli.plots import bands, style, tables
 from femdem_cli.plots.localisation import localisation_figure
-from femdem_cli.plots.mesh_maps import (  # noqa: F401  (BOUNDARY_ORDER: re-exported)
-    BOUNDARY_ORDER, element_means, element_outlines, label_colours, mesh_axes)
+from femdem_cli.plots.mesh_maps import element_means, element_outlines, label_colours, mesh_axes
 from femdem_cli.status import Status
 
 CMAP = "viridis"

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -72,3 +73,19 @@ def curves(run: FemRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def status_tag(run: FemRun) -> str:
     """`` [status]`` for a legend entry, empty for a completed run."""
     return "" if run.result.status == Status.COMPLETED else f" [{run.result.status}]"
+
+
+def costs(run: FemRun) -> dict:
+    """Wall time, DEM particle-steps, Newton iterations, step cuts and strain reached."""
+    s, attrs = run.result.steps, run.result.attrs
+
+    def total(key, attr):
+        if key in s:
+            return float(np.sum(s[key]))
+        return float(attrs.get(attr, math.nan))
+    ea = np.asarray(s["axial_strain"], float)
+    return {"wall_time": total("wall_time", "wall_time_total"),
+            "dem_steps": total("dem_steps", "dem_steps_total"),
+            "iterations": total("iterations", "newton_iterations_total"),
+            "step_cuts": total("step_cuts", "step_cuts_total"),
+            "axial_strain": float(np.nanmax(ea)) if len(ea) else math.nan}

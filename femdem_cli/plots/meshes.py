@@ -28,7 +28,7 @@ from matplotlib.figure import Figure
 
 from femdem_cli.plots import bands, style, tables
 from femdem_cli.plots.fem_biaxial import draw_fields
-from femdem_cli.plots.fem_runs import FemRun, curves, status_tag, stored_config
+from femdem_cli.plots.fem_runs import FemRun, costs, curves, status_tag, stored_config
 
 BAND_STRAINS = (0.02, 0.04, 0.08)
 REDRAWN = ("checkerboard", "random", "draw")   # pattern kinds drawn anew on every mesh
@@ -142,15 +142,15 @@ def summary(run: FemRun) -> dict:
     run: a run stopped early ends past its peak, not at its residual), particle-steps and wall
     time (sums of the rows)."""
     ea, q, _ = curves(run)
-    s = run.result.steps
     k = int(np.nanargmax(q))
     tail = ea >= ea[-1] - 0.02
-    steps = float(np.sum(s["dem_steps"])) if "dem_steps" in s else math.nan
+    cost = costs(run)
+    steps = cost["dem_steps"]
     return {"axial_strain": float(ea[-1]), "peak_q": float(q[k]), "peak_strain": float(ea[k]),
             "residual_q": float(np.mean(q[tail])) if run.result.status == "completed" else math.nan,
             "dem_steps": steps,
             "dem_steps_per_point": steps / len(run.result.mesh["gauss_points"]),
-            "wall_time": float(np.sum(s["wall_time"])) if "wall_time" in s else math.nan}
+            "wall_time": cost["wall_time"]}
 
 
 def mesh_rows(groups: list[list[FemRun]]) -> list[dict]:

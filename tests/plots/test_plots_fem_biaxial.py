@@ -22,9 +22,9 @@ from femdem_cli.io.h5 import reseal  # noqa: E402
 from femdem_cli.io.fem_file import read_fem  # noqa: E402
 from femdem_cli.plots import PLOTTERS, plot_files, style  # noqa: E402
 from femdem_cli.plots.fem_biaxial import (  # noqa: E402
-    BOUNDARY_ORDER, convergence_figure, fields_figure, pattern_figure, plot_fem_biaxial,
-    response_figure)
+    convergence_figure, fields_figure, pattern_figure, plot_fem_biaxial, response_figure)
 from femdem_cli.plots.localisation import first_loss, localisation_figure  # noqa: E402
+from femdem_cli.plots.mesh_maps import BOUNDARY_ORDER  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 NX, NY, W, H = 5, 10, 1.0, 2.0
