@@ -39,6 +39,11 @@ distinct name, as the per-file figures use it):
   (the same REV layout in space, or the same pattern drawn anew on each): the curves together,
   each mesh's ε_d map at the strain all reached, and each run's band at 2, 4, 8 % with its
   width in elements and in the specimen's width, peak, residual and cost (:mod:`.meshes`).
+* ``compare_revsets_<stem>``, ``compare_revsets.md`` / ``.csv``: one specimen whose elements
+  take their REVs at random from sets of different sizes (``random``: two; ``draw``: k) on one
+  mesh: the curves over the pure DEM tests of the REVs, each run's pattern and ε_d map, and each
+  band with the mean DEM peak of the REVs it passes through against the specimen's
+  (:mod:`.revsets`).
 
 Costs are read from the per-step rows (they survive an interrupted or resumed run), falling
 back to the root ``*_total`` attributes of a file without them. Nothing is drawn for inputs that
@@ -61,6 +66,7 @@ from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
 from femdem_cli.plots.fem_runs import FemRun, costs, curves, fem_run, mesh_key, status_tag
 from femdem_cli.plots.meshes import mesh_items
+from femdem_cli.plots.revsets import revset_items
 from femdem_cli.plots.schemes import scheme_items
 
 INHOMOGENEOUS_COLOUR = "k"
@@ -324,4 +330,4 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
         items.append(("compare_table6.md", tables.markdown(rows, TABLE6_COLUMNS, TABLE6_HEADER,
                                                           TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
         items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
-    return items + scheme_items(fem) + mesh_items(fem)
+    return items + scheme_items(fem) + mesh_items(fem) + revset_items(fem, dem)

@@ -341,3 +341,59 @@ def test_meshes_one_specimen_on_two_meshes_band_per_mesh(tmp_path):
     assert [h.name for h in counterparts(runs["c"], both)] == ["CN-B"]
     assert [h.name for h in counterparts(runs["f"], both)] == ["CN-B-fine"]
     assert [h.name for h in counterparts(runs["f"], [runs["f"], runs["h"]])] == ["CN-B"]
+
+
+def test_revsets_band_seeks_the_weak_revs_of_a_twelve_rev_draw(tmp_path):
+    # a two-REV random run and a four-REV draw on 5 x 10, both with a band at +45° through the
+    # centre (no 4x weak elements of write_fem: a random half of them would hide the band); in the draw the weakest REV "W" sits in the elements the band crosses, so the
+    # mean DEM peak of the band's REVs is W's and below the specimen's mean
+    from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
+
+    mesh = rectangle_mesh(1.0, 2.0, NX, NY)
+    centres = gauss_point_coordinates(mesh).reshape(-1, 4, 2).mean(axis=1)
+    a = np.deg2rad(45.0)
+    dist = np.abs((centres[:, 0] - 0.5) * np.sin(a) - (centres[:, 1] - 1.0) * np.cos(a))
+    in_band = dist <= 0.2
+    draw = np.array(["A", "B", "C"] * 17)[:NX * NY].astype(object)
+    draw[in_band] = "W"
+    dem_peaks = {"A": (1.8, 0.02), "B": (1.9, 0.02), "C": (2.0, 0.02), "W": (1.2, 0.02),
+                 "CN-B": (1.7, 0.02), "CN-A": (1.5, 0.02)}
+    write_biaxial(tmp_path / "dem_biaxial.h5", dem_peaks)
+    files = {"dem": tmp_path / "dem_biaxial.h5",
+             "rnd": write_fem(tmp_path / "fem_rnd.h5",
+                              build_pattern("random", NX, NY, ["CN-B", "CN-A"],
+                                            weak_fraction=0.5, seed=1),
+                              name="random-CNG", pattern="random", band_angle=45.0,
+                              scheme="explicit"),
+             "draw": write_fem(tmp_path / "fem_draw.h5", list(draw), name="draw4",
+                               pattern="draw", band_angle=45.0, scheme="explicit"),
+             # the same draw on another mesh and an implicit one: other specimens
+             "fine": write_fem(tmp_path / "fem_fine.h5", "A", name="fine", pattern="draw",
+                               nx=10, ny=20, scheme="explicit"),
+             "impl": write_fem(tmp_path / "fem_impl.h5", list(draw), name="implicit",
+                               pattern="draw", band_angle=45.0)}
+    items = items_of(files, ["dem", "rnd", "draw", "fine", "impl"])
+    assert [k for k in items if k.startswith("compare_revsets_")] == ["compare_revsets_fem_rnd"]
+    rows = list(csv.DictReader(io.StringIO(items["compare_revsets.csv"])))
+    assert [(r["run"], r["revs"], float(r["at_strain"])) for r in rows] == [
+        (run, n, e) for run, n in (("random-CNG", "2"), ("draw4", "4")) for e in (0.02, 0.04, 0.08)]
+    gauss = gauss_point_coordinates(mesh)
+    band = np.abs((gauss[:, 0] - 0.5) * np.sin(a) - (gauss[:, 1] - 1.0) * np.cos(a)) <= 0.2
+    for r in rows:
+        labels = np.repeat(draw if r["run"] == "draw4" else
+                           [str(x) for x in read_fem(files["rnd"]).mesh["element_rev"]], 4)
+        peak = np.array([dem_peaks[str(lab)][0] for lab in labels])
+        assert abs(float(r["inclination_deg"]) - 45.0) < 3.0
+        assert float(r["band_dem_peak"]) == pytest.approx(peak[band].mean())
+        assert float(r["specimen_dem_peak"]) == pytest.approx(peak.mean())
+    draw_rows = [r for r in rows if r["run"] == "draw4"]
+    assert all(float(r["band_dem_peak"]) < float(r["specimen_dem_peak"]) - 0.3 for r in draw_rows)
+    fig = items["compare_revsets_fem_rnd"]
+    ax = fig.subfigs[0].axes[0]
+    assert [ln.get_gid() for ln in lines(ax) if ln.get_gid() != "dem"] == ["fem_rnd", "fem_draw"]
+    assert len(lines(ax, "dem")) == 6                # the DEM tests of the six REVs of the group
+    assert clipped_texts(fig) == []
+    # without the DEM test of every REV of a run, no band strength
+    bare = items_of(files, ["rnd", "draw"])
+    assert all(r["band_dem_peak"] in ("", "nan") for r in
+               csv.DictReader(io.StringIO(bare["compare_revsets.csv"])))

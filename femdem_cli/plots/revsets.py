@@ -1,0 +1,158 @@
+"""One specimen with its REVs drawn from sets of different sizes (the paper's conclusion asks for
+more REVs than two): the global curves together with the pure DEM tests of the REVs, each run's
+pattern and cumulative ε_d at the strain all of them reached, and a table of each run's band
+and the DEM strength of the REVs it passes through.
+
+*Runs of one specimen from different REV sets*: FEM×DEM runs (material ``dem``) of one scheme
+on one mesh (:func:`.fem_runs.mesh_key`) whose elements take their REVs at random — pattern
+kind ``random`` (two REVs, strong and weak) or ``draw`` (k REVs, balanced) — with at least two
+different numbers of REVs among them, smallest set first.
+
+The band (:mod:`.bands`) is measured as in :mod:`.meshes` (rows nearest 2, 4, 8 % and the last
+row). **Band REV strength**: with the pure DEM tests of the run's REVs among the inputs
+(dem_biaxial files, matched by label), the mean DEM peak q/σ0 of the REVs of the band's Gauss
+points (the top decile of ε_d) against that mean over all Gauss points: a band that seeks the
+weaker REVs has the lower mean; the two agree when the REVs play no part. Without a test for
+every REV of the run these columns are empty.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from femdem_cli.plots import band_geometry, bands, style, tables
+from femdem_cli.plots.fem_biaxial import draw_fields, draw_pattern
+from femdem_cli.plots.fem_runs import FemRun, curves, mesh_key, status_tag
+from femdem_cli.plots.meshes import band_strain_rows, summary
+
+RANDOM = ("random", "draw")       # pattern kinds that give each element an REV at random
+DEM_COLOUR = "0.65"
+
+COLUMNS = ("specimen", "run", "pattern", "revs", "status", "axial_strain", "peak_q",
+           "peak_strain", "residual_q", "at_strain", "inclination_deg", "width_elements",
+           "onset_strain", "band_dem_peak", "specimen_dem_peak", "dem_steps", "wall_time")
+HEADER = ("specimen", "run", "pattern", "REVs", "status", "ε_a reached", "peak q/σ0",
+          "ε_a at peak", "residual q/σ0", "band at ε_a", "inclination (°)", "width (elements)",
+          "band onset ε_a", "DEM peak q/σ0 of the band's REVs", "DEM peak q/σ0, all points",
+          "DEM particle-steps", "wall time [s]")
+FORMATS = {"axial_strain": ".4g", "peak_q": ".4g", "peak_strain": ".4g", "residual_q": ".4g",
+           "at_strain": ".4g", "inclination_deg": ".1f", "width_elements": ".1f",
+           "onset_strain": ".4g", "band_dem_peak": ".4f", "specimen_dem_peak": ".4f",
+           "dem_steps": ".4g", "wall_time": ".4g"}
+NOTE = ("\nOne specimen, REVs drawn from sets of different sizes (femdem_cli/plots/revsets.py). "
+        "Residual: mean q/σ0 over the last 2 % of a completed run. Band: measured at the row "
+        "nearest each strain (femdem_cli/plots/band_geometry.py); an empty inclination: not "
+        "localised there. DEM peak of the band's REVs: the mean pure DEM peak q/σ0 of the REVs "
+        "at the band's Gauss points (top decile of ε_d), against the mean over all Gauss points; "
+        "empty without a DEM test of every REV of the run.\n")
+
+
+def revset_groups(runs: list[FemRun]) -> list[list[FemRun]]:
+    """Random/draw runs of one mesh and scheme, in first-seen order, each smallest set first;
+    only groups with two set sizes or more."""
+    groups: dict[tuple, list[FemRun]] = {}
+    for r in runs:
+        if r.material == "dem" and r.pattern in RANDOM:
+            groups.setdefault((mesh_key(r), r.scheme), []).append(r)
+    return [sorted(g, key=lambda r: (len(r.labels), r.stem)) for g in groups.values()
+            if len({len(r.labels) for r in g}) > 1]
+
+
+def dem_peaks(dem: list[tuple[str, list[dict]]]) -> dict[str, float]:
+    """{label: pure DEM peak q/σ0}, the first test of each label among the inputs."""
+    peaks: dict[str, float] = {}
+    for _, runs in dem:
+        for d in runs:
+            q = np.asarray(d["q_over_p"], float)
+            if d["label"] not in peaks and np.isfinite(q).any():
+                peaks[d["label"]] = float(np.nanmax(q))
+    return peaks
+
+
+def point_peaks(run: FemRun, peaks: dict[str, float]) -> np.ndarray | None:
+    """(ng,) pure DEM peak of each Gauss point's REV; None unless every REV has a test."""
+    labels = [str(lab) for lab in run.result.mesh["element_rev"]]
+    if not all(lab in peaks for lab in labels):
+        return None
+    per_element = np.array([peaks[lab] for lab in labels])
+    ng = len(run.result.mesh["gauss_points"])
+    return np.repeat(per_element, ng // len(labels))
+
+
+def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dict]:
+    rows = []
+    for group in groups:
+        for r in group:
+            head = {"specimen": group[0].name, "run": r.name, "pattern": r.pattern,
+                    "revs": len(r.labels), "status": r.result.status, **summary(r)}
+            head.pop("dem_steps_per_point")
+            strength = point_peaks(r, peaks)
+            dev = np.asarray(r.result.fields["gp_dev_strain"], float)
+            ks = band_strain_rows(r)
+            for k, b in zip(ks, bands.band_rows(r.result, ks)):
+                band = specimen = math.nan
+                if strength is not None and b["localised"]:
+                    band = float(strength[band_geometry.band_points(dev[k])].mean())
+                    specimen = float(strength.mean())
+                rows.append({**head, "at_strain": b["axial_strain"],
+                             "inclination_deg": b["inclination_deg"],
+                             "width_elements": b["width_elements"],
+                             "onset_strain": b["onset_strain"], "band_dem_peak": band,
+                             "specimen_dem_peak": specimen})
+    return rows
+
+
+def figure(group: list[FemRun], dem: list[tuple[str, list[dict]]]) -> Figure:
+    """(a) q/σ0 and (b) ε_v against ε_a per run (gid: its stem) over the pure DEM tests of its
+    REVs (gid ``dem``), then per run its REV pattern and its ε_d at the row nearest the strain
+    all of them reached."""
+    reach = min(float(curves(r)[0][-1]) for r in group)
+    labels = {lab for r in group for lab in r.labels}
+    tests = {}
+    for _, runs in dem:
+        for d in runs:
+            if d["label"] in labels:
+                tests.setdefault(d["label"], d)
+    widths = [4.4] + [3.6, 3.4] * len(group)
+    fig = Figure(figsize=(sum(widths), 6.4), layout="constrained")
+    subs = fig.subfigures(1, 1 + 2 * len(group), width_ratios=widths, wspace=0.02)
+    a, b = subs[0].subplots(2, 1, sharex=True)
+    for i, d in enumerate(tests.values()):
+        keep = np.asarray(d["axial_strain"], float) <= max(float(curves(r)[0][-1]) for r in group)
+        for ax, key in ((a, "q_over_p"), (b, "volumetric_strain")):
+            ax.plot(np.asarray(d["axial_strain"])[keep], np.asarray(d[key])[keep],
+                    color=DEM_COLOUR, lw=0.7, gid="dem",
+                    label=f"pure DEM tests of the REVs ({len(tests)})" if i == 0 and ax is a else None)
+    for k, r in enumerate(group):
+        ea, q, ev = curves(r)
+        colour = style.FALLBACK[k % len(style.FALLBACK)]
+        text = f"{r.name}: {r.pattern}, {len(r.labels)} REVs{status_tag(r)}"
+        for ax, y in ((a, q), (b, ev)):
+            ax.plot(ea, y, color=colour, lw=1.6, label=text if ax is a else None, gid=r.stem)
+    a.set_title(style.wrap(f"(a) {group[0].name}: REVs from sets of "
+                           + ", ".join(str(len(r.labels)) for r in group), 3.4), fontsize=10)
+    a.set_ylabel(style.two_lines(style.DEVIATOR))
+    b.set_ylabel(style.two_lines(style.VOLUMETRIC))
+    b.set_xlabel(style.AXIAL_STRAIN)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    style.legend_below(subs[0], a, 1)
+    for k, r in enumerate(group):
+        pat, maps = subs[1 + 2 * k], subs[2 + 2 * k]
+        draw_pattern(pat, pat.subplots(1, 1), r.result)
+        pat.suptitle(style.wrap(f"({chr(99 + 2 * k)}) {r.name}", 3.4, 9), fontsize=9)
+        draw_fields(maps, r.result, [int(np.argmin(np.abs(curves(r)[0] - reach)))])
+        maps.suptitle(style.wrap(f"({chr(100 + 2 * k)}) " + maps.get_suptitle(), 3.4, 9),
+                      fontsize=9)
+    return fig
+
+
+def revset_items(runs: list[FemRun], dem: list[tuple[str, list[dict]]]) -> list:
+    """``compare_revsets_<stem>`` per specimen (its smallest set's run) and the table."""
+    groups = revset_groups(runs)
+    return tables.grouped_items("compare_revsets", groups, lambda g: figure(g, dem),
+                                revset_rows(groups, dem_peaks(dem)), COLUMNS, HEADER, FORMATS,
+                                NOTE)
