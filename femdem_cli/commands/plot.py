@@ -33,8 +33,8 @@ def plot(files: List[Path] = typer.Argument(
              1.0, "--deformation-scale", help="Magnify the displacement of the mesh maps.")):
     """Draw the figures and tables of result files into DIR; given several, also the comparisons
     across them (FEM×DEM against DEM, homogeneous runs together, inhomogeneous runs with their
-    homogeneous counterparts, Table VI, one specimen run with two schemes or on several
-    meshes)."""
+    homogeneous counterparts, Table VI, one specimen run with two schemes, on several meshes
+    or with its REVs drawn from sets of different sizes)."""
     from femdem_cli.plots import plot_files  # matplotlib only when plotting
 
     written = plot_files(files, resolve_out(out, "results/figures"), fmt=fmt, revs=rev or None,
