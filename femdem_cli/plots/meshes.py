@@ -190,12 +190,7 @@ def figure(group: list[FemRun]) -> Figure:
         for ax, y in ((a, q), (b, ev)):
             ax.plot(ea, y, color=colour, lw=1.5, label=text, gid=r.stem)
     a.set_title(style.wrap(f"(a) {group[0].name} on {len(group)} meshes", 3.4), fontsize=10)
-    a.set_ylabel(style.two_lines(style.DEVIATOR))
-    b.set_ylabel(style.two_lines(style.VOLUMETRIC))
-    b.set_xlabel(style.AXIAL_STRAIN)
-    for ax in (a, b):
-        ax.grid(alpha=0.3)
-    style.legend_below(subs[0], a, 1)
+    style.stacked_response(subs[0], a, b)
     for k, (sub, r) in enumerate(zip(subs[1:], group)):
         draw_fields(sub, r.result, [_common_row(r, reach)])
         sub.suptitle(style.wrap(f"({chr(98 + k)}) {mesh_name(r)}: " + sub.get_suptitle(),

@@ -134,12 +134,7 @@ def figure(group: list[FemRun], dem: list[tuple[str, list[dict]]]) -> Figure:
             ax.plot(ea, y, color=colour, lw=1.6, label=text if ax is a else None, gid=r.stem)
     a.set_title(style.wrap(f"(a) {group[0].name}: REVs from sets of "
                            + ", ".join(str(len(r.labels)) for r in group), 3.4), fontsize=10)
-    a.set_ylabel(style.two_lines(style.DEVIATOR))
-    b.set_ylabel(style.two_lines(style.VOLUMETRIC))
-    b.set_xlabel(style.AXIAL_STRAIN)
-    for ax in (a, b):
-        ax.grid(alpha=0.3)
-    style.legend_below(subs[0], a, 1)
+    style.stacked_response(subs[0], a, b)
     for k, r in enumerate(group):
         pat, maps = subs[1 + 2 * k], subs[2 + 2 * k]
         draw_pattern(pat, pat.subplots(1, 1), r.result)

@@ -88,3 +88,14 @@ def legend_below(fig, ax, ncols: int = 1) -> None:
     if handles:
         fig.legend(handles, labels, loc="outside lower center", fontsize=LEGEND_FONTSIZE,
                    ncols=max(1, min(ncols, len(handles))), frameon=False)
+
+
+def stacked_response(fig, a, b, ncols: int = 1) -> None:
+    """Labels and grid of a q/σ0 panel ``a`` over an ε_v panel ``b`` sharing ε_a, and one
+    legend of ``a``'s curves under ``fig``."""
+    a.set_ylabel(two_lines(DEVIATOR))
+    b.set_ylabel(two_lines(VOLUMETRIC))
+    b.set_xlabel(AXIAL_STRAIN)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    legend_below(fig, a, ncols)
