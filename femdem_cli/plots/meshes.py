@@ -124,13 +124,13 @@ def _width(run: FemRun) -> float:
     return float(np.ptp(nodes[:, 0]))
 
 
-def band_strain_rows(run: FemRun) -> list[int]:
-    """Rows nearest :data:`BAND_STRAINS` the run reached, and its last row; sorted."""
+def band_strain_rows(run: FemRun, strains=BAND_STRAINS) -> list[int]:
+    """Rows nearest ``strains`` the run reached, and its last row; sorted."""
     ea = curves(run)[0]
     last = len(ea) - 1
     spacing = float(np.median(np.diff(ea))) if len(ea) > 1 else 0.0
     rows = {last}
-    for e in BAND_STRAINS:
+    for e in strains:
         k = int(np.argmin(np.abs(ea - e)))
         if abs(ea[k] - e) <= 0.5 * spacing:
             rows.add(k)

@@ -8,12 +8,15 @@ on one mesh (:func:`.fem_runs.mesh_key`) whose elements take their REVs at rando
 kind ``random`` (two REVs, strong and weak) or ``draw`` (k REVs, balanced) — with at least two
 different numbers of REVs among them, smallest set first.
 
-The band (:mod:`.bands`) is measured as in :mod:`.meshes` (rows nearest 2, 4, 8 % and the last
-row). **Band REV strength**: with the pure DEM tests of the run's REVs among the inputs
-(dem_biaxial files, matched by label), the mean DEM peak q/σ0 of the REVs of the band's Gauss
-points (the top decile of ε_d) against that mean over all Gauss points: a band that seeks the
-weaker REVs has the lower mean; the two agree when the REVs play no part. Without a test for
-every REV of the run these columns are empty.
+The band (:mod:`.bands`) is measured as in :mod:`.meshes`, at the rows nearest 1, 2, 4 and 8 %
+(1 %: about where the bands form) and the last row. **Band REV strength**: with the pure DEM
+tests of the run's REVs among the inputs (dem_biaxial files, matched by label), the mean DEM
+peak q/σ0 of the REVs of the band's Gauss points (the top decile of ε_d) against that mean over
+all Gauss points: a band that seeks the weaker REVs has the lower mean; the two agree when the
+REVs play no part. **Chance**: the share of :data:`DRAWS` random sets of as many elements as the
+band touches (fixed seed) whose mean DEM peak is as low or lower — a band placed blind to the
+REVs is that weak that often; elements, not Gauss points, since an element's four points share
+one REV. Without a test for every REV of the run these columns are empty.
 """
 
 from __future__ import annotations
@@ -26,28 +29,33 @@ from matplotlib.figure import Figure
 from femdem_cli.plots import band_geometry, bands, style, tables
 from femdem_cli.plots.fem_biaxial import draw_fields, draw_pattern
 from femdem_cli.plots.fem_runs import FemRun, curves, mesh_key, status_tag
-from femdem_cli.plots.meshes import band_strain_rows, summary
+from femdem_cli.plots.meshes import band_strain_rows, n_elements, summary
 
 RANDOM = ("random", "draw")       # pattern kinds that give each element an REV at random
+STRAINS = (0.01, 0.02, 0.04, 0.08)
+DRAWS = 4000
 DEM_COLOUR = "0.65"
 
 COLUMNS = ("specimen", "run", "pattern", "revs", "status", "axial_strain", "peak_q",
            "peak_strain", "residual_q", "at_strain", "inclination_deg", "width_elements",
-           "onset_strain", "band_dem_peak", "specimen_dem_peak", "dem_steps", "wall_time")
+           "onset_strain", "band_dem_peak", "specimen_dem_peak", "chance", "dem_steps",
+           "wall_time")
 HEADER = ("specimen", "run", "pattern", "REVs", "status", "ε_a reached", "peak q/σ0",
           "ε_a at peak", "residual q/σ0", "band at ε_a", "inclination (°)", "width (elements)",
           "band onset ε_a", "DEM peak q/σ0 of the band's REVs", "DEM peak q/σ0, all points",
-          "DEM particle-steps", "wall time [s]")
+          "chance of as weak a set", "DEM particle-steps", "wall time [s]")
 FORMATS = {"axial_strain": ".4g", "peak_q": ".4g", "peak_strain": ".4g", "residual_q": ".4g",
            "at_strain": ".4g", "inclination_deg": ".1f", "width_elements": ".1f",
-           "onset_strain": ".4g", "band_dem_peak": ".4f", "specimen_dem_peak": ".4f",
+           "onset_strain": ".4g", "band_dem_peak": ".4f", "specimen_dem_peak": ".4f", "chance": ".3f",
            "dem_steps": ".4g", "wall_time": ".4g"}
 NOTE = ("\nOne specimen, REVs drawn from sets of different sizes (femdem_cli/plots/revsets.py). "
         "Residual: mean q/σ0 over the last 2 % of a completed run. Band: measured at the row "
         "nearest each strain (femdem_cli/plots/band_geometry.py); an empty inclination: not "
         "localised there. DEM peak of the band's REVs: the mean pure DEM peak q/σ0 of the REVs "
         "at the band's Gauss points (top decile of ε_d), against the mean over all Gauss points; "
-        "empty without a DEM test of every REV of the run.\n")
+        f"chance: the share of {DRAWS} random sets of as many elements as the band touches "
+        "whose mean DEM peak is as low or lower; empty without a DEM test of every REV of the "
+        "run.\n")
 
 
 def revset_groups(runs: list[FemRun]) -> list[list[FemRun]]:
@@ -82,6 +90,16 @@ def point_peaks(run: FemRun, peaks: dict[str, float]) -> np.ndarray | None:
     return np.repeat(per_element, ng // len(labels))
 
 
+def chance(element_peaks: np.ndarray, band_elements: np.ndarray, band_mean: float) -> float:
+    """Share of :data:`DRAWS` random sets of ``len(band_elements)`` elements (seed 0) whose mean
+    DEM peak is at most ``band_mean``, the band's mean over its Gauss points."""
+    rng = np.random.default_rng(0)
+    n = len(band_elements)
+    means = np.array([element_peaks[rng.choice(len(element_peaks), n, replace=False)].mean()
+                      for _ in range(DRAWS)])
+    return float(np.mean(means <= band_mean + 1e-12))
+
+
 def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dict]:
     rows = []
     for group in groups:
@@ -91,17 +109,21 @@ def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dic
             head.pop("dem_steps_per_point")
             strength = point_peaks(r, peaks)
             dev = np.asarray(r.result.fields["gp_dev_strain"], float)
-            ks = band_strain_rows(r)
+            ks = band_strain_rows(r, STRAINS)
+            per_element = len(strength) // n_elements(r) if strength is not None else 1
             for k, b in zip(ks, bands.band_rows(r.result, ks)):
-                band = specimen = math.nan
+                band = specimen = odds = math.nan
                 if strength is not None and b["localised"]:
-                    band = float(strength[band_geometry.band_points(dev[k])].mean())
+                    points = band_geometry.band_points(dev[k])
+                    band = float(strength[points].mean())
                     specimen = float(strength.mean())
+                    odds = chance(strength[::per_element], np.unique(np.nonzero(points)[0]
+                                                                       // per_element), band)
                 rows.append({**head, "at_strain": b["axial_strain"],
                              "inclination_deg": b["inclination_deg"],
                              "width_elements": b["width_elements"],
                              "onset_strain": b["onset_strain"], "band_dem_peak": band,
-                             "specimen_dem_peak": specimen})
+                             "specimen_dem_peak": specimen, "chance": odds})
     return rows
 
 

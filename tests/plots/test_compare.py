@@ -376,7 +376,8 @@ def test_revsets_band_seeks_the_weak_revs_of_a_twelve_rev_draw(tmp_path):
     assert [k for k in items if k.startswith("compare_revsets_")] == ["compare_revsets_fem_rnd"]
     rows = list(csv.DictReader(io.StringIO(items["compare_revsets.csv"])))
     assert [(r["run"], r["revs"], float(r["at_strain"])) for r in rows] == [
-        (run, n, e) for run, n in (("random-CNG", "2"), ("draw4", "4")) for e in (0.02, 0.04, 0.08)]
+        (run, n, e) for run, n in (("random-CNG", "2"), ("draw4", "4"))
+        for e in (0.01, 0.02, 0.04, 0.08)]
     gauss = gauss_point_coordinates(mesh)
     band = np.abs((gauss[:, 0] - 0.5) * np.sin(a) - (gauss[:, 1] - 1.0) * np.cos(a)) <= 0.2
     for r in rows:
@@ -388,6 +389,9 @@ def test_revsets_band_seeks_the_weak_revs_of_a_twelve_rev_draw(tmp_path):
         assert float(r["specimen_dem_peak"]) == pytest.approx(peak.mean())
     draw_rows = [r for r in rows if r["run"] == "draw4"]
     assert all(float(r["band_dem_peak"]) < float(r["specimen_dem_peak"]) - 0.3 for r in draw_rows)
+    # no random set of as many elements is as weak as the band on the W elements (10 of 50)
+    assert all(float(r["chance"]) < 0.01 for r in draw_rows)
+    assert all(0.0 <= float(r["chance"]) <= 1.0 for r in rows)
     fig = items["compare_revsets_fem_rnd"]
     ax = fig.subfigs[0].axes[0]
     assert [ln.get_gid() for ln in lines(ax) if ln.get_gid() != "dem"] == ["fem_rnd", "fem_draw"]
@@ -395,5 +399,5 @@ def test_revsets_band_seeks_the_weak_revs_of_a_twelve_rev_draw(tmp_path):
     assert clipped_texts(fig) == []
     # without the DEM test of every REV of a run, no band strength
     bare = items_of(files, ["rnd", "draw"])
-    assert all(r["band_dem_peak"] in ("", "nan") for r in
+    assert all(r["band_dem_peak"] in ("", "nan") and r["chance"] in ("", "nan") for r in
                csv.DictReader(io.StringIO(bare["compare_revsets.csv"])))
