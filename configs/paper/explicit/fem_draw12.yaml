@@ -4,8 +4,12 @@
 # The 12 are the first twelve generated, 000-011, chosen blind to their properties; they include
 # CN-B (000) and CN-A (008) of Table III.
 # Scale: 200 Gauss points x about one pure DEM test of a 400-disk REV to 8 % (4e10 particle-
-# steps at the floor, 2.2-2.4x that once the specimen localises); about 45-60 min on 2 cores.
-# Not run yet.
+# steps at the floor, 2.2-2.4x that once the specimen localises).
+# Measured: completed to 8 % on 2026-12-23: 37 060 macro steps, 9.73e10 particle-steps (2.3 x the
+# floor), 4 238 s on 2 cores (points dealt; on a machine about 2.4 x slower per particle-step than the
+# one of 2026-12-18, where random CNG took 1 762 s for 9.49e10); peak q/sigma0 1.566 at 1.00 %,
+# residual 0.939; one band from the top-left corner falling at -55 to -47 deg, starting in the
+# weakest REV (005) (docs/reproduction.md, claim 9)
 name: draw12-explicit
 revs: results/paper/revs.h5
 pattern: {kind: draw, labels: ["000", "001", "002", "003", "004", "005", "006", "007", "008", "009", "010", "011"], seed: 2016}
