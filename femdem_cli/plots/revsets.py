@@ -90,11 +90,11 @@ def point_peaks(run: FemRun, peaks: dict[str, float]) -> np.ndarray | None:
     return np.repeat(per_element, ng // len(labels))
 
 
-def chance(element_peaks: np.ndarray, band_elements: np.ndarray, band_mean: float) -> float:
-    """Share of :data:`DRAWS` random sets of ``len(band_elements)`` elements (seed 0) whose mean
-    DEM peak is at most ``band_mean``, the band's mean over its Gauss points."""
+def chance(element_peaks: np.ndarray, n: int, band_mean: float) -> float:
+    """Share of :data:`DRAWS` random sets of ``n`` of the elements (seed 0), ``element_peaks``
+    (ne,) their REVs' DEM peaks, whose mean is at most ``band_mean``, the band's mean over its
+    Gauss points."""
     rng = np.random.default_rng(0)
-    n = len(band_elements)
     means = np.array([element_peaks[rng.choice(len(element_peaks), n, replace=False)].mean()
                       for _ in range(DRAWS)])
     return float(np.mean(means <= band_mean + 1e-12))
@@ -117,8 +117,8 @@ def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dic
                     points = band_geometry.band_points(dev[k])
                     band = float(strength[points].mean())
                     specimen = float(strength.mean())
-                    odds = chance(strength[::per_element], np.unique(np.nonzero(points)[0]
-                                                                       // per_element), band)
+                    touched = len(np.unique(np.nonzero(points)[0] // per_element))
+                    odds = chance(strength[::per_element], touched, band)
                 rows.append({**head, "at_strain": b["axial_strain"],
                              "inclination_deg": b["inclination_deg"],
                              "width_elements": b["width_elements"],
