@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from femdem_cli.plots import bands, style, tables
 from femdem_cli.plots.fem_biaxial import draw_fields
 from femdem_cli.plots.fem_runs import FemRun, costs, curves, status_tag, stored_config
+from femdem_cli.status import Status
 
 BAND_STRAINS = (0.02, 0.04, 0.08)
 REDRAWN = ("checkerboard", "random", "draw")   # pattern kinds drawn anew on every mesh
@@ -147,7 +148,8 @@ def summary(run: FemRun) -> dict:
     cost = costs(run)
     steps = cost["dem_steps"]
     return {"axial_strain": float(ea[-1]), "peak_q": float(q[k]), "peak_strain": float(ea[k]),
-            "residual_q": float(np.mean(q[tail])) if run.result.status == "completed" else math.nan,
+            "residual_q": float(np.mean(q[tail])) if run.result.status == Status.COMPLETED
+            else math.nan,
             "dem_steps": steps,
             "dem_steps_per_point": steps / len(run.result.mesh["gauss_points"]),
             "wall_time": cost["wall_time"]}

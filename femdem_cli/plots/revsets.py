@@ -69,15 +69,20 @@ def revset_groups(runs: list[FemRun]) -> list[list[FemRun]]:
             if len({len(r.labels) for r in g}) > 1]
 
 
-def dem_peaks(dem: list[tuple[str, list[dict]]]) -> dict[str, float]:
-    """{label: pure DEM peak q/σ0}, the first test of each label among the inputs."""
-    peaks: dict[str, float] = {}
+def dem_tests(dem: list[tuple[str, list[dict]]]) -> dict[str, dict]:
+    """{label: pure DEM test}, the first test of each label among the inputs with a finite
+    q/σ0."""
+    tests: dict[str, dict] = {}
     for _, runs in dem:
         for d in runs:
-            q = np.asarray(d["q_over_p"], float)
-            if d["label"] not in peaks and np.isfinite(q).any():
-                peaks[d["label"]] = float(np.nanmax(q))
-    return peaks
+            if d["label"] not in tests and np.isfinite(np.asarray(d["q_over_p"], float)).any():
+                tests[d["label"]] = d
+    return tests
+
+
+def dem_peaks(tests: dict[str, dict]) -> dict[str, float]:
+    """{label: pure DEM peak q/σ0} of :func:`dem_tests`."""
+    return {lab: float(np.nanmax(np.asarray(d["q_over_p"], float))) for lab, d in tests.items()}
 
 
 def point_peaks(run: FemRun, peaks: dict[str, float]) -> np.ndarray | None:
@@ -133,17 +138,14 @@ def figure(group: list[FemRun], dem: list[tuple[str, list[dict]]]) -> Figure:
     all of them reached."""
     reach = min(float(curves(r)[0][-1]) for r in group)
     labels = {lab for r in group for lab in r.labels}
-    tests = {}
-    for _, runs in dem:
-        for d in runs:
-            if d["label"] in labels:
-                tests.setdefault(d["label"], d)
+    tests = {lab: d for lab, d in dem_tests(dem).items() if lab in labels}
+    longest = max(float(curves(r)[0][-1]) for r in group)
     widths = [4.4] + [3.6, 3.4] * len(group)
     fig = Figure(figsize=(sum(widths), 6.4), layout="constrained")
     subs = fig.subfigures(1, 1 + 2 * len(group), width_ratios=widths, wspace=0.02)
     a, b = subs[0].subplots(2, 1, sharex=True)
     for i, d in enumerate(tests.values()):
-        keep = np.asarray(d["axial_strain"], float) <= max(float(curves(r)[0][-1]) for r in group)
+        keep = np.asarray(d["axial_strain"], float) <= longest
         for ax, key in ((a, "q_over_p"), (b, "volumetric_strain")):
             ax.plot(np.asarray(d["axial_strain"])[keep], np.asarray(d[key])[keep],
                     color=DEM_COLOUR, lw=0.7, gid="dem",
@@ -171,5 +173,5 @@ def revset_items(runs: list[FemRun], dem: list[tuple[str, list[dict]]]) -> list:
     """``compare_revsets_<stem>`` per specimen (its smallest set's run) and the table."""
     groups = revset_groups(runs)
     return tables.grouped_items("compare_revsets", groups, lambda g: figure(g, dem),
-                                revset_rows(groups, dem_peaks(dem)), COLUMNS, HEADER, FORMATS,
-                                NOTE)
+                                revset_rows(groups, dem_peaks(dem_tests(dem))), COLUMNS, HEADER,
+                                FORMATS, NOTE)
