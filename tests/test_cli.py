@@ -133,6 +133,8 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
                "dem_biaxial.executor.kind=serial",
                "fem_homogeneous.loading.max_axial_strain=0.002",
                "fem_homogeneous.executor.kind=serial",
+               "fem_explicit.loading.max_axial_strain=0.002",
+               "fem_explicit.executor.kind=serial",
                "fem_imperfection.loading.max_axial_strain=0.002",
                "fem_imperfection.executor.kind=serial",
                "sweep.set={loading.max_axial_strain: 0.002, executor.kind: serial}"):
@@ -162,7 +164,8 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
             assert len(runs[k]["axial_strain"]) in (4, 5), k
             assert runs[k].attrs["status"] == "completed"
     # FEM×DEM on the demo's own REVs: the weak one everywhere, and one weak element in strong
-    for name, labels in (("demo-homogeneous", {weak}), ("demo-imperfection", {weak, strong})):
+    for name, labels in (("demo-homogeneous", {weak}), ("demo-explicit", {weak}),
+                         ("demo-imperfection", {weak, strong})):
         with h5py.File(out / f"fem_{name}.h5") as f:
             assert (f.attrs["kind"], f.attrs["status"]) == ("fem_biaxial", "completed"), name
             assert f["steps/axial_strain"][-1] == pytest.approx(0.002, rel=1e-9)
@@ -174,7 +177,8 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
                                                               "min_iterations=1000"]
     figs = sorted(p.name for p in (out / "figures").iterdir())
     for name in ("dem_biaxial_strength.png", "fem_demo-imperfection_fields.png",
-                 "compare_fig9-12_fem_demo-imperfection.png", "sweep_pareto.png",
+                 "compare_fig9-12_fem_demo-imperfection.png",
+                 "compare_schemes_fem_demo-explicit.png", "sweep_pareto.png",
                  "sweep_failures.png"):
         assert name in figs, name
     assert any(n.startswith("compare_fig6_") for n in figs)

@@ -2,6 +2,10 @@
 # points of 40-disk REVs) with fem.scheme explicit, to 0.4 % (SPEC §7b).
 #   femdem fem-biaxial configs/smoke/fem_explicit.yaml --revs results/smoke/selected.h5
 # Scale: 8 Gauss points x 40 disks to 0.4 %: about 1e6 particle-steps, seconds.
+# It warns "explicit run not quasi-static" (at 0.275 %: kinetic energy 4 % of the platen work,
+# threshold 1 %) on purpose: transit_strain 1e-3, five times the paper configs' 2e-4, keeps it to
+# seconds for the tests, which check the scheme's mechanics (bits, resume, cost), not its
+# answer; the paper configs' numerics do not warn.
 name: smoke-explicit
 revs: results/smoke/selected.h5
 mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}

@@ -20,5 +20,6 @@ class DemoConfig(StrictModel):
     generate: GenerateConfig
     dem_biaxial: Optional[DemBiaxialConfig] = None
     fem_homogeneous: Optional[FemBiaxialConfig] = None
+    fem_explicit: Optional[FemBiaxialConfig] = None
     fem_imperfection: Optional[FemBiaxialConfig] = None
     sweep: Optional[SweepConfig] = None

@@ -118,7 +118,7 @@ class RevShard:
     def _sync(self) -> None:
         """Bring the resident batch's pair counts back into the committed states."""
         if self.resident is not None:
-            self.resident.synced_states()
+            self.resident.sync_pair_counts()
 
     def perturb(self, hs: np.ndarray) -> dict:
         """Stresses of k runs per REV from the committed states, hs (m, k, 2, 2); nothing kept."""
@@ -137,9 +137,6 @@ class RevShard:
     def states(self) -> list[RevState]:
         self._sync()
         return [st.copy() for st in self.committed]
-
-    def trial_states(self) -> list[RevState]:
-        return [st.copy() for st in self.trial]
 
     def load(self, states: list[RevState]) -> None:
         self.committed = [st.copy() for st in states]

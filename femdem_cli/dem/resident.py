@@ -149,10 +149,9 @@ class ResidentBatch:
         return {"stress": sig, "status": status, "steps": steps, "cn": np.atleast_1d(cn),
                 "kernel_s": np.full(m, kernel / m)}
 
-    def synced_states(self) -> list[RevState]:
-        """Copies of the current states (pair counts brought back from the kernels)."""
-        out = []
+    def sync_pair_counts(self) -> list[RevState]:
+        """The current states (not copies), their pair counts brought back from the kernels
+        (the kernels keep them in their own arrays)."""
         for st, npair in zip(self.states, self.npair):
             st.npair = int(npair[0])
-            out.append(st.copy())
-        return out
+        return self.states

@@ -50,7 +50,10 @@ class ShippingExecutor(ProcessExecutor):
             self._rpc("load", [(part,) for part in self.pick(src)])
             out = self._rpc(op, args)
             if op == "evaluate":
-                self.trial_held = self.gather(self._rpc("trial_states", [()] * len(args)))
+                # the trial states back: the shard promotes them and hands them over (the
+                # next call ships its own states first, so nothing the workers keep is read)
+                self._rpc("commit", [()] * len(args))
+                self.trial_held = self.gather(self._rpc("states", [()] * len(args)))
             return out
         if op == "commit":
             self.held, self.trial_held = self.trial_held, None

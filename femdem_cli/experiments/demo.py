@@ -14,8 +14,8 @@ from femdem_cli.progress import Reporter
 
 MARKER = ".femdem-demo"
 # figures the demo names at the end (the README shows them)
-MAIN_FIGURES = ("dem_biaxial_strength", "compare_fig6", "compare_fig9-12", "sweep_pareto",
-                "sweep_failures", "revs_histograms")
+MAIN_FIGURES = ("dem_biaxial_strength", "compare_fig6", "compare_schemes", "compare_fig9-12",
+                "sweep_pareto", "sweep_failures", "revs_histograms")
 
 
 def _on_demo_revs(fc, selected: Path, ranking: Path | None):
@@ -74,7 +74,7 @@ def run_demo(cfg: DemoConfig, rep: Reporter) -> dict:
     else:
         files = [revs, selected]
     ranking = result.get("dem_biaxial")
-    for key in ("fem_homogeneous", "fem_imperfection"):
+    for key in ("fem_homogeneous", "fem_explicit", "fem_imperfection"):
         fc = getattr(cfg, key)
         if fc is None:
             continue

@@ -1,7 +1,10 @@
-"""Runner of ``femdem fem-biaxial``: config -> BiaxialSimulation -> fem_<name>.h5.
+"""Runner of ``femdem fem-biaxial``: config -> a scheme -> fem_<name>.h5.
 
-Tangent methods: ``fem/tangent_methods.py`` (one table: the Newton policy and the DEM "how"
-of each). ``fem.scheme: explicit`` runs ``fem/explicit.py`` instead of the Newton loop.
+Both schemes are a ``fem/record.Scheme`` (``fem/biaxial.py``, the implicit Newton loop; with
+``fem.scheme: explicit``, ``fem/explicit.py``) driven by one loop (:func:`_run`): start or
+resume, a row at a time, checkpoint, finish. What differs lies in :class:`_SchemeRun` (the
+row's warning, its progress line, the file's final attributes). Tangent methods:
+``fem/tangent_methods.py`` (one table: the Newton policy and the DEM "how" of each).
 
 Files: a run writes its result whole at most every ``fem.checkpoint_every`` seconds and at the
 end, both schemes (``io/fem_file.py`` gives the reasons). A new
@@ -23,8 +26,9 @@ from femdem_cli.config.base import dump_config, resume_key
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
-from femdem_cli.fem.biaxial import BiaxialSimulation, StepRecord
+from femdem_cli.fem.biaxial import BiaxialSimulation
 from femdem_cli.fem.explicit import ExplicitOptions, ExplicitSimulation
+from femdem_cli.fem.record import RowRecord, Scheme
 from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.materials_elastic import LinearElastic, lame
 from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
@@ -81,8 +85,7 @@ def explicit_options(cfg: FemBiaxialConfig) -> ExplicitOptions:
     return ExplicitOptions(**cfg.fem.explicit.model_dump(exclude={"stress_window"}))
 
 
-def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None
-                     ) -> BiaxialSimulation | ExplicitSimulation:
+def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> Scheme:
     """The simulation of a config; its law holds workers until ``sim.law.close()``."""
     mc, f = cfg.mesh, cfg.fem
     mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
@@ -107,12 +110,6 @@ def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None
     except BaseException:
         law.close()
         raise
-
-
-def _fields(rec: StepRecord) -> dict:
-    return {"displacement": rec.displacement, "gp_stress": rec.gp_stress,
-            "gp_dev_strain": rec.gp_dev_strain, "gp_cn": rec.gp_cn,
-            "gp_localisation": rec.gp_localisation}
 
 
 def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False,
@@ -141,11 +138,10 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
                 reporter.summary(f"{cfg.name}: already completed ({old.n_steps - 1} steps) -> {out}")
                 return Status.COMPLETED.value
         sim = build_simulation(cfg, law)
-        runner = _run_explicit if cfg.fem.scheme == "explicit" else _run
         try:
-            status, cause, writer = runner(cfg, sim, dest.work, config_text, dest.resuming,
-                                           reporter, _config_warnings(cfg, sim.law, reporter),
-                                           found)
+            status, cause, writer = _run(cfg, sim, dest.work, config_text, dest.resuming,
+                                         reporter, _config_warnings(cfg, sim.law, reporter),
+                                         found)
         finally:
             sim.law.close()
         try:
@@ -166,7 +162,7 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
     else:
         work = (f"{int(np.sum(steps['iterations']))} Newton iterations, "
                 f"{int(np.sum(steps['step_cuts']))} cuts")
-    reporter.summary(f"{cfg.name}: {status} after {sim.step} steps at axial strain {ea:.4g}, "
+    reporter.summary(f"{cfg.name}: {status} after {sim.row} steps at axial strain {ea:.4g}, "
                      f"peak q/sigma0 {peak:.4g}, {work}, "
                      f"{np.sum(steps['wall_time']):.2f} s -> {out}")
     if status != Status.COMPLETED:
@@ -192,8 +188,8 @@ def _totals(steps: dict) -> dict:
             "dem_not_equilibrium_total": int(np.sum(steps["dem_not_equilibrium"]))}
 
 
-def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, continuing: bool,
-                 reporter: Reporter, inputs: dict) -> FemWriter:
+def _open_writer(cfg: FemBiaxialConfig, sim: Scheme, work: Path, config_text: str,
+                 continuing: bool, reporter: Reporter, inputs: dict) -> FemWriter:
     """The run's writer: the file continued from its checkpoint (the simulation restored), or
     a new one holding row 0 (the initial state) and its checkpoint, and the hashes of the
     ``inputs`` a resume must find unchanged (``io/inputs.py``)."""
@@ -201,12 +197,7 @@ def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, conti
     if continuing:
         writer, ck = FemWriter.resume(work)
         sim.restore(ck)
-        if sim.step == 0 and isinstance(sim, BiaxialSimulation):
-            # the operator of step 1 is computed with row 0 (initial_record) and counted in
-            # row 0; the checkpoint does not hold it, so compute it the same way again, or
-            # step 1 would compute it and count it twice (dem_steps not the uninterrupted run's)
-            sim.initial_record()
-        reporter.log(f"resuming {cfg.name} at row {sim.step} (axial strain "
+        reporter.log(f"resuming {cfg.name} at row {sim.row} (axial strain "
                      f"{sim.top_displacement / mesh.height:.4g})")
         return writer
     seed = cfg.pattern.seed if cfg.pattern.kind in ("random", "draw") else None
@@ -215,63 +206,51 @@ def _open_writer(cfg: FemBiaxialConfig, sim, work: Path, config_text: str, conti
                        element_rev=sim.gp_labels[::4], seed=seed)
     input_files.record(writer.attrs, inputs)
     rec0 = sim.initial_record()
-    writer.append(rec0.scalars, _fields(rec0), sim.checkpoint())
+    writer.append(rec0.scalars, rec0.fields(), sim.checkpoint())
     return writer
 
 
-def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text: str,
-         continuing: bool, reporter: Reporter, warnings: list[str], inputs: dict
-         ) -> tuple[str, str, FemWriter]:
-    """The implicit scheme's run: a row per converged step, its checkpoint taken in memory
-    (so a stop at any step keeps every step), the file written at most every
-    ``fem.checkpoint_every`` seconds and at the end (``io/fem_file.py``)."""
+def _run(cfg: FemBiaxialConfig, sim: Scheme, work: Path, config_text: str, continuing: bool,
+         reporter: Reporter, warnings: list[str], inputs: dict) -> tuple[str, str, FemWriter]:
+    """Either scheme's run: a row at a time, the file written at most every
+    ``fem.checkpoint_every`` seconds and at the end (``io/fem_file.py``); the checkpoint of
+    every row kept in memory when the scheme asks (``Scheme.checkpoint_each_row``), so that a
+    stop keeps every row, else taken only when written."""
     import time
 
-    mesh = sim.mesh
-    target = cfg.loading.max_axial_strain * mesh.height
+    how = _SchemeRun.of(cfg, sim)
+    target = cfg.loading.max_axial_strain * sim.mesh.height
     every = cfg.fem.checkpoint_every
     writer = _open_writer(cfg, sim, work, config_text, continuing, reporter, inputs)
     last_write = [time.monotonic()]
-    law = sim.law
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
             done = [int(1000 * sim.top_displacement / target)]
 
-            def on_step(rec: StepRecord) -> None:
-                # the end is written by finish (with the checkpoint of the last step)
-                due = time.monotonic() - last_write[0] >= every
-                writer.append(rec.scalars, _fields(rec), sim.checkpoint(), write=due)
-                if due:
+            def on_row(rec: RowRecord) -> None:
+                w = how.warning(rec, warnings)
+                if w is not None:
+                    reporter.warn(w)
+                    warnings.append(w)
+                final = sim.top_displacement >= target * (1 - 1e-12)
+                write = final or time.monotonic() - last_write[0] >= every
+                ck = sim.checkpoint() if write or sim.checkpoint_each_row else None
+                writer.append(rec.scalars, rec.fields(), ck, write=write)
+                if write:
                     last_write[0] = time.monotonic()
-                if not any(w.startswith("dem.min_iterations") for w in warnings):
-                    w = min_iterations_warning(cfg, law)
-                    if w is not None:
-                        reporter.warn(w)
-                        warnings.append(w)
-                s = rec.scalars
                 now = int(1000 * sim.top_displacement / target + 1e-9)
-                advance(now - done[0], f"step {rec.step} ea={s['axial_strain']:.4g} "
-                        f"q/p={s['q_over_p']:.4g} it={s['iterations']}")
+                advance(now - done[0], how.progress(rec))
                 done[0] = now
 
-            def on_cut(delta, res) -> None:
-                reporter.debug(f"step {sim.step + 1}: size {delta:.3g} failed: {res.cause}")
-
-            status, cause = sim.run(target, on_step, on_cut)
-    except KeyboardInterrupt:  # rows of the last checkpoint: a stop inside on_step cannot split
+            status, cause = sim.run(target, on_row, reporter.debug)
+    except KeyboardInterrupt:  # rows of the last checkpoint: a stop inside on_row cannot split
         writer.finish(Status.INTERRUPTED.value, "interrupted by the user", to_checkpoint=True)
         raise
     except Exception as exc:
         writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}", to_checkpoint=True)
         raise
     steps = writer.rows
-    writer.finish(status, cause, **_totals(steps),
-                  newton_iterations_total=int(np.sum(steps["iterations"])),
-                  step_cuts_total=int(np.sum(steps["step_cuts"])),
-                  operator_policy=sim.policy.kind,
-                  tangent_calls_this_invocation=sim.policy.tangent_calls,
-                  tangent_fallbacks_this_invocation=law.cost().tangent_fallbacks,
-                  forced_dem_steps_this_invocation=law.cost().forced_particle_steps,
+    writer.finish(status, cause, **_totals(steps), **how.final_attrs(writer.rows, warnings),
                   warnings="\n".join(warnings))
     return status, cause, writer
 
@@ -281,6 +260,7 @@ def _run(cfg: FemBiaxialConfig, sim: BiaxialSimulation, work: Path, config_text:
 # configs; a kinetic energy of 1 % of the work means the inertia carries a measurable share.
 QUASI_STATIC_EF = 0.05
 QUASI_STATIC_KINETIC = 0.01
+_NOT_QUASI_STATIC = "explicit run not quasi-static"
 
 
 def _quasi_static_warning(s: dict, ramp_strain: float) -> str | None:
@@ -290,63 +270,61 @@ def _quasi_static_warning(s: dict, ramp_strain: float) -> str | None:
     if s["axial_strain"] <= ramp_strain:
         return None
     if s["EF"] > QUASI_STATIC_EF or s["kinetic_ratio"] > QUASI_STATIC_KINETIC:
-        return (f"explicit run not quasi-static at axial strain {s['axial_strain']:.4g}: "
+        return (f"{_NOT_QUASI_STATIC} at axial strain {s['axial_strain']:.4g}: "
                 f"out-of-balance ratio {s['EF']:.3g} (threshold {QUASI_STATIC_EF}), kinetic "
                 f"energy / platen work {s['kinetic_ratio']:.3g} (threshold "
                 f"{QUASI_STATIC_KINETIC}); lower fem.explicit.transit_strain")
     return None
 
 
-def _run_explicit(cfg: FemBiaxialConfig, sim: ExplicitSimulation, work: Path, config_text: str,
-                  continuing: bool, reporter: Reporter, warnings: list[str], inputs: dict
-                  ) -> tuple[str, str, FemWriter]:
-    """The explicit scheme's run: rows every ``fem.explicit.row_every`` of axial strain, the
-    file written at most every ``fem.checkpoint_every`` seconds (and at the end)."""
-    import time
+class _SchemeRun:
+    """What the one run loop does differently per scheme: the row's warning (given once), its
+    progress line, the final attributes. The implicit scheme's."""
 
-    mesh = sim.mesh
-    target = cfg.loading.max_axial_strain * mesh.height
-    every = cfg.fem.checkpoint_every
-    writer = _open_writer(cfg, sim, work, config_text, continuing, reporter, inputs)
-    last_write = [time.monotonic()]
-    try:
-        with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
-            done = [int(1000 * sim.top_displacement / target)]
+    def __init__(self, cfg: FemBiaxialConfig, sim: Scheme):
+        self.cfg, self.sim = cfg, sim
 
-            def on_row(rec: StepRecord) -> None:
-                s = rec.scalars
-                w = _quasi_static_warning(s, sim.ramp_strain + cfg.fem.explicit.row_every)
-                if w is not None and not any(x.startswith("explicit run not quasi") for x in warnings):
-                    reporter.warn(w)
-                    warnings.append(w)
-                final = sim.top_displacement >= target * (1 - 1e-12)
-                ck = None
-                if final or time.monotonic() - last_write[0] >= every:
-                    ck = sim.checkpoint()
-                dt_io = writer.append(s, _fields(rec), ck)
-                if ck is not None:
-                    last_write[0] = time.monotonic()
-                    writer.rows["io_time"][-1] = dt_io
-                now = int(1000 * sim.top_displacement / target + 1e-9)
-                advance(now - done[0], f"row {rec.step} ea={s['axial_strain']:.4g} "
-                        f"q/p={s['q_over_p']:.4g} EF={s['EF']:.2g} macro={s['macro_steps']}")
-                done[0] = now
+    @staticmethod
+    def of(cfg: FemBiaxialConfig, sim: Scheme) -> "_SchemeRun":
+        return (_ExplicitRun if cfg.fem.scheme == "explicit" else _SchemeRun)(cfg, sim)
 
-            status, cause = sim.run(target, on_row)
-    except KeyboardInterrupt:
-        writer.finish(Status.INTERRUPTED.value, "interrupted by the user", to_checkpoint=True)
-        raise
-    except Exception as exc:
-        writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}", to_checkpoint=True)
-        raise
-    steps = writer.rows
-    ef = np.asarray(steps["EF"][1:], dtype=float)
-    kr = np.asarray(steps["kinetic_ratio"][1:], dtype=float)
-    writer.finish(status, cause, scheme="explicit", **_totals(steps),
-                  macro_steps_total=int(np.sum(steps["macro_steps"])),
-                  newton_iterations_total=0, step_cuts_total=0,
-                  max_out_of_balance=float(ef.max()) if ef.size else 0.0,
-                  max_kinetic_ratio=float(kr.max()) if kr.size else 0.0,
-                  quasi_static=not any(w.startswith("explicit run not quasi") for w in warnings),
-                  warnings="\n".join(warnings))
-    return status, cause, writer
+    def warning(self, rec: RowRecord, given: list[str]) -> str | None:
+        if any(w.startswith("dem.min_iterations") for w in given):
+            return None
+        return min_iterations_warning(self.cfg, self.sim.law)
+
+    def progress(self, rec: RowRecord) -> str:
+        s = rec.scalars
+        return (f"step {rec.row} ea={s['axial_strain']:.4g} q/p={s['q_over_p']:.4g} "
+                f"it={s['iterations']}")
+
+    def final_attrs(self, steps: dict, warnings: list[str]) -> dict:
+        law, policy = self.sim.law, self.sim.policy
+        return {"newton_iterations_total": int(np.sum(steps["iterations"])),
+                "step_cuts_total": int(np.sum(steps["step_cuts"])),
+                "operator_policy": policy.kind,
+                "tangent_calls_this_invocation": policy.tangent_calls,
+                "tangent_fallbacks_this_invocation": law.cost().tangent_fallbacks,
+                "forced_dem_steps_this_invocation": law.cost().forced_particle_steps}
+
+
+class _ExplicitRun(_SchemeRun):
+    def warning(self, rec: RowRecord, given: list[str]) -> str | None:
+        if any(w.startswith(_NOT_QUASI_STATIC) for w in given):
+            return None
+        return _quasi_static_warning(rec.scalars,
+                                     self.sim.ramp_strain + self.cfg.fem.explicit.row_every)
+
+    def progress(self, rec: RowRecord) -> str:
+        s = rec.scalars
+        return (f"row {rec.row} ea={s['axial_strain']:.4g} q/p={s['q_over_p']:.4g} "
+                f"EF={s['EF']:.2g} macro={s['macro_steps']}")
+
+    def final_attrs(self, steps: dict, warnings: list[str]) -> dict:
+        ef = np.asarray(steps["EF"][1:], dtype=float)
+        kr = np.asarray(steps["kinetic_ratio"][1:], dtype=float)
+        return {"scheme": "explicit", "macro_steps_total": int(np.sum(steps["macro_steps"])),
+                "newton_iterations_total": 0, "step_cuts_total": 0,
+                "max_out_of_balance": float(ef.max()) if ef.size else 0.0,
+                "max_kinetic_ratio": float(kr.max()) if kr.size else 0.0,
+                "quasi_static": not any(w.startswith(_NOT_QUASI_STATIC) for w in warnings)}

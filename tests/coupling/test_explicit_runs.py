@@ -61,12 +61,12 @@ def interrupt_at(monkeypatch, row: int, cfg, out) -> None:
     """Run cfg into out with a Ctrl-C right after row ``row`` is handed to the runner."""
     real_run = explicit_module.ExplicitSimulation.run
 
-    def interrupted(self, target, on_row=None):
+    def interrupted(self, target, on_row=None, on_note=None):
         def on(rec):
             on_row(rec)
-            if rec.step == row:
+            if rec.row == row:
                 raise KeyboardInterrupt
-        return real_run(self, target, on)
+        return real_run(self, target, on, on_note)
 
     with monkeypatch.context() as m:
         m.setattr(explicit_module.ExplicitSimulation, "run", interrupted)
@@ -75,8 +75,9 @@ def interrupt_at(monkeypatch, row: int, cfg, out) -> None:
 
 
 def test_interrupted_run_resumes_bitwise(tmp_path, selected, reference, monkeypatch):
-    """Ctrl-C after row 7 with a checkpoint every 3 rows' worth of time: the file keeps the
-    rows of its last checkpoint, and --resume continues to the same bits."""
+    """Ctrl-C after row 7 with a checkpoint written after every row (checkpoint_every 0): the
+    file keeps the rows of its last checkpoint, all 8, and --resume continues to the same
+    bits."""
     cfg = config(tmp_path, selected, executor={"kind": "process", "workers": 2},
                  **{"fem.checkpoint_every": 0.0})
     out = tmp_path / "r.h5"
@@ -145,7 +146,7 @@ def test_resident_call_is_the_implicit_strain_phase(selected):
     rate = inertial_rate(1e-3, st.mean_diameter(), mat.density, mat.pressure)
     lam_min = np.linalg.eigvalsh(0.5 * (h + h.T))[0]
     assert n == int(np.ceil(-lam_min / (rate * time_step(st.radius, mat))))
-    got = batch.synced_states()[0]
+    got = batch.sync_pair_counts()[0]
     assert np.array_equal(got.s, pk.state.s) and np.array_equal(got.v, pk.state.v)
     assert np.array_equal(got.hc, pk.state.hc)
 
@@ -229,7 +230,7 @@ def test_stress_window_is_the_mean_of_the_calls_last_steps(selected):
     dH = h @ hc0
     stresses = []
     for k in range(n):
-        hc = parts.synced_states()[0].hc
+        hc = parts.sync_pair_counts()[0].hc.copy()
         target = hc0 + (k + 1) / n * dH
         hk = (target - hc) @ np.linalg.inv(hc)          # this step's increment from where it is
         r = parts.advance(hk[None], rebuild=(k == 0))

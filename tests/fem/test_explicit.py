@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from femdem_cli.fem.biaxial import BiaxialSimulation
-from femdem_cli.fem.explicit import DENSITY, ExplicitOptions, ExplicitSimulation
+from femdem_cli.fem import explicit as explicit_module
+from femdem_cli.fem.explicit import ExplicitOptions, ExplicitSimulation, frame, from_checkpoint
 from femdem_cli.fem.lumped_mass import element_masses, nodal_masses
 from femdem_cli.fem.materials_elastic import LinearElastic, lame
 from femdem_cli.fem.mesh import rectangle_mesh
@@ -106,8 +107,8 @@ def test_a_verification_law_counts_every_point_it_advances():
     law = LinearElastic(E, NU)
     sim = explicit(law, transit_strain=1e-3)
     status, _ = run_rows(sim, 0.002)
-    assert status == ("completed", "") and sim.macro_step > 0
-    assert law.cost().calls == sim.mesh.n_gauss * sim.macro_step
+    assert status == ("completed", "") and sim.state.macro_step > 0
+    assert law.cost().calls == sim.mesh.n_gauss * sim.state.macro_step
 
 
 def test_stability_guard_trips_above_the_time_step_bound():
@@ -129,7 +130,8 @@ def test_time_step_matches_the_bound_of_the_lumped_system():
     sim.initial_record()
     from femdem_cli.fem.assembly import element_stiffness, kinematics, step_geometry
 
-    geo = step_geometry(sim.x, sim.mesh.elements)
+    p = sim.problem
+    geo = step_geometry(p.mesh.nodes + sim.state.u, sim.mesh.elements)
     ne = sim.mesh.n_elements
     c = np.broadcast_to(LinearElastic(E, NU).tangent({"stress": np.zeros((1, 2, 2))})[0],
                         (ne, 4, 4, 4))
@@ -137,15 +139,54 @@ def test_time_step_matches_the_bound_of_the_lumped_system():
                            kinematics(geo, np.zeros((ne, 8, 2))))
     from femdem_cli.fem.assembly import Assembler
 
-    k = Assembler(sim.mesh, sim.bc.fixed, SIG0).full_matrix(ke).toarray()
-    free = sim.free
+    k = Assembler(sim.mesh, p.bc.fixed, SIG0).full_matrix(ke).toarray()
+    free = p.free
     kf = 0.5 * (k + k.T)[np.ix_(free, free)]
-    m = 1.0 / sim.inv_m[free]
+    m = 1.0 / p.inv_m[free]
     w2 = sla.eigvalsh(kf, np.diag(m)).max()
     dt_exact = 2.0 / np.sqrt(w2)
-    assert sim.dt <= dt_exact * (1 + 1e-9)
-    assert sim.dt > dt_exact / 1.5
-    assert DENSITY == 1.0
+    assert sim.state.dt <= dt_exact * (1 + 1e-9)
+    assert sim.state.dt > dt_exact / 1.5
+
+
+def test_the_fictitious_density_does_not_change_the_answer(monkeypatch):
+    """ρ only rescales time when the rate is given as a transit strain (fem/explicit.py,
+    "Mass"): a 4 × denser specimen gives the same rows up to rounding (the macro steps are
+    the same, each dt twice as long)."""
+    def rows_at(density):
+        with monkeypatch.context() as m:
+            m.setattr(explicit_module, "DENSITY", density)
+            sim = explicit(LinearElastic(E, NU), transit_strain=1e-3, row_every=5e-4)
+            status, rows = run_rows(sim, 0.003)
+        assert status == ("completed", "")
+        return sim, rows
+
+    light, a = rows_at(1.0)
+    heavy, b = rows_at(4.0)
+    assert [r.scalars["macro_steps"] for r in a] == [r.scalars["macro_steps"] for r in b]
+    assert heavy.state.dt == pytest.approx(2 * light.state.dt, rel=1e-12)
+    for ra, rb in zip(a, b):
+        np.testing.assert_allclose(rb.gp_stress, ra.gp_stress, rtol=1e-9, atol=1e-12)
+        assert rb.scalars["q_over_p"] == pytest.approx(ra.scalars["q_over_p"], rel=1e-9)
+
+
+def test_the_checkpoint_is_the_whole_state_record():
+    """Every field of the state record goes into the checkpoint and comes back bitwise, so a
+    field added to ExplicitState cannot be forgotten by the checkpoint."""
+    import dataclasses
+
+    law = NeoHookean(E, NU)
+    sim = explicit(law, transit_strain=1e-3, row_every=5e-4)
+    run_rows(sim, 0.002)
+    back = from_checkpoint(sim.checkpoint(), law)
+    for f in dataclasses.fields(sim.state):
+        a, b = getattr(sim.state, f.name), getattr(back, f.name)
+        if f.name == "law_state":
+            assert a.keys() == b.keys()
+            for k in a:
+                assert np.array_equal(a[k], b[k]), k
+        else:
+            assert np.array_equal(a, b, equal_nan=True), f.name
 
 
 def test_compiled_step_work_matches_the_assembly_reference():
@@ -160,10 +201,8 @@ def test_compiled_step_work_matches_the_assembly_reference():
     sig = rng.standard_normal((mesh.n_elements, 4, 2, 2))
     du = 1e-3 * rng.standard_normal(mesh.nodes.shape)
     sim = explicit(LinearElastic(E, NU), mesh)
-    sim.u = x - mesh.nodes
-    sim.state = {"stress": sig.reshape(-1, 2, 2)}
-    sim._geometry()
-    r, area = sim._residual()
+    fr = frame(sim.problem, x - mesh.nodes, sig.reshape(-1, 2, 2))
+    r, area = fr.r, fr.area
     geo = step_geometry(x, mesh.elements)
     kin = kinematics(geo, np.zeros((mesh.n_elements, 8, 2)))
     asm = Assembler(mesh, biaxial_bc(mesh).fixed, SIG0)
@@ -173,6 +212,6 @@ def test_compiled_step_work_matches_the_assembly_reference():
     from femdem_cli.fem import explicit_kernels as kern
 
     h = np.zeros((mesh.n_gauss, 2, 2))
-    kern.step_gradients(du, sim._grad, sim._elements, h)
+    kern.step_gradients(du, fr.grad, sim.problem.elements, h)
     h_ref = kinematics(geo, du[mesh.elements]).h.reshape(-1, 2, 2)
     assert np.allclose(h, h_ref, rtol=0, atol=1e-15)

@@ -70,7 +70,7 @@ def test_averaged_first_n_freezes_the_mean_of_n_step_operators():
     sim = sim_for("averaged_first_n", law, n=3, step=(0.01, 1e-3, 0.01),
                   opts=NewtonOptions(ED=1e-8, EF=1e-8, max_iterations=40))
     assert sim.run(0.06)[0] == "completed"
-    assert sim.step == 6 and len(law.asked) == 3          # one operator per step, n steps only
+    assert sim.row == 6 and len(law.asked) == 3          # one operator per step, n steps only
     assert all(t is None for t, _ in law.asked)           # at the committed state (no trial)
     assert np.allclose(sim.policy.frozen, np.mean([c for _, c in law.asked], axis=0), rtol=1e-14)
 
