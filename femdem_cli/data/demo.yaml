@@ -51,20 +51,6 @@ fem_explicit:
     explicit: {transit_strain: 5.0e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
                row_every: 5.0e-4}
   executor: {kind: process, workers: 2}
-fem_explicit:
-  # the homogeneous specimen again with the explicit scheme (central differences, each REV
-  # strained once per macro step): `femdem plot` draws both on one figure (compare_schemes_*)
-  name: demo-explicit
-  mesh: {width: 1.0, height: 2.0, nx: 1, ny: 2}
-  pattern: {kind: homogeneous, labels: [weak]}
-  material: {kind: dem}
-  loading: {confining_pressure: 1.0, max_axial_strain: 0.012, platens: smooth}
-  dem: {IN: 1.0e-3, f_dt: 0.1, integrator: verlet}   # no relaxation: LE, min_iterations unused
-  fem:
-    scheme: explicit
-    explicit: {transit_strain: 5.0e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
-               row_every: 5.0e-4}
-  executor: {kind: process, workers: 2}
 fem_imperfection:
   name: demo-imperfection
   mesh: {width: 1.0, height: 2.0, nx: 2, ny: 4}
