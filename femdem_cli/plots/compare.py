@@ -45,8 +45,8 @@ distinct name, as the per-file figures use it):
   band with the mean DEM peak of the REVs it passes through against the specimen's
   (:mod:`.revsets`).
 
-Costs are read from the per-step rows (they survive an interrupted or resumed run), falling
-back to the root ``*_total`` attributes of a file without them. Nothing is drawn for inputs that
+Costs are :mod:`femdem_cli.analysis.costs`' (the per-step rows, falling back to the root
+``*_total`` attributes of a file without them). Nothing is drawn for inputs that
 do not make a pair, so a plot of unrelated files adds no comparison.
 """
 
@@ -60,11 +60,13 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from femdem_cli.analysis.costs import costs
+from femdem_cli.analysis.labels import ordered
+from femdem_cli.analysis.runs import FemRun, curves, fem_run, mesh_key
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import FemResult
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
-from femdem_cli.plots.fem_runs import FemRun, costs, curves, fem_run, mesh_key, status_tag
 from femdem_cli.plots.meshes import mesh_items
 from femdem_cli.plots.revsets import revset_items
 from femdem_cli.plots.schemes import scheme_items
@@ -122,7 +124,7 @@ def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
         text = f"FEM×DEM {run.name}" + (f" ({run.scheme})" if len(runs) > 1 else "")
         for ax, y in [(b, ev)] + [(ax, q) for ax in q_axes]:
             ax.plot(ea, y, color=colour, lw=2.0 if len(runs) == 1 else 1.5,
-                    label=text + status_tag(run), gid="fem")
+                    label=text + style.status_tag(run), gid="fem")
     for n, (stem, d) in enumerate(dem):
         tag = f"pure DEM {label}" + (f" ({stem})" if len(dem) > 1 else "")
         for ax, key in [(b, "volumetric_strain")] + [(ax, "q_over_p") for ax in q_axes]:
@@ -145,14 +147,14 @@ def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
 # ---------------------------------------------------------------------------------- Fig. 7
 def fig7(runs: list[FemRun]) -> Figure:
     """Every homogeneous FEM×DEM run together, in label order."""
-    order = style.ordered({r.labels[0] for r in runs})
+    order = ordered({r.labels[0] for r in runs})
     runs = sorted(runs, key=lambda r: (order.index(r.labels[0]), r.stem))
     shared = {lab for lab in (r.labels[0] for r in runs)
               if sum(h.labels[0] == lab for h in runs) > 1}
     fig, (a, b) = style.panels(2)
     for k, r in enumerate(runs):
         lab = r.labels[0]
-        text = (f"{lab} ({r.name})" if lab in shared else lab) + status_tag(r)
+        text = (f"{lab} ({r.name})" if lab in shared else lab) + style.status_tag(r)
         ea, q, ev = curves(r)
         # a label met twice (two runs of one REV) gets distinct fallback colours
         colour = style.FALLBACK[k % len(style.FALLBACK)] if lab in shared else style.colour(lab, k)
@@ -195,13 +197,13 @@ def fig9_12(run: FemRun, homs: list[FemRun], rows: list[int],
     ea, q, ev = curves(run)
     for ax, y in ((a, q), (b, ev)):
         ax.plot(ea, y, color=INHOMOGENEOUS_COLOUR, lw=2.0,
-                label=f"{run.name} ({run.pattern}){status_tag(run)}", gid="inhomogeneous")
+                label=f"{run.name} ({run.pattern}){style.status_tag(run)}", gid="inhomogeneous")
     for k, h in enumerate(homs):
         lab = h.labels[0]
         hea, hq, hev = curves(h)
         for ax, y in ((a, hq), (b, hev)):
             ax.plot(hea, y, color=style.colour(lab, k), ls=style.linestyle(lab), lw=1.2,
-                    label=f"homogeneous {lab}{status_tag(h)}", gid="homogeneous")
+                    label=f"homogeneous {lab}{style.status_tag(h)}", gid="homogeneous")
     _response_axes(left, a, b, ncols=1)
     a.set_xlabel("")
     a.set_title(style.wrap(f"(a) {run.name} and its homogeneous specimens",
@@ -310,7 +312,7 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
     dem = [(stem, read_runs(p)) for p, kind, stem in inputs if kind == "dem_biaxial"]
     items: list[tuple[str, Figure | str]] = []
     homs = [r for r in fem if r.homogeneous and r.material == "dem"]
-    for lab in style.ordered({r.labels[0] for r in homs}):
+    for lab in ordered({r.labels[0] for r in homs}):
         tests = [(stem, d) for stem, runs in dem for d in runs if d["label"] == lab]
         if tests:
             items.append((f"compare_fig6_{safe(lab)}",

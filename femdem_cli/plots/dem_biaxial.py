@@ -13,6 +13,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from femdem_cli.analysis.labels import ordered
 from femdem_cli.io.dem_biaxial_file import read_ranking, read_runs
 from femdem_cli.errors import InputError
 from femdem_cli.plots import style, tables
@@ -82,7 +83,7 @@ def plot_dem_biaxial(path: Path, **_) -> list[tuple[str, Figure | str]]:
     except InputError:  # a file whose runs all failed has no ranking; the table says so
         ranking = None
     rows = tables.biaxial_rows(runs, ranking)
-    rank = {lab: n for n, lab in enumerate(style.ordered(r["label"] for r in rows))}
+    rank = {lab: n for n, lab in enumerate(ordered(r["label"] for r in rows))}
     rows.sort(key=lambda row: rank[row["label"]])
     return [("strength", strength_figure(runs)), ("volumetric", volumetric_figure(runs)),
             ("summary.md", tables.markdown(rows)), ("summary.csv", tables.csv(rows))]

@@ -19,7 +19,8 @@ REV pattern map and cumulative deviatoric strain maps on the deformed mesh.
 * ``localisation``: Rice's indicator on the deformed mesh at the first step where a Gauss point
   loses ellipticity (:mod:`.localisation`), with its minimum against ε_a.
 * ``band.md`` / ``band.csv``: the shear band measured at the mapped rows and the last
-  (:mod:`.bands`); the ``fields`` maps draw its line (dashed) when the specimen is localised.
+  (:mod:`femdem_cli.analysis.run_bands`); the ``fields`` maps draw its line (dashed) when the
+  specimen is localised.
 
 Options (others are ignored): ``steps=[k, ...]`` rows to map (negative counts from the end),
 ``strains=[ε_a, ...]`` the rows nearest to those axial strains (added to ``steps``),
@@ -37,9 +38,11 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from femdem_cli.analysis import run_bands
+from femdem_cli.analysis.bands import Band
 from femdem_cli.errors import InputError
 from femdem_cli.io.fem_file import FemResult, read_fem
-from femdem_cli.plots import bands, style, tables
+from femdem_cli.plots import style, tables
 from femdem_cli.plots.localisation import localisation_figure
 from femdem_cli.plots.mesh_maps import element_means, element_outlines, label_colours, mesh_axes
 from femdem_cli.status import Status
@@ -49,6 +52,7 @@ DEV_STRAIN = "cumulative deviatoric strain ε_d"
 ITERATIONS = "Newton iterations per step"
 STEP_SIZE = "step size Δ (top-displacement increment)"
 CUT_COLOUR = "#c0392b"
+BAND_COLOUR = "#c0392b"
 
 
 # ------------------------------------------------------------------------------------ data
@@ -175,6 +179,19 @@ def pattern_figure(result: FemResult) -> Figure:
     return fig
 
 
+def draw_band_line(ax, band: Band, outlines: np.ndarray) -> None:
+    """The band's line across the drawn specimen (dashed, gid ``band``), if there is a band."""
+    if not band.localised:
+        return
+    lo, hi = outlines.reshape(-1, 2).min(axis=0), outlines.reshape(-1, 2).max(axis=0)
+    a = np.deg2rad(band.inclination)
+    d = np.array([np.cos(a), np.sin(a)])
+    span = float(np.linalg.norm(hi - lo))
+    p = band.point[None, :] + np.linspace(-span, span, 200)[:, None] * d
+    keep = np.all((p >= lo) & (p <= hi), axis=1)
+    ax.plot(p[keep, 0], p[keep, 1], ls="--", color=BAND_COLOUR, lw=1.2, gid="band")
+
+
 def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: float = 1.0) -> list:
     """Cumulative deviatoric strain (element means) on the deformed mesh, one panel per row,
     drawn into ``fig`` (a Figure or SubFigure: its suptitle and colour bar); returns the axes."""
@@ -201,10 +218,10 @@ def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: floa
                               linewidths=0.3, gid="elements")
         ax.add_collection(coll)
         mesh_axes(ax, np.concatenate([outlines, ref]))
-        band = bands.measure_row(result, k)
+        band = run_bands.measure_row(result, k)
         title = f"step {k}, ε_a = {ea[k]:.4g}"
         if band.localised and deformation_scale == 1.0:   # the line is in the true geometry
-            bands.draw_line(ax, band, outlines)
+            draw_band_line(ax, band, outlines)
             title += f"\nband {band.inclination:.0f}°, {band.width:.1f} elements"
         ax.set_title(title, fontsize=10)
     for ax in axes[1:]:
@@ -236,17 +253,23 @@ def plot_fem_biaxial(path: Path, steps: list[int] | None = None,
              ("fields", fields_figure(result, rows, float(deformation_scale)))]
     if "gp_localisation" in result.fields:  # every file of this schema; older ones lack it
         items.append(("localisation", localisation_figure(result, float(deformation_scale))))
-        rows = bands.band_rows(result, sorted(set(chosen_steps(result, steps, strains))
-                                              | {result.n_steps - 1}))
-        items.append(("band.md", tables.markdown(rows, bands.COLUMNS, bands.HEADER,
+        rows = run_bands.band_rows(result, sorted(set(chosen_steps(result, steps, strains))
+                                                  | {result.n_steps - 1}))
+        items.append(("band.md", tables.markdown(rows, BAND_COLUMNS, BAND_HEADER,
                                                  BAND_FORMATS, ".4g") + BAND_NOTE))
-        items.append(("band.csv", tables.csv(rows, bands.COLUMNS)))
+        items.append(("band.csv", tables.csv(rows, BAND_COLUMNS)))
     return items
 
 
+BAND_COLUMNS = ("axial_strain", "localised", "contrast", "inclination_deg", "width_elements",
+                "through_weak", "weak_share", "onset_strain", "ellipticity_lost_strain",
+                "first_loss_in_weak")
+BAND_HEADER = ("ε_a", "localised", "ε_d contrast", "inclination (°)", "width (elements)",
+               "through weak", "weak share of band", "band onset ε_a", "ellipticity lost at ε_a",
+               "first loss in weak")
 BAND_FORMATS = {"inclination_deg": ".1f", "width_elements": ".1f", "contrast": ".2f",
                 "weak_share": ".2f"}
-BAND_NOTE = ("\nBand measured from the cumulative ε_d of the row (femdem_cli/plots/band_geometry.py: top "
+BAND_NOTE = ("\nBand measured from the cumulative ε_d of the row (femdem_cli/analysis/bands.py: top "
              "decile, Hough strip and centre line, FWHM width); onset: the first of three rows "
              "whose ε_d increment has a top decile ≥ 2 × its mean; ellipticity lost: the first "
              "row with a Gauss point whose step secant operator has det A ≤ 0 (row 0 left out).\n")

@@ -8,10 +8,11 @@ initial operator); det A ≤ 0 for some n means the acoustic tensor is singular 
 ellipticity, the onset of a shear band of normal n.
 
 * (a) the indicator on the deformed mesh at the **first row where any Gauss point has it ≤ 0**
-  (if none ever does, the last row, and the title says ellipticity was never lost). An element
-  is coloured by the **smallest of its four Gauss-point values** — one Gauss point losing
-  ellipticity is the event, and a mean would hide it — on a diverging scale centred on 0
-  (red ≤ 0 < blue); elements holding a Gauss point ≤ 0 are outlined (gid ``lost``).
+  (:func:`femdem_cli.analysis.localisation.first_loss`; if none ever does, the last row, and
+  the title says ellipticity was never lost). An element is coloured by the **smallest of its
+  four Gauss-point values** — one Gauss point losing ellipticity is the event, and a mean
+  would hide it — on a diverging scale centred on 0 (red ≤ 0 < blue); elements holding a
+  Gauss point ≤ 0 are outlined (gid ``lost``).
 * (b) the minimum over Gauss points against ε_a (symlog: the sign and the magnitude both
   show), the mapped row marked. Row 0 (the initial state's operator) is included.
 
@@ -28,19 +29,13 @@ from matplotlib.collections import PolyCollection
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
+from femdem_cli.analysis.localisation import first_loss
 from femdem_cli.plots import style
 from femdem_cli.plots.mesh_maps import element_minima, element_outlines, mesh_axes
 from femdem_cli.status import Status
 
 INDICATOR = "min_θ det A(θ) (≤ 0: ellipticity lost)"
 LOST_COLOUR = "k"
-
-
-def first_loss(values: np.ndarray) -> int | None:
-    """First row (k, ng) -> k with a finite value ≤ 0, None if there is none."""
-    v = np.asarray(values, dtype=float)
-    hit = np.any(np.isfinite(v) & (v <= 0.0), axis=1)
-    return int(np.argmax(hit)) if hit.any() else None
 
 
 def _norm(v: np.ndarray) -> TwoSlopeNorm:

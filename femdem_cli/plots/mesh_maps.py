@@ -11,6 +11,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.colors import to_hex
 
+from femdem_cli.analysis.labels import ordered
 from femdem_cli.plots import style
 
 # Q8 nodes in the order met walking around the element boundary (corners 0-3, mid-sides 4-7)
@@ -45,7 +46,7 @@ def label_colours(labels) -> dict:
     """label → colour, labels in the paper's order (others alphabetically after). More labels
     than the fallback palette holds (a ``draw`` pattern of 12 REVs) take tab20's colours, so no
     two REVs of a map share one."""
-    names = style.ordered(set(labels))
+    names = ordered(set(labels))
     if len(names) > len(style.FALLBACK):
         tab = colormaps["tab20"]
         return {lab: to_hex(tab(k % tab.N)) for k, lab in enumerate(names)}

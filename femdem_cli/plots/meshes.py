@@ -12,8 +12,9 @@ layouts are
 * the same pattern drawn anew on each mesh: pattern kind checkerboard, random or draw with the
   same ``pattern.labels`` (the layouts differ element by element, the specimen kind does not).
 
-The band (:mod:`.bands`) is measured at the rows nearest 2, 4 and 8 % axial strain that the run
-reached (a row within half a row spacing of the strain) and at its last row; its width is given
+The band (:mod:`femdem_cli.analysis.run_bands`) is measured at the rows nearest 2, 4 and 8 %
+axial strain that the run reached (a row within half a row spacing of the strain,
+:func:`femdem_cli.analysis.response.rows_near`) and at its last row; its width is given
 in elements and as a fraction of the specimen's width: a band as narrow as the mesh lets it be
 keeps its width in elements and halves in the specimen when the mesh is refined twice over —
 the mesh dependence of a local continuum.
@@ -21,15 +22,14 @@ the mesh dependence of a local continuum.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from matplotlib.figure import Figure
 
-from femdem_cli.plots import bands, style, tables
+from femdem_cli.analysis import run_bands
+from femdem_cli.analysis.response import rows_near, summary
+from femdem_cli.analysis.runs import FemRun, curves, n_elements, stored_config
+from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import draw_fields
-from femdem_cli.plots.fem_runs import FemRun, costs, curves, status_tag, stored_config
-from femdem_cli.status import Status
 
 BAND_STRAINS = (0.02, 0.04, 0.08)
 REDRAWN = ("checkerboard", "random", "draw")   # pattern kinds drawn anew on every mesh
@@ -48,7 +48,7 @@ FORMATS = {"axial_strain": ".4g", "peak_q": ".4g", "peak_strain": ".4g", "residu
            "dem_steps": ".4g", "dem_steps_per_point": ".4g", "wall_time": ".4g"}
 NOTE = ("\nOne specimen on several meshes (femdem_cli/plots/meshes.py). Residual: mean q/σ0 over "
         "the last 2 % of axial strain reached. Band: measured at the row nearest each strain "
-        "(femdem_cli/plots/band_geometry.py); an empty inclination: not localised there "
+        "(femdem_cli/analysis/bands.py); an empty inclination: not localised there "
         "(ε_d contrast below 2). Width / specimen width = width in elements × element size / "
         "specimen width. Wall times compare only between runs on one machine under one load.\n")
 
@@ -82,10 +82,6 @@ def same_layout(fine: FemRun, coarse: FemRun) -> bool:
     fl = np.array([str(x) for x in fine.result.mesh["element_rev"]])
     cl = np.array([str(x) for x in coarse.result.mesh["element_rev"]])
     return bool(np.array_equal(fl, cl[owner]))
-
-
-def n_elements(run: FemRun) -> int:
-    return len(run.result.mesh["elements"])
 
 
 def same_specimen(a: FemRun, b: FemRun) -> bool:
@@ -125,36 +121,6 @@ def _width(run: FemRun) -> float:
     return float(np.ptp(nodes[:, 0]))
 
 
-def band_strain_rows(run: FemRun, strains=BAND_STRAINS) -> list[int]:
-    """Rows nearest ``strains`` the run reached, and its last row; sorted."""
-    ea = curves(run)[0]
-    last = len(ea) - 1
-    spacing = float(np.median(np.diff(ea))) if len(ea) > 1 else 0.0
-    rows = {last}
-    for e in strains:
-        k = int(np.argmin(np.abs(ea - e)))
-        if abs(ea[k] - e) <= 0.5 * spacing:
-            rows.add(k)
-    return sorted(rows)
-
-
-def summary(run: FemRun) -> dict:
-    """Peak, its strain, the residual (mean over the last 2 % reached, and only of a completed
-    run: a run stopped early ends past its peak, not at its residual), particle-steps and wall
-    time (sums of the rows)."""
-    ea, q, _ = curves(run)
-    k = int(np.nanargmax(q))
-    tail = ea >= ea[-1] - 0.02
-    cost = costs(run)
-    steps = cost["dem_steps"]
-    return {"axial_strain": float(ea[-1]), "peak_q": float(q[k]), "peak_strain": float(ea[k]),
-            "residual_q": float(np.mean(q[tail])) if run.result.status == Status.COMPLETED
-            else math.nan,
-            "dem_steps": steps,
-            "dem_steps_per_point": steps / len(run.result.mesh["gauss_points"]),
-            "wall_time": cost["wall_time"]}
-
-
 def mesh_rows(groups: list[list[FemRun]]) -> list[dict]:
     rows = []
     for group in groups:
@@ -162,8 +128,9 @@ def mesh_rows(groups: list[list[FemRun]]) -> list[dict]:
             head = {"specimen": group[0].name, "run": r.name, "mesh": mesh_name(r),
                     "gauss_points": len(r.result.mesh["gauss_points"]),
                     "status": r.result.status, **summary(r)}
-            fraction = bands.element_size(r.result) / _width(r)
-            for b in bands.band_rows(r.result, band_strain_rows(r)):   # nan where not localised
+            fraction = run_bands.element_size(r.result) / _width(r)
+            # inclination and width nan where not localised
+            for b in run_bands.band_rows(r.result, rows_near(r, BAND_STRAINS)):
                 rows.append({**head, "at_strain": b["axial_strain"],
                              "inclination_deg": b["inclination_deg"],
                              "width_elements": b["width_elements"],
@@ -188,7 +155,7 @@ def figure(group: list[FemRun]) -> Figure:
     for k, r in enumerate(group):
         ea, q, ev = curves(r)
         colour = style.FALLBACK[k % len(style.FALLBACK)]
-        text = f"{mesh_name(r)}: {r.name}{status_tag(r)}"
+        text = f"{mesh_name(r)}: {r.name}{style.status_tag(r)}"
         for ax, y in ((a, q), (b, ev)):
             ax.plot(ea, y, color=colour, lw=1.5, label=text, gid=r.stem)
     a.set_title(style.wrap(f"(a) {group[0].name} on {len(group)} meshes", 3.4), fontsize=10)

@@ -18,6 +18,7 @@ from matplotlib.ticker import MaxNLocator
 from femdem_cli.errors import InputError
 from femdem_cli.io.h5 import open_result
 from femdem_cli.io.revs_file import read_summary, rev_names
+from femdem_cli.analysis.labels import ordered
 from femdem_cli.plots import style
 from femdem_cli.plots.packing import Stage, packing_figure
 
@@ -75,7 +76,7 @@ def selected_marks(f: h5py.File) -> dict:
         t = f["table3"][()]
         return {row["label"].decode(): {q: float(row[q]) for q in QUANTITIES} for row in t}
     return {name: {q: float(f["revs"][name].attrs[q]) for q in QUANTITIES}
-            for name in style.ordered(rev_names(f))}
+            for name in ordered(rev_names(f))}
 
 
 def read_stages(g: h5py.Group) -> list[Stage]:
@@ -106,10 +107,10 @@ def plot_revs(path: Path, revs: list[str] | None = None, **_) -> list[tuple[str,
             missing = [n for n in revs if n not in names]
             if missing:
                 raise InputError(f"{path}: no REV named {', '.join(missing)} "
-                                 f"(the file has {', '.join(style.ordered(names))})")
+                                 f"(the file has {', '.join(ordered(names))})")
             chosen = list(revs)
         else:
-            chosen = style.ordered(names) if selected else style.ordered(names)[:1]
+            chosen = ordered(names) if selected else ordered(names)[:1]
         for name in chosen:
             g = f["revs"][name]
             src = g.attrs.get("source_id")

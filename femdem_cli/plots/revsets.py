@@ -4,19 +4,17 @@ pattern and cumulative ε_d at the strain all of them reached, and a table of ea
 and the DEM strength of the REVs it passes through.
 
 *Runs of one specimen from different REV sets*: FEM×DEM runs (material ``dem``) of one scheme
-on one mesh (:func:`.fem_runs.mesh_key`) whose elements take their REVs at random — pattern
-kind ``random`` (two REVs, strong and weak) or ``draw`` (k REVs, balanced) — with at least two
-different numbers of REVs among them, smallest set first.
+on one mesh (:func:`femdem_cli.analysis.runs.mesh_key`) whose elements take their REVs at
+random — pattern kind ``random`` (two REVs, strong and weak) or ``draw`` (k REVs, balanced) —
+with at least two different numbers of REVs among them, smallest set first.
 
-The band (:mod:`.bands`) is measured as in :mod:`.meshes`, at the rows nearest 1, 2, 4 and 8 %
-(1 %: about where the bands form) and the last row. **Band REV strength**: with the pure DEM
-tests of the run's REVs among the inputs (dem_biaxial files, matched by label), the mean DEM
-peak q/σ0 of the REVs of the band's Gauss points (the top decile of ε_d) against that mean over
-all Gauss points: a band that seeks the weaker REVs has the lower mean; the two agree when the
-REVs play no part. **Chance**: the share of :data:`DRAWS` random sets of as many elements as the
-band touches (fixed seed) whose mean DEM peak is as low or lower — a band placed blind to the
-REVs is that weak that often; elements, not Gauss points, since an element's four points share
-one REV. Without a test for every REV of the run these columns are empty.
+The band (:mod:`femdem_cli.analysis.run_bands`) is measured as in :mod:`.meshes`, at the rows
+nearest 1, 2, 4 and 8 % (1 %: about where the bands form) and the last row. With the pure DEM
+tests of the run's REVs among the inputs (dem_biaxial files, matched by label), each localised
+row gets the **band REV strength** and its **chance** (:mod:`femdem_cli.analysis.rev_strength`):
+the mean DEM peak q/σ0 of the REVs of the band's Gauss points against that mean over all Gauss
+points, and the share of random sets of as many elements as the band touches that are as weak.
+Without a test for every REV of the run these columns are empty.
 """
 
 from __future__ import annotations
@@ -26,14 +24,16 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from femdem_cli.plots import band_geometry, bands, style, tables
+from femdem_cli.analysis import run_bands
+from femdem_cli.analysis.response import rows_near, summary
+from femdem_cli.analysis.rev_strength import (DRAWS, band_strength, dem_peaks, dem_tests,
+                                              point_peaks)
+from femdem_cli.analysis.runs import FemRun, curves, mesh_key, n_elements
+from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import draw_fields, draw_pattern
-from femdem_cli.plots.fem_runs import FemRun, curves, mesh_key, status_tag
-from femdem_cli.plots.meshes import band_strain_rows, n_elements, summary
 
 RANDOM = ("random", "draw")       # pattern kinds that give each element an REV at random
 STRAINS = (0.01, 0.02, 0.04, 0.08)
-DRAWS = 4000
 DEM_COLOUR = "0.65"
 
 COLUMNS = ("specimen", "run", "pattern", "revs", "status", "axial_strain", "peak_q",
@@ -50,7 +50,7 @@ FORMATS = {"axial_strain": ".4g", "peak_q": ".4g", "peak_strain": ".4g", "residu
            "dem_steps": ".4g", "wall_time": ".4g"}
 NOTE = ("\nOne specimen, REVs drawn from sets of different sizes (femdem_cli/plots/revsets.py). "
         "Residual: mean q/σ0 over the last 2 % of a completed run. Band: measured at the row "
-        "nearest each strain (femdem_cli/plots/band_geometry.py); an empty inclination: not "
+        "nearest each strain (femdem_cli/analysis/bands.py); an empty inclination: not "
         "localised there. DEM peak of the band's REVs: the mean pure DEM peak q/σ0 of the REVs "
         "at the band's Gauss points (top decile of ε_d), against the mean over all Gauss points; "
         f"chance: the share of {DRAWS} random sets of as many elements as the band touches "
@@ -69,42 +69,6 @@ def revset_groups(runs: list[FemRun]) -> list[list[FemRun]]:
             if len({len(r.labels) for r in g}) > 1]
 
 
-def dem_tests(dem: list[tuple[str, list[dict]]]) -> dict[str, dict]:
-    """{label: pure DEM test}, the first test of each label among the inputs with a finite
-    q/σ0."""
-    tests: dict[str, dict] = {}
-    for _, runs in dem:
-        for d in runs:
-            if d["label"] not in tests and np.isfinite(np.asarray(d["q_over_p"], float)).any():
-                tests[d["label"]] = d
-    return tests
-
-
-def dem_peaks(tests: dict[str, dict]) -> dict[str, float]:
-    """{label: pure DEM peak q/σ0} of :func:`dem_tests`."""
-    return {lab: float(np.nanmax(np.asarray(d["q_over_p"], float))) for lab, d in tests.items()}
-
-
-def point_peaks(run: FemRun, peaks: dict[str, float]) -> np.ndarray | None:
-    """(ng,) pure DEM peak of each Gauss point's REV; None unless every REV has a test."""
-    labels = [str(lab) for lab in run.result.mesh["element_rev"]]
-    if not all(lab in peaks for lab in labels):
-        return None
-    per_element = np.array([peaks[lab] for lab in labels])
-    ng = len(run.result.mesh["gauss_points"])
-    return np.repeat(per_element, ng // len(labels))
-
-
-def chance(element_peaks: np.ndarray, n: int, band_mean: float) -> float:
-    """Share of :data:`DRAWS` random sets of ``n`` of the elements (seed 0), ``element_peaks``
-    (ne,) their REVs' DEM peaks, whose mean is at most ``band_mean``, the band's mean over its
-    Gauss points."""
-    rng = np.random.default_rng(0)
-    means = np.array([element_peaks[rng.choice(len(element_peaks), n, replace=False)].mean()
-                      for _ in range(DRAWS)])
-    return float(np.mean(means <= band_mean + 1e-12))
-
-
 def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dict]:
     rows = []
     for group in groups:
@@ -114,16 +78,12 @@ def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dic
             head.pop("dem_steps_per_point")
             strength = point_peaks(r, peaks)
             dev = np.asarray(r.result.fields["gp_dev_strain"], float)
-            ks = band_strain_rows(r, STRAINS)
+            ks = rows_near(r, STRAINS)
             per_element = len(strength) // n_elements(r) if strength is not None else 1
-            for k, b in zip(ks, bands.band_rows(r.result, ks)):
+            for k, b in zip(ks, run_bands.band_rows(r.result, ks)):
                 band = specimen = odds = math.nan
                 if strength is not None and b["localised"]:
-                    points = band_geometry.band_points(dev[k])
-                    band = float(strength[points].mean())
-                    specimen = float(strength.mean())
-                    touched = len(np.unique(np.nonzero(points)[0] // per_element))
-                    odds = chance(strength[::per_element], touched, band)
+                    band, specimen, odds = band_strength(strength, dev[k], per_element)
                 rows.append({**head, "at_strain": b["axial_strain"],
                              "inclination_deg": b["inclination_deg"],
                              "width_elements": b["width_elements"],
@@ -153,7 +113,7 @@ def figure(group: list[FemRun], dem: list[tuple[str, list[dict]]]) -> Figure:
     for k, r in enumerate(group):
         ea, q, ev = curves(r)
         colour = style.FALLBACK[k % len(style.FALLBACK)]
-        text = f"{r.name}: {r.pattern}, {len(r.labels)} REVs{status_tag(r)}"
+        text = f"{r.name}: {r.pattern}, {len(r.labels)} REVs{style.status_tag(r)}"
         for ax, y in ((a, q), (b, ev)):
             ax.plot(ea, y, color=colour, lw=1.6, label=text if ax is a else None, gid=r.stem)
     a.set_title(style.wrap(f"(a) {group[0].name}: REVs from sets of "

@@ -1,13 +1,15 @@
 """Implicit against explicit: the runs of one specimen made with different schemes, on one plot,
 and what each cost to the strain they all reached.
 
-A *specimen* is a FEM×DEM mesh and its REV layout: runs whose mesh (:func:`.fem_runs.mesh_key`:
-node coordinates and elements) and ``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
-holds more than one scheme (:func:`scheme_groups`). The cost of a run to a strain is the sum of
-its rows' ``dem_steps`` and ``wall_time`` up to that strain (the initial row's included), the
-row that crosses it counted in proportion (rows are what survive an interrupted or resumed
-run, the ``*_total`` attributes are not). The difference of two curves is the RMS of q/σ0 over the common range, at the reference
-run's rows, the other run interpolated linearly there.
+A *specimen* is a FEM×DEM mesh and its REV layout: runs whose mesh
+(:func:`femdem_cli.analysis.runs.mesh_key`: node coordinates and elements) and
+``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
+holds more than one scheme (:func:`scheme_groups`). The cost of a run to a strain is
+:func:`femdem_cli.analysis.costs.cost_to` (its rows' ``dem_steps`` and ``wall_time`` up to that
+strain, the row that crosses it counted in proportion: rows are what survive an interrupted or
+resumed run, the ``*_total`` attributes are not). The difference of two curves is
+:func:`femdem_cli.analysis.response.rms_difference`: the RMS of q/σ0 over the common range, at
+the reference run's rows, the other run interpolated linearly there.
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
+from femdem_cli.analysis.costs import cost_to, cumulative
+from femdem_cli.analysis.response import common_strain, rms_difference
+from femdem_cli.analysis.runs import FemRun, curves, mesh_key
 from femdem_cli.plots import style, tables
-from femdem_cli.plots.fem_runs import FemRun, curves, mesh_key, status_tag
 
 COLUMNS = ("specimen", "run", "scheme", "status", "axial_strain", "common_strain", "dem_steps",
            "dem_steps_pct", "wall_time", "wall_time_pct", "rms_q")
@@ -47,37 +51,6 @@ def scheme_groups(runs: list[FemRun]) -> list[list[FemRun]]:
             for g in found.values() if len({r.scheme for r in g}) > 1]
 
 
-def cumulative(run: FemRun, key: str) -> np.ndarray:
-    """The running sum of the rows' ``key`` (dem_steps, wall_time), shape (n_rows,); the
-    initial row's is the cost of the state before any strain (an implicit run's first
-    tangent); NaN where the file has no such column."""
-    s = run.result.steps
-    if key not in s:
-        return np.full(len(s["axial_strain"]), math.nan)
-    return np.cumsum(np.asarray(s[key], float))
-
-
-def cost_to(run: FemRun, strain: float) -> tuple[float, float]:
-    """(DEM particle-steps, wall time) of ``run`` up to axial strain ``strain``."""
-    ea = curves(run)[0]
-    return tuple(float(np.interp(strain, ea, cumulative(run, key)))
-                 for key in ("dem_steps", "wall_time"))
-
-
-def rms_difference(run: FemRun, ref: FemRun, strain: float) -> float:
-    """RMS of q/σ0 of ``run`` against ``ref`` at ``ref``'s rows up to ``strain``."""
-    ea_r, q_r, _ = curves(ref)
-    ea, q, _ = curves(run)
-    at = ea_r <= strain
-    if not at.any():
-        return math.nan
-    return float(np.sqrt(np.mean((np.interp(ea_r[at], ea, q) - q_r[at]) ** 2)))
-
-
-def common_strain(group: list[FemRun]) -> float:
-    return min(float(np.nanmax(curves(r)[0])) for r in group)
-
-
 def scheme_rows(groups: list[list[FemRun]]) -> list[dict]:
     rows = []
     for group in groups:
@@ -104,7 +77,7 @@ def figure(group: list[FemRun]) -> Figure:
     for k, r in enumerate(group):
         ea, q, ev = curves(r)
         colour = style.FALLBACK[k % len(style.FALLBACK)]
-        text = f"{r.name} ({r.scheme}){status_tag(r)}"
+        text = f"{r.name} ({r.scheme}){style.status_tag(r)}"
         steps = cumulative(r, "dem_steps")
         for ax, y in ((a, q), (b, ev)):
             ax.plot(ea, y, color=colour, lw=1.5, label=text, gid=r.stem)

@@ -14,13 +14,14 @@ matplotlib.use("Agg")  # files only, never a display (CI, SLURM, ssh)
 
 from matplotlib.figure import Figure  # noqa: E402
 
+from femdem_cli.status import Status  # noqa: E402
+
 AXIAL_STRAIN = "axial strain ε_a (compression > 0)"
 DEVIATOR = "q/σ0 = (σ1 − σ2)/σ0 (compression > 0)"
 VOLUMETRIC = "volumetric strain ε_v = A/A0 − 1 (< 0: contraction)"
 QUANTITY = {"pf": "packing fraction PF", "cn": "coordination number CN",
             "rs": "remaining shear stress RS = −σ_xy/P"}
 
-LABELS = ("PF-A", "PF-B", "CN-A", "CN-B", "RS-A", "RS-B")
 # Paper Fig. 5 panels: each selection criterion's pair of REVs
 GROUPS = {"PF": ("PF-A", "PF-B"), "CN": ("CN-A", "CN-B"), "RS": ("RS-A", "RS-B")}
 OTHER = "other"
@@ -47,11 +48,10 @@ def linestyle(label: str) -> str:
     return LINESTYLES.get(label[-1:], "-") if label in COLOURS else "-"
 
 
-def ordered(names) -> list[str]:
-    """The paper's label order first, anything else after, alphabetically."""
-    names = list(names)
-    known = [lab for lab in LABELS if lab in names]
-    return known + sorted(n for n in names if n not in known)
+def status_tag(run) -> str:
+    """`` [status]`` for a legend entry of a run (:class:`femdem_cli.analysis.runs.FemRun`),
+    empty for a completed run."""
+    return "" if run.result.status == Status.COMPLETED else f" [{run.result.status}]"
 
 
 def two_lines(label: str) -> str:

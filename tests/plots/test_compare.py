@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
+from femdem_cli.analysis.costs import cost_to
+from femdem_cli.analysis.runs import fem_run
 from femdem_cli.fem.patterns import build_pattern
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import read_fem
 from femdem_cli.plots import PLOTTERS, plot_files, style
 from femdem_cli.plots.compare import compare_items, counterparts
-from femdem_cli.plots.fem_runs import fem_run
-from femdem_cli.plots.schemes import cost_to
 from tests.plots.conftest import clipped_texts, synthetic_run, write_biaxial, write_fem
 
 NX, NY = 5, 10

@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 os.environ.setdefault("NUMBA_CACHE_DIR", "/tmp/nc_femplot")
 
 import femdem_cli.cli  # noqa: E402,F401  (every subcommand registered)
+from femdem_cli.analysis.localisation import first_loss  # noqa: E402
 from femdem_cli.commands.common import app  # noqa: E402
 from femdem_cli.errors import InputError  # noqa: E402
 from femdem_cli.io.h5 import reseal  # noqa: E402
@@ -23,7 +24,7 @@ from femdem_cli.io.fem_file import read_fem  # noqa: E402
 from femdem_cli.plots import PLOTTERS, plot_files, style  # noqa: E402
 from femdem_cli.plots.fem_biaxial import (  # noqa: E402
     convergence_figure, fields_figure, pattern_figure, plot_fem_biaxial, response_figure)
-from femdem_cli.plots.localisation import first_loss, localisation_figure  # noqa: E402
+from femdem_cli.plots.localisation import localisation_figure  # noqa: E402
 from femdem_cli.plots.mesh_maps import BOUNDARY_ORDER  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -281,7 +282,7 @@ def test_band_planted_in_the_fields_is_measured_and_drawn(fem_copy, tmp_path):
     """A band of ε_d at -55° planted from the middle row on: the band table reports it
     localised at that inclination, with its onset at the row it was planted, and the fields map
     of the last row draws its line; the rows before it are not localised."""
-    from femdem_cli.plots.bands import band_rows, gauss_coordinates
+    from femdem_cli.analysis.run_bands import band_rows, gauss_coordinates
     with h5py.File(fem_copy, "r+") as f:
         dev = f["fields/gp_dev_strain"][()]
         k0 = len(dev) // 2

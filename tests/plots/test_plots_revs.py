@@ -6,12 +6,12 @@ import h5py
 import numpy as np
 import pytest
 
+from femdem_cli.analysis.labels import LABELS
 from femdem_cli.errors import InputError
 from femdem_cli.plots import plot_files
 from femdem_cli.plots.forces import normal_forces
 from femdem_cli.plots.packing import Stage, packing_figure
 from femdem_cli.plots.revs import histogram_figure, plot_revs
-from femdem_cli.plots.style import LABELS
 
 KN = 1000.0
 

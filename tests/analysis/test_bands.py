@@ -1,9 +1,9 @@
-"""Shear-band measurements on synthetic Gauss-point fields with a known band (plots/band_geometry.py)."""
+"""Shear-band measurements on synthetic Gauss-point fields with a known band (analysis/bands.py)."""
 
 import numpy as np
 import pytest
 
-from femdem_cli.plots import band_geometry as bands
+from femdem_cli.analysis import bands
 
 H = 0.1                                       # element size of a 10 × 20 grid on 1 × 2
 

@@ -1,18 +1,16 @@
-"""One fem_biaxial input of a cross-file plot: its result and what its stored config says of it
+"""One fem_biaxial file read into a record: its result and what its stored config says of it
 (name, REV labels, material, pattern and its [strong, weak] roles, time-integration scheme)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from femdem_cli.analysis.labels import ordered
 from femdem_cli.io.fem_file import FemResult, read_fem
-from femdem_cli.plots import style
-from femdem_cli.status import Status
 
 
 @dataclass
@@ -43,7 +41,7 @@ def stored_config(result: FemResult) -> dict:
 def fem_run(path: Path, stem: str) -> FemRun:
     result = read_fem(path)
     cfg = stored_config(result)
-    labels = style.ordered({str(lab) for lab in result.mesh["element_rev"]})
+    labels = ordered({str(lab) for lab in result.mesh["element_rev"]})
     material = str((cfg.get("material") or {}).get("kind", "dem"))
     pat = cfg.get("pattern") or {}
     pattern = str(pat.get("kind", "homogeneous" if len(labels) == 1 else "map"))
@@ -63,29 +61,12 @@ def mesh_key(run: FemRun) -> tuple:
             np.asarray(mesh["elements"]).tobytes())
 
 
+def n_elements(run: FemRun) -> int:
+    return len(run.result.mesh["elements"])
+
+
 def curves(run: FemRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ε_a, q/σ0 and ε_v of the run's rows, shape (n_rows,) each."""
     s = run.result.steps
     return (np.asarray(s["axial_strain"], float), np.asarray(s["q_over_p"], float),
             np.asarray(s["volumetric_strain"], float))
-
-
-def status_tag(run: FemRun) -> str:
-    """`` [status]`` for a legend entry, empty for a completed run."""
-    return "" if run.result.status == Status.COMPLETED else f" [{run.result.status}]"
-
-
-def costs(run: FemRun) -> dict:
-    """Wall time, DEM particle-steps, Newton iterations, step cuts and strain reached."""
-    s, attrs = run.result.steps, run.result.attrs
-
-    def total(key, attr):
-        if key in s:
-            return float(np.sum(s[key]))
-        return float(attrs.get(attr, math.nan))
-    ea = np.asarray(s["axial_strain"], float)
-    return {"wall_time": total("wall_time", "wall_time_total"),
-            "dem_steps": total("dem_steps", "dem_steps_total"),
-            "iterations": total("iterations", "newton_iterations_total"),
-            "step_cuts": total("step_cuts", "step_cuts_total"),
-            "axial_strain": float(np.nanmax(ea)) if len(ea) else math.nan}

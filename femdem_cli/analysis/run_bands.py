@@ -1,4 +1,4 @@
-"""The shear band of a fem_biaxial.h5, measured (:mod:`.band_geometry`) for its figures and tables.
+"""The shear band of a fem_biaxial result, row by row (:mod:`.bands` measures one row).
 
 * :func:`band_rows`: per chosen row, whether the specimen is localised, the band's inclination
   and width, plus the run's onset strains: the ε_d-contrast onset and the first loss of
@@ -14,22 +14,15 @@ from __future__ import annotations
 import numpy as np
 import yaml
 
-from femdem_cli.plots import band_geometry as bands
-from femdem_cli.plots.localisation import first_loss
-
-COLUMNS = ("axial_strain", "localised", "contrast", "inclination_deg", "width_elements",
-           "through_weak", "weak_share", "onset_strain", "ellipticity_lost_strain",
-           "first_loss_in_weak")
-HEADER = ("ε_a", "localised", "ε_d contrast", "inclination (°)", "width (elements)",
-          "through weak", "weak share of band", "band onset ε_a", "ellipticity lost at ε_a",
-          "first loss in weak")
+from femdem_cli.analysis import bands
+from femdem_cli.analysis.localisation import first_loss
 
 
 def gauss_coordinates(result, k: int) -> np.ndarray:
     """(ng, 2) Gauss-point positions in the configuration of row k: the reference positions
     (``/mesh/gauss_points``) moved by the bilinear interpolation of their element's corner
-    displacements. The Q8 mid-side terms, left out (plots read results, not ``fem/``), bend an
-    element's edges; they move a Gauss point by a fraction of the mid-side nodes' offset from
+    displacements. The Q8 mid-side terms, left out (analysis reads results, not ``fem/``), bend
+    an element's edges; they move a Gauss point by a fraction of the mid-side nodes' offset from
     the chords, far below the element size the band is measured in."""
     nodes = np.asarray(result.mesh["nodes"], dtype=float)
     corners = np.asarray(result.mesh["elements"])[:, :4]          # counter-clockwise from (−1, −1)
@@ -89,6 +82,9 @@ def _strain(ea: np.ndarray, k: int | None) -> float:
 
 
 def band_rows(result, rows: list[int]) -> list[dict]:
+    """One dict per row k of ``rows``: axial_strain, localised, contrast, inclination_deg,
+    width_elements, through_weak, weak_share, onset_strain, ellipticity_lost_strain,
+    first_loss_in_weak (the three weak-REV keys "—" for a run without a weak REV)."""
     dev = np.asarray(result.fields["gp_dev_strain"], dtype=float)
     ea = np.asarray(result.steps["axial_strain"], dtype=float)
     h = element_size(result)
@@ -118,16 +114,3 @@ def band_rows(result, rows: list[int]) -> list[dict]:
             if row[key] is None:
                 row[key] = "—"
     return out
-
-
-def draw_line(ax, b: bands.Band, outlines: np.ndarray) -> None:
-    """The band's line across the drawn specimen (dashed), if there is a band."""
-    if not b.localised:
-        return
-    lo, hi = outlines.reshape(-1, 2).min(axis=0), outlines.reshape(-1, 2).max(axis=0)
-    a = np.deg2rad(b.inclination)
-    d = np.array([np.cos(a), np.sin(a)])
-    span = float(np.linalg.norm(hi - lo))
-    p = b.point[None, :] + np.linspace(-span, span, 200)[:, None] * d
-    keep = np.all((p >= lo) & (p <= hi), axis=1)
-    ax.plot(p[keep, 0], p[keep, 1], ls="--", color="#c0392b", lw=1.2, gid="band")

@@ -1,0 +1,59 @@
+"""The global response of fem_biaxial runs, measured: peak, residual, the rows nearest given
+strains, the strain a group of runs all reached and the difference of two runs' curves."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from femdem_cli.analysis.costs import costs
+from femdem_cli.analysis.runs import FemRun, curves
+from femdem_cli.status import Status
+
+
+def rows_near(run: FemRun, strains) -> list[int]:
+    """Rows nearest ``strains`` the run reached (a row within half a row spacing of the strain),
+    and its last row; sorted."""
+    ea = curves(run)[0]
+    last = len(ea) - 1
+    spacing = float(np.median(np.diff(ea))) if len(ea) > 1 else 0.0
+    rows = {last}
+    for e in strains:
+        k = int(np.argmin(np.abs(ea - e)))
+        if abs(ea[k] - e) <= 0.5 * spacing:
+            rows.add(k)
+    return sorted(rows)
+
+
+def summary(run: FemRun) -> dict:
+    """Peak, its strain, the residual (mean over the last 2 % reached, and only of a completed
+    run: a run stopped early ends past its peak, not at its residual), particle-steps and wall
+    time (sums of the rows)."""
+    ea, q, _ = curves(run)
+    k = int(np.nanargmax(q))
+    tail = ea >= ea[-1] - 0.02
+    cost = costs(run)
+    steps = cost["dem_steps"]
+    return {"axial_strain": float(ea[-1]), "peak_q": float(q[k]), "peak_strain": float(ea[k]),
+            "residual_q": float(np.mean(q[tail])) if run.result.status == Status.COMPLETED
+            else math.nan,
+            "dem_steps": steps,
+            "dem_steps_per_point": steps / len(run.result.mesh["gauss_points"]),
+            "wall_time": cost["wall_time"]}
+
+
+def common_strain(group: list[FemRun]) -> float:
+    """The axial strain every run of ``group`` reached."""
+    return min(float(np.nanmax(curves(r)[0])) for r in group)
+
+
+def rms_difference(run: FemRun, ref: FemRun, strain: float) -> float:
+    """RMS of q/σ0 of ``run`` against ``ref`` at ``ref``'s rows up to ``strain`` (``run``
+    interpolated linearly there)."""
+    ea_r, q_r, _ = curves(ref)
+    ea, q, _ = curves(run)
+    at = ea_r <= strain
+    if not at.any():
+        return math.nan
+    return float(np.sqrt(np.mean((np.interp(ea_r[at], ea, q) - q_r[at]) ** 2)))
