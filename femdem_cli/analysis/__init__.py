@@ -14,4 +14,5 @@ so a script or a test can measure a run without a figure.
 * :mod:`.localisation`: the first loss of ellipticity (Rice's indicator).
 * :mod:`.rev_strength`: the pure DEM strength of a band's REVs, and the chance of a blind band
   being as weak.
+* :mod:`.contact_forces`: the normal contact forces of a stored packing (its force chains).
 """

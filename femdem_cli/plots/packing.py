@@ -2,9 +2,9 @@
 
 Disks are drawn at their wrapped positions inside the periodic cell, with faded periodic images
 of those that cross its boundary, so that every contact segment, drawn once from centre i to
-centre i + l, ends on a disk. Segment width ∝ normal force (k_n·δ, see :mod:`.forces`), scaled
-per panel by that panel's largest force (the shaken gas and the compacted packing differ by
-orders of magnitude).
+centre i + l, ends on a disk. Segment width ∝ normal force (k_n·δ, see
+:mod:`femdem_cli.analysis.contact_forces`), scaled per panel by that panel's largest force (the
+shaken gas and the compacted packing differ by orders of magnitude).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
+from femdem_cli.analysis.contact_forces import Contacts, normal_forces
 from femdem_cli.plots import style
-from femdem_cli.plots.forces import Contacts, normal_forces
 
 MAX_LINEWIDTH = 3.0
 STAGE_TITLES = {"grid": "ordered (grid)", "shaken": "after shaking",
