@@ -45,9 +45,9 @@ distinct name, as the per-file figures use it):
   band with the mean DEM peak of the REVs it passes through against the specimen's
   (:mod:`.revsets`).
 
-Costs are :mod:`femdem_cli.analysis.costs`' (the per-step rows, falling back to the root
-``*_total`` attributes of a file without them). Nothing is drawn for inputs that
-do not make a pair, so a plot of unrelated files adds no comparison.
+Costs come from :mod:`femdem_cli.analysis.costs` (the per-step rows, which survive an
+interrupted or resumed run, else the root ``*_total`` attributes). Nothing is drawn for inputs
+that do not make a pair, so a plot of unrelated files adds no comparison.
 """
 
 from __future__ import annotations
