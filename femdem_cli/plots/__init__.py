@@ -1,4 +1,5 @@
-"""Figures and tables from result files only (plots never rerun physics).
+"""Figures and tables from result files only (plots never rerun physics); the numbers the
+tables report are measured by :mod:`femdem_cli.analysis`, plots/ only draws and lays them out.
 
 :func:`plot_files` reads each file's root attribute ``kind`` and hands the file to the plotter
 registered for it in :data:`PLOTTERS`. A plotter is ``fn(path, **options) -> [(name, item)]``
