@@ -154,7 +154,7 @@ def parse_overrides(overrides: list[str]) -> list[tuple[str, Any]]:
 def read_yaml(path: Path) -> tuple[dict, dict]:
     """Read a YAML mapping safely; return (data, line map). Raises InputError on any problem."""
     path = Path(path)
-    from femdem_cli.io.outputs import check_input_file
+    from femdem_cli.io.inputs import check_input_file
 
     check_input_file(path, "a config file")  # reading a FIFO waits for a writer for ever
     try:

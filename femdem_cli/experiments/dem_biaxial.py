@@ -26,8 +26,9 @@ from femdem_cli.dem.warmup import warm_up
 from femdem_cli.errors import InputError
 from femdem_cli.experiments.runner import BatchRun, run_batch
 from femdem_cli.io.dem_biaxial_file import write_run, write_summary
-from femdem_cli.io.h5 import TMP, check_writable
+from femdem_cli.io.outputs import check_writable
 from femdem_cli.io.revs_file import load_revs
+from femdem_cli.io.schema import TMP, attributes
 from femdem_cli.progress import SILENT, Reporter
 from femdem_cli.status import Status, is_completed, write as write_status
 
@@ -142,7 +143,7 @@ def _finish(f, order: list[str]) -> list[dict]:
               **{n: f["runs"][n] for n in f["runs"] if not n.startswith(TMP)}}
     runs = []
     for label in order:
-        r = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in groups[label].attrs.items()}
+        r = attributes(groups[label].attrs)
         r["label"] = label
         r["has_curves"] = label in f["runs"]
         runs.append(r)

@@ -12,7 +12,7 @@ from femdem_cli.dem.prepare import Preparation, measures, prepare
 from femdem_cli.dem.state import DemParams
 from femdem_cli.dem.warmup import warm_up
 from femdem_cli.experiments.runner import BatchRun, run_batch
-from femdem_cli.io.h5 import TMP
+from femdem_cli.io.schema import TMP
 from femdem_cli.io.revs_file import write_rev, write_summary
 from femdem_cli.progress import SILENT, Reporter
 from femdem_cli.status import Status, write as write_status

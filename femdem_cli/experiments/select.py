@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import atomic_result, check_writable, dataset, open_result, reading
+from femdem_cli.io.h5 import dataset, open_result, reading
+from femdem_cli.io.outputs import atomic_result, check_writable
 from femdem_cli.io.revs_file import check_complete, read_summary, rev_names
 from femdem_cli.status import Status, write as write_status
 

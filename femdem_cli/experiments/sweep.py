@@ -45,6 +45,7 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import RunSpec, SweepConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.io.batch import BatchFile
+from femdem_cli.io.schema import attr_text, attributes
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
 from femdem_cli.io.sweep_metrics import curve_error, pareto_front
 from femdem_cli.progress import SILENT, Reporter
@@ -187,18 +188,14 @@ def _referenced(path: Path) -> set[str] | None:
         with h5py.File(path, "r") as f:
             names = set()
             if RUNS_ATTR in f.attrs:
-                names.add(_text(f.attrs[RUNS_ATTR]))
+                names.add(attr_text(f.attrs[RUNS_ATTR]))
             for g in (f["runs"].values() if "runs" in f else ()):
-                result = _text(g.attrs.get("result", ""))
+                result = attr_text(g.attrs.get("result", ""))
                 if "/" in result:
                     names.add(result.split("/")[0])
             return names
     except (OSError, KeyError, ValueError, TypeError, AttributeError):
         return None
-
-
-def _text(v) -> str:
-    return v.decode(errors="replace") if isinstance(v, bytes) else str(v)
 
 
 # ------------------------------------------------------------------------------ one run
@@ -221,7 +218,7 @@ def _read_dem_run(path: Path, label: str) -> dict:
         for group in ("runs", "failures"):
             if group in f and label in f[group]:
                 g = f[group][label]
-                a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+                a = attributes(g.attrs)
                 curves = group == "runs"
                 ea = g["axial_strain"][()] if curves else np.zeros(0)
                 q = g["q_over_p"][()] if curves else np.zeros(0)
@@ -401,10 +398,10 @@ def _open_runs_folder(b: BatchFile, out: Path) -> tuple[Path, set[str]]:
             old = {n for n in names if runs_folder(out, n).exists()}
     if b.dest.resuming:
         stored = b.f.attrs.get(RUNS_ATTR)
-        if stored is not None and _text(stored) not in names:
-            raise InputError(f"{b.dest.work}: its {RUNS_ATTR} attribute {_text(stored)!r} is "
+        if stored is not None and attr_text(stored) not in names:
+            raise InputError(f"{b.dest.work}: its {RUNS_ATTR} attribute {attr_text(stored)!r} is "
                              "not a runs' folder of this sweep (damaged file?)")
-        folder = (runs_folder(out, _text(stored)) if stored is not None
+        folder = (runs_folder(out, attr_text(stored)) if stored is not None
                   else b.dest.work.with_suffix(".runs"))  # a file of the earlier layout
     elif not replacing:
         folder = runs_folder(out)

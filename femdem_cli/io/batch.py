@@ -37,8 +37,9 @@ from femdem_cli import interrupts
 from femdem_cli.config.base import dump_config, same_experiment
 from femdem_cli.errors import InputError, Interrupted, RunFailed
 from femdem_cli.io import inputs as input_files
-from femdem_cli.io.h5 import TMP, create, open_result, write_provenance
+from femdem_cli.io.h5 import create, open_result, write_provenance
 from femdem_cli.io.outputs import Destination
+from femdem_cli.io.schema import TMP
 from femdem_cli.status import Status, is_unfinished, write as write_status
 
 MIN_FREE = 4 * 2**20  # bytes kept free beyond the next item (summaries, HDF5 metadata)

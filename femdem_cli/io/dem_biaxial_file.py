@@ -16,7 +16,8 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import TMP, dataset, open_result, reading
+from femdem_cli.io.h5 import dataset, open_result, reading
+from femdem_cli.io.schema import TMP, attributes
 from femdem_cli.status import spelled
 
 CURVES = ("axial_strain", "q_over_p", "volumetric_strain", "pf", "cn", "sliding_fraction",
@@ -62,7 +63,7 @@ def read_runs(path: Path | str) -> list[dict]:
                 run = {k: g[k][()] for k in CURVES + ("stress",)}
             except KeyError as exc:
                 raise InputError(f"{path}: run {label} is incomplete (missing {exc})")
-            run.update({k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()})
+            run.update(attributes(g.attrs))
             run["label"] = label
             run["status"] = spelled(run.get("status", ""))  # "ok" in files of older versions
             out.append(run)

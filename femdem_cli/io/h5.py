@@ -1,9 +1,11 @@
-"""HDF5 datastore basics, schema ``femdem/1``: provenance, safe creation, checked opening.
+"""HDF5 datastore basics, schema ``femdem/1``: the format, provenance, checked opening.
 
 One file per calculation. Every file's root carries ``schema``, ``kind``, version, git commit,
 package versions, command line, the resolved config (YAML), seed, ``status`` and
 ``sign_convention``. Readers call :func:`open_result` which checks schema and kind and turns a
-missing, truncated or foreign file into a one-line :class:`InputError`.
+missing, truncated or foreign file into a one-line :class:`InputError`. The schema's names are
+in :mod:`~femdem_cli.io.schema`; where and how safely a result is written (a whole file at
+once: ``outputs.atomic_result``) in :mod:`~femdem_cli.io.outputs`.
 """
 
 from __future__ import annotations
@@ -21,13 +23,12 @@ import numpy as np
 
 from femdem_cli import __version__
 from femdem_cli.errors import InputError
+from femdem_cli.io import validate
+from femdem_cli.io.inputs import check_input_file
+from femdem_cli.io.locks import describe, holder
+from femdem_cli.io.schema import RESULT_KINDS, SCHEMA, VERIFIED_KINDS, identity
 from femdem_cli.status import Status
 
-SCHEMA = "femdem/1"
-RESULT_KINDS = ("revs", "selected", "dem_biaxial", "fem_biaxial", "sweep")  # root `kind`
-# prefix of a group being written: renamed to its final name once complete, so a group with a
-# final name is whole (a kill mid-write leaves only a TMP group, which a resume removes)
-TMP = ".tmp-"
 # HDF5 1.8 format: checksummed superblock and object headers (so a damaged attribute is an
 # error, not a wrong value), and, unlike the 1.10 format, no "open for writing" flag that would
 # make a file whose writer was killed unopenable (resume needs to reopen it). Data: see dataset()
@@ -120,69 +121,8 @@ def write_provenance(f: h5py.File, kind: str, config_text: str = "", seed: int |
     a["sign_convention"] = "tension_positive"
 
 
-def check_writable(path: Path, overwrite: bool, inputs=(), kind: str | None = None) -> None:
-    """Refuse a destination before any work is done: an existing result without
-    ``overwrite``, a folder, a path under a file, one of the inputs, a file a live run writes.
-
-    Writers that stay open while they work take the lock themselves with
-    :class:`femdem_cli.io.outputs.Destination`; this is the check without the lock.
-    """
-    from femdem_cli.io.locks import describe, holder
-    from femdem_cli.io.outputs import check_path
-
-    path = Path(path)
-    check_path(path, inputs)
-    live = holder(path)
-    if live is not None:
-        raise InputError(f"{path}: is being written by {describe(live)}; wait for it to "
-                         "finish or stop it")
-    if path.exists() and not overwrite:
-        raise InputError(f"{path}: already exists; pass --overwrite to replace it")
-    if path.exists():
-        from femdem_cli.io.outputs import check_replaceable
-
-        check_replaceable(path, kind)
-    if not os.access(path.parent, os.W_OK | os.X_OK):
-        raise InputError(f"{path}: cannot write in {path.parent} (permission denied)")
-
-
-@contextlib.contextmanager
-def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None = None,
-                  overwrite: bool = False, inputs=(), side_texts: dict | None = None):
-    """Write a whole result file under a temporary name and rename it into place at the end,
-    with its side files (``side_texts``: {path: text}, written at the end).
-
-    An existing file is never touched until the new one is complete, so a crash or Ctrl-C
-    loses nothing that was already there; a second run aimed at the same file is refused.
-    """
-    from femdem_cli.io.outputs import Destination
-
-    dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False, kind=kind)
-    try:
-        f = create(dest.work)
-        try:
-            write_provenance(f, kind, config_text, seed)
-            try:
-                yield f
-                f.close()
-            except RuntimeError as exc:  # h5py's word for a failed write (disk full, I/O)
-                raise OSError(f"{dest.work}: writing failed: "
-                              f"{str(exc).splitlines()[0] if str(exc) else 'HDF5 error'}") from None
-            for side, text in (side_texts or {}).items():
-                dest.side(side).write_text(text)
-            dest.commit()
-        finally:
-            if f.id.valid:
-                f.close()
-            dest.discard()
-    finally:
-        dest.release()
-
-
 def _open_error(path: Path, exc: OSError) -> InputError:
     """Say why ``path`` did not open: a live writer, permissions, or a damaged file."""
-    from femdem_cli.io.locks import describe, holder
-
     live = holder(path)
     if live is not None and live.get("pid") != os.getpid():  # not our own lock (resume)
         return InputError(f"{path}: is being written by {describe(live)}; read it when that "
@@ -191,10 +131,6 @@ def _open_error(path: Path, exc: OSError) -> InputError:
         return InputError(f"{path}: cannot read it (permission denied)")
     first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     return InputError(f"{path}: not a readable HDF5 file (truncated or damaged): {first}")
-
-
-# kinds small enough to read whole on opening (a few MB at paper size; FE files are not)
-VERIFIED_KINDS = ("revs", "selected", "dem_biaxial", "sweep")
 
 
 def verify(f: h5py.File, path: Path) -> None:
@@ -224,16 +160,13 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
         raise InputError(f"{path}: file not found")
     if path.is_dir():
         raise InputError(f"{path}: is a folder, not a result file")
-    from femdem_cli.io.outputs import check_input_file
-
     check_input_file(path, "a result file")  # h5py would wait on a FIFO for ever
     try:
         f = h5py.File(path, mode)
     except OSError as exc:
         raise _open_error(path, exc) from None
     try:
-        schema = _text(f.attrs.get("schema"))
-        kind = _text(f.attrs.get("kind"))
+        schema, kind = identity(f)
     except (OSError, KeyError, ValueError, TypeError) as exc:
         f.close()
         raise InputError(f"{path}: its root attributes cannot be read (damaged file): "
@@ -244,8 +177,6 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
     if kind not in kinds:
         f.close()
         raise InputError(f"{path}: is a {kind!r} file, expected {' or '.join(map(repr, kinds))}")
-    from femdem_cli.io import validate
-
     try:
         with reading(path, "it"):
             validate.check_declared_sizes(f, path)  # metadata only, before any data is read
@@ -257,10 +188,6 @@ def open_result(path: Path | str, kinds: str | tuple[str, ...], mode: str = "r")
         f.close()
         raise
     return f
-
-
-def _text(value):
-    return value.decode(errors="replace") if isinstance(value, bytes) else value
 
 
 @contextlib.contextmanager

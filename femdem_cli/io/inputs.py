@@ -1,5 +1,5 @@
-"""Content hashes of the input files a run reads, recorded in its result and checked on
-``--resume``.
+"""The input files a run reads: regular files only (:func:`check_input_file`), and their content
+hashes, recorded in its result and checked on ``--resume``.
 
 A resume continues a run from what it recorded; if an input (the REVs of ``revs``/``--revs``,
 a ``ranking``) was replaced since, the continued result would mix two inputs (a sweep's runs
@@ -18,13 +18,38 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import stat
 from pathlib import Path
 from typing import Mapping
 
 from femdem_cli.errors import InputError
+from femdem_cli.io.schema import attr_text
 
 ATTR = "input_sha256"  # root attribute: JSON {role: hex digest} (no path: see above)
 _BLOCK = 1 << 20
+
+
+def file_type(path: Path) -> str:
+    """What a path that is not a regular file is, in words (for a one-line refusal)."""
+    mode = os.stat(path).st_mode
+    for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_input_file(path: Path, what: str = "an input file") -> None:
+    """Refuse an input that is not a regular file (a FIFO would block the open for ever, a
+    device would be read without end). Missing files and folders are the caller's to report."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except OSError:
+        return
+    if not stat.S_ISREG(st.st_mode) and not stat.S_ISDIR(st.st_mode):
+        raise InputError(f"{path}: is {file_type(path)}, not {what}; give a regular file")
 
 
 def sha256(path: Path) -> str:
@@ -38,8 +63,6 @@ def sha256(path: Path) -> str:
 def digests(inputs: Mapping[str, object]) -> dict[str, tuple[Path, str]]:
     """{role: (path, sha256)} of the inputs given (None skipped). A missing or unreadable file
     is left out: its reader reports it in its own words."""
-    from femdem_cli.io.outputs import check_input_file
-
     out = {}
     for role, p in inputs.items():
         if p is None:
@@ -62,13 +85,11 @@ def record(attrs, found: dict[str, tuple[Path, str]]) -> None:
 
 def stored(attrs) -> dict[str, str] | None:
     """What a result recorded; None for a file written before inputs were recorded."""
-    text = attrs.get(ATTR)
+    text = attr_text(attrs.get(ATTR))
     if text is None:
         return None
-    if isinstance(text, bytes):
-        text = text.decode(errors="replace")
     try:
-        data = json.loads(str(text))
+        data = json.loads(text)
     except ValueError:
         return {}   # damaged: nothing matches, the resume is refused
     return data if isinstance(data, dict) else {}

@@ -1,6 +1,8 @@
 """Where a command writes: checked before any work, locked while written, replaced only whole.
 
-Every command that writes a result goes through :class:`Destination`::
+Every command that writes a result goes through :class:`Destination` (a result written whole
+at the end through :func:`atomic_result`; a destination checked before the work, locked only
+when the writing starts, through :func:`check_writable`)::
 
     dest = Destination.open(out, inputs=[revs], overwrite=overwrite, resume=resume)
     try:
@@ -32,12 +34,14 @@ A trailing ``/`` on ``--out`` means a folder (:func:`resolve_out`).
 
 from __future__ import annotations
 
+import contextlib
 import os
-import stat
 from pathlib import Path
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.locks import OutputLock
+from femdem_cli.io.inputs import file_type
+from femdem_cli.io.locks import OutputLock, describe, holder
+from femdem_cli.io.schema import SCHEMA, identity
 
 PART = ".part"
 
@@ -88,34 +92,13 @@ def check_path(path: Path, inputs=()) -> None:
         raise InputError(f"{path}: is a symbolic link (to {os.readlink(path)}); --out names "
                          "the result file itself, never a link to elsewhere")
     if path.exists() and not path.is_file():
-        raise InputError(f"{path}: is {_what(path)}, not a result file; --out writes only "
+        raise InputError(f"{path}: is {file_type(path)}, not a result file; --out writes only "
                          "regular files")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"{path}: cannot create the folder {path.parent}: "
                          f"{exc.strerror or exc}")
-
-
-def _what(path: Path) -> str:
-    mode = os.stat(path).st_mode
-    for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return name
-    return "not a regular file"
-
-
-def check_input_file(path: Path, what: str = "an input file") -> None:
-    """Refuse an input that is not a regular file (a FIFO would block the open for ever, a
-    device would be read without end). Missing files and folders are the caller's to report."""
-    path = Path(path)
-    try:
-        st = os.stat(path)
-    except OSError:
-        return
-    if not stat.S_ISREG(st.st_mode) and not stat.S_ISDIR(st.st_mode):
-        raise InputError(f"{path}: is {_what(path)}, not {what}; give a regular file")
 
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -126,8 +109,6 @@ def check_replaceable(path: Path, kind: str | None = None) -> None:
     ``kind`` (any kind when None): a config, a foreign file, another command's result. An HDF5
     file whose attributes cannot be read is taken as a damaged result (a writer killed in the
     middle) and may be replaced."""
-    from femdem_cli.io.h5 import SCHEMA
-
     path = Path(path)
     hint = "move it away or choose another --out"
     try:
@@ -139,11 +120,11 @@ def check_replaceable(path: Path, kind: str | None = None) -> None:
     if head != HDF5_SIGNATURE:
         raise InputError(f"{path}: is not a femdem result (not an HDF5 file); --overwrite "
                          f"replaces only a result of this command: {hint}")
-    import h5py
+    import h5py  # here, not at the top: the CLI starts without h5py (0.17 s)
 
     try:
         with h5py.File(path, "r") as f:
-            schema, found = (_text(f.attrs.get("schema")), _text(f.attrs.get("kind")))
+            schema, found = identity(f)
     except (OSError, KeyError, ValueError, TypeError):
         return  # a damaged result of ours (a killed writer): replacing it is the fix
     if schema != SCHEMA:
@@ -155,8 +136,25 @@ def check_replaceable(path: Path, kind: str | None = None) -> None:
                          f"replaces only a result of the same kind: {hint}")
 
 
-def _text(v):
-    return v.decode(errors="replace") if isinstance(v, bytes) else v
+def check_writable(path: Path, overwrite: bool, inputs=(), kind: str | None = None) -> None:
+    """Refuse a destination before any work is done: an existing result without
+    ``overwrite``, a folder, a path under a file, one of the inputs, a file a live run writes.
+
+    Writers that stay open while they work take the lock themselves with
+    :class:`Destination`; this is the check without the lock.
+    """
+    path = Path(path)
+    check_path(path, inputs)
+    live = holder(path)
+    if live is not None:
+        raise InputError(f"{path}: is being written by {describe(live)}; wait for it to "
+                         "finish or stop it")
+    if path.exists() and not overwrite:
+        raise InputError(f"{path}: already exists; pass --overwrite to replace it")
+    if path.exists():
+        check_replaceable(path, kind)
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: cannot write in {path.parent} (permission denied)")
 
 
 class Destination:
@@ -235,6 +233,40 @@ class Destination:
 
     def release(self) -> None:
         self.lock.release()
+
+
+@contextlib.contextmanager
+def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None = None,
+                  overwrite: bool = False, inputs=(), side_texts: dict | None = None):
+    """Write a whole result file under a temporary name and rename it into place at the end,
+    with its side files (``side_texts``: {path: text}, written at the end).
+
+    An existing file is never touched until the new one is complete, so a crash or Ctrl-C
+    loses nothing that was already there; a second run aimed at the same file is refused.
+    """
+    # here, not at the top: h5 needs h5py, which the CLI starts without (0.17 s)
+    from femdem_cli.io.h5 import create, write_provenance
+
+    dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False, kind=kind)
+    try:
+        f = create(dest.work)
+        try:
+            write_provenance(f, kind, config_text, seed)
+            try:
+                yield f
+                f.close()
+            except RuntimeError as exc:  # h5py's word for a failed write (disk full, I/O)
+                raise OSError(f"{dest.work}: writing failed: "
+                              f"{str(exc).splitlines()[0] if str(exc) else 'HDF5 error'}") from None
+            for side, text in (side_texts or {}).items():
+                dest.side(side).write_text(text)
+            dest.commit()
+        finally:
+            if f.id.valid:
+                f.close()
+            dest.discard()
+    finally:
+        dest.release()
 
 
 def _unlink(p: Path) -> None:

@@ -23,7 +23,8 @@ import numpy as np
 
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import TMP, dataset, open_result, reading
+from femdem_cli.io.h5 import dataset, open_result, reading
+from femdem_cli.io.schema import TMP, attr_text
 
 INCOMPLETE = ("running", "interrupted", "error")  # statuses of a file still to be finished
 
@@ -80,8 +81,7 @@ def write_summary(f: h5py.File, rows: list[tuple]) -> None:
 
 
 def _status(f: h5py.File) -> str:
-    status = f.attrs.get("status", "")
-    return status.decode() if isinstance(status, bytes) else str(status)
+    return attr_text(f.attrs.get("status", ""))
 
 
 def read_summary(f: h5py.File) -> np.ndarray:

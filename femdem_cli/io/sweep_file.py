@@ -25,7 +25,8 @@ import numpy as np
 import yaml
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import TMP, dataset, open_result, reading
+from femdem_cli.io.h5 import dataset, open_result, reading
+from femdem_cli.io.schema import TMP, attributes
 from femdem_cli.status import spelled
 
 KIND = "sweep"
@@ -61,7 +62,7 @@ def write_run(f: h5py.File, name: str, record: dict) -> None:
 
 
 def read_run(g: h5py.Group) -> dict:
-    rec = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+    rec = attributes(g.attrs)
     rec["status"] = spelled(rec.get("status", ""))  # "ok" in sweeps of older versions
     rec["overrides"] = yaml.safe_load(rec.get("overrides") or "{}") or {}
     rec["axial_strain"] = g["axial_strain"][()]
@@ -102,6 +103,6 @@ def read_sweep(path: Path | str) -> dict:
                              "sweep continues with `femdem sweep ... --resume`")
         summary = [_decode(r) for r in f["summary"][()]]
         runs = finished_runs(f)
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        attrs = attributes(f.attrs)
     attrs["keys"] = yaml.safe_load(str(attrs.get("keys") or "[]")) or []
     return {"path": Path(path), "attrs": attrs, "summary": summary, "runs": runs}

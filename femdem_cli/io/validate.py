@@ -34,6 +34,7 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
+from femdem_cli.io.schema import TMP  # a group being written: not read, not checked
 
 MAX_ABS = 1e100
 # a dataset may declare at most this many times the bytes it really occupies in the file,
@@ -42,7 +43,6 @@ MAX_ABS = 1e100
 DECLARED_RATIO = 64
 SLACK = 2**20
 POSITION_RANGE = (-1.0, 2.0)
-TMP = ".tmp-"  # (io.h5.TMP) a group being written: not read, not checked
 
 
 def _bad(path, name: str, what: str) -> InputError:

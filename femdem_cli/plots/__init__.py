@@ -30,9 +30,10 @@ from typing import Callable
 from matplotlib.figure import Figure
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import RESULT_KINDS, open_result, reading
+from femdem_cli.io.h5 import open_result, reading
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import read_fem
+from femdem_cli.io.schema import RESULT_KINDS
 from femdem_cli.io.sweep_file import read_sweep
 from femdem_cli.plots import style
 from femdem_cli.plots.compare import compare_items

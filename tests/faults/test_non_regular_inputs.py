@@ -1,6 +1,6 @@
 """Non-regular input files are refused (issue 19, item 8, in part): a FIFO given as ``--revs``
 (or as a config, or to ``plot``) used to block the open for ever; now it is exit 2 in one line
-at once (``io/outputs.check_input_file``, called by ``open_result`` and ``read_yaml``)."""
+at once (``io/inputs.check_input_file``, called by ``open_result`` and ``read_yaml``)."""
 
 from __future__ import annotations
 
