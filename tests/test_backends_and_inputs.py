@@ -102,7 +102,7 @@ def test_an_interrupt_hidden_behind_a_lock_error_is_raised_as_the_interrupt():
     """Ctrl-C inside a lock's acquire/release (dask's as_completed) surfaces as a RuntimeError
     raised while handling it: pmap re-raises the interrupt, so the run exits 130, not 3."""
     from femdem_cli.errors import Terminated
-    from femdem_cli.parallel import _reraise_interrupt
+    from femdem_cli.parallel.dask_client import reraise_interrupt
 
     for interrupt in (KeyboardInterrupt(), Terminated()):
         try:
@@ -112,11 +112,11 @@ def test_an_interrupt_hidden_behind_a_lock_error_is_raised_as_the_interrupt():
                 raise RuntimeError("cannot release un-acquired lock")
         except RuntimeError as exc:
             with pytest.raises(type(interrupt)):
-                _reraise_interrupt(exc)
+                reraise_interrupt(exc)
     try:  # an error with no interrupt behind it is left to its caller
         try:
             raise ValueError("x")
         except ValueError:
             raise RuntimeError("y")
     except RuntimeError as exc:
-        assert _reraise_interrupt(exc) is None
+        assert reraise_interrupt(exc) is None

@@ -118,10 +118,10 @@ MaxMemoryOpt = typer.Option(None, "--max-memory", help="Refuse a run whose memor
 def preflight(cfg, max_memory: str | None = None) -> None:
     """What a config asks of the machine, checked before any file is written (exit 2, one
     line): a dask executor's packages, cluster keywords and scheduler address
-    (:func:`femdem_cli.parallel.check_executor`), and the memory the run will need
+    (:func:`femdem_cli.parallel.dask_client.check_executor`), and the memory the run will need
     (:func:`femdem_cli.config.limits.check`)."""
     from femdem_cli.config import limits
-    from femdem_cli.parallel import check_executor
+    from femdem_cli.parallel.dask_client import check_executor
 
     ex = getattr(cfg, "executor", None)
     if ex is not None:

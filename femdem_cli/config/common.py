@@ -58,8 +58,8 @@ class ExecutorConfig(StrictModel):
 
     @model_validator(mode="after")
     def _cluster(self):
-        # dask's own keywords are checked when the run starts (parallel.check_executor: dask
-        # may not be installed where the config is read); the kind is ours
+        # dask's own keywords are checked when the run starts (dask_client.check_executor:
+        # dask may not be installed where the config is read); the kind is ours
         if self.cluster is not None:
             kind = self.cluster.get("kind", "local")
             if kind not in CLUSTER_KINDS:

@@ -35,6 +35,7 @@ from femdem_cli.coupling.shard import RevShard
 from femdem_cli.coupling.worker import serve
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.dem.state import DemParams, RevState
+from femdem_cli.parallel.dask_client import close_dask, open_dask, wait_for_dask_workers
 
 EXECUTOR_KINDS = ("serial", "threads", "process", "dask")  # executor.kind
 
@@ -223,19 +224,15 @@ class DaskExecutor(Executor):
 
     def __init__(self, states, material, point, workers: int = 2, address: str | None = None,
                  cluster: dict | None = None, shard_class=RevShard):
-        from femdem_cli.parallel import _dask_client, close_dask, wait_for_dask_workers
-
         super().__init__(states, material, point, workers)
-        self._close_dask = close_dask
-        self._wait = wait_for_dask_workers
         self.shard_class = shard_class
         self.recoveries = 0
         # per shard: committed states known here, and the stateful calls made since
         self._base = self.pick(states)
         self._log: list[list[tuple]] = [[] for _ in self.parts]
-        self.client, self.cluster = _dask_client(address, cluster, len(self.parts))
+        self.client, self.cluster = open_dask(address, cluster, len(self.parts))
         try:
-            names = self._wait(self.client, len(self.parts))
+            names = wait_for_dask_workers(self.client, len(self.parts))
             futs = [self._submit(k, names[k % len(names)]) for k in range(len(self.parts))]
             self.actors = [f.result() for f in futs]
             who = self.client.who_has(futs)
@@ -265,7 +262,7 @@ class DaskExecutor(Executor):
 
     def _rebuild(self, k: int) -> None:
         """Shard k again, on the surviving worker with the fewest shards, at the state it had."""
-        alive = self._alive() or set(self._wait(self.client, 1))
+        alive = self._alive() or set(wait_for_dask_workers(self.client, 1))
         load = {w: sum(p == w for i, p in enumerate(self.placement) if i != k) for w in alive}
         worker = min(sorted(alive), key=load.get)
         fut = self._submit(k, worker)
@@ -318,7 +315,7 @@ class DaskExecutor(Executor):
         self.actors = []
         if client is not None:
             self.client = None
-            self._close_dask(client, cluster)
+            close_dask(client, cluster)
 
 
 def slurm_job_script(cluster: dict) -> str:

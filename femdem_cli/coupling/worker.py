@@ -13,7 +13,7 @@ def serve(conn) -> None:
     """Build a shard from the first message, then run the operations sent until told to stop."""
     for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = "1"
-    from femdem_cli.parallel import worker_init
+    from femdem_cli.parallel.process_pool import worker_init
 
     worker_init()
     shard = None

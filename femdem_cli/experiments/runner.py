@@ -9,7 +9,7 @@ on a backend, each result folded into an accumulator as it arrives)::
      inputs hashed)  ->  finish (summaries rebuilt from the file)  ->  RunFailed if items failed
 
 :func:`starmap` is the map: ``work`` over named tasks on the executor's backend (serial,
-threads, process, dask: ``parallel.pmap``), each result handed to ``reduce(name, result)`` in
+threads, process, dask: ``parallel/pmap.pmap``), each result handed to ``reduce(name, result)`` in
 this process as it finishes. :func:`run_batch` adds the file around it, through
 :class:`~femdem_cli.io.batch.BatchFile` (its docstring has the file rules: provenance, input
 hashes, statuses, signals, disk space, ``.part``); :class:`BatchRun` is what a command gives it.
@@ -44,7 +44,7 @@ from pydantic import BaseModel
 from femdem_cli.config.common import ExecutorConfig
 from femdem_cli.errors import RunFailed
 from femdem_cli.io.batch import BatchFile
-from femdem_cli.parallel import pmap
+from femdem_cli.parallel.pmap import pmap
 from femdem_cli.progress import SILENT, Reporter
 
 SERIAL = ExecutorConfig(kind="serial", workers=1)  # items one after another, in this process

@@ -13,8 +13,11 @@ Layout::
 Every dataset carries the CRC-32 of its bytes and every reader (plot, --resume, sweep) checks
 what it reads, so a damaged file is an exit 2 naming it and the dataset, not other numbers. Row 0
 is the initial state. ``kinetic_ratio`` and ``macro_steps`` are the explicit scheme's (kinetic
-energy over platen work, macro steps since the last row; 0 in implicit runs, which are
-static), and so is ``EF`` as the out-of-balance ratio of the row's macro step.
+energy over platen work at the row's end, macro steps since the last row; 0 in implicit runs,
+which are static). ``EF`` is the out-of-balance ratio ‖R_f‖/‖R_c‖: of the converged Newton
+iterate in implicit rows, of the residual averaged over the row's macro steps in explicit ones
+(``fem/explicit.py``: an instantaneous residual would report each REV's stress fluctuation as
+imbalance).
 
 Decision: the rows and the latest checkpoint are kept in memory and the whole file is written
 under a temporary name, flushed to disk and renamed over the old one (SPEC §7: temp file +
@@ -31,10 +34,11 @@ explicit one only when it writes (its rows are cheap, a checkpoint is not).
 of row k is the write that followed it (0 for a row kept in memory), known only once written,
 so it reaches the file with the next write (the final write's own time is in no row).
 
-Root attributes ``status`` (running, completed, min_step_reached, interrupted, error) and
-``status_cause`` say how it ended; a file that says ``running`` while no live run holds its
-lock (``io/locks.py``) was left by a killed run and is reported as ``interrupted``. The XDMF sidecar
-(fem_<name>.xdmf + fem_<name>.xdmf.h5, ``io/xdmf.py``) lets ParaView show the mesh and fields.
+Root attributes ``status`` (running, completed, min_step_reached, unstable, interrupted, error:
+``femdem_cli/status.py``) and ``status_cause`` say how it ended; a file that says ``running``
+while no live run holds its lock (``io/locks.py``) was left by a killed run and is reported as
+``interrupted``. The XDMF sidecar (fem_<name>.xdmf + fem_<name>.xdmf.h5, ``io/xdmf.py``) lets
+ParaView show the mesh and fields.
 """
 
 from __future__ import annotations

@@ -126,7 +126,7 @@ def test_too_few_workers_in_time_is_one_line_saying_how_many(revs, scheduler, mo
 
 
 def test_the_wait_is_a_positive_number_of_seconds(monkeypatch):
-    from femdem_cli.parallel import DASK_WAIT_S, dask_wait_s
+    from femdem_cli.parallel.dask_client import DASK_WAIT_S, dask_wait_s
 
     monkeypatch.delenv("FEMDEM_DASK_WAIT", raising=False)
     assert dask_wait_s() == DASK_WAIT_S

@@ -15,7 +15,7 @@ from tests.faults.helpers import ROOT, alive, children, env, wait_until
 # A parent that starts a pool of sleeping workers, says how many it has, and waits to be killed.
 PARENT = textwrap.dedent("""
     import sys, time
-    from femdem_cli.parallel import pmap
+    from femdem_cli.parallel.pmap import pmap
     print("ready", flush=True)
     pmap(time.sleep, [600] * 4, sys.argv[1], 2)  # time.sleep: picklable, and never ends
 """)
@@ -49,7 +49,7 @@ def test_workers_die_when_the_parent_is_sigkilled(kind):
 
 AFTER = textwrap.dedent("""
     import os, sys
-    from femdem_cli.parallel import pmap
+    from femdem_cli.parallel.pmap import pmap
     from tests.faults.helpers import children, alive, numba_threads, wait_until
     def workers():  # multiprocessing's resource tracker lives as long as we do, by design
         return [c for c in children(os.getpid()) if alive(c)

@@ -1,91 +1,19 @@
-"""A switchable parallel map: serial, threads, a spawn-based process pool, or dask.
+"""A dask client and the cluster it owns: checked, started or connected to, waited for, closed.
 
-Every task is a pure function of its arguments, so every backend and worker count gives the
-same numbers. Results come back in submission order; progress is reported as tasks finish, and
-``on_result(index, result)`` is called in the parent as each one finishes, so a caller can write
-it to disk at once (nothing finished is lost when the run is killed later).
-
-Worker processes die with their parent, a SIGKILLed parent included (:func:`worker_init`); a
-Ctrl-C or SIGTERM in the parent stops the workers at once instead of waiting for their tasks.
+What ``executor.kind: dask`` needs is checked before any work (:func:`check_executor`, exit 2
+with one line); :func:`open_dask` connects to an existing scheduler (``address``) or starts a
+``LocalCluster`` or a dask-jobqueue ``SLURMCluster`` (``executor.cluster``), whose workers run
+:func:`~femdem_cli.parallel.process_pool.worker_init`; :func:`close_dask` closes both. dask is
+an optional dependency, imported only here and only when used.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import ctypes
 import logging
-import multiprocessing as mp
 import os
-import signal
-import sys
-import threading
-import time
-from typing import Any, Callable, Sequence
 
 from femdem_cli.errors import InputError
-from femdem_cli.progress import SILENT, Reporter
-
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
-_WATCH_PERIOD_S = 0.5
-
-
-def _limit_threads() -> None:
-    # one numba/BLAS thread per worker process: the pool already uses the cores
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    os.environ["OMP_NUM_THREADS"] = "1"
-    os.environ["OPENBLAS_NUM_THREADS"] = "1"
-    if "numba" in sys.modules:  # already imported: the variable alone comes too late
-        try:
-            sys.modules["numba"].set_num_threads(1)
-        except Exception:  # pragma: no cover - numba without a threading layer
-            pass
-
-
-def _watch_parent(parent: int) -> None:
-    # a reparented process has a new getppid(); the parent is gone, so is our work
-    while True:
-        if os.getppid() != parent:
-            os._exit(1)
-        time.sleep(_WATCH_PERIOD_S)
-
-
-def die_with_parent() -> None:
-    """Make this process exit when its parent does, even when the parent is SIGKILLed.
-
-    Two mechanisms: on Linux the kernel sends SIGKILL at the parent's death
-    (``prctl(PR_SET_PDEATHSIG)``; it fires when the parent *thread* that started us exits, which
-    for our pools is the parent's main thread); everywhere, a daemon thread polls ``getppid()``
-    and exits when the process was reparented (catches the death before prctl was set, and
-    platforms without prctl).
-    """
-    parent = os.getppid()
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):  # pragma: no cover - exotic libc
-            pass
-    if os.getppid() != parent or parent == 1:  # the parent died before prctl took effect
-        os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
-                     name="femdem-parent-watch").start()
-
-
-def worker_init() -> None:
-    """Initializer of every worker process: one numba thread, die with the parent, and leave
-    Ctrl-C to the parent (which stops the pool itself and records what finished).
-
-    A no-op outside a multiprocessing child, so that calling it in the main process by mistake
-    (a dask LocalCluster's nannies live there) cannot tie the user's session to its shell."""
-    if mp.parent_process() is None:
-        return
-    _limit_threads()
-    die_with_parent()
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread (a dask worker runs plugins elsewhere)
-        pass
-
+from femdem_cli.parallel.process_pool import worker_init
 
 DASK_EXTRA = 'pip install ".[dask]"'
 # keywords of LocalCluster that executor.workers already sets
@@ -181,7 +109,7 @@ def check_executor(kind: str, address: str | None = None, cluster: dict | None =
         _check_cluster(cluster or {})
 
 
-def _dask_client(address: str | None, cluster: dict | None, workers: int):
+def open_dask(address: str | None, cluster: dict | None, workers: int):
     """A client and the cluster it owns (None for an external scheduler, which outlives us)."""
     check_executor("dask", address, cluster)
     from dask.distributed import Client, LocalCluster
@@ -255,7 +183,7 @@ def close_dask(client, cluster) -> None:
             cluster.close()
 
 
-def _reraise_interrupt(exc: BaseException) -> None:
+def reraise_interrupt(exc: BaseException) -> None:
     """Raise the Ctrl-C / SIGTERM behind ``exc``, if there is one.
 
     A KeyboardInterrupt that lands inside a lock's acquire/release pair (dask's as_completed,
@@ -268,71 +196,3 @@ def _reraise_interrupt(exc: BaseException) -> None:
         if isinstance(seen, KeyboardInterrupt):
             raise seen from None
         seen = seen.__context__
-
-
-def _stop_pool(pool: cf.Executor) -> None:
-    """Stop a pool now: cancel what has not started and end the workers' running tasks."""
-    procs = list((getattr(pool, "_processes", None) or {}).values()) if isinstance(pool, cf.ProcessPoolExecutor) else []
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:  # the running tasks would otherwise go on to their end
-        try:
-            p.terminate()
-        except (OSError, AttributeError):
-            pass
-    for p in procs:
-        p.join(timeout=5)
-
-
-def pmap(fn: Callable, items: Sequence[Any], kind: str = "serial", workers: int = 1,
-         reporter: Reporter = SILENT, description: str = "tasks", address: str | None = None,
-         cluster: dict | None = None, info: Callable[[Any], str] | None = None,
-         on_result: Callable[[int, Any], None] | None = None) -> list:
-    """Apply ``fn`` to every item; return the results in order.
-
-    ``on_result(i, result)`` runs in the calling process as soon as item ``i`` finishes (in
-    completion order). An exception (KeyboardInterrupt included) stops every worker before it
-    propagates; results already passed to ``on_result`` are the ones that survive.
-    """
-    items = list(items)
-    results: list = [None] * len(items)
-
-    def done(i: int, r: Any, advance) -> None:
-        results[i] = r
-        if on_result is not None:
-            on_result(i, r)
-        advance(1, info(r) if info else "")
-
-    with reporter.task(description, len(items)) as advance:
-        if kind == "serial" or (workers <= 1 and kind in ("process", "threads")) or len(items) <= 1:
-            for i, it in enumerate(items):
-                done(i, fn(it), advance)
-            return results
-        if kind == "dask":
-            client, owned = _dask_client(address, cluster, workers)
-            try:
-                try:
-                    from dask.distributed import as_completed
-
-                    futs = {client.submit(fn, it, pure=False): i for i, it in enumerate(items)}
-                    for fut in as_completed(futs):
-                        done(futs[fut], fut.result(), advance)
-                finally:
-                    close_dask(client, owned)
-            except Exception as exc:
-                _reraise_interrupt(exc)
-                raise
-            return results
-        if kind == "threads":
-            pool: cf.Executor = cf.ThreadPoolExecutor(max_workers=workers)
-        else:
-            pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                          initializer=worker_init)
-        try:
-            futs = {pool.submit(fn, it): i for i, it in enumerate(items)}
-            for fut in cf.as_completed(futs):
-                done(futs[fut], fut.result(), advance)
-        except BaseException:
-            _stop_pool(pool)
-            raise
-        pool.shutdown(wait=True)
-    return results
