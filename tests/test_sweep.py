@@ -102,7 +102,7 @@ def test_set_overrides_one_dotted_key_of_set_and_grid(tmp_path, cli):
             "grid": {"IN": [1e-3, 1e-4]}, "reference": {"name": "r", "set": {"IN": 1e-4}}}
     path = _write(tmp_path, data)
     cfg = load_config(path, SweepConfig, ["set.max_axial_strain=0.012", "grid.IN=[2.0e-4]",
-                                          "name=h"], flat=("set", "grid"))
+                                          "name=h"])
     # the file's own set key stays; the grid key is replaced; a plain key as everywhere
     assert cfg.set == {"dem.LE": 2, "max_axial_strain": 0.012}
     assert cfg.grid == {"IN": [2.0e-4]} and cfg.name == "h"

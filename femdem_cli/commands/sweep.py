@@ -36,7 +36,7 @@ def sweep(
     on; --resume skips the runs already recorded."""
     from femdem_cli.experiments.sweep import plan, run_sweep
 
-    cfg = load_config(config, SweepConfig, list(sets or []), flat=("set", "grid"))
+    cfg = load_config(config, SweepConfig, list(sets or []))
     base = [Path(config).parent / cfg.base] if isinstance(cfg.base, str) else []
     path = resolve_out(out, Path("results") / f"sweep_{cfg.name}.h5", inputs=[config] + base)
     for run in plan(cfg, config, workers)[0]:  # every run's config, before anything runs

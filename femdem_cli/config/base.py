@@ -14,6 +14,7 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
+from femdem_cli.config import keys
 from femdem_cli.errors import InputError
 
 
@@ -114,15 +115,9 @@ def _expansion(root: yaml.Node) -> tuple[int, int]:
 
 
 def set_dotted(data: dict, key: str, value: Any) -> None:
-    parts = key.split(".")
-    cur = data
-    for p in parts[:-1]:
-        nxt = cur.get(p)
-        if not isinstance(nxt, dict):
-            nxt = {}
-            cur[p] = nxt
-        cur = nxt
-    cur[parts[-1]] = value
+    """Set a dotted key into a config mapping, a mapping value merged key by key
+    (:func:`femdem_cli.config.keys.assign`; raises :class:`~femdem_cli.config.keys.BadKey`)."""
+    keys.assign(data, keys.split(key), value)
 
 
 def parse_overrides(overrides: list[str]) -> list[tuple[str, Any]]:
@@ -211,7 +206,9 @@ def validate(model: type[M], data: dict, source: str, lines: dict | None = None,
             key = ".".join(str(p) for p in loc) or "<root>"
             msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
             msg = msg.removeprefix("Value error, ")  # pydantic's wrapper says nothing to a user
-            over = next((k for k in overridden if key == k or key.startswith(k + ".")), None)
+            over = next((k for k in overridden
+                         if any(key == leaf or key.startswith(leaf + ".")
+                                for leaf in keys.leaves(k, overridden[k]))), None)
             if over is not None:
                 msgs.append(f"{override_source} {over}={overridden[over]!r}: {key}: {msg}")
             else:
@@ -221,11 +218,14 @@ def validate(model: type[M], data: dict, source: str, lines: dict | None = None,
         raise InputError("; ".join(msgs[:3]) + (f" (+{len(msgs) - 3} more)" if len(msgs) > 3 else ""))
 
 
-def load_config(path: Path | str, model: type[M], overrides: list[str] | None = None,
-                flat: tuple[str, ...] = ()) -> M:
-    """Load, override and validate a YAML config file. ``flat``: top-level keys whose mappings
-    are keyed by dotted keys themselves (a sweep's ``set`` and ``grid``): an override
-    ``set.dem.IN=1e-3`` sets the key ``dem.IN`` of ``set``, not ``set: {dem: {IN: ...}}``."""
+def load_config(path: Path | str, model: type[M], overrides: list[str] | None = None) -> M:
+    """Load, override and validate a YAML config file.
+
+    Each override is checked against ``model`` before it is set: a key that cannot exist is
+    an error naming the ``--set`` (:mod:`femdem_cli.config.keys`); a mapping value merges key
+    by key. A mapping the model declares keyed by dotted keys (a sweep's ``set``, ``grid``,
+    each run's ``set``: ``keys.DOTTED``) takes the rest of the key as one key:
+    ``set.dem.IN=1e-3`` sets the key ``dem.IN`` of ``set``."""
     path = Path(path)
     data, lines = read_yaml(path)
     if not data:
@@ -236,13 +236,10 @@ def load_config(path: Path | str, model: type[M], overrides: list[str] | None = 
                          "default, to run the defaults on purpose")
     overridden = {}
     for key, value in parse_overrides(overrides or []):
-        head, _, rest = key.partition(".")
-        if head in flat and rest:
-            if not isinstance(data.get(head), dict):
-                data[head] = {}
-            data[head][rest] = value
-        else:
-            set_dotted(data, key, value)
+        try:
+            keys.assign(data, keys.resolve(model, key, value, data), value)
+        except keys.BadKey as exc:
+            raise InputError(f"--set {key}={value!r}: {exc}") from None
         overridden[key] = value
     return validate(model, data, str(path), lines, overridden)
 

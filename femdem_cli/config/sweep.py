@@ -24,6 +24,7 @@ from typing import Annotated, Any, Dict, List, Literal, Optional, Union
 from pydantic import AfterValidator, Field, field_validator, model_validator
 
 from femdem_cli.config.base import StrictModel
+from femdem_cli.config.keys import DOTTED, DOTTED_LISTS, BadKey, resolve
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=,-]*")
 
@@ -35,6 +36,16 @@ def _name(v: str) -> str:
 
 
 Name = Annotated[str, AfterValidator(_name)]
+Overrides = Annotated[Dict[str, Any], DOTTED]          # dotted keys of the base experiment
+Grid = Annotated[Dict[str, List[Any]], DOTTED_LISTS]
+
+
+def experiment_model(experiment: Any):
+    """The config model of a sweep's base experiment (None for one no sweep runs)."""
+    from femdem_cli.config.dem_biaxial import DemBiaxialConfig
+    from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+
+    return {"dem-biaxial": DemBiaxialConfig, "fem-biaxial": FemBiaxialConfig}.get(experiment)
 
 
 def _dotted(keys) -> None:
@@ -43,9 +54,23 @@ def _dotted(keys) -> None:
             raise ValueError(f"{k!r} is not a dotted config key (e.g. dem.IN)")
 
 
+def _can_exist(experiment: Any, overrides: dict, lists: bool = False) -> None:
+    """Every key of ``overrides`` (a sweep's ``set``, a run's, the ``grid``) can exist in the
+    experiment's config, and so can the keys of a mapping value (they merge key by key)."""
+    model = experiment_model(experiment)
+    if model is None:
+        return   # the experiment's own check says what is wrong
+    for k, v in overrides.items():
+        for value in (v if lists and isinstance(v, list) else [v]):
+            try:
+                resolve(model, str(k), value)
+            except BadKey as exc:
+                raise ValueError(str(exc)) from None
+
+
 class RunSpec(StrictModel):
     name: Name
-    set: Dict[str, Any] = {}
+    set: Overrides = {}
 
     @field_validator("set")
     @classmethod
@@ -59,8 +84,8 @@ class SweepConfig(StrictModel):
     experiment: Literal["dem-biaxial", "fem-biaxial"]
     base: Union[str, Dict[str, Any]] = Field(..., description="base config: a path relative to "
                                                               "this file, or the config inline")
-    set: Dict[str, Any] = {}
-    grid: Dict[str, List[Any]] = {}
+    set: Overrides = {}
+    grid: Grid = {}
     runs: List[RunSpec] = []
     reference: Union[str, RunSpec]
     label: Optional[str] = Field(None, description="dem-biaxial: the REV whose curve is compared "
@@ -81,6 +106,26 @@ class SweepConfig(StrictModel):
             if not vals:
                 raise ValueError(f"grid.{k}: give at least one value")
         return v
+
+    @field_validator("set", "grid", "runs", "reference")
+    @classmethod
+    def _keys_exist(cls, v, info):
+        experiment = info.data.get("experiment")
+        if info.field_name in ("set", "grid"):
+            _can_exist(experiment, v, lists=info.field_name == "grid")
+        else:
+            for spec in (v if isinstance(v, list) else [v]):
+                if isinstance(spec, RunSpec):
+                    try:
+                        _can_exist(experiment, spec.set)
+                    except ValueError as exc:
+                        raise ValueError(f"run {spec.name}: set: {exc}") from None
+        return v
+
+    @classmethod
+    def dotted_model(cls, data: dict):
+        """What the dotted keys of ``set``, ``grid`` and the runs' ``set`` are keys of."""
+        return experiment_model(data.get("experiment")) if isinstance(data, dict) else None
 
     @model_validator(mode="after")
     def _some_runs(self):

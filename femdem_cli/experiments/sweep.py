@@ -39,7 +39,8 @@ import numpy as np
 import yaml
 from pydantic import ValidationError
 
-from femdem_cli.config.base import read_yaml, set_dotted, validate
+from femdem_cli.config import keys
+from femdem_cli.config.base import read_yaml, validate
 from femdem_cli.config.dem_biaxial import DemBiaxialConfig
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import RunSpec, SweepConfig
@@ -84,14 +85,14 @@ def _grid_names(keys: list[str]) -> list[str]:
     return [s if short.count(s) == 1 else k for s, k in zip(short, keys)]
 
 
-def _specs(cfg: SweepConfig) -> list[RunSpec]:
+def _specs(cfg: SweepConfig, where: str) -> list[RunSpec]:
     specs = []
     for combo in itertools.product(*cfg.grid.values()) if cfg.grid else ():
         name = ",".join(f"{n}={_fmt(v)}" for n, v in zip(_grid_names(list(cfg.grid)), combo))
         try:
             specs.append(RunSpec(name=name, set=dict(zip(cfg.grid, combo))))
         except ValidationError as exc:  # a defence: _fmt makes names the pattern takes
-            raise InputError(f"grid: the values {list(combo)!r} give the run name {name!r}, "
+            raise InputError(f"{where}: grid: the values {list(combo)!r} give the run name {name!r}, "
                              f"which {exc.errors()[0]['msg'].removeprefix('Value error, ')}; "
                              "give such runs in `runs:` with names") from None
     return specs + list(cfg.runs)
@@ -120,11 +121,12 @@ def plan(cfg: SweepConfig, config_path: Path | None = None,
     common = dict(cfg.set)
     if workers is not None:
         common["executor.workers"] = workers
-    specs = _specs(cfg)
+    sweep_file = str(config_path or "sweep")
+    specs = _specs(cfg, sweep_file)
     ref = cfg.reference
     if isinstance(ref, str):
         if ref not in [s.name for s in specs]:
-            raise InputError(f"reference: {ref!r} is not one of the runs "
+            raise InputError(f"{sweep_file}: reference: {ref!r} is not one of the runs "
                              f"({', '.join(s.name for s in specs[:6])}...)")
         ref_name = ref
     else:
@@ -137,17 +139,21 @@ def plan(cfg: SweepConfig, config_path: Path | None = None,
     names = [s.name for s in specs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
-        raise InputError(f"runs: names given twice: {', '.join(dup)}")
+        raise InputError(f"{sweep_file}: runs: names given twice: {', '.join(dup)}")
     specs.sort(key=lambda s: s.name != ref_name)  # reference first, the rest in given order
     runs = []
     for i, spec in enumerate(specs):
+        where = f"{sweep_file}: run {spec.name}:"
         data = copy.deepcopy(base)
-        over = {**common, **spec.set}
-        for key, value in over.items():
-            set_dotted(data, key, value)
+        over: dict = {}   # what the run sets, for its errors: the sweep's set, then its own
+        for key, value in [*common.items(), *spec.set.items()]:
+            try:   # mappings merge key by key: a run's {fem: {explicit: ...}} keeps the rest
+                keys.assign(data, keys.split(key), value)
+            except keys.BadKey as exc:
+                raise InputError(f"{where} {key}={value!r}: {exc}") from None
+            keys.assign(over, [key], value)
         if cfg.experiment == "dem-biaxial":
             data["labels"] = [_dem_label(cfg, data, source)]
-        where = f"{config_path or 'sweep'}: run {spec.name}:"
         conf = validate(model, data, f"{source} (run {spec.name})", None, over, where)
         runs.append(Run(i, spec.name, dict(spec.set), conf, spec.name == ref_name))
     return runs, base
