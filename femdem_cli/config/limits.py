@@ -1,10 +1,13 @@
-"""Limits a config is held to before any work: the memory a run will need (issue 19, item 5).
+"""Limits a config is held to before any work: the memory a run will need (issue 19, item 5)
+and the macro steps of an explicit run (issue 29).
 
 :func:`fem_memory_bytes` estimates the peak memory of a fem-biaxial run from its mesh and its
 loading; :func:`check` (called by the command layer, ``commands/common.preflight``) refuses a
 config whose estimate exceeds ``--max-memory`` (default: :func:`default_max_memory`, 80 % of
-the machine's physical memory; ``FEMDEM_MAX_MEMORY`` sets it too) with one line naming the keys
-and the bytes. The constants are measured, not derived (docs/cli.md, "Memory").
+the machine's physical memory; ``FEMDEM_MAX_MEMORY`` sets it too) with one line naming the key
+that drives it and the bytes, and an explicit run estimated to take more than
+``MAX_MACRO_STEPS`` (:func:`macro_steps`). The constants are measured, not derived
+(docs/cli.md, "Memory" and "Run length").
 """
 
 from __future__ import annotations
@@ -37,12 +40,15 @@ DEFAULT_FRACTION = 0.8    # of physical memory: the rest for the system and othe
 ENV = "FEMDEM_MAX_MEMORY"
 
 
-def fem_steps(cfg) -> int:
+def fem_steps(cfg) -> float:
     """The rows the run keeps: implicit, its fewest load steps (every step at
-    ``fem.max_step``); explicit, one every ``fem.explicit.row_every`` of axial strain."""
+    ``fem.max_step``, a top displacement); explicit, one every ``fem.explicit.row_every`` of
+    axial strain. A float: a config may ask more than any count (inf for a spacing of 1e-320)."""
     if cfg.fem.scheme == "explicit":
-        return max(1, math.ceil(cfg.loading.max_axial_strain / cfg.fem.explicit.row_every))
-    return max(1, math.ceil(cfg.loading.max_axial_strain / cfg.fem.max_step))
+        n = cfg.loading.max_axial_strain / cfg.fem.explicit.row_every
+    else:
+        n = cfg.loading.max_axial_strain * cfg.mesh.height / cfg.fem.max_step
+    return max(1.0, float(math.ceil(n)) if math.isfinite(n) else math.inf)
 
 
 def rev_grains(cfg) -> int:
@@ -63,18 +69,28 @@ def rev_grains(cfg) -> int:
         return 0
 
 
-def fem_memory_bytes(cfg, grains: int | None = None) -> int:
-    """Estimated peak memory (bytes) of a fem-biaxial run: its mesh and its fewest steps, and
-    with a DEM material one REV of ``grains`` (default: read from the REV file) per Gauss point
-    plus the executor's worker processes."""
+def fem_memory_terms(cfg, grains: int | None = None) -> dict[str, float]:
+    """Estimated peak memory (bytes) of a fem-biaxial run by what drives it: ``mesh`` (the
+    interpreter and the elements), ``rows`` (each row kept, per element), ``revs`` (with a DEM
+    material: one REV of ``grains``, default read from the REV file, per Gauss point, and the
+    executor's worker processes)."""
     ne = cfg.mesh.nx * cfg.mesh.ny
-    need = BASE_BYTES + ne * (ELEMENT_BYTES + ELEMENT_STEP_BYTES * (fem_steps(cfg) + 1))
+    terms = {"mesh": float(BASE_BYTES + ne * ELEMENT_BYTES),
+             "rows": ne * ELEMENT_STEP_BYTES * (fem_steps(cfg) + 1), "revs": 0.0}
     grains = rev_grains(cfg) if grains is None else grains
     if grains:
         ex = getattr(cfg, "executor", None)
         workers = ex.workers if ex is not None and ex.kind in ("process", "dask") else 0
-        need += DEM_DRIVER_BYTES + workers * WORKER_BYTES + 4 * ne * grains * GRAIN_BYTES
-    return int(need)
+        terms["revs"] = float(DEM_DRIVER_BYTES + workers * WORKER_BYTES
+                              + 4 * ne * grains * GRAIN_BYTES)
+    return terms
+
+
+def fem_memory_bytes(cfg, grains: int | None = None) -> float:
+    """Estimated peak memory (bytes) of a fem-biaxial run: its mesh and its fewest steps, and
+    with a DEM material one REV of ``grains`` (default: read from the REV file) per Gauss point
+    plus the executor's worker processes (:func:`fem_memory_terms`)."""
+    return sum(fem_memory_terms(cfg, grains).values())
 
 
 def physical_memory() -> int | None:
@@ -92,14 +108,25 @@ def default_max_memory() -> int | None:
 _UNITS = {"": 1, "k": 2**10, "m": 2**20, "g": 2**30, "t": 2**40}
 
 
+# No machine has this much memory (8 EiB, the most a 64-bit size counts): a larger limit is a
+# slip of the keyboard (1e400 reads as infinity), not a limit.
+MAX_BYTES = 2**63
+
+
 def parse_bytes(text: str, source: str = "--max-memory") -> int:
     """``16G``, ``500M``, ``2.5g``, ``1e9`` (bytes; K/M/G/T are powers of 1024)."""
     m = re.fullmatch(r"\s*([0-9.]+(?:[eE][+-]?[0-9]+)?)\s*([kKmMgGtT]?)(?:i?[bB])?\s*", str(text))
     if not m:
         raise InputError(f"{source} {text!r}: give bytes, e.g. 16G, 500M or 2e9")
-    value = float(m.group(1)) * _UNITS[m.group(2).lower()]
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(f"{source} {text!r}: must be a positive size")
+    try:
+        value = float(m.group(1)) * _UNITS[m.group(2).lower()]
+    except ValueError:  # "1.2.3"
+        raise InputError(f"{source} {text!r}: give bytes, e.g. 16G, 500M or 2e9") from None
+    if value > MAX_BYTES:
+        raise InputError(f"{source} {text!r}: too large (more than {size(MAX_BYTES)}, more "
+                         "than any machine has); give e.g. 16G")
+    if not value >= 1:
+        raise InputError(f"{source} {text!r}: must be a positive size (at least 1 byte)")
     return int(value)
 
 
@@ -113,22 +140,161 @@ def max_memory(option: str | None = None) -> tuple[int | None, str]:
             f"the default --max-memory ({DEFAULT_FRACTION:.0%} of this machine's memory)")
 
 
-def _size(b: float) -> str:
-    return f"{b / 2**30:.1f} GiB ({b:.3g} bytes)"
+_SIZE_UNITS = ("bytes", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB")
+
+
+def size(b: float) -> str:
+    """A size for a person: ``64.0 GiB (6.87e+10 bytes)``, in the unit that fits, however
+    absurd the number (``1.2e+300 bytes, more than any machine has``)."""
+    if not math.isfinite(b):
+        return "an unbounded amount (more than any machine has)"
+    if b >= 1024 * 2**60:
+        return f"{b:.3g} bytes (more than any machine has)"
+    k = min(max(int(math.log(max(b, 1.0), 1024)), 0), len(_SIZE_UNITS) - 1)
+    if k == 0:
+        return f"{b:.0f} bytes"
+    return f"{b / 1024 ** k:.1f} {_SIZE_UNITS[k]} ({b:.3g} bytes)"
+
+
+def _count(n: float) -> str:
+    return f"{n:.3g}" if math.isfinite(n) else "unboundedly many"
+
+
+def _about(n: float) -> str:
+    return f"about {n:.3g}" if math.isfinite(n) else "unboundedly many"
 
 
 def check(cfg, max_memory_option: str | None = None) -> None:
-    """Refuse (InputError, exit 2) a config whose estimated memory exceeds the limit."""
+    """Refuse (InputError, exit 2) a config whose estimated memory exceeds the limit, or
+    whose explicit run would take absurdly many macro steps (:func:`check_macro_steps`)."""
     if not (hasattr(cfg, "mesh") and hasattr(cfg, "loading") and hasattr(cfg, "fem")):
         return  # only fem-biaxial's memory grows with its config
     limit, source = max_memory(max_memory_option)
-    if limit is None:
+    if limit is not None:
+        grains = rev_grains(cfg)
+        terms = fem_memory_terms(cfg, grains)
+        need = sum(terms.values())
+        if need > limit:
+            raise InputError(f"{_memory_driver(cfg, terms, grains)} need "
+                             f"{'about ' if math.isfinite(need) else ''}{size(need)} by "
+                             f"the memory estimate, more than {source}, {size(limit)}; "
+                             f"{_memory_advice(cfg, terms)} or raise --max-memory")
+    check_macro_steps(cfg)
+
+
+def _memory_driver(cfg, terms: dict, grains: int) -> str:
+    """What the estimate is mostly made of, naming its keys."""
+    m = cfg.mesh
+    ne = m.nx * m.ny
+    if max(terms, key=terms.get) == "rows":
+        n = _count(fem_steps(cfg) + 1)
+        if cfg.fem.scheme == "explicit":
+            return (f"fem.explicit.row_every={cfg.fem.explicit.row_every:g}: {n} output rows "
+                    f"of {ne} elements")
+        return (f"fem.max_step={cfg.fem.max_step:g}: at least {n} load steps (rows) of {ne} "
+                "elements")
+    revs = f" with {4 * ne} REVs of {grains} grains" if grains else ""
+    return f"mesh.nx={m.nx}, mesh.ny={m.ny}: {ne} elements{revs}"
+
+
+def _memory_advice(cfg, terms: dict) -> str:
+    what = max(terms, key=terms.get)
+    if what == "rows":
+        key = "fem.explicit.row_every" if cfg.fem.scheme == "explicit" else "fem.max_step"
+        return f"raise {key} (fewer rows)"
+    if what == "revs":
+        return "use a coarser mesh or smaller REVs"
+    return "use a coarser mesh"
+
+
+# ------------------------------------------------------------------------------ macro steps
+# The explicit scheme's step count, estimated from the config alone (fem/explicit.py): the
+# platen moves at V = transit_strain * c (c the P-wave speed), after a cosine ramp from rest
+# over ramp_transits transit times H / c; the time step is dt = safety * 2 / omega_max, which
+# is safety * h / (K c) for elements of size h: the run takes about
+#     transits(max_axial_strain) * K * H / (safety * h)
+# macro steps (c cancels: no REV file is needed), and at least one per output row. K measured
+# on the shipped runs (docs/reproduction.md): 3.8 for linear elastic 2 x 4 meshes and the DEM
+# runs before their peak, up to 4.7 once the REVs localise (the bound of a strained REV is
+# stiffer): the estimate takes the lowest, so it never exceeds what the run will take.
+STEPS_PER_TRANSIT_AND_ELEMENT = 3.8
+# Most macro steps a run may be estimated to take. Every macro step calls every Gauss point's
+# REV (one DEM step at least): the paper's 5 x 10 run to 8 % takes 38 144 (an hour on 2
+# cores; estimated 30 780), the largest shipped configs are estimated at 61 560 (10 x 20 to
+# 8 %): 1e6 is 16 x every shipped config's estimate and a day or more of a paper-size run.
+MAX_MACRO_STEPS = 1_000_000
+
+
+def transits(strain: float, transit_strain: float, ramp_transits: float) -> float:
+    """P-wave transit times the platen takes to reach ``strain``: the ramp's r transits cover
+    transit_strain * r / 2 (the mean of the cosine ramp), then transit_strain per transit."""
+    lam, r = transit_strain, ramp_transits
+    if strain >= 0.5 * lam * r:
+        return strain / lam + 0.5 * r
+    # inside the ramp: lam / 2 (tau - r / pi sin(pi tau / r)) = strain, increasing in tau
+    lo, hi = 0.0, r
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if 0.5 * lam * (mid - r / math.pi * math.sin(math.pi * mid / r)) < strain:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def element_size(mesh) -> float:
+    """The size h of the mesh's elements that sets the time step: h for a square, the
+    harmonic (1/h^2) mean of the sides of a rectangle (a thin element's short side)."""
+    a, b = mesh.width / mesh.nx, mesh.height / mesh.ny
+    short, ratio = min(a, b), min(a, b) / max(a, b)   # written to neither overflow nor vanish
+    return short * math.sqrt(2.0 / (1.0 + ratio * ratio))
+
+
+def macro_steps(cfg) -> tuple[float, float, float]:
+    """(estimated macro steps, transits, steps per transit) of an explicit run (floats: a
+    transit strain of 1e-320 asks inf)."""
+    ex = cfg.fem.explicit
+    tau = transits(cfg.loading.max_axial_strain, ex.transit_strain, ex.ramp_transits)
+    per = STEPS_PER_TRANSIT_AND_ELEMENT * (cfg.mesh.height / element_size(cfg.mesh)) / ex.safety
+    return max(tau * per, fem_steps(cfg)), tau, per
+
+
+def check_macro_steps(cfg) -> None:
+    """Refuse (exit 2, one line with the estimate) an explicit run estimated to take more than
+    MAX_MACRO_STEPS macro steps."""
+    if cfg.fem.scheme != "explicit":
         return
-    grains = rev_grains(cfg)
-    need = fem_memory_bytes(cfg, grains)
-    if need > limit:
-        m = cfg.mesh
-        revs = f" with {4 * m.nx * m.ny} REVs of {grains} grains" if grains else ""
-        raise InputError(f"mesh.nx={m.nx}, mesh.ny={m.ny}: {m.nx * m.ny} elements{revs} need "
-                         f"about {_size(need)} by the memory estimate, more than {source}, "
-                         f"{_size(limit)}; use a coarser mesh or raise --max-memory")
+    n, tau, per = macro_steps(cfg)
+    if n <= MAX_MACRO_STEPS:
+        return
+    ex = cfg.fem.explicit
+    if fem_steps(cfg) >= tau * per:
+        raise InputError(f"fem.explicit.row_every={ex.row_every:g}: {_count(n)} output rows, each "
+                         f"at least one macro step, beyond the {MAX_MACRO_STEPS:.0e} macro steps "
+                         "a run may take; raise fem.explicit.row_every")
+    raise InputError(f"{_macro_driver(cfg, tau, per)}: the explicit run needs {_about(n)} macro "
+                     f"steps by its estimate ({_about(tau)} P-wave transits of the specimen to "
+                     f"loading.max_axial_strain={cfg.loading.max_axial_strain:g}, each "
+                     f"{_about(per)} steps of elements {element_size(cfg.mesh):.3g} in size at "
+                     f"fem.explicit.safety={ex.safety:g}), beyond the {MAX_MACRO_STEPS:.0e} a "
+                     "run may take")
+
+
+# the most transits and steps per transit of a shipped config (to 8 % at transit strain
+# 2e-4, 10 x 20 elements): the factor furthest beyond them names the key to change
+SHIPPED_TRANSITS, SHIPPED_STEPS_PER_TRANSIT = 405.0, 152.0
+
+
+def _macro_driver(cfg, tau: float, per: float) -> str:
+    """The key whose value makes the estimate absurd, ``key=value``, and what to do."""
+    ex, m = cfg.fem.explicit, cfg.mesh
+    if tau / SHIPPED_TRANSITS >= per / SHIPPED_STEPS_PER_TRANSIT:
+        if cfg.loading.max_axial_strain / ex.transit_strain >= 0.5 * ex.ramp_transits:
+            return (f"fem.explicit.transit_strain={ex.transit_strain:g} (raise it: a faster "
+                    "load, or lower loading.max_axial_strain)")
+        return f"fem.explicit.ramp_transits={ex.ramp_transits:g} (lower it: a shorter ramp)"
+    shipped_elements = SHIPPED_STEPS_PER_TRANSIT * 0.5 / STEPS_PER_TRANSIT_AND_ELEMENT  # H / h
+    if 0.5 / ex.safety >= (m.height / element_size(m)) / shipped_elements:
+        return f"fem.explicit.safety={ex.safety:g} (raise it: a larger time step)"
+    return (f"mesh.width={m.width:g}, mesh.height={m.height:g}, mesh.nx={m.nx}, mesh.ny={m.ny} "
+            "(elements far smaller than the specimen: a coarser mesh)")

@@ -53,6 +53,47 @@ def check_call_length(cfg: FemBiaxialConfig, revs: dict, material) -> None:
                              "step")
 
 
+# Most DEM steps one REV may be estimated to take over a run. The estimate is a floor: the
+# REV strained once to loading.max_axial_strain at the rate of dem.IN (the run's least work),
+# and with the explicit scheme at least one step a macro step, with the implicit scheme
+# dem.min_iterations of relaxation at each of its fewest load steps. Every shipped config
+# asks at most 1.3e6 (the paper's 400-disk REVs to 8 % at IN 1e-4: 5.3e5 measured, and the
+# implicit runs' relaxation); 1e8 steps are 15 min of one such REV on one core, days for a
+# paper-size mesh (the implicit scheme's iterations cost 10-30 x its floor again).
+MAX_STEPS_PER_REV = 100_000_000
+
+
+def check_run_length(cfg: FemBiaxialConfig, revs: dict, material) -> None:
+    """Refuse (exit 2, one line with the estimate) a config whose REVs would each take more
+    than ``MAX_STEPS_PER_REV`` DEM steps over the run, by the floor above."""
+    from femdem_cli.config import limits
+    from femdem_cli.dem.prepare import inertial_rate
+    from femdem_cli.dem.state import time_step
+
+    d, strain = cfg.dem, cfg.loading.max_axial_strain
+    if cfg.fem.scheme == "explicit":
+        limits.check_macro_steps(cfg)   # (preflight's too) names the key that drives them
+    for name, st in revs.items():
+        rate = inertial_rate(d.IN, st.mean_diameter(), material.density, material.pressure)
+        floor = strain / (rate * time_step(st.radius, material))
+        if cfg.fem.scheme == "explicit":
+            macro = limits.macro_steps(cfg)[0]
+            n, extra = max(floor, macro), f"; at least one a macro step, of about {macro:.2g}"
+            key, value = "dem.IN", f"{d.IN:g}"
+        else:
+            steps = limits.fem_steps(cfg)
+            n = floor + steps * d.min_iterations
+            extra = (f", plus dem.min_iterations={d.min_iterations} of relaxation at each of "
+                     f"at least {steps:.3g} load steps (fem.max_step={cfg.fem.max_step:g})")
+            key, value = (("dem.IN", f"{d.IN:g}") if floor >= steps * d.min_iterations
+                          else ("dem.min_iterations", str(d.min_iterations)))
+        if n > MAX_STEPS_PER_REV:
+            raise InputError(f"{key}={value}: each REV would take at least {n:.2g} DEM steps "
+                             f"over the run ({name}: {floor:.2g} to strain it to "
+                             f"loading.max_axial_strain={strain:g} at dem.IN={d.IN:g}{extra}), "
+                             f"beyond the {MAX_STEPS_PER_REV:.0e} a run may take")
+
+
 def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
     if cfg.revs is None:
         raise InputError("revs: material.kind dem needs a REV file (revs: selected.h5, or --revs FILE)")
@@ -66,6 +107,7 @@ def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
     material = base.with_(f_dt=cfg.dem.f_dt, integrator=cfg.dem.integrator)
     revs = {name: st for name, st, _, _ in loaded}
     check_call_length(cfg, revs, material)
+    check_run_length(cfg, revs, material)
     stress = {name: np.asarray(a["stress"], dtype=float) for name, _, _, a in loaded}
     cn = {name: float(a.get("cn", np.nan)) for name, _, _, a in loaded}
     ex, point = cfg.executor, point_params(cfg)
