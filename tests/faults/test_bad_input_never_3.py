@@ -59,7 +59,8 @@ def test_grid_values_that_read_alike_are_refused_as_twice_given_names(cli, tmp_p
     p = _sweep(tmp_path, {"revs": ["a/b.h5", "a_b.h5"]})
     r = cli("sweep", p, "--out", tmp_path / "s.h5", "-q")
     assert r.exit_code == 2
-    assert one_line(r.output) == "error: runs: names given twice: revs=a_b.h5"
+    # the file that gives them (issue 29: the line named no file)
+    assert one_line(r.output) == f"error: {p}: runs: names given twice: revs=a_b.h5"
     assert not (tmp_path / "s.h5").exists()
 
 
