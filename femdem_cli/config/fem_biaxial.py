@@ -122,7 +122,8 @@ class ExplicitConfig(StrictModel):
     kinetic_limit: Annotated[float, Field(gt=0, description=(
         "kinetic energy over platen work that stops the run as unstable"))] = 1.0
     max_macro_steps: Annotated[int, Field(ge=1, le=10**9, description=(
-        "bound on the run's macro steps (refused at config time when the run needs more)"))] = 10_000_000
+        "bound on the run's macro steps: the run stops when it reaches them (a config "
+        "estimated beyond config/limits.MAX_MACRO_STEPS is refused before any work)"))] = 10_000_000
     stress_window: Annotated[float, Field(ge=0, le=1, description=(
         "each REV call returns the mean stress of this fraction of its last DEM steps (0: the "
         "last step's). Measured not to help: its lag doubles the pre-peak error at 0.5 "
