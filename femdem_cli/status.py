@@ -32,6 +32,9 @@ class Status(StrEnum):
                         "at the minimum load step: the converged steps are kept")
     UNSTABLE = ("unstable", "an explicit-scheme run whose stability guard tripped: the steps "
                 "before it are kept")
+    BUDGET_REACHED = ("budget_reached", "an explicit-scheme run stopped at its "
+                      "fem.explicit.max_macro_steps: the rows of its last checkpoint are kept, "
+                      "--resume with a larger budget continues it")
     INTERRUPTED = ("interrupted", "stopped by SIGINT / SIGTERM: what finished is kept, "
                    "--resume continues it")
     ERROR = ("error", "stopped by an exception (its type and message in status_cause)")

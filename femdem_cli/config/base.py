@@ -252,13 +252,17 @@ def dump_config(cfg: BaseModel) -> str:
 EXECUTOR = "executor"
 
 
+# keys that bound how far a run goes, not what it computes: a budget stop resumes with more
+BUDGETS = ("max_macro_steps",)
+
+
 def _without_executor(x):
     """x with every executor setting left out, at any depth: an ``executor`` block, and a
     dotted key that names one (a sweep's ``set``/``grid``: ``executor.workers``,
     ``generate.executor.kind``)."""
     if isinstance(x, dict):
         return {k: _without_executor(v) for k, v in x.items()
-                if not (isinstance(k, str) and EXECUTOR in k.split("."))}
+                if not (isinstance(k, str) and (EXECUTOR in k.split(".") or k in BUDGETS))}
     if isinstance(x, list):
         return [_without_executor(v) for v in x]
     return x

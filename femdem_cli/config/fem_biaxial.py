@@ -124,6 +124,13 @@ class ExplicitConfig(StrictModel):
     max_macro_steps: Annotated[int, Field(ge=1, le=10**9, description=(
         "bound on the run's macro steps: the run stops when it reaches them (a config "
         "estimated beyond config/limits.MAX_MACRO_STEPS is refused before any work)"))] = 10_000_000
+    platen_motion: Literal["top", "both"] = Field("top", description=(
+        "top: the top platen moves down at V, the bottom stands; both: each moves toward the "
+        "other at V/2 (the load enters the specimen from both ends: no end is the loaded one)"))
+    damping_frame: Literal["absolute", "affine"] = Field("absolute", description=(
+        "what the local damping resists: absolute, each dof's velocity; affine, its velocity "
+        "relative to the platens' affine field (a node moving with the platens is not held "
+        "back)"))
     stress_window: Annotated[float, Field(ge=0, le=1, description=(
         "each REV call returns the mean stress of this fraction of its last DEM steps (0: the "
         "last step's). Measured not to help: its lag doubles the pre-peak error at 0.5 "

@@ -192,7 +192,8 @@ class DemLaw:
         cn = res["cn"] if measure else state["cn"]
         new = {"stress": sig, "stress_rev": res["stress"], "rotation": rot, "cn": cn,
                "token": np.array(-1)}
-        stats = {"cause": cause, "not_equilibrium": 0}
+        # dem_steps (n,): each REV's DEM steps in this call (the explicit rows' per-call figures)
+        stats = {"cause": cause, "not_equilibrium": 0, "dem_steps": np.asarray(res["steps"])}
         if measure:
             stats["cn"] = cn
         return Trial(state, h, sig, new, bad, stats)

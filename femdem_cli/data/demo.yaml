@@ -48,7 +48,7 @@ fem_explicit:
   dem: {IN: 1.0e-3, f_dt: 0.1, integrator: verlet}   # no relaxation: LE, min_iterations unused
   fem:
     scheme: explicit
-    explicit: {transit_strain: 5.0e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
+    explicit: {transit_strain: 2.5e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
                row_every: 5.0e-4}
   executor: {kind: process, workers: 2}
 fem_imperfection:

@@ -222,6 +222,7 @@ def _run(cfg: FemBiaxialConfig, sim: Scheme, work: Path, config_text: str, conti
     target = cfg.loading.max_axial_strain * sim.mesh.height
     every = cfg.fem.checkpoint_every
     writer = _open_writer(cfg, sim, work, config_text, continuing, reporter, inputs)
+    warnings.extend(how.found(writer.rows, warnings))    # what the rows resumed from said
     last_write = [time.monotonic()]
     try:
         with reporter.task(f"fem-biaxial {cfg.name}", total=1000) as advance:
@@ -249,9 +250,12 @@ def _run(cfg: FemBiaxialConfig, sim: Scheme, work: Path, config_text: str, conti
     except Exception as exc:
         writer.finish(Status.ERROR.value, f"{type(exc).__name__}: {exc}", to_checkpoint=True)
         raise
-    steps = writer.rows
-    writer.finish(status, cause, **_totals(steps), **how.final_attrs(writer.rows, warnings),
-                  warnings="\n".join(warnings))
+    # a budget stop keeps the rows of its last checkpoint, as an interrupt does: --resume
+    # continues from there, and the rows of the resumed file are the uninterrupted run's
+    kept = writer.ck_rows if status == Status.BUDGET_REACHED else None
+    steps = {k: v[:kept] for k, v in writer.rows.items()}
+    writer.finish(status, cause, to_checkpoint=kept is not None, **_totals(steps),
+                  **how.final_attrs(steps, warnings), warnings="\n".join(warnings))
     return status, cause, writer
 
 
@@ -263,11 +267,15 @@ QUASI_STATIC_KINETIC = 0.01
 _NOT_QUASI_STATIC = "explicit run not quasi-static"
 
 
-def _quasi_static_warning(s: dict, ramp_strain: float) -> str | None:
-    """Judged past the platen's ramp: before it the REVs' initial stresses, not in equilibrium
-    with σ0 to the last digit, are still settling (the implicit scheme's first Newton step
-    does the same work at once)."""
-    if s["axial_strain"] <= ramp_strain:
+def _quasi_static_warning(s: dict, start: float, ramp_strain: float, last: bool) -> str | None:
+    """The warning for a row of scalars ``s`` that began at axial strain ``start``, if it
+    breaks a threshold. Judged are the rows that begin once the platen's ramp is over (during
+    it the REVs' initial stresses, not in equilibrium with σ0 to the last digit, are still
+    settling, as in the implicit scheme's first Newton step; a row's E_F averages over it),
+    and a run's ``last`` row when it ends past the ramp, so that no output spacing leaves a
+    run unjudged."""
+    judged = start >= ramp_strain * (1 - 1e-9) or (last and s["axial_strain"] > ramp_strain)
+    if not judged:
         return None
     if s["EF"] > QUASI_STATIC_EF or s["kinetic_ratio"] > QUASI_STATIC_KINETIC:
         return (f"{_NOT_QUASI_STATIC} at axial strain {s['axial_strain']:.4g}: "
@@ -287,6 +295,10 @@ class _SchemeRun:
     @staticmethod
     def of(cfg: FemBiaxialConfig, sim: Scheme) -> "_SchemeRun":
         return (_ExplicitRun if cfg.fem.scheme == "explicit" else _SchemeRun)(cfg, sim)
+
+    def found(self, rows: dict, given: list[str]) -> list[str]:
+        """The row warnings that rows already written say (a resumed run keeps its own)."""
+        return []
 
     def warning(self, rec: RowRecord, given: list[str]) -> str | None:
         if any(w.startswith("dem.min_iterations") for w in given):
@@ -309,11 +321,32 @@ class _SchemeRun:
 
 
 class _ExplicitRun(_SchemeRun):
+    def __init__(self, cfg: FemBiaxialConfig, sim: Scheme):
+        super().__init__(cfg, sim)
+        self.last_strain = 0.0      # where the next row begins
+
+    def _first(self, rows: dict) -> str | None:
+        """The first quasi-static warning the rows (from row 1) say, judged whole."""
+        ea = rows["axial_strain"]
+        for i in range(1, len(ea)):
+            s = {k: rows[k][i] for k in ("axial_strain", "EF", "kinetic_ratio")}
+            w = _quasi_static_warning(s, ea[i - 1], self.sim.ramp_strain, i == len(ea) - 1)
+            if w is not None:
+                return w
+        return None
+
+    def found(self, rows: dict, given: list[str]) -> list[str]:
+        self.last_strain = rows["axial_strain"][-1]
+        w = self._first(rows) if len(rows["axial_strain"]) > 1 else None
+        return [] if w is None or w in given else [w]
+
     def warning(self, rec: RowRecord, given: list[str]) -> str | None:
+        start, self.last_strain = self.last_strain, rec.scalars["axial_strain"]
         if any(w.startswith(_NOT_QUASI_STATIC) for w in given):
             return None
-        return _quasi_static_warning(rec.scalars,
-                                     self.sim.ramp_strain + self.cfg.fem.explicit.row_every)
+        last = self.sim.top_displacement >= (self.cfg.loading.max_axial_strain
+                                             * self.sim.mesh.height * (1 - 1e-12))
+        return _quasi_static_warning(rec.scalars, start, self.sim.ramp_strain, last)
 
     def progress(self, rec: RowRecord) -> str:
         s = rec.scalars
@@ -327,4 +360,4 @@ class _ExplicitRun(_SchemeRun):
                 "newton_iterations_total": 0, "step_cuts_total": 0,
                 "max_out_of_balance": float(ef.max()) if ef.size else 0.0,
                 "max_kinetic_ratio": float(kr.max()) if kr.size else 0.0,
-                "quasi_static": not any(w.startswith(_NOT_QUASI_STATIC) for w in warnings)}
+                "quasi_static": self._first(steps) is None}

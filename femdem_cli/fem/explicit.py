@@ -86,6 +86,8 @@ class ExplicitOptions:
     row_every: float = 5.0e-4
     kinetic_limit: float = 1.0
     max_macro_steps: int = 10_000_000
+    platen_motion: str = "top"          # top: the top platen moves at V; both: each at V/2
+    damping_frame: str = "absolute"     # absolute: α|f| against v; affine: against v − v_affine
 
 
 @dataclass(frozen=True)
@@ -229,7 +231,20 @@ def initial_state(p: ExplicitProblem, law_state: Mapping) -> ExplicitState:
 
 
 def top_displacement(p: ExplicitProblem, u: np.ndarray) -> float:
-    return float(-u[p.mesh.top, 1].mean()) + 0.0
+    """The platens' approach (> 0 in compression): the top's downward displacement when only
+    the top moves (the bottom's mean is then exactly 0)."""
+    return float(u[p.mesh.bottom, 1].mean() - u[p.mesh.top, 1].mean()) + 0.0
+
+
+# the time step is re-estimated at every row and whenever the axial strain passes a multiple
+# of this (the shipped row spacing, over which the bound was measured to move little): a
+# coarse row_every must not leave dt at a bound the REVs have long left
+BOUND_EVERY = 5.0e-4
+
+
+def bound_mark(p: ExplicitProblem, u: np.ndarray) -> int:
+    """How many multiples of ``BOUND_EVERY`` of axial strain the platen has passed."""
+    return int(math.floor(top_displacement(p, u) / (BOUND_EVERY * p.mesh.height) + 1e-9))
 
 
 def platen_velocity(p: ExplicitProblem, c_wave: float, t: float) -> float:
@@ -251,40 +266,60 @@ def energy_scale(p: ExplicitProblem, c_wave: float) -> float:
 
 class Step(NamedTuple):
     """One macro step's outcome: the new state and frame (None when ``cause`` says why the
-    step failed), whether it ended on an output row, the law's per-point stats, the seconds
-    in the law and in the FE."""
+    step failed), whether it ended on an output row, the Gauss points' increments h
+    (ng, 2, 2), the law's per-point stats, the seconds in the law and in the FE."""
     state: ExplicitState | None
     frame: Frame | None
     row_done: bool
+    h: np.ndarray | None
     stats: dict
     material_time: float
     fe_time: float
     cause: str | None
 
 
+def affine_velocity(p: ExplicitProblem, v: np.ndarray) -> np.ndarray:
+    """(ndof,): the platens' affine vertical field under velocities v (ndof,), linear in the
+    reference height between the bottom's and the top's prescribed speeds; 0 laterally (the
+    lateral faces move as the material wants)."""
+    y = p.mesh.nodes[:, 1] / p.mesh.height
+    v_bot, v_top = v[p.bc.bottom_v[0]], v[p.bc.top_v[0]]
+    out = np.zeros(p.mesh.n_dofs)
+    out[1::2] = v_bot + (v_top - v_bot) * y
+    return out
+
+
 def macro_step(p: ExplicitProblem, s: ExplicitState, fr: Frame, target: float,
-               refresh: bool) -> Step:
+               refresh: bool, hold: bool = False) -> Step:
     """Advance s (with fr its frame) by one macro step of central differences, landing the
-    platen on the next output row (or ``target``) exactly; ``refresh``: the law's sync point
-    (``material.py``)."""
+    platens on the next output row (or ``target``) exactly; ``refresh``: the law's sync point
+    (``material.py``); ``hold``: the platens stand still (no row is reached)."""
     t0 = time.perf_counter()
     H = p.mesh.height
     top_v, fixed, alpha = p.bc.top_v, p.bc.fixed, p.opt.damping
     dt = s.dt
-    vp = platen_velocity(p, s.c_wave, s.t + 0.5 * dt)
+    vp = 0.0 if hold else platen_velocity(p, s.c_wave, s.t + 0.5 * dt)
     top = top_displacement(p, s.u)
     next_row = min((s.row + 1) * p.opt.row_every * H, target)
     to_go = next_row - top
-    row_done = vp * dt >= to_go - 1e-12 * H
+    row_done = not hold and vp * dt >= to_go - 1e-12 * H
     if row_done:
         dt = to_go / vp
     f = -fr.r
     f[fixed] = 0.0
     if alpha > 0:
-        f -= alpha * np.abs(f) * np.sign(s.v)
+        # "affine": a node moving with the platens' field is not resisted for it (local
+        # damping against v alone pulls the upper specimen back whenever its force is not
+        # zero, and the REVs' stress noise keeps it from zero)
+        rel = s.v - affine_velocity(p, s.v) if p.opt.damping_frame == "affine" else s.v
+        f -= alpha * np.abs(f) * np.sign(rel)
     v = s.v + dt * f * p.inv_m
     v[fixed] = 0.0
-    v[top_v] = -vp
+    if p.opt.platen_motion == "both":
+        v[top_v] = -0.5 * vp
+        v[p.bc.bottom_v] = 0.5 * vp
+    else:
+        v[top_v] = -vp
     du = (dt * v).reshape(-1, 2)
     h = np.zeros((p.mesh.n_gauss, 2, 2))
     kern.step_gradients(du, fr.grad, p.elements, h)
@@ -299,7 +334,10 @@ def macro_step(p: ExplicitProblem, s: ExplicitState, fr: Frame, target: float,
         g = int(np.nonzero(ev.failed)[0][0])
         why = ev.stats.get("cause", np.full(len(ev.failed), "failed"))[g]
         return _failed(f"Gauss point {g} ({p.gp_labels[g]}): {why}")
-    work = s.work + float(np.sum(fr.r[top_v] * du.reshape(-1)[top_v]))  # reaction x platen motion
+    dflat = du.reshape(-1)
+    work = s.work + float(np.sum(fr.r[top_v] * dflat[top_v]))   # reaction x platen motion
+    if p.opt.platen_motion == "both":
+        work += float(np.sum(fr.r[p.bc.bottom_v] * dflat[p.bc.bottom_v]))
     u = s.u + du
     new = dataclasses.replace(
         s, u=u, v=v, law_state=ev.state, t=s.t + dt, macro_step=s.macro_step + 1, work=work,
@@ -320,11 +358,11 @@ def macro_step(p: ExplicitProblem, s: ExplicitState, fr: Frame, target: float,
                      "from quasi-static")
     if cause is not None:
         return _failed(cause)
-    return Step(new, nf, row_done, ev.stats, tm, tf + time.perf_counter() - t2, None)
+    return Step(new, nf, row_done, h, ev.stats, tm, tf + time.perf_counter() - t2, None)
 
 
 def _failed(what: str) -> Step:
-    return Step(None, None, False, {}, 0.0, 0.0, what)
+    return Step(None, None, False, None, {}, 0.0, 0.0, what)
 
 
 class ExplicitSimulation:
@@ -387,46 +425,82 @@ class ExplicitSimulation:
     def run(self, target: float, on_row: Callable[[RowRecord], None] | None = None,
             on_note: Callable[[str], None] | None = None) -> tuple[str, str]:
         """Advance until the top displacement reaches ``target``; returns (status, cause),
-        status ``completed`` or ``unstable``. ``on_row`` gets each row's record."""
+        status ``completed``, ``unstable`` (after a last, partial row with the work since the
+        last row) or ``budget_reached``. ``on_row`` gets each row's record."""
         p = self.problem
         H = p.mesh.height
-        cost0 = self.law.cost()
-        t_row, tm, tf, steps_row = time.perf_counter(), 0.0, 0.0, 0
-        r_sum = np.zeros(p.mesh.n_dofs)
+        tally = _RowTally(p, self.law.cost())
         fr = frame(p, self.state.u, self.state.law_state["stress"])
+        mark = bound_mark(p, self.state.u)
         while self.top_displacement < target - 1e-12 * H:
             s = self.state
             if s.macro_step >= p.opt.max_macro_steps:
-                return Status.UNSTABLE.value, (
-                    f"macro step limit fem.explicit.max_macro_steps = {p.opt.max_macro_steps} "
-                    f"reached at axial strain {self.top_displacement / H:.4g}")
+                # a budget, not a failure: the runner keeps the rows of the last checkpoint
+                # and --resume with a larger budget continues (bitwise: rows restart whole)
+                return Status.BUDGET_REACHED.value, (
+                    f"fem.explicit.max_macro_steps = {p.opt.max_macro_steps} reached at axial "
+                    f"strain {self.top_displacement / H:.4g}; --resume with a larger "
+                    "fem.explicit.max_macro_steps continues")
             out = macro_step(p, s, fr, target, self._refresh)
             self._refresh = False
             if out.cause is not None:
-                return Status.UNSTABLE.value, (
-                    f"macro step {s.macro_step + 1} at axial strain "
-                    f"{self.top_displacement / H:.6g}: {out.cause}")
+                cause = (f"macro step {s.macro_step + 1} at axial strain "
+                         f"{self.top_displacement / H:.6g}: {out.cause}")
+                if tally.steps and on_row is not None:
+                    # the work since the last row is the run's too: one last, partial row
+                    # (an unstable run is not resumed, so rows need not restart whole)
+                    on_row(self._partial_row(fr, tally))
+                return Status.UNSTABLE.value, cause
             self.state, fr = out.state, out.frame
-            tm += out.material_time
-            tf += out.fe_time
-            steps_row += 1
-            r_sum += fr.r
+            tally.add(out)
+            if not out.row_done and bound_mark(p, self.state.u) > mark:
+                # the stiffness may have moved since the row began (row_every can be coarse)
+                t3 = time.perf_counter()
+                self.state = dataclasses.replace(
+                    self.state, dt=stiffness_bound(p, self.state.u, self.state.law_state)[1])
+                tally.fe_time += time.perf_counter() - t3
+            mark = bound_mark(p, self.state.u)
             if out.row_done:
                 t3 = time.perf_counter()
                 self._end_row(out.stats)
-                tf += time.perf_counter() - t3
-                cost = self.law.cost()
-                ef, kr = _ratios(p, self.state, r_sum / steps_row)
-                r_sum[:] = 0.0
-                rec = self._record(fr, _info(
-                    steps_row, self.state.dt, ef, kr, time.perf_counter() - t_row,
-                    cost.particle_steps - cost0.particle_steps, tm, tf,
-                    cost.not_equilibrium - cost0.not_equilibrium))
+                tally.fe_time += time.perf_counter() - t3
+                rec = self._record(fr, tally.info(self.state, self.law.cost()))
                 self._refresh = True
                 if on_row is not None:
                     on_row(rec)
-                cost0, t_row, tm, tf, steps_row = self.law.cost(), time.perf_counter(), 0.0, 0.0, 0
+                tally = _RowTally(p, self.law.cost())
         return Status.COMPLETED.value, ""
+
+    def hold(self, steps: int) -> dict:
+        """Keep the platens still for ``steps`` macro steps (a relaxation: nothing is written,
+        no row is reached). Returns per step (steps,) arrays: ``kinetic`` energy,
+        ``sign_flip_share`` (of the Gauss points whose strain increment reverses against the
+        step before), ``particle_steps`` and the instantaneous ``EF``; and ``cause``, why a
+        step failed ("" if none did)."""
+        p = self.problem
+        fr = frame(p, self.state.u, self.state.law_state["stress"])
+        out = {k: [] for k in ("kinetic", "sign_flip_share", "particle_steps", "EF")}
+        eps_prev, cost0, cause = None, self.law.cost().particle_steps, ""
+        for _ in range(steps):
+            st = macro_step(p, self.state, fr, math.inf, self._refresh, hold=True)
+            self._refresh = False
+            if st.cause is not None:
+                cause = st.cause
+                break
+            self.state, fr = st.state, st.frame
+            eps = 0.5 * (st.h + np.swapaxes(st.h, 1, 2))
+            flips = (np.nan if eps_prev is None else
+                     float(np.mean(np.einsum("gij,gij->g", eps, eps_prev) < 0.0)))
+            eps_prev = eps
+            cost = self.law.cost().particle_steps
+            out["kinetic"].append(kinetic_energy(p, self.state.v))
+            out["sign_flip_share"].append(flips)
+            out["particle_steps"].append(cost - cost0)
+            out["EF"].append(_out_of_balance(p, fr.r))
+            cost0 = cost
+        res = {k: np.array(v, dtype=float) for k, v in out.items()}
+        res["cause"] = cause
+        return res
 
     # -- rows ---------------------------------------------------------------------------
     def _start_row(self) -> None:
@@ -459,24 +533,89 @@ class ExplicitSimulation:
         h = np.einsum("eai,egaj->egij", du, geo.grad_n).reshape(-1, 2, 2)
         return measures.secant_operator(s.c_base, h, np.array(s.law_state["stress"]) - sig0)
 
-    def _record(self, fr: Frame, info: dict) -> RowRecord:
+    def _record(self, fr: Frame, info: dict, row: int | None = None) -> RowRecord:
         p, s = self.problem, self.state
         x = p.mesh.nodes + s.u
+        bottom = p.mesh.bottom if p.opt.platen_motion == "both" else None
         scal = measures.global_response(x, s.u, fr.r, p.mesh.top, p.bc.top_v, fr.area,
-                                        p.area0, p.mesh.height, p.sigma0)
+                                        p.area0, p.mesh.height, p.sigma0, bottom)
         scal.update(info)
-        return RowRecord(s.row, scal, s.u.copy(), np.array(s.law_state["stress"]),
-                         s.dev_strain.copy(), s.cn.copy(), s.loc.copy(), [])
+        return RowRecord(s.row if row is None else row, scal, s.u.copy(),
+                         np.array(s.law_state["stress"]), s.dev_strain.copy(), s.cn.copy(),
+                         s.loc.copy(), [])
+
+    def _partial_row(self, fr: Frame, tally: "_RowTally") -> RowRecord:
+        """The last good state as a row of its own, with the work since the last row."""
+        return self._record(fr, tally.info(self.state, self.law.cost()), self.state.row + 1)
+
+
+class _RowTally:
+    """What a row adds up over its macro steps: the residual (for the row-averaged E_F), the
+    instantaneous E_F, the Gauss points whose strain increment reverses from one macro step to
+    the next, the REVs' DEM steps per call; and its cost and time split. Pairs of steps are
+    taken within the row only, so that a run resumed at a row counts what the uninterrupted
+    one did."""
+
+    def __init__(self, p: ExplicitProblem, cost0):
+        self.p, self.cost0, self.t_start = p, cost0, time.perf_counter()
+        self.r_sum = np.zeros(p.mesh.n_dofs)
+        self.steps, self.material_time, self.fe_time = 0, 0.0, 0.0
+        self.ef2, self.flips, self.pairs = 0.0, 0.0, 0
+        self.calls, self.dem_steps, self.one_step = 0, 0.0, 0
+        self._eps = None
+
+    def add(self, out: Step) -> None:
+        self.steps += 1
+        self.material_time += out.material_time
+        self.fe_time += out.fe_time
+        r = out.frame.r
+        self.r_sum += r
+        self.ef2 += _out_of_balance(self.p, r) ** 2
+        eps = 0.5 * (out.h + np.swapaxes(out.h, 1, 2))
+        if self._eps is not None:
+            self.flips += float(np.mean(np.einsum("gij,gij->g", eps, self._eps) < 0.0))
+            self.pairs += 1
+        self._eps = eps
+        n = out.stats.get("dem_steps")
+        if n is not None:
+            self.calls += len(n)
+            self.dem_steps += float(np.sum(n))
+            self.one_step += int(np.count_nonzero(n == 1))
+
+    def info(self, s: ExplicitState, cost) -> dict:
+        """The row's scalars besides the response (``_info``'s and :meth:`jitter`'s)."""
+        ef, kr = _ratios(self.p, s, self.r_sum / self.steps)
+        out = _info(self.steps, s.dt, ef, kr, time.perf_counter() - self.t_start,
+                    cost.particle_steps - self.cost0.particle_steps, self.material_time,
+                    self.fe_time, cost.not_equilibrium - self.cost0.not_equilibrium)
+        out.update(self.jitter())
+        return out
+
+    def jitter(self) -> dict:
+        """sign_flip_share: of the Gauss points, the mean share whose strain increment
+        reverses (ε_n : ε_{n−1} < 0) between consecutive macro steps; EF_instant_rms: the RMS
+        of the instantaneous out-of-balance ratio; dem_steps_per_call and
+        one_step_call_share: the REV calls' mean DEM steps and the share that took one (NaN
+        for a law without DEM)."""
+        nan = math.nan
+        return {"sign_flip_share": self.flips / self.pairs if self.pairs else nan,
+                "EF_instant_rms": math.sqrt(self.ef2 / self.steps) if self.steps else nan,
+                "dem_steps_per_call": self.dem_steps / self.calls if self.calls else nan,
+                "one_step_call_share": self.one_step / self.calls if self.calls else nan}
+
+
+def _out_of_balance(p: ExplicitProblem, r: np.ndarray) -> float:
+    """‖r_free‖/‖r_constrained‖."""
+    rf = np.linalg.norm(r[p.free])
+    rc = np.linalg.norm(r[~p.free])
+    return float(rf / rc if rc > 0 else (0.0 if rf == 0 else np.inf))
 
 
 def _ratios(p: ExplicitProblem, s: ExplicitState, r: np.ndarray) -> tuple[float, float]:
     """The out-of-balance ratio ‖r_free‖/‖r_constrained‖ of r, and kinetic energy over
     platen work."""
-    rf = np.linalg.norm(r[p.free])
-    rc = np.linalg.norm(r[~p.free])
-    ef = rf / rc if rc > 0 else (0.0 if rf == 0 else np.inf)
     kr = kinetic_energy(p, s.v) / s.work if s.work > 0 else 0.0
-    return float(ef), float(kr)
+    return _out_of_balance(p, r), float(kr)
 
 
 def _info(macro_steps, dt, ef, kr, wall, particle_steps, tm, tf, not_eq) -> dict:

@@ -79,12 +79,17 @@ def top_force(residual: np.ndarray, top_v: np.ndarray) -> float:
 
 def global_response(x: np.ndarray, u: np.ndarray, residual: np.ndarray, top_nodes: np.ndarray,
                     top_v: np.ndarray, area: float, area0: float, height0: float,
-                    sigma0: float) -> dict:
-    """Scalars of one converged state. x (nn, 2) current nodes, u (nn, 2) total displacement."""
+                    sigma0: float, bottom_nodes: np.ndarray | None = None) -> dict:
+    """Scalars of one converged state. x (nn, 2) current nodes, u (nn, 2) total displacement;
+    ``bottom_nodes`` when the bottom platen moves too (the axial strain is then the platens'
+    approach over the height)."""
     f = top_force(residual, top_v)
     w_top = float(x[top_nodes[-1], 0] - x[top_nodes[0], 0])
+    shortening = -u[top_nodes, 1].mean()
+    if bottom_nodes is not None:
+        shortening = u[bottom_nodes, 1].mean() - u[top_nodes, 1].mean()
     return {
-        "axial_strain": float(-u[top_nodes, 1].mean() / height0),
+        "axial_strain": float(shortening / height0),
         "q_over_p": (f / w_top - sigma0) / sigma0,
         "volumetric_strain": area / area0 - 1.0,
         "top_force": f,

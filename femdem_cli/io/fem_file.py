@@ -5,7 +5,8 @@ Layout::
     /mesh/nodes (nn,2)  /mesh/elements (ne,8)  /mesh/gauss_points (ng,2)  /mesh/element_rev (ne) str
     /steps/{axial_strain, q_over_p, volumetric_strain, top_force, iterations, step_size, ED, EF,
             wall_time, dem_steps, step_cuts, material_time, fe_time, io_time,
-            dem_not_equilibrium, kinetic_ratio, macro_steps}             (k,)
+            dem_not_equilibrium, kinetic_ratio, macro_steps, sign_flip_share,
+            EF_instant_rms, dem_steps_per_call, one_step_call_share}     (k,)
     /fields/{displacement (k,nn,2), gp_stress (k,ng,2,2), gp_dev_strain (k,ng),
              gp_cn (k,ng), gp_localisation (k,ng)}
     /checkpoint/...   everything needed to continue after the last row
@@ -17,7 +18,10 @@ energy over platen work at the row's end, macro steps since the last row; 0 in i
 which are static). ``EF`` is the out-of-balance ratio ‖R_f‖/‖R_c‖: of the converged Newton
 iterate in implicit rows, of the residual averaged over the row's macro steps in explicit ones
 (``fem/explicit.py``: an instantaneous residual would report each REV's stress fluctuation as
-imbalance).
+imbalance). The jitter columns are the explicit scheme's too (``explicit._RowTally.jitter``;
+0 in implicit rows, absent from files written before them): the share of Gauss points whose
+strain increment reverses between macro steps, the RMS of the instantaneous out-of-balance
+ratio, the REV calls' mean DEM steps and their share at one step.
 
 Decision: the rows and the latest checkpoint are kept in memory and the whole file is written
 under a temporary name, flushed to disk and renamed over the old one (SPEC §7: temp file +
@@ -60,7 +64,8 @@ from femdem_cli.io.validate import check_fem
 KIND = "fem_biaxial"
 STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iterations",
              "step_size", "ED", "EF", "wall_time", "dem_steps", "step_cuts", "material_time",
-             "fe_time", "io_time", "dem_not_equilibrium", "kinetic_ratio", "macro_steps")
+             "fe_time", "io_time", "dem_not_equilibrium", "kinetic_ratio", "macro_steps",
+             "sign_flip_share", "EF_instant_rms", "dem_steps_per_call", "one_step_call_share")
 FIELD_KEYS = ("displacement", "gp_stress", "gp_dev_strain", "gp_cn", "gp_localisation")
 MESH_KEYS = ("nodes", "elements", "gauss_points")
 _STR = h5py.string_dtype("utf-8")

@@ -215,3 +215,52 @@ def test_compiled_step_work_matches_the_assembly_reference():
     kern.step_gradients(du, fr.grad, sim.problem.elements, h)
     h_ref = kinematics(geo, du[mesh.elements]).h.reshape(-1, 2, 2)
     assert np.allclose(h, h_ref, rtol=0, atol=1e-15)
+
+
+def test_both_platens_moving_give_the_same_homogeneous_answer():
+    """Each platen at V/2 toward the other: the same q/σ0 over the platens' approach as the
+    top platen alone at V (a homogeneous elastic specimen, slow rate), the bottom moved up by
+    half the approach and the top down by the other half."""
+    mesh = rectangle_mesh(1.0, 2.0, 2, 4)
+    curves = {}
+    for motion in ("top", "both"):
+        sim = explicit(LinearElastic(E, NU), mesh, transit_strain=1e-4, row_every=1e-3,
+                       platen_motion=motion)
+        status, rows = run_rows(sim, 0.004)
+        assert status == ("completed", "")
+        curves[motion] = (np.array([r.scalars["axial_strain"] for r in rows]),
+                          np.array([r.scalars["q_over_p"] for r in rows]), sim)
+    (ea_t, q_t, _), (ea_b, q_b, both) = curves["top"], curves["both"]
+    assert np.allclose(ea_t, ea_b, atol=1e-12)
+    # dynamic residue of a slow load: a few 1e-4 of σ0 (test_patch's bound)
+    assert np.abs(q_b - q_t).max() < 2e-3
+    u = both.state.u
+    assert u[mesh.bottom, 1].mean() == pytest.approx(0.002 * mesh.height, rel=1e-6)
+    assert -u[mesh.top, 1].mean() == pytest.approx(0.002 * mesh.height, rel=1e-6)
+
+
+@pytest.mark.parametrize("frame_kind", ["absolute", "affine"])
+def test_damping_in_either_frame_converges_to_the_static_answer(frame_kind):
+    """Local damping against v or against v − v_affine: both reach the implicit answer at a
+    slow rate (the affine frame only stops resisting the platens' own motion)."""
+    mesh = rectangle_mesh(1.0, 2.0, 2, 4)
+    ea_i, q_i = implicit_curve(lambda: NeoHookean(E, NU), 0.01, mesh)
+    status, rows = run_rows(explicit(NeoHookean(E, NU), mesh, transit_strain=1e-4,
+                                     row_every=5e-4, damping_frame=frame_kind), 0.01)
+    assert status == ("completed", "")
+    ea = np.array([r.scalars["axial_strain"] for r in rows])
+    q = np.array([r.scalars["q_over_p"] for r in rows])
+    # the bound test_converges_to_the_static_answer_as_the_rate_falls holds at this rate
+    assert np.abs(q - np.interp(ea, ea_i, q_i)).max() < 2e-3 * q_i.max()
+
+
+def test_a_held_platen_lets_the_specimen_come_to_rest():
+    """Stopping the platens after loading: the kinetic energy decays (local damping takes it
+    out) and the out-of-balance ratio falls."""
+    sim = explicit(NeoHookean(E, NU), transit_strain=1e-3, row_every=1e-3)
+    assert run_rows(sim, 0.005)[0] == ("completed", "")
+    held = sim.hold(4000)
+    assert held["cause"] == ""
+    k = held["kinetic"]
+    assert k[-100:].mean() < 1e-3 * k[:100].mean()
+    assert held["EF"][-1] < 0.1 * held["EF"][0]
