@@ -115,8 +115,10 @@ class ExplicitConfig(StrictModel):
         "local non-viscous damping: fraction of each dof's unbalanced force removed "
         "against its velocity"))] = 0.7
     safety: Annotated[float, Field(gt=0, le=2, description=(
-        "time step over the stability bound 2/omega_max of the REVs' stiffness bound "
-        "(> 1 is unstable: allowed, to chart where the scheme fails)"))] = 0.5
+        "time step over the stability bound 2/(omega_max sqrt(1 + damping)) of the REVs' "
+        "stiffness bound (local damping lowers the central-difference limit): up to 1 is "
+        "stable, above it the run may go unstable (allowed, to chart where the scheme "
+        "fails)"))] = 0.5
     row_every: Annotated[float, Field(gt=0, le=0.1, description=(
         "axial-strain spacing of the output rows"))] = 5.0e-4
     kinetic_limit: Annotated[float, Field(gt=0, description=(

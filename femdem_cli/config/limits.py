@@ -210,9 +210,10 @@ def _memory_advice(cfg, terms: dict) -> str:
 # ------------------------------------------------------------------------------ macro steps
 # The explicit scheme's step count, estimated from the config alone (fem/explicit.py): the
 # platen moves at V = transit_strain * c (c the P-wave speed), after a cosine ramp from rest
-# over ramp_transits transit times H / c; the time step is dt = safety * 2 / omega_max, which
-# is safety * h / (K c) for elements of size h: the run takes about
-#     transits(max_axial_strain) * K * H / (safety * h)
+# over ramp_transits transit times H / c; the time step is dt = safety * 2 / (omega_max
+# sqrt(1 + damping)), which is safety * h / (K c sqrt(1 + damping)) for elements of size h:
+# the run takes about
+#     transits(max_axial_strain) * K * sqrt(1 + damping) * H / (safety * h)
 # macro steps (c cancels: no REV file is needed), and at least one per output row. K measured
 # on the shipped runs (docs/reproduction.md): 3.8 for linear elastic 2 x 4 meshes and the DEM
 # runs before their peak, up to 4.7 once the REVs localise (the bound of a strained REV is
@@ -255,7 +256,8 @@ def macro_steps(cfg) -> tuple[float, float, float]:
     transit strain of 1e-320 asks inf)."""
     ex = cfg.fem.explicit
     tau = transits(cfg.loading.max_axial_strain, ex.transit_strain, ex.ramp_transits)
-    per = STEPS_PER_TRANSIT_AND_ELEMENT * (cfg.mesh.height / element_size(cfg.mesh)) / ex.safety
+    per = (STEPS_PER_TRANSIT_AND_ELEMENT * math.sqrt(1.0 + ex.damping)
+           * (cfg.mesh.height / element_size(cfg.mesh)) / ex.safety)
     return max(tau * per, fem_steps(cfg)), tau, per
 
 

@@ -35,9 +35,16 @@ Decisions (docs/fem.md, "Explicit scheme"):
   α |f| against the sign of its velocity. It acts on the *unbalanced* force only, so it adds
   nothing once the specimen is in equilibrium — the static answer is not biased (a viscous
   dashpot on the nodes would resist the steady deformation itself).
-* **Time step**: dt = safety · 2/ω_max with ω_max from the element bound
+* **Time step**: dt = safety · 2/(ω_max √(1+α)) with ω_max from the element bound
   (``lumped_mass.stable_time_step``) of the law's ``stiffness_bound`` (for REVs the affine
-  contact operator, stiffer than the true one), re-estimated at every output row.
+  contact operator, stiffer than the true one), re-estimated at every output row and every
+  ``BOUND_EVERY`` of axial strain. The √(1+α): in the odd–even mode, the one that goes unstable
+  first, the velocity has the sign of the displacement, so the local damping *adds* α|f| to the
+  restoring force and the central-difference limit is ω dt < 2/√(1+α) in the linear worst
+  case (1.53 at α = 0.7, not 2). Measured on a linear elastic 2 × 4 specimen
+  (tests/fem/test_explicit.py): unstable from safety 1.06 at α = 0 and 1.20 at α = 0.7 with
+  this scaling — 0.92 without it, so a safety of 1 was unstable with damping; with it, a
+  safety up to 1 is stable whatever α.
 * **Guard**: the run stops with status ``unstable`` and its cause when a displacement, velocity
   or stress is not finite, an element inverts, a law point fails (e.g. an unstable REV), or
   the kinetic energy exceeds ``kinetic_limit`` times the platen work done so far plus σ0² A0/M
@@ -209,14 +216,14 @@ def frame(p: ExplicitProblem, u: np.ndarray, stress: np.ndarray) -> Frame:
 def stiffness_bound(p: ExplicitProblem, u: np.ndarray, law_state: Mapping
                     ) -> tuple[np.ndarray, float]:
     """The law's stiffness-bound operator (ng, 4, 4) and the stable time step it gives,
-    safety × 2/ω_max over the elements (``lumped_mass.stable_time_step``)."""
+    safety × 2/(ω_max √(1+α)) over the elements (``lumped_mass.stable_time_step``)."""
     geo = step_geometry(p.mesh.nodes + u, p.mesh.elements)
     c = p.law.stiffness_bound(law_state)
     ne = p.mesh.n_elements
     kin = kinematics(geo, np.zeros((ne, 8, 2)))
     ke = element_stiffness(law_state["stress"].reshape(ne, 4, 2, 2), c.reshape(ne, 4, 4, 4),
                            kin)
-    return c, p.opt.safety * stable_time_step(ke, p.me)
+    return c, p.opt.safety * stable_time_step(ke, p.me) / math.sqrt(1.0 + p.opt.damping)
 
 
 def initial_state(p: ExplicitProblem, law_state: Mapping) -> ExplicitState:

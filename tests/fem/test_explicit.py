@@ -1,6 +1,8 @@
 """The explicit scheme with the verification laws: lumped mass, patch test, convergence to the
 static answer as the loading rate falls, and the stability guard (SPEC §7b)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -264,3 +266,33 @@ def test_a_held_platen_lets_the_specimen_come_to_rest():
     k = held["kinetic"]
     assert k[-100:].mean() < 1e-3 * k[:100].mean()
     assert held["EF"][-1] < 0.1 * held["EF"][0]
+
+
+def _unstable(safety, damping):
+    sim = explicit(LinearElastic(E, NU), transit_strain=1e-3, row_every=1e-3, safety=safety,
+                   damping=damping)
+    return run_rows(sim, 0.01)[0][0] == "unstable"
+
+
+def _stability_limit(damping):
+    """The smallest safety (to 2 %) at which the run trips, by bisection."""
+    lo, hi = 0.5, 2.0
+    assert not _unstable(lo, damping) and _unstable(hi, damping)
+    while hi / lo > 1.02:
+        mid = (lo * hi) ** 0.5
+        lo, hi = (lo, mid) if _unstable(mid, damping) else (mid, hi)
+    return hi
+
+
+def test_a_safety_up_to_1_is_stable_with_damping_too():
+    """Local damping adds α|f| to the restoring force of the odd–even mode, lowering the
+    central-difference limit (2/√(1+α) in the linear worst case): the time step is scaled by
+    it, so a safety up to 1 is stable with α = 0.7 as without damping. Measured here: the
+    limits are 1.06 (α = 0) and 1.20 (α = 0.7) in safety, which without the scaling would
+    have been 0.92 for α = 0.7, below 1 (a run the old help called stable went unstable)."""
+    free, damped = _stability_limit(0.0), _stability_limit(0.7)
+    # the element bound is an upper bound of ω_max: never unstable below 1, and close
+    assert 1.0 <= free < 1.5, free
+    assert 1.0 <= damped < 1.5, damped
+    # damping lowers the limit in time: unscaled, α = 0.7's would fall below 1
+    assert damped / math.sqrt(1.7) < 1.0 <= free, (free, damped)
