@@ -133,6 +133,11 @@ class ExplicitConfig(StrictModel):
         "what the local damping resists: absolute, each dof's velocity; affine, its velocity "
         "relative to the platens' affine field (a node moving with the platens is not held "
         "back)"))
+    rev_stress: Literal["sampled", "rate_free"] = Field("sampled", description=(
+        "the stress an REV call returns: sampled, that of its last force evaluation, dashpots "
+        "included (as the pure DEM test samples it); rate_free, less the normal dashpot "
+        "forces the cell's imposed strain rate drives (their share grows as a call's DEM "
+        "steps fall, and lags the macro motion by a step)"))
     stress_window: Annotated[float, Field(ge=0, le=1, description=(
         "each REV call returns the mean stress of this fraction of its last DEM steps (0: the "
         "last step's). Measured not to help: its lag doubles the pre-peak error at 0.5 "

@@ -105,7 +105,7 @@ class RevShard:
         scheme): stress (m, 2, 2) in the REV frames, status, steps, reached, cn, forced (m,)."""
         if self.resident is None:
             self.resident = ResidentBatch(self.committed, self.material, self.point.IN,
-                                          self.point.stress_window)
+                                          self.point.stress_window, self.point.rate_free_stress)
             rebuild = True
         n = numba.config.NUMBA_NUM_THREADS
         numba.set_num_threads(1 if not self.threads else min(n, int(self.threads)))

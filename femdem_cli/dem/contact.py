@@ -131,6 +131,46 @@ def pair_law(v, w, pi, pj, pri, prj, ft, cdamp, npair, L00, L01, L10, L11,
     return nbig
 
 
+@njit(cache=True, nogil=True)
+def cell_rate_dashpot_sum(ks, L, kn, out):
+    """out (2, 2) = sum over touching pairs of (f_n - f_n°) n (x) l, f_n° the normal force
+    without the dashpot's response to the cell's affine velocity (L l).n: the part of the
+    Love-Weber sum of the *next* force evaluation (from the grains' current positions and
+    velocities, the pair list of that evaluation) that the imposed strain rate drives. The
+    grains' fluctuating motion keeps its dashpots. Writes the pair geometry scratch arrays,
+    which the force evaluation rewrites from the same positions."""
+    hc = ks.hc
+    npair = ks.npair[0]
+    n = ks.w.shape[0]
+    pair_geometry(ks.s.reshape(2 * n), ks.pi, ks.pj, ks.pri, ks.prj, npair, hc[0, 0], hc[0, 1],
+                  hc[1, 0], hc[1, 1], ks.plx, ks.ply, ks.pdl, ks.pinvd)
+    v = ks.v.reshape(2 * n)
+    s00 = s01 = s10 = s11 = 0.0
+    for k in range(npair):
+        delta = ks.pdl[k]
+        if delta <= 0.0:
+            continue
+        i = np.int64(ks.pi[k])
+        j = np.int64(ks.pj[k])
+        lx = ks.plx[k]
+        ly = ks.ply[k]
+        nx = lx * ks.pinvd[k]
+        ny = ly * ks.pinvd[k]
+        v_fluct = (v[2 * j] - v[2 * i]) * nx + (v[2 * j + 1] - v[2 * i + 1]) * ny
+        v_cell = (L[0, 0] * lx + L[0, 1] * ly) * nx + (L[1, 0] * lx + L[1, 1] * ly) * ny
+        fe = kn * delta
+        c = ks.cdamp[k]
+        d = max(fe - c * (v_fluct + v_cell), 0.0) - max(fe - c * v_fluct, 0.0)
+        s00 += d * nx * lx
+        s01 += d * nx * ly
+        s10 += d * ny * lx
+        s11 += d * ny * ly
+    out[0, 0] = s00
+    out[0, 1] = s01
+    out[1, 0] = s10
+    out[1, 1] = s11
+
+
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
 def scatter(pi, pj, pfx, pfy, pti, ptj, plx, ply, npair, F, T, fl, sums):
     """Add the per-pair forces and torques of :func:`pair_law` to the grains, F (2 n,) flat

@@ -19,7 +19,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from femdem_cli.dem.contact import contact_loop
+from femdem_cli.dem.contact import cell_rate_dashpot_sum, contact_loop
 from femdem_cli.dem.engine import (ENERGY_GROWTH, KINETIC_BLOWUP, OK, force_rebuild, step,
                                    stress_of)
 from femdem_cli.dem.equilibrium import (C_KINETIC_ALL, C_MECHANICAL, N_CRIT, criteria,
@@ -164,19 +164,21 @@ def apply_h(ks, prm, h, n_steps):
     Returns (status, steps).
     """
     sig = np.zeros((2, 2))
-    status, k, _, _ = strain_through(ks, prm, h, n_steps, True, False, 1, sig)
+    status, k, _, _ = strain_through(ks, prm, h, n_steps, True, False, 1, False, sig)
     return status, k
 
 
 @njit(cache=True, nogil=True)
-def strain_through(ks, prm, h, n_steps, rebuild, measure, mean_steps, sig):
+def strain_through(ks, prm, h, n_steps, rebuild, measure, mean_steps, rate_free, sig):
     """Strain one REV by h (2, 2) over n_steps at a constant rate, in place.
 
     The cell follows hc_k = hc_0 + (k/n) h hc_0 and ends exactly at (I + h) hc_0 (``apply_h``
     is this with a rebuild first; the explicit scheme's resident REVs call it without, see
     ``resident.py``). sig (2, 2) gets the stress of the last step's force evaluation, or with
-    mean_steps m > 1 the mean of the stresses of the last min(m, n_steps) force evaluations.
-    Returns (status, steps, contacts, grains_in_contact); the last two only with ``measure``.
+    mean_steps m > 1 the mean of the stresses of the last min(m, n_steps) force evaluations;
+    with ``rate_free`` each without the dashpot forces the cell's imposed strain rate drives
+    (``contact.cell_rate_dashpot_sum``). Returns (status, steps, contacts,
+    grains_in_contact); the last two only with ``measure``.
     """
     if rebuild:
         status = force_rebuild(ks, prm)
@@ -194,6 +196,7 @@ def strain_through(ks, prm, h, n_steps, rebuild, measure, mean_steps, sig):
     first = n_steps - min(mean_steps, n_steps)   # the first step whose stress is averaged
     one = np.zeros((2, 2))
     total = np.zeros((2, 2))
+    rated = np.zeros((2, 2))     # the imposed rate's dashpot share of the sampled step's sum
     for k in range(n_steps):
         det = hc[0, 0] * hc[1, 1] - hc[0, 1] * hc[1, 0]
         c = 1.0 / (n_steps * dt * det)
@@ -201,9 +204,14 @@ def strain_through(ks, prm, h, n_steps, rebuild, measure, mean_steps, sig):
             L[a, 0] = c * (dH[a, 0] * hc[1, 1] - dH[a, 1] * hc[1, 0])
             L[a, 1] = c * (dH[a, 1] * hc[0, 0] - dH[a, 0] * hc[0, 1])
         last = k == n_steps - 1
-        status = step(ks, prm, L, last and measure, False, last or (averaged and k >= first))
+        sampled = last or (averaged and k >= first)
+        if rate_free and sampled:
+            cell_rate_dashpot_sum(ks, L, prm.kn, rated)
+        status = step(ks, prm, L, last and measure, False, sampled)
         if status != OK:
             return status, k + 1, 0.0, 0.0
+        if rate_free and sampled:
+            ks.fl[:, :] -= rated
         f = (k + 1.0) / n_steps
         for a in range(2):
             for b in range(2):

@@ -35,7 +35,9 @@ moved on), so it ends the run as unstable with that cause; the capacity (8 pairs
 about 3 times what the paper's dense REVs use (983 pairs for 400 grains).
 
 Stress: the homogenised stress of the force evaluation of the call's last step (dashpots
-included, as the pure DEM biaxial test samples it), in the REV's own frame — or, with
+included, as the pure DEM biaxial test samples it; with ``rate_free``, less the normal dashpot
+forces the cell's imposed strain rate drives — ``protocols.strain_through``), in the REV's
+own frame — or, with
 ``stress_window`` w > 0, the mean over the call's last ceil(w n) force evaluations (meant to
 damp the stress noise the FE sees; measured, its lag makes the macro answer worse:
 docs/explicit.md); with ``measure`` the last step also counts contacts, for the coordination
@@ -60,13 +62,14 @@ from femdem_cli.dem.state import DemParams, RevState, dem_params
 
 
 @njit(cache=True, parallel=True, nogil=True)  # nogil: the signal watcher runs meanwhile
-def _advance(kss, prms, h_all, n_all, rebuild, measure, window, sig_all, status_all, steps_all,
-             contacts_all, grains_all):
+def _advance(kss, prms, h_all, n_all, rebuild, measure, window, rate_free, sig_all, status_all,
+             steps_all, contacts_all, grains_all):
     m = h_all.shape[0]
     for b in prange(m):
         mean_steps = max(1, int(np.ceil(window * n_all[b]))) if window > 0.0 else 1
         status, k, c, g = strain_through(kss[np.int64(b)], prms[np.int64(b)], h_all[b],
-                                         n_all[b], rebuild, measure, mean_steps, sig_all[b])
+                                         n_all[b], rebuild, measure, mean_steps, rate_free,
+                                         sig_all[b])
         status_all[b] = status
         steps_all[b] = k
         contacts_all[b] = c
@@ -101,12 +104,13 @@ class ResidentBatch:
     the batch owns them from now on)."""
 
     def __init__(self, states: list[RevState], material: DemParams, IN: float,
-                 stress_window: float = 0.0):
+                 stress_window: float = 0.0, rate_free: bool = False):
         if material.integrator == "gear3":
             raise ValueError("the resident REV batch runs the leapfrog (verlet) integrator only")
         self.states = states
         self.material = material
         self.stress_window = float(stress_window)
+        self.rate_free = bool(rate_free)
         params = [dem_params(st, material) for st in states]
         self.prm = List(params)
         self.dt = np.array([p.dt for p in params])
@@ -140,7 +144,7 @@ class ResidentBatch:
         grains = np.zeros(m)
         t0 = time.perf_counter()
         _advance(self.kss, self.prm, hs, n, bool(rebuild), bool(measure), self.stress_window,
-                 sig, status, steps, contacts, grains)
+                 self.rate_free, sig, status, steps, contacts, grains)
         kernel = time.perf_counter() - t0
         raise_if_stopped(status)
         cn = coordination_number(contacts, grains) if measure else np.full(m, np.nan)

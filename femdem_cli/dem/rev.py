@@ -38,6 +38,8 @@ class PointParams:
     # explicit calls (dem/resident.py): the stress returned is the mean over this fraction of
     # the call's last steps (0: the last step's)
     stress_window: float = 0.0
+    # explicit calls: the stress without the dashpot forces the cell's imposed rate drives
+    rate_free_stress: bool = False
 
 
 def strain_steps(h: np.ndarray, rate: float, dt: float) -> int:

@@ -81,8 +81,8 @@ def element_labels(cfg: FemBiaxialConfig) -> np.ndarray:
 
 
 def explicit_options(cfg: FemBiaxialConfig) -> ExplicitOptions:
-    # stress_window is the REV call's business (experiments/fem_dem.point_params), not the FE's
-    return ExplicitOptions(**cfg.fem.explicit.model_dump(exclude={"stress_window"}))
+    # the REV call's business (experiments/fem_dem.point_params), not the FE's
+    return ExplicitOptions(**cfg.fem.explicit.model_dump(exclude={"stress_window", "rev_stress"}))
 
 
 def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> Scheme:

@@ -16,9 +16,12 @@ from femdem_cli.io.revs_file import load_revs
 
 def point_params(cfg: FemBiaxialConfig) -> PointParams:
     d = cfg.dem
-    window = cfg.fem.explicit.stress_window if cfg.fem.scheme == "explicit" else 0.0
+    explicit = cfg.fem.scheme == "explicit"
+    window = cfg.fem.explicit.stress_window if explicit else 0.0
+    rate_free = explicit and cfg.fem.explicit.rev_stress == "rate_free"
     return PointParams(IN=d.IN, LE=d.LE, min_iterations=d.min_iterations,
-                       max_iterations=d.max_iterations, stress_window=window)
+                       max_iterations=d.max_iterations, stress_window=window,
+                       rate_free_stress=rate_free)
 
 
 # Most DEM steps one REV call may take (1e7 steps of a 400-disk REV are about 90 s on one

@@ -239,3 +239,36 @@ def test_stress_window_is_the_mean_of_the_calls_last_steps(selected):
     np.testing.assert_allclose(mean, np.mean(stresses, axis=0), rtol=1e-9, atol=1e-12)
     # and it is not the last step's stress (the window does something)
     assert np.max(np.abs(mean - stresses[-1])) > 1e-6
+
+
+def test_the_rate_free_stress_drops_only_the_dashpots_of_the_imposed_rate(selected):
+    """rev_stress rate_free: an REV at rest strained in one DEM step returns exactly the stress
+    of the same REV without contact dashpots (at rest only the cell's affine velocity drives
+    them), while the sampled stress carries their response to the rate; over a call of many
+    steps the two differ by the viscous stress of the dem.IN rate only, a small share."""
+    from femdem_cli.dem.resident import ResidentBatch
+    from femdem_cli.io.revs_file import load_revs
+
+    (_, st, mat, _), = load_revs(selected, ["CN-A"])
+    st = st.copy()
+    st.v[:] = 0.0
+    st.w[:] = 0.0
+    batch = ResidentBatch([st.copy()], mat, 1e-3)
+    rate_dt = float(batch.rate[0] * batch.dt[0])
+    one = np.diag([0.5, -1.0]) * rate_dt                # one DEM step of the rule
+    sampled = ResidentBatch([st.copy()], mat, 1e-3).advance(one[None], rebuild=True)
+    free = ResidentBatch([st.copy()], mat, 1e-3, rate_free=True).advance(one[None], rebuild=True)
+    undamped = ResidentBatch([st.copy()], mat.with_(damping=0.0), 1e-3).advance(
+        one[None], rebuild=True)
+    assert sampled["steps"][0] == free["steps"][0] == 1
+    np.testing.assert_allclose(free["stress"][0], undamped["stress"][0], rtol=1e-12, atol=1e-15)
+    viscous = np.abs(sampled["stress"][0] - free["stress"][0]).max()
+    assert viscous > 1e-6 * np.abs(free["stress"][0]).max()
+    # a call of 100 steps: the share of the rate's dashpots is the viscous stress at dem.IN's
+    # rate, the same as the one-step call's (it scales with the strain rate, not the increment)
+    many = np.diag([0.5, -1.0]) * 100 * rate_dt * (1 - 1e-9)
+    a = ResidentBatch([st.copy()], mat, 1e-3).advance(many[None], rebuild=True)
+    b = ResidentBatch([st.copy()], mat, 1e-3, rate_free=True).advance(many[None], rebuild=True)
+    assert a["steps"][0] == 100
+    gap = np.abs(a["stress"][0] - b["stress"][0]).max()
+    assert gap == pytest.approx(viscous, rel=0.5)
