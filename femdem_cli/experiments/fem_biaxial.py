@@ -233,9 +233,10 @@ def _run(cfg: FemBiaxialConfig, sim: Scheme, work: Path, config_text: str, conti
                 if w is not None:
                     reporter.warn(w)
                     warnings.append(w)
+                # the last row's checkpoint is kept for finish, which writes the file
                 final = sim.top_displacement >= target * (1 - 1e-12)
-                write = final or time.monotonic() - last_write[0] >= every
-                ck = sim.checkpoint() if write or sim.checkpoint_each_row else None
+                write = time.monotonic() - last_write[0] >= every
+                ck = sim.checkpoint() if write or final or sim.checkpoint_each_row else None
                 writer.append(rec.scalars, rec.fields(), ck, write=write)
                 if write:
                     last_write[0] = time.monotonic()
