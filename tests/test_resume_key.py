@@ -45,3 +45,71 @@ def test_a_sweeps_executor_settings_anywhere_are_left_out():
 
     assert resume_key(sweep(2, "serial", 0.01)) == resume_key(sweep(8, "threads", 0.01))
     assert resume_key(sweep(2, "serial", 0.01)) != resume_key(sweep(2, "serial", 0.02))
+
+
+def test_a_refusal_names_each_key_that_differs_and_both_values():
+    """Issue 29 item 5: "different config" said no more; now the dotted keys and their values
+    (the file's, the command's), as --set takes them, the first four and how many more."""
+    from femdem_cli.config.resume import differences, refusal
+
+    cfg = load_config(FE, FemBiaxialConfig)
+    text = dump_config(cfg)
+    other = load_config(FE, FemBiaxialConfig, ["loading.max_axial_strain=0.02", "mesh.nx=3"])
+    line = refusal(text, other, "x.h5")
+    assert line == ("x.h5: was written with a different config: loading.max_axial_strain "
+                    "(0.01 in the file, 0.02 now), mesh.nx (5 in the file, 3 now); cannot "
+                    "--resume it (pass --overwrite to start again)")
+    many = load_config(FE, FemBiaxialConfig, ["mesh.nx=3", "mesh.ny=4", "fem.ED=0.5",
+                                              "fem.EF=0.5", "fem.max_iterations=7"])
+    assert differences(text, many) == ["fem.ED", "fem.EF", "fem.max_iterations", "mesh.nx",
+                                       "mesh.ny"]
+    assert refusal(text, many, "x.h5").count(" now)") == 4 and "(+1 more)" in refusal(text, many, "x.h5")
+    assert refusal(text, cfg, "x.h5") is None
+    assert "unreadable" in refusal("[1, 2", cfg, "x.h5")
+
+
+def test_keys_that_change_no_number_are_not_compared():
+    """fem.checkpoint_every (how often the file is written: a resume redoes the rows since, to
+    the same bits) and every executor key change no number: a resume may change them."""
+    from femdem_cli.config.resume import refusal
+
+    cfg = load_config(FE, FemBiaxialConfig)
+    operational = load_config(FE, FemBiaxialConfig, ["fem.checkpoint_every=0",
+                                                     "executor.kind=threads",
+                                                     "executor.workers=7"])
+    assert refusal(dump_config(cfg), operational, "x.h5") is None
+    assert resume_key(cfg) == resume_key(operational)
+
+
+def test_input_paths_are_compared_by_content_where_the_result_recorded_hashes():
+    """`--revs s.h5` then `--resume --revs /abs/s.h5`: the path is not what decides, the bytes
+    are (io/inputs.py checks them); a result without recorded hashes still compares paths."""
+    from femdem_cli.config.resume import differences
+
+    rel = load_config(FE, FemBiaxialConfig, ["revs=s.h5", "ranking=b.h5"])
+    moved = load_config(FE, FemBiaxialConfig, ["revs=/abs/s.h5", "ranking=/x/b.h5"])
+    text = dump_config(rel)
+    assert differences(text, moved, inputs_by_content=True) == []
+    assert differences(text, moved, inputs_by_content=False) == ["ranking", "revs"]
+    # the other keys still count; an input given no more is its reader's to miss (a pattern
+    # of strong/weak labels needs its ranking), one given anew is hashed against the record
+    changed = load_config(FE, FemBiaxialConfig, ["revs=/abs/s.h5", "mesh.nx=2"])
+    assert differences(text, changed, inputs_by_content=True) == ["mesh.nx"]
+
+
+def test_a_sweeps_operational_keys_anywhere_are_left_out_and_its_own_keys_named():
+    from femdem_cli.config.resume import differences
+
+    base = yaml.safe_load(FE.read_text())
+
+    def sweep(every: float, keep: bool, ed: float) -> SweepConfig:
+        return SweepConfig.model_validate({
+            "name": "s", "experiment": "fem-biaxial",
+            "base": {**base, "fem": {**base["fem"], "checkpoint_every": every}},
+            "set": {"fem.checkpoint_every": every, "loading.max_axial_strain": 0.004},
+            "runs": [{"name": "a", "set": {"fem.ED": ed, "fem.checkpoint_every": every}}],
+            "reference": "a", "keep_results": keep})
+
+    text = dump_config(sweep(60.0, True, 0.01))
+    assert differences(text, sweep(0.0, False, 0.01)) == []
+    assert differences(text, sweep(0.0, False, 0.02)) == ["runs.0.set.fem.ED"]

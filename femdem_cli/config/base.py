@@ -15,6 +15,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 from femdem_cli.config import keys
+from femdem_cli.config.resume import resume_key, same_experiment  # noqa: F401 (one rule: there)
 from femdem_cli.errors import InputError
 
 
@@ -247,42 +248,3 @@ def load_config(path: Path | str, model: type[M], overrides: list[str] | None = 
 def dump_config(cfg: BaseModel) -> str:
     """The resolved config as YAML text (stored in every result file and shown by show-config)."""
     return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
-
-
-EXECUTOR = "executor"
-
-
-def _without_executor(x):
-    """x with every executor setting left out, at any depth: an ``executor`` block, and a
-    dotted key that names one (a sweep's ``set``/``grid``: ``executor.workers``,
-    ``generate.executor.kind``)."""
-    if isinstance(x, dict):
-        return {k: _without_executor(v) for k, v in x.items()
-                if not (isinstance(k, str) and EXECUTOR in k.split("."))}
-    if isinstance(x, list):
-        return [_without_executor(v) for v in x]
-    return x
-
-
-def resume_key(cfg: BaseModel | str) -> str | None:
-    """What a result may be continued by (``--resume``), one rule for every command: the
-    config (a model, or the YAML text stored in a result file) without its executor settings,
-    as canonical YAML. Where the work runs never changes a result (bitwise, any backend and
-    worker count), so ``--resume -j 4`` continues a run started with 2 workers. None for a
-    stored text that is no YAML mapping."""
-    if isinstance(cfg, BaseModel):
-        data = cfg.model_dump(mode="json")
-    else:
-        try:
-            data = yaml.safe_load(cfg or "")
-        except yaml.YAMLError:
-            return None
-        if not isinstance(data, dict):
-            return None
-    return yaml.safe_dump(_without_executor(data), sort_keys=True)
-
-
-def same_experiment(config_text: str, cfg: BaseModel) -> bool:
-    """Whether a stored config (YAML text) may be resumed by ``cfg``: same :func:`resume_key`."""
-    key = resume_key(config_text)
-    return key is not None and key == resume_key(cfg)

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from femdem_cli.config.base import dump_config, resume_key
+from femdem_cli.config.base import dump_config
+from femdem_cli.config.resume import refusal
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
@@ -125,9 +126,10 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
         found = input_files.digests({"revs": cfg.revs, "ranking": cfg.ranking})
         if dest.resuming:
             old = read_fem(dest.work)   # whole: a damaged file is refused, not continued
-            if resume_key(str(old.attrs.get("config", ""))) != resume_key(cfg):
-                raise InputError(f"{dest.work}: was written with a different config; "
-                                 "cannot --resume")
+            why = refusal(str(old.attrs.get("config", "")), cfg, dest.work,
+                          inputs_by_content=input_files.stored(old.attrs) is not None)
+            if why is not None:
+                raise InputError(why)
             input_files.check(old.attrs, found, dest.work)
             if old.status == Status.UNSTABLE:
                 raise InputError(f"{dest.work}: the run ended unstable ({old.cause}); "

@@ -14,7 +14,7 @@ through ``experiments/runner.run_batch``, and by ``sweep`` (one run per item, a 
 * Fresh: the file is created with provenance and ``status = running``; each item is written
   (signals held back, :func:`femdem_cli.interrupts.deferred`) and flushed as it finishes.
 * ``--resume``: the same file is reopened; its config must ask for the same numbers (the
-  executor may differ) and its input files must hold what they held when it started
+  executor and other keys that change none may differ: ``config/resume.py``) and its input files must hold what they held when it started
   (``io/inputs.py``); items already there are skipped. The final file holds what an
   uninterrupted run writes (items are stored by name, summaries rebuilt from the file).
 * SIGINT / SIGTERM: ``status = interrupted``, the file is closed valid, and
@@ -34,7 +34,8 @@ import h5py
 from pydantic import BaseModel
 
 from femdem_cli import interrupts
-from femdem_cli.config.base import dump_config, same_experiment
+from femdem_cli.config.base import dump_config
+from femdem_cli.config.resume import refusal
 from femdem_cli.errors import InputError, Interrupted, RunFailed
 from femdem_cli.io import inputs as input_files
 from femdem_cli.io.h5 import create, open_result, write_provenance
@@ -89,10 +90,11 @@ class BatchFile:
                 except InputError as exc:  # e.g. killed in the middle of writing to disk
                     raise InputError(f"{exc}; it cannot be resumed: pass --overwrite to start "
                                      "again") from None
-                if not same_experiment(str(f.attrs.get("config", "")), cfg):
+                why = refusal(str(f.attrs.get("config", "")), cfg, dest.work,
+                              inputs_by_content=input_files.stored(f.attrs) is not None)
+                if why is not None:
                     f.close()
-                    raise InputError(f"{dest.work}: was written with a different config; cannot "
-                                     "--resume it (pass --overwrite to start again)")
+                    raise InputError(why)
                 try:
                     input_files.check(f.attrs, found, dest.work)
                 except InputError:

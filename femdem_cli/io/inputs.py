@@ -7,7 +7,8 @@ tested on two REV sets) with nothing to show it. The config's text says which fi
 they held, so each input's bytes are hashed (SHA-256) when a run starts and stored in the root
 attribute :data:`ATTR`; a resume hashes them again and refuses any that differ (exit 2 naming
 the file). Content, not path or time: the same bytes copied elsewhere (``--revs`` given anew)
-or touched are the same input. Where the work runs never enters (``config.base.resume_key``).
+or touched are the same input, and the config's path to it is not compared
+(``config/resume.py``); nor is where the work runs.
 
 Inputs are named by their role (``revs``, ``ranking``; a sweep names them by path, which its
 config fixes), so a file given anew under another path is compared with what it replaces; no

@@ -209,6 +209,8 @@ def test_resuming_with_another_config_is_refused(cli, tmp_path):
     assert gen(cli, out, "-q").exit_code == 0
     r = gen(cli, out, "--resume", "--set", "seed=99")
     assert r.exit_code == 2 and "different config" in one_line(r.output)
+    # the key that differs, with both values (issue 29 item 5: it named none)
+    assert "different config: seed (7 in the file, 99 now);" in one_line(r.output)
     # another executor is the same experiment: an already complete file is left as it is
     before = out.read_bytes()
     r = gen(cli, out, "--resume", "--set", "executor.kind=threads", "-j", "2")

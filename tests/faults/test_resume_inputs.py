@@ -179,3 +179,45 @@ def test_sweep_resume_refuses_a_replaced_revs_file(tmp_path, smoke_files, other_
     replace(revs, smoke_files[1])
     rows = sweep_mod.run_sweep(cfg, out, config_path=cfg_path, resume=True, workers=2)
     assert [r["name"] for r in rows] == ["ref", "f0.2"] and all(r["finished"] for r in rows)
+
+
+def test_fem_biaxial_resumes_with_its_revs_given_by_another_path(tmp_path, smoke_files):
+    """Issue 29 item 5: a run started with `--revs selected.h5` (relative) resumes with
+    `--revs /abs/selected.h5` or a copy elsewhere (docs/cli.md: the same bytes resume), and with
+    another fem.checkpoint_every (it changes no number); a key that changes the numbers is
+    refused naming it and both values."""
+    import yaml
+
+    from femdem_cli.config.base import load_config
+    from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+    from femdem_cli.io.fem_file import read_fem
+
+    shutil.copyfile(smoke_files[1], tmp_path / "selected.h5")
+    d = yaml.safe_load((SMOKE / "fem_homogeneous.yaml").read_text())
+    d["loading"]["max_axial_strain"] = 0.002
+    conf = tmp_path / "fem.yaml"
+    conf.write_text(yaml.safe_dump(d))
+    out = tmp_path / "fem.h5"
+    cwd = os.getcwd()
+    os.chdir(tmp_path)   # the path as a user types it, relative to where the run starts
+    try:
+        _interrupted_fem(load_config(conf, FemBiaxialConfig, ["revs=selected.h5"]), out)
+    finally:
+        os.chdir(cwd)
+    assert read_fem(out).status == "interrupted"
+    before = out.read_bytes()
+
+    elsewhere = tmp_path / "copy" / "selected.h5"
+    elsewhere.parent.mkdir()
+    shutil.copyfile(smoke_files[1], elsewhere)
+    args = ["fem-biaxial", conf, "--out", out, "--resume", "-q"]
+    r = run(*args, "--revs", elsewhere, "--set", "loading.max_axial_strain=0.003")
+    assert r.returncode == 2, r.stderr
+    assert one_line(r.stderr) == (
+        f"error: {out}: was written with a different config: loading.max_axial_strain (0.002 "
+        "in the file, 0.003 now); cannot --resume it (pass --overwrite to start again)")
+    assert out.read_bytes() == before
+
+    r = run(*args, "--revs", tmp_path / "selected.h5", "--set", "fem.checkpoint_every=0")
+    assert r.returncode == 0, r.stderr
+    assert read_fem(out).status == "completed"

@@ -1,0 +1,120 @@
+"""What a result may be continued by (``--resume``), one rule for every command: the config it
+was written with, less the keys that cannot change a number, key by key.
+
+Left out of the comparison:
+
+* :data:`OPERATIONAL` keys, at any depth (a sweep's inline base, its ``set``/``grid``/runs'
+  dotted keys): ``executor`` (where the work runs never changes a result, bitwise, on any
+  backend and worker count, so ``--resume -j 4`` continues a run started with 2),
+  ``fem.checkpoint_every`` (how often the file is written: a resume redoes the rows since the
+  last write to the same bits) and a sweep's ``keep_results`` (whether the runs' own files are
+  kept beside sweep.h5; sweep.h5 holds the same numbers either way). Nothing else is: a key
+  that only names or labels a result (``name``) or advises (``scale``, whose warnings the file
+  records) is part of what the file says, so it must still match.
+* The input files a run reads, named by path (``revs``, ``ranking``: :data:`INPUTS`), when the
+  result recorded their content hashes (``io/inputs.py`` checks those): the same bytes given as
+  ``s.h5`` or ``/abs/s.h5``, or copied elsewhere, are the same input. A result written before
+  hashes were recorded still compares the paths (nothing else says what it read).
+
+A refusal names the keys that differ (:func:`refusal`), dotted as ``--set`` takes them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+from pydantic import BaseModel
+
+OPERATIONAL = (("executor",), ("fem", "checkpoint_every"), ("keep_results",))
+INPUTS = ("revs", "ranking")
+SHOWN = 4          # differing keys a refusal names (then "+N more")
+VALUE_CHARS = 40   # of each value it shows
+
+
+def _data(cfg: BaseModel | str) -> dict | None:
+    """The config as plain data: a model, or the YAML text a result stores (None when that is
+    no YAML mapping)."""
+    if isinstance(cfg, BaseModel):
+        return cfg.model_dump(mode="json")
+    try:
+        data = yaml.safe_load(cfg or "")
+    except yaml.YAMLError:
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _flat(x: Any, at: tuple = ()) -> dict[tuple, Any]:
+    """{key path: value} of every leaf; a dotted mapping key (a sweep's ``set: {fem.ED: ..}``)
+    splits like a nested one, a list holding mappings (a sweep's runs) by index."""
+    if isinstance(x, dict) and x:
+        out: dict[tuple, Any] = {}
+        for k, v in x.items():
+            out.update(_flat(v, at + (tuple(k.split(".")) if isinstance(k, str) else (k,))))
+        return out
+    if isinstance(x, list) and any(isinstance(v, dict) for v in x):
+        out = {}
+        for i, v in enumerate(x):
+            out.update(_flat(v, at + (i,)))
+        return out
+    return {at: x}
+
+
+def _operational(path: tuple) -> bool:
+    n = len(path)
+    return any(path[i:i + len(p)] == p for p in OPERATIONAL for i in range(n - len(p) + 1))
+
+
+def compared(cfg: BaseModel | str, inputs_by_content: bool = False) -> dict[str, Any] | None:
+    """{dotted key: value} of what a resume compares (see the module); None for a stored text
+    that is no YAML mapping."""
+    data = _data(cfg)
+    if data is None:
+        return None
+    return {".".join(str(p) for p in k): v for k, v in _flat(data).items()
+            if not _operational(k) and not (inputs_by_content and len(k) == 1 and k[0] in INPUTS)}
+
+
+def differences(stored: str, cfg: BaseModel, inputs_by_content: bool = False) -> list[str] | None:
+    """The dotted keys whose values differ between a stored config (YAML text) and ``cfg``,
+    sorted; None when the stored text is no YAML mapping."""
+    old, new = compared(stored, inputs_by_content), compared(cfg, inputs_by_content)
+    if old is None:
+        return None
+    return sorted(k for k in old.keys() | new.keys()
+                  if k not in old or k not in new or old[k] != new[k])
+
+
+def _shown(data: dict, key: str) -> str:
+    if key not in data:
+        return "not set"
+    text = repr(data[key])
+    return text if len(text) <= VALUE_CHARS else text[:VALUE_CHARS - 1] + "…"
+
+
+def refusal(stored: str, cfg: BaseModel, result, inputs_by_content: bool = False) -> str | None:
+    """Why ``result`` (its stored config ``stored``) cannot be continued by ``cfg``, in one line
+    naming the keys that differ and both values; None when it can."""
+    keys = differences(stored, cfg, inputs_by_content)
+    if keys == []:
+        return None
+    tail = "; cannot --resume it (pass --overwrite to start again)"
+    if keys is None:
+        return f"{result}: was written with a different config (its stored config is unreadable){tail}"
+    old, new = compared(stored, inputs_by_content), compared(cfg, inputs_by_content)
+    named = ", ".join(f"{k} ({_shown(old, k)} in the file, {_shown(new, k)} now)"
+                      for k in keys[:SHOWN])
+    more = f" (+{len(keys) - SHOWN} more)" if len(keys) > SHOWN else ""
+    return f"{result}: was written with a different config: {named}{more}{tail}"
+
+
+def resume_key(cfg: BaseModel | str, inputs_by_content: bool = False) -> str | None:
+    """What a resume compares as one canonical text (equal texts: the result may be continued);
+    None for a stored text that is no YAML mapping."""
+    data = compared(cfg, inputs_by_content)
+    return None if data is None else yaml.safe_dump(data, sort_keys=True)
+
+
+def same_experiment(config_text: str, cfg: BaseModel, inputs_by_content: bool = False) -> bool:
+    """Whether a stored config (YAML text) may be resumed by ``cfg``."""
+    return differences(config_text, cfg, inputs_by_content) == []
