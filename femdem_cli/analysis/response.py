@@ -1,5 +1,6 @@
 """The global response of fem_biaxial runs, measured: peak, residual, the rows nearest given
-strains, the strain a group of runs all reached and the difference of two runs' curves."""
+strains, the strain a group of runs is compared to (and the runs short of it) and the
+difference of two runs' curves."""
 
 from __future__ import annotations
 
@@ -43,9 +44,23 @@ def summary(run: FemRun) -> dict:
             "wall_time": cost["wall_time"]}
 
 
+def reached(run: FemRun) -> float:
+    return float(np.nanmax(curves(run)[0]))
+
+
 def common_strain(group: list[FemRun]) -> float:
-    """The axial strain every run of ``group`` reached."""
-    return min(float(np.nanmax(curves(r)[0])) for r in group)
+    """The axial strain a group of runs is compared to: the one its completed runs all reached.
+    A run stopped early (unstable after one row, say) would pull it down to where that one
+    stopped, so it is not counted; with no completed run, the strain all runs past their
+    first row reached (else 0)."""
+    done = [r for r in group if r.result.status == Status.COMPLETED]
+    basis = done or [r for r in group if len(curves(r)[0]) > 1] or group
+    return min(reached(r) for r in basis)
+
+
+def short_runs(group: list[FemRun], strain: float) -> list[FemRun]:
+    """The runs of ``group`` that stopped short of ``strain`` (to a part in 1e9), in order."""
+    return [r for r in group if reached(r) < strain * (1.0 - 1e-9)]
 
 
 def rms_difference(run: FemRun, ref: FemRun, strain: float) -> float:

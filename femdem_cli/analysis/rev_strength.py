@@ -1,12 +1,13 @@
 """The pure DEM strength of the REVs a shear band passes through, against the specimen's.
 
-**Band REV strength**: with the pure DEM tests of a run's REVs (dem_biaxial runs, matched by
-label), the mean DEM peak q/σ0 of the REVs of the band's Gauss points (the top decile of ε_d,
-:func:`.bands.band_points`) against that mean over all Gauss points: a band that seeks the
-weaker REVs has the lower mean; the two agree when the REVs play no part. **Chance**: the share
-of :data:`DRAWS` random sets of as many elements as the band touches (fixed seed) whose mean
-DEM peak is as low or lower — a band placed blind to the REVs is that weak that often;
-elements, not Gauss points, since an element's four points share one REV.
+**Band REV strength**: with the pure DEM tests of a run's REVs (dem_biaxial runs of its REV
+file, matched by label: :mod:`.rev_source`), the mean DEM peak q/σ0 of the REVs of the band's
+Gauss points (the top decile of ε_d, :func:`.bands.band_points`) against that mean over all
+Gauss points: a band that seeks the weaker REVs has the lower mean; the two agree when the REVs
+play no part. **Chance**: the share of :data:`DRAWS` random sets of as many elements as the
+band touches (fixed seed) whose mean DEM peak is as low or lower — a band placed blind to the
+REVs is that weak that often; elements, not Gauss points, since an element's four points share
+one REV.
 """
 
 from __future__ import annotations
@@ -19,14 +20,13 @@ from femdem_cli.analysis.runs import FemRun
 DRAWS = 4000
 
 
-def dem_tests(dem: list[tuple[str, list[dict]]]) -> dict[str, dict]:
-    """{label: pure DEM test}, the first test of each label among the inputs ((stem, runs) of
-    each dem_biaxial file) with a finite q/σ0."""
+def dem_tests(found: list[tuple[str, dict]]) -> dict[str, dict]:
+    """{label: pure DEM test}, the first test of each label with a finite q/σ0 among ``found``
+    ((stem, test) of the dem_biaxial inputs of the run's REVs: ``rev_source.Pairing.tests``)."""
     tests: dict[str, dict] = {}
-    for _, runs in dem:
-        for d in runs:
-            if d["label"] not in tests and np.isfinite(np.asarray(d["q_over_p"], float)).any():
-                tests[d["label"]] = d
+    for _, d in found:
+        if d["label"] not in tests and np.isfinite(np.asarray(d["q_over_p"], float)).any():
+            tests[d["label"]] = d
     return tests
 
 

@@ -1,5 +1,6 @@
 """One fem_biaxial file read into a record: its result and what its stored config says of it
-(name, REV labels, material, pattern and its [strong, weak] roles, time-integration scheme)."""
+(name, REV labels, material, pattern and its [strong, weak] roles, time-integration scheme), and
+the REV file it read (:mod:`.rev_source`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 import yaml
 
 from femdem_cli.analysis.labels import ordered
+from femdem_cli.analysis.rev_source import recorded
 from femdem_cli.io.fem_file import FemResult, read_fem
 
 
@@ -23,10 +25,17 @@ class FemRun:
     pattern: str
     roles: list        # the config's pattern.labels ([strong, weak] for two-REV patterns)
     scheme: str        # fem.scheme: implicit (the default) or explicit
+    path: Path | None = None
+    revs: str | None = None   # content hash of the REV file it read (None: not recorded)
 
     @property
     def homogeneous(self) -> bool:
         return len(self.labels) == 1
+
+    @property
+    def source(self) -> tuple[Path | None, str | None]:
+        """(path, REV file hash): what :class:`.rev_source.Pairing` judges."""
+        return self.path, self.revs
 
 
 def stored_config(result: FemResult) -> dict:
@@ -48,7 +57,7 @@ def fem_run(path: Path, stem: str) -> FemRun:
     roles = [str(lab) for lab in pat.get("labels") or []]
     scheme = str((cfg.get("fem") or {}).get("scheme", "implicit"))
     return FemRun(result, stem, str(cfg.get("name") or stem), labels, material, pattern, roles,
-                  scheme)
+                  scheme, Path(path), recorded(result.attrs))
 
 
 def mesh_key(run: FemRun) -> tuple:

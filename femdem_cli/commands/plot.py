@@ -36,9 +36,11 @@ def plot(files: List[Path] = typer.Argument(
     homogeneous counterparts, Table VI, one specimen run with two schemes, on several meshes
     or with its REVs drawn from sets of different sizes)."""
     from femdem_cli.plots import plot_files  # matplotlib only when plotting
+    from femdem_cli.progress import Reporter
 
+    # a pair of files not compared (their REVs differ: analysis/rev_source.py) is a warning
     written = plot_files(files, resolve_out(out, "results/figures"), fmt=fmt, revs=rev or None,
                          strains=strain or None, steps=step or None,
-                         deformation_scale=deformation_scale)
+                         deformation_scale=deformation_scale, warn=Reporter().warn)
     for p in written:
         typer.echo(str(p))

@@ -98,7 +98,7 @@ def run_demo(cfg: DemoConfig, rep: Reporter) -> dict:
     rep.log(f"[bold]plot[/] -> {out / 'figures'}")
     from femdem_cli.plots import plot_files
 
-    figs = plot_files(files, out / "figures")
+    figs = plot_files(files, out / "figures", warn=rep.warn)
     main = [f for f in figs if f.stem.startswith(MAIN_FIGURES)]
     rep.summary(f"figures: {len(figs)} files in {out / 'figures'}; the main ones:\n"
                 + "\n".join(f"  {f}" for f in main))

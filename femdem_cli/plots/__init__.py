@@ -112,7 +112,8 @@ def plot_files(paths, out_dir, fmt: str = "png", **options) -> list[Path]:
     """Draw every figure and table of each file into ``out_dir``; returns the files written.
 
     Every input is checked before anything is drawn, so a bad file in the list costs nothing.
-    ``options`` go to the plotters (e.g. ``revs=["003"]``: the REVs of a revs.h5 to picture).
+    ``options`` go to the plotters (e.g. ``revs=["003"]``: the REVs of a revs.h5 to picture;
+    ``warn``: told each pair of inputs not compared because their REVs differ).
     """
     if fmt not in style.FORMATS:
         raise InputError(f"unknown figure format {fmt!r} (choose from {', '.join(style.FORMATS)})")

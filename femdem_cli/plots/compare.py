@@ -7,9 +7,11 @@ distinct name, as the per-file figures use it):
 * ``compare_fig6_<label>`` (Fig. 6): each **homogeneous FEM×DEM run** — a fem_biaxial file
   whose ``/mesh/element_rev`` holds one label and whose stored config has ``material.kind: dem``
   (the config model's default when the key is absent) — against the pure DEM test of the same
-  label in every dem_biaxial input holding one; q/σ0 (a) and ε_v (b) against ε_a, curves with
-  gids ``fem`` and ``dem``. Runs that share a label share its figure, each named with its
-  scheme (implicit, explicit): one plot of the two schemes and the DEM test.
+  label in every dem_biaxial input holding one of the same REVs; q/σ0 (a) and ε_v (b) against
+  ε_a, curves with gids ``fem`` and ``dem``. Runs that share a label and their REV file share
+  its figure, each named with its scheme (implicit, explicit): one plot of the two schemes and
+  the DEM test; runs of one label from several REV files get a figure each
+  (``compare_fig6_<label>_<stem>``).
 * ``compare_fig7_homogeneous`` (Fig. 7): every homogeneous FEM×DEM run together (two or more),
   one curve per run (gid: its stem) in the paper's colour of its label, q/σ0 and ε_v.
 * ``compare_fig8_patterns`` (Fig. 8): the distinct strong/weak layouts of the two-REV
@@ -47,7 +49,11 @@ distinct name, as the per-file figures use it):
 
 Costs come from :mod:`femdem_cli.analysis.costs` (the per-step rows, which survive an
 interrupted or resumed run, else the root ``*_total`` attributes). Nothing is drawn for inputs
-that do not make a pair, so a plot of unrelated files adds no comparison.
+that do not make a pair, so a plot of unrelated files adds no comparison. Every pairing above
+(a run and a DEM test, a run and its counterparts, the runs of one specimen) holds only results
+of the same REVs — the same REV file by its recorded content hash
+(:mod:`femdem_cli.analysis.rev_source`): a label names an REV only within its population;
+results of two populations that share a label are a warning naming both files, not a pair.
 """
 
 from __future__ import annotations
@@ -62,6 +68,7 @@ from matplotlib.patches import Patch
 
 from femdem_cli.analysis.costs import costs
 from femdem_cli.analysis.labels import ordered
+from femdem_cli.analysis.rev_source import DemFile, Pairing, of_file
 from femdem_cli.analysis.runs import FemRun, curves, fem_run, mesh_key
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.io.fem_file import FemResult
@@ -77,12 +84,15 @@ DEM_STYLES = ("-", ":", "-.", "--")
 PANEL_IN = 4.2  # style.panels' default panel width
 
 
-def counterparts(run: FemRun, runs: list[FemRun]) -> list[FemRun]:
-    """The homogeneous runs of ``run``'s material whose label is in its pattern, those on its
-    mesh only when there are any (else those of other meshes, as the demo's 2 x 4 imperfection
-    against its 1 x 2 homogeneous runs)."""
+def counterparts(run: FemRun, runs: list[FemRun], pairing: Pairing | None = None) -> list[FemRun]:
+    """The homogeneous runs of ``run``'s material whose label is in its pattern and whose REVs
+    are its own (:mod:`femdem_cli.analysis.rev_source`), those on its mesh only when there are
+    any (else those of other meshes, as the demo's 2 x 4 imperfection against its 1 x 2
+    homogeneous runs)."""
+    pairing = pairing or Pairing()
     found = [h for h in runs if h.homogeneous and h.material == run.material
-             and h.labels[0] in run.labels]
+             and h.labels[0] in run.labels
+             and pairing.same(run.source, h.source, f"{run.name} against homogeneous {h.labels[0]}")]
     key = mesh_key(run)
     found = [h for h in found if mesh_key(h) == key] or found
     return sorted(found, key=lambda h: (run.labels.index(h.labels[0]), h.stem))
@@ -305,24 +315,40 @@ TABLE6_NOTE = ("\nTime cost of each run relative to the homogeneous specimen of 
 
 
 # ------------------------------------------------------------------------------ entry point
+def by_revs(runs: list[FemRun]) -> list[list[FemRun]]:
+    """``runs`` split by the REV file each read, in first-seen order."""
+    found: dict = {}
+    for r in runs:
+        found.setdefault(r.revs, []).append(r)
+    return list(found.values())
+
+
 def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
-                  deformation_scale: float = 1.0, **_) -> list[tuple[str, Figure | str]]:
-    """Cross-file figures and tables of ``inputs`` ((path, kind, stem) of every input)."""
+                  deformation_scale: float = 1.0, warn=None,
+                  **_) -> list[tuple[str, Figure | str]]:
+    """Cross-file figures and tables of ``inputs`` ((path, kind, stem) of every input);
+    ``warn`` is told each pair of files not compared for their REVs (:mod:`.rev_source`)."""
+    pairing = Pairing(warn)
     fem = [fem_run(p, stem) for p, kind, stem in inputs if kind == "fem_biaxial"]
-    dem = [(stem, read_runs(p)) for p, kind, stem in inputs if kind == "dem_biaxial"]
+    dem = [DemFile(stem, p, read_runs(p), of_file(p, "dem_biaxial"))
+           for p, kind, stem in inputs if kind == "dem_biaxial"]
     items: list[tuple[str, Figure | str]] = []
     homs = [r for r in fem if r.homogeneous and r.material == "dem"]
     for lab in ordered({r.labels[0] for r in homs}):
-        tests = [(stem, d) for stem, runs in dem for d in runs if d["label"] == lab]
-        if tests:
-            items.append((f"compare_fig6_{safe(lab)}",
-                          fig6([r for r in homs if r.labels[0] == lab], tests)))
+        # one figure per REV file: runs of another population's label are other REVs
+        groups = by_revs([r for r in homs if r.labels[0] == lab])
+        for group in groups:
+            tests = pairing.tests(group[0].source, dem, [lab], f"Fig. 6 of {lab}")
+            if tests:
+                name = f"compare_fig6_{safe(lab)}" + (f"_{group[0].stem}" if len(groups) > 1
+                                                      else "")
+                items.append((name, fig6(group, tests)))
     if len(homs) > 1:
         items.append(("compare_fig7_homogeneous", fig7(homs)))
     groups = layouts(fem)
     if len(groups) > 1:
         items.append(("compare_fig8_patterns", fig8(groups)))
-    pairs = [(r, counterparts(r, fem)) for r in fem if not r.homogeneous]
+    pairs = [(r, counterparts(r, fem, pairing)) for r in fem if not r.homogeneous]
     pairs = [(r, hs) for r, hs in pairs if hs]
     for r, hs in pairs:
         rows = chosen_steps(r.result, steps, strains)
@@ -332,4 +358,5 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
         items.append(("compare_table6.md", tables.markdown(rows, TABLE6_COLUMNS, TABLE6_HEADER,
                                                           TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
         items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
-    return items + scheme_items(fem) + mesh_items(fem) + revset_items(fem, dem)
+    return (items + scheme_items(fem, pairing) + mesh_items(fem, pairing)
+            + revset_items(fem, dem, pairing))

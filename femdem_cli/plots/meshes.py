@@ -26,7 +26,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from femdem_cli.analysis import run_bands
-from femdem_cli.analysis.response import rows_near, summary
+from femdem_cli.analysis.response import common_strain, rows_near, summary
+from femdem_cli.analysis.rev_source import Pairing
 from femdem_cli.analysis.runs import FemRun, curves, n_elements, stored_config
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import draw_fields
@@ -95,13 +96,17 @@ def same_specimen(a: FemRun, b: FemRun) -> bool:
     return same_layout(fine, coarse)
 
 
-def mesh_groups(runs: list[FemRun]) -> list[list[FemRun]]:
+def mesh_groups(runs: list[FemRun], pairing: Pairing | None = None) -> list[list[FemRun]]:
     """Runs of one specimen on two meshes or more, in first-seen order, each group coarsest
-    first (a run joins the first group whose first run it matches, on a mesh not yet in it)."""
+    first (a run joins the first group whose first run it matches, on a mesh not yet in it,
+    with the REVs of one file: :mod:`femdem_cli.analysis.rev_source`; one of other REVs is
+    warned about)."""
+    pairing = pairing or Pairing()
     groups: list[list[FemRun]] = []
     for r in runs:
         for g in groups:
-            if same_specimen(r, g[0]) and all(n_elements(m) != n_elements(r) for m in g):
+            if (same_specimen(r, g[0]) and all(n_elements(m) != n_elements(r) for m in g)
+                    and pairing.same(g[0].source, r.source, "one specimen on two meshes")):
                 g.append(r)
                 break
         else:
@@ -145,8 +150,9 @@ def _common_row(run: FemRun, strain: float) -> int:
 
 def figure(group: list[FemRun]) -> Figure:
     """(a) q/σ0 and (b) ε_v against ε_a per mesh (gid: the run's stem), then each mesh's
-    cumulative ε_d at the row nearest the strain all of them reached."""
-    reach = min(float(curves(r)[0][-1]) for r in group)
+    cumulative ε_d at the row nearest the strain the completed ones all reached
+    (:func:`~femdem_cli.analysis.response.common_strain`)."""
+    reach = common_strain(group)
     map_in = 2.6
     widths = [4.4] + [map_in + 1.2] * len(group)
     fig = Figure(figsize=(sum(widths), 6.4), layout="constrained")
@@ -167,8 +173,9 @@ def figure(group: list[FemRun]) -> Figure:
     return fig
 
 
-def mesh_items(runs: list[FemRun]) -> list[tuple[str, Figure | str]]:
+def mesh_items(runs: list[FemRun],
+               pairing: Pairing | None = None) -> list[tuple[str, Figure | str]]:
     """``compare_meshes_<stem>`` per specimen (its coarsest run's stem) and the table."""
-    groups = mesh_groups(runs)
+    groups = mesh_groups(runs, pairing)
     return tables.grouped_items("compare_meshes", groups, figure, mesh_rows(groups), COLUMNS,
                                 HEADER, FORMATS, NOTE)

@@ -10,8 +10,9 @@ with at least two different numbers of REVs among them, smallest set first.
 
 The band (:mod:`femdem_cli.analysis.run_bands`) is measured as in :mod:`.meshes`, at the rows
 nearest 1, 2, 4 and 8 % (1 %: about where the bands form) and the last row. With the pure DEM
-tests of the run's REVs among the inputs (dem_biaxial files, matched by label), each localised
-row gets the **band REV strength** and its **chance** (:mod:`femdem_cli.analysis.rev_strength`):
+tests of the run's REVs among the inputs (dem_biaxial files of its REV file, matched by label:
+:mod:`femdem_cli.analysis.rev_source`), each localised row gets the **band REV strength** and
+its **chance** (:mod:`femdem_cli.analysis.rev_strength`):
 the mean DEM peak q/σ0 of the REVs of the band's Gauss points against that mean over all Gauss
 points, and the share of random sets of as many elements as the band touches that are as weak.
 Without a test for every REV of the run these columns are empty.
@@ -25,7 +26,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from femdem_cli.analysis import run_bands
-from femdem_cli.analysis.response import rows_near, summary
+from femdem_cli.analysis.response import common_strain, rows_near, summary
+from femdem_cli.analysis.rev_source import DemFile, Pairing
 from femdem_cli.analysis.rev_strength import (DRAWS, band_strength, dem_peaks, dem_tests,
                                               point_peaks)
 from femdem_cli.analysis.runs import FemRun, curves, mesh_key, n_elements
@@ -69,14 +71,21 @@ def revset_groups(runs: list[FemRun]) -> list[list[FemRun]]:
             if len({len(r.labels) for r in g}) > 1]
 
 
-def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dict]:
+def tests_of(run: FemRun, dem: list[DemFile], pairing: Pairing) -> dict[str, dict]:
+    """{label: pure DEM test} of ``run``'s REVs: tests of its REV file only
+    (:mod:`femdem_cli.analysis.rev_source`)."""
+    return dem_tests(pairing.tests(run.source, dem, run.labels, f"DEM tests of {run.name}'s REVs"))
+
+
+def revset_rows(groups: list[list[FemRun]], tests) -> list[dict]:
+    """``tests``: ``run -> {label: pure DEM test}`` (:func:`tests_of`)."""
     rows = []
     for group in groups:
         for r in group:
             head = {"specimen": group[0].name, "run": r.name, "pattern": r.pattern,
                     "revs": len(r.labels), "status": r.result.status, **summary(r)}
             head.pop("dem_steps_per_point")
-            strength = point_peaks(r, peaks)
+            strength = point_peaks(r, dem_peaks(tests(r)))
             dev = np.asarray(r.result.fields["gp_dev_strain"], float)
             ks = rows_near(r, STRAINS)
             per_element = len(strength) // n_elements(r) if strength is not None else 1
@@ -92,24 +101,27 @@ def revset_rows(groups: list[list[FemRun]], peaks: dict[str, float]) -> list[dic
     return rows
 
 
-def figure(group: list[FemRun], dem: list[tuple[str, list[dict]]]) -> Figure:
+def figure(group: list[FemRun], tests) -> Figure:
     """(a) q/σ0 and (b) ε_v against ε_a per run (gid: its stem) over the pure DEM tests of its
-    REVs (gid ``dem``), then per run its REV pattern and its ε_d at the row nearest the strain
-    all of them reached."""
-    reach = min(float(curves(r)[0][-1]) for r in group)
-    labels = {lab for r in group for lab in r.labels}
-    tests = {lab: d for lab, d in dem_tests(dem).items() if lab in labels}
+    REVs (gid ``dem``; ``tests``: :func:`tests_of`), then per run its REV pattern and its ε_d
+    at the row nearest the strain the completed ones all reached."""
+    reach = common_strain(group)
+    drawn: dict[int, dict] = {}   # each test once: two runs of one REV file share theirs
+    for r in group:
+        for d in tests(r).values():
+            drawn.setdefault(id(d), d)
     longest = max(float(curves(r)[0][-1]) for r in group)
     widths = [4.4] + [3.6, 3.4] * len(group)
     fig = Figure(figsize=(sum(widths), 6.4), layout="constrained")
     subs = fig.subfigures(1, 1 + 2 * len(group), width_ratios=widths, wspace=0.02)
     a, b = subs[0].subplots(2, 1, sharex=True)
-    for i, d in enumerate(tests.values()):
+    for i, d in enumerate(drawn.values()):
         keep = np.asarray(d["axial_strain"], float) <= longest
         for ax, key in ((a, "q_over_p"), (b, "volumetric_strain")):
             ax.plot(np.asarray(d["axial_strain"])[keep], np.asarray(d[key])[keep],
                     color=DEM_COLOUR, lw=0.7, gid="dem",
-                    label=f"pure DEM tests of the REVs ({len(tests)})" if i == 0 and ax is a else None)
+                    label=f"pure DEM tests of the REVs ({len(drawn)})" if i == 0 and ax is a
+                    else None)
     for k, r in enumerate(group):
         ea, q, ev = curves(r)
         colour = style.FALLBACK[k % len(style.FALLBACK)]
@@ -129,9 +141,15 @@ def figure(group: list[FemRun], dem: list[tuple[str, list[dict]]]) -> Figure:
     return fig
 
 
-def revset_items(runs: list[FemRun], dem: list[tuple[str, list[dict]]]) -> list:
+def revset_items(runs: list[FemRun], dem: list[DemFile], pairing: Pairing | None = None) -> list:
     """``compare_revsets_<stem>`` per specimen (its smallest set's run) and the table."""
+    pairing = pairing or Pairing()
     groups = revset_groups(runs)
-    return tables.grouped_items("compare_revsets", groups, lambda g: figure(g, dem),
-                                revset_rows(groups, dem_peaks(dem_tests(dem))), COLUMNS, HEADER,
-                                FORMATS, NOTE)
+    memo: dict[int, dict] = {}
+
+    def tests(r: FemRun) -> dict[str, dict]:
+        if id(r) not in memo:
+            memo[id(r)] = tests_of(r, dem, pairing)
+        return memo[id(r)]
+    return tables.grouped_items("compare_revsets", groups, lambda g: figure(g, tests),
+                                revset_rows(groups, tests), COLUMNS, HEADER, FORMATS, NOTE)

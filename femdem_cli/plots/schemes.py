@@ -1,9 +1,13 @@
 """Implicit against explicit: the runs of one specimen made with different schemes, on one plot,
-and what each cost to the strain they all reached.
+and what each cost to the strain its completed runs all reached
+(:func:`femdem_cli.analysis.response.common_strain`; a run that stopped short of it, unstable
+after one row say, is listed apart with its status rather than pulling the comparison to its
+strain).
 
 A *specimen* is a FEM×DEM mesh and its REV layout: runs whose mesh
 (:func:`femdem_cli.analysis.runs.mesh_key`: node coordinates and elements) and
-``/mesh/element_rev`` are equal and whose material is ``dem``. A group of them is drawn when it
+``/mesh/element_rev`` are equal, whose material is ``dem`` and whose REVs come from one file
+(:mod:`femdem_cli.analysis.rev_source`). A group of them is drawn when it
 holds more than one scheme (:func:`scheme_groups`). The cost of a run to a strain is
 :func:`femdem_cli.analysis.costs.cost_to` (its rows' ``dem_steps`` and ``wall_time`` up to that
 strain, the row that crosses it counted in proportion: rows are what survive an interrupted or
@@ -20,7 +24,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from femdem_cli.analysis.costs import cost_to, cumulative
-from femdem_cli.analysis.response import common_strain, rms_difference
+from femdem_cli.analysis.response import common_strain, rms_difference, short_runs
+from femdem_cli.analysis.rev_source import Pairing
 from femdem_cli.analysis.runs import FemRun, curves, mesh_key
 from femdem_cli.plots import style, tables
 
@@ -30,42 +35,64 @@ HEADER = ("specimen", "run", "scheme", "status", "ε_a reached", "to ε_a", "DEM
           "particle-steps [%]", "wall time [s]", "wall time [%]", "RMS Δq/σ0")
 FORMATS = {"axial_strain": ".4g", "common_strain": ".4g", "dem_steps": ".4g",
            "dem_steps_pct": ".3g", "wall_time": ".4g", "wall_time_pct": ".3g", "rms_q": ".3g"}
-NOTE = ("\nEach specimen's runs to the strain all of them reached (to ε_a); particle-steps and "
-        "wall time relative to the group's reference, its first explicit run (= 100 %); RMS "
-        "Δq/σ0: q/σ0 of the run against the reference over 0 to that strain. Wall times compare "
-        "only between runs on one machine under the same load.\n")
+NOTE = ("\nEach specimen's runs to the strain its completed runs all reached (to ε_a); "
+        "particle-steps and wall time relative to the group's reference, the first run that "
+        "reached it, explicit first (= 100 %); RMS Δq/σ0: q/σ0 of the run against the reference over 0 to "
+        "that strain. A run that stopped short of that strain is listed after its group's "
+        "(to ε_a —) with its status and its cost to where it stopped, not compared. Wall times "
+        "compare only between runs on one machine under the same load.\n")
 
 
 def _specimen(run: FemRun) -> tuple:
     return mesh_key(run) + (tuple(str(lab) for lab in run.result.mesh["element_rev"]),)
 
 
-def scheme_groups(runs: list[FemRun]) -> list[list[FemRun]]:
-    """The FEM×DEM runs of each specimen that was run with more than one scheme, in first-seen
-    order, each group sorted explicit first (its reference), then by stem."""
+def scheme_groups(runs: list[FemRun], pairing: Pairing | None = None) -> list[list[FemRun]]:
+    """The FEM×DEM runs of each specimen, of one REV file (:mod:`femdem_cli.analysis.rev_source`),
+    that was run with more than one scheme, in first-seen order, each group sorted explicit
+    first (its reference), then by stem. A specimen's runs of other REV files are warned
+    about, not compared."""
+    pairing = pairing or Pairing()
     found: dict[tuple, list[FemRun]] = {}
     for r in runs:
         if r.material == "dem":
             found.setdefault(_specimen(r), []).append(r)
-    return [sorted(g, key=lambda r: (r.scheme != "explicit", r.scheme, r.stem))
-            for g in found.values() if len({r.scheme for r in g}) > 1]
+    groups = []
+    for g in found.values():
+        if len({r.scheme for r in g}) < 2:
+            continue
+        parts: dict = {}
+        for r in g:
+            pairing.same(g[0].source, r.source, "one specimen, two schemes")  # warns if not
+            parts.setdefault(r.revs, []).append(r)
+        groups += [sorted(p, key=lambda r: (r.scheme != "explicit", r.scheme, r.stem))
+                   for p in parts.values() if len({r.scheme for r in p}) > 1]
+    return groups
 
 
 def scheme_rows(groups: list[list[FemRun]]) -> list[dict]:
+    """Per group, its runs compared to the strain the completed ones share, then the runs that
+    stopped short of it, apart: their cost to where they stopped, nothing compared."""
     rows = []
     for group in groups:
-        ref, reach = group[0], common_strain(group)
+        reach = common_strain(group)
+        short = short_runs(group, reach)
+        compared = [r for r in group if r not in short]
+        ref = compared[0]
         ref_steps, ref_wall = cost_to(ref, reach)
-        for r in group:
-            steps, wall = cost_to(r, reach)
+        for r in compared + short:
+            ea = float(np.nanmax(curves(r)[0]))
+            apart = r in short
+            steps, wall = cost_to(r, ea if apart else reach)
             rows.append({"specimen": "/".join(group[0].labels), "run": r.name, "scheme": r.scheme,
-                         "status": r.result.status,
-                         "axial_strain": float(np.nanmax(curves(r)[0])),
-                         "common_strain": reach, "dem_steps": steps,
-                         "dem_steps_pct": 100.0 * steps / ref_steps if ref_steps else math.nan,
+                         "status": r.result.status, "axial_strain": ea,
+                         "common_strain": math.nan if apart else reach, "dem_steps": steps,
+                         "dem_steps_pct": math.nan if apart or not ref_steps
+                         else 100.0 * steps / ref_steps,
                          "wall_time": wall,
-                         "wall_time_pct": 100.0 * wall / ref_wall if ref_wall else math.nan,
-                         "rms_q": rms_difference(r, ref, reach)})
+                         "wall_time_pct": math.nan if apart or not ref_wall
+                         else 100.0 * wall / ref_wall,
+                         "rms_q": math.nan if apart else rms_difference(r, ref, reach)})
     return rows
 
 
@@ -99,8 +126,9 @@ def figure(group: list[FemRun]) -> Figure:
     return fig
 
 
-def scheme_items(runs: list[FemRun]) -> list[tuple[str, Figure | str]]:
-    """``compare_schemes_<stem>`` per specimen (its reference's stem), and the cost table."""
-    groups = scheme_groups(runs)
+def scheme_items(runs: list[FemRun],
+                 pairing: Pairing | None = None) -> list[tuple[str, Figure | str]]:
+    """``compare_schemes_<stem>`` per specimen (its first run's stem), and the cost table."""
+    groups = scheme_groups(runs, pairing)
     return tables.grouped_items("compare_schemes", groups, figure, scheme_rows(groups), COLUMNS,
                                 HEADER, FORMATS, NOTE)

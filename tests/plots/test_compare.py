@@ -254,12 +254,14 @@ def test_schemes_one_specimen_both_schemes_cost_to_common_strain(cng, tmp_path):
     assert not any(k.startswith("compare_schemes") for k in items_of(cng, ["CN-A", "CN-B"]))
 
 
-def test_schemes_common_strain_is_the_shortest_run_and_counts_the_first_tangent(tmp_path):
-    # an explicit run stopped at 3 % (13 of 33 rows, every 0.25 %), an implicit one to 8 % whose
-    # initial row cost 5e6 particle-steps (its first tangent), and an explicit run of a specimen
-    # twice as wide (the same 5 x 10 elements and REVs): another specimen, in no group
+def test_schemes_common_strain_is_the_shortest_completed_run_and_counts_the_first_tangent(
+        tmp_path):
+    # an explicit run completed to 3 % (13 of 33 rows, every 0.25 %: its max_axial_strain), an
+    # implicit one to 8 % whose initial row cost 5e6 particle-steps (its first tangent), and an
+    # explicit run of a specimen twice as wide (the same 5 x 10 elements and REVs): another
+    # specimen, in no group. (A run that stopped early is listed apart: the next test.)
     ex = write_fem(tmp_path / "fem_ex.h5", "CN-B", name="ex", n=33, rows=13,
-                   status="interrupted", dem_per_step=0.5e6, scheme="explicit")
+                   dem_per_step=0.5e6, scheme="explicit")
     im = write_fem(tmp_path / "fem_im.h5", "CN-B", name="im", n=17, dem_per_step=2.0e6,
                    initial_dem_steps=5.0e6)
     wide = write_fem(tmp_path / "fem_wide.h5", "CN-B", name="wide", width=2.0,
@@ -401,3 +403,130 @@ def test_revsets_band_seeks_the_weak_revs_of_a_twelve_rev_draw(tmp_path):
     bare = items_of(files, ["rnd", "draw"])
     assert all(r["band_dem_peak"] in ("", "nan") and r["chance"] in ("", "nan") for r in
                csv.DictReader(io.StringIO(bare["compare_revsets.csv"])))
+
+
+def recorded_revs(path, digest: str):
+    """Record in a result's root attributes that it read the REV file of content hash
+    ``digest`` (as every runner does: io/inputs.record)."""
+    import json
+
+    import h5py
+
+    from femdem_cli.io.inputs import ATTR
+
+    with h5py.File(path, "a") as f:
+        f.attrs[ATTR] = json.dumps({"revs": digest})
+    return path
+
+
+P, Q = "a" * 64, "b" * 64   # two REV populations: every label in both
+
+
+def test_results_of_two_rev_populations_are_never_paired(tmp_path):
+    """Issue 29 item 2: a label names an REV only within its population. A fem file is drawn
+    against the DEM test of its own REV file (Fig. 6), gets only counterparts of its REV file
+    (Figs. 9-12, Table VI) and is grouped with runs of its REV file only (schemes, meshes);
+    each refused pair is one warning naming both files."""
+    told: list[str] = []
+    files = {
+        "demP": recorded_revs(tmp_path / "dem_P.h5", P),
+        "demQ": recorded_revs(tmp_path / "dem_Q.h5", Q),
+        "aP": recorded_revs(write_fem(tmp_path / "fem_A-P.h5", "CN-A", name="A-P", peak=1.25), P),
+        "aQ": recorded_revs(write_fem(tmp_path / "fem_A-Q.h5", "CN-A", name="A-Q", peak=1.4,
+                                      scheme="explicit"), Q),
+        "bQ": recorded_revs(write_fem(tmp_path / "fem_B-Q.h5", "CN-B", name="B-Q"), Q),
+        "imp": recorded_revs(write_fem(
+            tmp_path / "fem_IMP.h5",
+            build_pattern("imperfection", NX, NY, ["CN-B", "CN-A"], element=[1, 3]),
+            name="IMP-P", pattern="imperfection", weak="CN-A"), P),
+    }
+    # the dem files are written before their hashes are recorded: write then record again
+    write_biaxial(files["demP"])
+    write_biaxial(files["demQ"], {"CN-A": (1.9, 0.03), "CN-B": (1.1, 0.01)})
+    recorded_revs(files["demP"], P)
+    recorded_revs(files["demQ"], Q)
+    inputs = [(p, "dem_biaxial" if k.startswith("dem") else "fem_biaxial", p.stem)
+              for k, p in files.items()]
+    items = dict(compare_items(inputs, warn=told.append))
+
+    # Fig. 6: one figure per REV file of CN-A, each with its own population's DEM test only
+    figs6 = {k: v for k, v in items.items() if k.startswith("compare_fig6_CN-A")}
+    assert sorted(figs6) == ["compare_fig6_CN-A_fem_A-P", "compare_fig6_CN-A_fem_A-Q"]
+    for key, dem, run in (("compare_fig6_CN-A_fem_A-P", "demP", "aP"),
+                          ("compare_fig6_CN-A_fem_A-Q", "demQ", "aQ")):
+        a = figs6[key].axes[0]
+        (f,), (d,) = lines(a, "fem"), lines(a, "dem")
+        test = {r["label"]: r for r in read_runs(files[dem])}["CN-A"]
+        np.testing.assert_array_equal(d.get_ydata(), test["q_over_p"])
+        np.testing.assert_array_equal(f.get_ydata(), read_fem(files[run]).steps["q_over_p"])
+    # CN-B of Q is drawn against Q's test only
+    (d,) = lines(items["compare_fig6_CN-B"].axes[0], "dem")
+    np.testing.assert_array_equal(
+        d.get_ydata(), {r["label"]: r for r in read_runs(files["demQ"])}["CN-B"]["q_over_p"])
+    # IMP (P) has the CN-A run of P as its counterpart, not the CN-A nor the CN-B of Q
+    rows = list(csv.DictReader(io.StringIO(items["compare_table6.csv"])))
+    assert {r["comparison"] for r in rows} == {"IMP-P vs A-P"}
+    hom = lines(items["compare_fig9-12_fem_IMP"].subfigs[0].axes[0], "homogeneous")
+    assert [ln.get_label() for ln in hom] == ["homogeneous CN-A"]
+    # A-P (implicit) and A-Q (explicit) are one specimen with two schemes, but other REVs
+    assert not any(k.startswith("compare_schemes") for k in items)
+    # each refused pair once, naming both files
+    pairs = [("fem_A-P.h5", "dem_Q.h5"), ("fem_A-Q.h5", "dem_P.h5"), ("fem_B-Q.h5", "dem_P.h5"),
+             ("fem_IMP.h5", "fem_A-Q.h5"), ("fem_IMP.h5", "fem_B-Q.h5"),
+             ("fem_A-P.h5", "fem_A-Q.h5")]
+    assert len(told) == len(pairs), told
+    for a, b in pairs:
+        (line,) = [w for w in told if str(tmp_path / a) in w and str(tmp_path / b) in w]
+        assert "different REV files" in line and "not compared" in line and "\n" not in line
+
+
+def test_cli_plot_warns_of_results_of_other_revs_and_draws_no_pair(tmp_path):
+    from typer.testing import CliRunner
+
+    import femdem_cli.cli  # noqa: F401
+    from femdem_cli.commands.common import app
+
+    fem = recorded_revs(write_fem(tmp_path / "fem_A.h5", "CN-A", name="A", n=5), P)
+    dem = tmp_path / "dem_biaxial.h5"
+    write_biaxial(dem)
+    recorded_revs(dem, Q)
+    res = CliRunner().invoke(app, ["plot", str(fem), str(dem), "--out", str(tmp_path / "figs")])
+    assert res.exit_code == 0, res.output
+    assert not list((tmp_path / "figs").glob("compare_fig6*"))
+    warned = [ln for ln in res.output.splitlines() if ln.startswith("warning:")]
+    assert len(warned) == 1 and str(fem) in warned[0] and str(dem) in warned[0], res.output
+
+
+def test_schemes_a_run_that_stopped_at_once_is_listed_apart_not_compared_to(tmp_path):
+    """Issue 29 item 2: one run `unstable` after one row collapsed the comparison to ε_a = 0
+    (RMS 0 and cost 0 for every run). The runs are compared to the strain the completed ones
+    share; a run short of it is listed after them with its status and what it cost to where it
+    stopped, with nothing measured against it."""
+    bad = write_fem(tmp_path / "fem_bad.h5", "CN-B", name="bad", n=33, rows=1, status="unstable",
+                    dem_per_step=0.5e6, initial_dem_steps=1.0e5, scheme="explicit")
+    ex = write_fem(tmp_path / "fem_ex.h5", "CN-B", name="ex", n=33, peak=1.6, e_peak=0.025,
+                   dem_per_step=0.5e6, scheme="explicit")
+    im = write_fem(tmp_path / "fem_im.h5", "CN-B", name="im", n=17, peak=1.7, e_peak=0.025,
+                   dem_per_step=2.0e6)
+    items = items_of({"bad": bad, "ex": ex, "im": im}, ["bad", "ex", "im"])
+    rows = list(csv.DictReader(io.StringIO(items["compare_schemes.csv"])))
+    assert [(r["run"], r["status"]) for r in rows] == [("ex", "completed"), ("im", "completed"),
+                                                       ("bad", "unstable")]
+    ex_row, im_row, bad_row = rows
+    for r in (ex_row, im_row):
+        assert float(r["common_strain"]) == pytest.approx(0.08)
+    # the completed runs compared over 0-8 %: explicit 32 rows x 0.5e6, implicit 16 x 2e6
+    assert float(ex_row["dem_steps"]) == pytest.approx(1.6e7)
+    assert float(ex_row["dem_steps_pct"]) == 100.0 and float(ex_row["rms_q"]) == 0.0
+    assert float(im_row["dem_steps_pct"]) == pytest.approx(200.0)
+    q_ex, q_im = (synthetic_run(peak, 0.025, n=33)[0]["q_over_p"] for peak in (1.6, 1.7))
+    assert 0.5 * np.sqrt(np.mean((q_im - q_ex)[::2] ** 2)) < float(im_row["rms_q"]) < 0.1
+    # the short run: where it stopped, its cost there (its initial row), no comparison
+    assert float(bad_row["axial_strain"]) == 0.0 and float(bad_row["dem_steps"]) == 1.0e5
+    for k in ("common_strain", "dem_steps_pct", "wall_time_pct", "rms_q"):
+        assert math.isnan(float(bad_row[k])), k
+    assert "| bad | explicit | unstable | 0 | — |" in items["compare_schemes.md"]
+    fig = items["compare_schemes_fem_bad"]
+    for ax in fig.axes:   # the dotted line at the strain compared
+        (line,) = [ln for ln in ax.lines if ln.get_linestyle() == ":"]
+        assert line.get_xdata()[0] == pytest.approx(0.08)
