@@ -102,16 +102,17 @@ def safe(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._+=-]+", "_", text)
 
 
-def _response_axes(fig, a, b, ncols: int = 2) -> None:
+def _response_axes(fig, a, b, ncols: int = 2, first: tuple = ()) -> None:
     """Labels and grid of the q/σ0 (a) and ε_v (b) panels; both draw the same curves, so one
-    legend under ``fig`` names them (inside, it hid the curves of a short run)."""
+    legend under ``fig`` names them (inside, it hid the curves of a short run), ``first`` (gids)
+    named first (:func:`.style.capped`)."""
     a.set_ylabel(style.two_lines(style.DEVIATOR))
     b.set_ylabel(style.two_lines(style.VOLUMETRIC))
     b.axhline(0.0, color="0.6", lw=0.6)
     for ax in (a, b):
         ax.set_xlabel(style.AXIAL_STRAIN)
         ax.grid(alpha=0.3)
-    style.legend_below(fig, a, ncols)
+    style.legend_below(fig, a, ncols, first)
 
 
 # ---------------------------------------------------------------------------------- Fig. 6
@@ -143,7 +144,7 @@ def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
     a.set_title(style.wrap(f"(a) {label}: FEM×DEM against pure DEM",
                            PANEL_IN - style.AXIS_LABELS_IN), fontsize=10)
     b.set_title("(b) volumetric strain", fontsize=10)
-    _response_axes(fig, a, b)
+    _response_axes(fig, a, b, first=("dem",))   # many runs of a label: the DEM test named
     if zoom:
         c = axes[2]
         c.set_xlim(0.0, 1.5 * peak)
@@ -155,25 +156,39 @@ def fig6(runs: list[FemRun], dem: list[tuple[str, dict]]) -> Figure:
 
 
 # ---------------------------------------------------------------------------------- Fig. 7
+FIG7_COLUMNS = 3
+
+
 def fig7(runs: list[FemRun]) -> Figure:
-    """Every homogeneous FEM×DEM run together, in label order."""
+    """Every homogeneous FEM×DEM run together, in label order. More runs than its legend can
+    name (a plot of 200 files) are drawn in their label's colour, one entry per label with its
+    count: names nobody could match to 200 curves of six colours would say nothing."""
     order = ordered({r.labels[0] for r in runs})
     runs = sorted(runs, key=lambda r: (order.index(r.labels[0]), r.stem))
-    shared = {lab for lab in (r.labels[0] for r in runs)
-              if sum(h.labels[0] == lab for h in runs) > 1}
+    count = {lab: sum(r.labels[0] == lab for r in runs) for lab in order}
+    shared = {lab for lab, n in count.items() if n > 1}
     fig, (a, b) = style.panels(2)
+    by_label = len(runs) > style.legend_rows(fig) * FIG7_COLUMNS
+    named: set[str] = set()
     for k, r in enumerate(runs):
         lab = r.labels[0]
-        text = (f"{lab} ({r.name})" if lab in shared else lab) + style.status_tag(r)
         ea, q, ev = curves(r)
-        # a label met twice (two runs of one REV) gets distinct fallback colours
-        colour = style.FALLBACK[k % len(style.FALLBACK)] if lab in shared else style.colour(lab, k)
+        if by_label:
+            text = "_nolegend_" if lab in named else f"{lab} ({count[lab]} runs)"
+            named.add(lab)
+            colour, ls = style.colour(lab, order.index(lab)), style.linestyle(lab)
+        else:
+            text = (f"{lab} ({r.name})" if lab in shared else lab) + style.status_tag(r)
+            # a label met twice (two runs of one REV) gets distinct fallback colours
+            colour = (style.FALLBACK[k % len(style.FALLBACK)] if lab in shared
+                      else style.colour(lab, k))
+            ls = "-" if lab in shared else style.linestyle(lab)
         for ax, y in ((a, q), (b, ev)):
-            ax.plot(ea, y, color=colour, ls="-" if lab in shared else style.linestyle(lab),
-                    lw=1.5, label=text, gid=r.stem)
+            ax.plot(ea, y, color=colour, ls=ls, lw=1.0 if by_label else 1.5, label=text,
+                    gid=r.stem)
     a.set_title(f"(a) homogeneous FEM×DEM specimens ({len(runs)})", fontsize=10)
     b.set_title("(b) volumetric strain", fontsize=10)
-    _response_axes(fig, a, b, ncols=3)
+    _response_axes(fig, a, b, ncols=FIG7_COLUMNS)
     return fig
 
 

@@ -57,7 +57,7 @@ def curves_figure(runs: list[dict], y: str, ylabel: str, mark_peak: bool,
             ax.axhline(0.0, color="0.6", lw=0.6)
         ax.set_xlabel(style.AXIAL_STRAIN)
         ax.set_title(f"({chr(97 + n)}) {g} group" if g != style.OTHER else f"({chr(97 + n)}) other")
-        ax.legend(fontsize=8)
+        style.legend_inside(ax, fontsize=8)   # a panel of 200 REVs names the first ones
         ax.grid(alpha=0.3)
     axes[0].set_ylabel(style.two_lines(ylabel))
     return fig

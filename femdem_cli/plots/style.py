@@ -13,6 +13,7 @@ import matplotlib
 matplotlib.use("Agg")  # files only, never a display (CI, SLURM, ssh)
 
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
 from femdem_cli.status import Status  # noqa: E402
 
@@ -34,6 +35,13 @@ FALLBACK = ("#7d3c98", "#b9770e", "#566573", "#117a65", "#a04000", "#283747")
 
 FORMATS = ("png", "pdf", "svg")
 LEGEND_FONTSIZE = 7
+# A legend names at most what fits: under a figure, LEGEND_SHARE of its height in rows of
+# LEGEND_ROW_IN (one row at LEGEND_FONTSIZE with its spacing); inside axes, LEGEND_INSIDE
+# entries. More curves (a plot of 200 files) would push the axes to nothing ("constrained_layout
+# not applied") and name none legibly: the rest are counted in one last entry.
+LEGEND_ROW_IN = 0.17
+LEGEND_SHARE = 0.3
+LEGEND_INSIDE = 10
 # DejaVu Sans: about 0.55 em a letter, 0.64 a digit; the width a title is wrapped to
 CHAR_EM = 0.62
 AXIS_LABELS_IN = 1.0  # of a panel's width, its y label and tick labels: no room for a title
@@ -82,12 +90,40 @@ def wrap(text: str, width_in: float, fontsize: float = 10) -> str:
                      for line in text.split("\n"))
 
 
-def legend_below(fig, ax, ncols: int = 1) -> None:
-    """One legend of ``ax``'s curves under ``fig`` (a Figure or SubFigure), off the data."""
+def legend_rows(fig) -> int:
+    """Rows a legend under ``fig`` (a Figure or SubFigure) may take."""
+    height = float(fig.figure.get_size_inches()[1])
+    return max(3, int(LEGEND_SHARE * height / LEGEND_ROW_IN))
+
+
+def capped(handles: list, labels: list, most: int, first: tuple = ()) -> tuple[list, list]:
+    """At most ``most`` legend entries: those of the artists whose gid is in ``first`` (the
+    references a reader looks for: the DEM test), then the others in order, the last entry
+    counting what is left out."""
+    order = sorted(range(len(handles)), key=lambda i: handles[i].get_gid() not in first)
+    handles, labels = [handles[i] for i in order], [labels[i] for i in order]
+    if len(handles) <= most:
+        return handles, labels
+    rest = len(handles) - (most - 1)
+    return (handles[:most - 1] + [Line2D([], [], linestyle="none")],
+            labels[:most - 1] + [f"… and {rest} more, not named here"])
+
+
+def legend_below(fig, ax, ncols: int = 1, first: tuple = ()) -> None:
+    """One legend of ``ax``'s curves under ``fig`` (a Figure or SubFigure), off the data, of
+    as many entries as fit (:func:`capped`)."""
     handles, labels = ax.get_legend_handles_labels()
     if handles:
+        handles, labels = capped(handles, labels, legend_rows(fig) * max(1, ncols), first)
         fig.legend(handles, labels, loc="outside lower center", fontsize=LEGEND_FONTSIZE,
                    ncols=max(1, min(ncols, len(handles))), frameon=False)
+
+
+def legend_inside(ax, **kw) -> None:
+    """``ax``'s legend inside it, of at most :data:`LEGEND_INSIDE` entries (:func:`capped`)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(*capped(handles, labels, LEGEND_INSIDE), **kw)
 
 
 def stacked_response(fig, a, b, ncols: int = 1) -> None:

@@ -348,8 +348,7 @@ def curves_figure(sweep: dict) -> Figure:
         title += "\nno curve: " + ", ".join(missing)
     ax.set_title(style.wrap(title, _title_width(fig), TITLE_FONTSIZE), fontsize=TITLE_FONTSIZE)
     ax.grid(alpha=0.3)
-    if ax.lines:
-        ax.legend(fontsize=style.LEGEND_FONTSIZE, loc="best")
+    style.legend_inside(ax, fontsize=style.LEGEND_FONTSIZE, loc="best")  # the reference first
     return fig
 
 
