@@ -197,7 +197,9 @@ def test_a_changed_base_cannot_be_resumed(tmp_path, smoke_files):
     sweep_mod.run_sweep(cfg, tmp_path / "s.h5", config_path=cfg_path)
     changed = load_config(_dem_sweep(tmp_path, selected, name="t"), SweepConfig)
     changed.base["IN"] = 2.0e-3
-    with pytest.raises(InputError, match="different config"):
+    # the key named, dotted through the stored base, with both values (issue 29 item 5)
+    with pytest.raises(InputError, match=r"different config: base\.IN \(0\.001 in the file, "
+                                         r"0\.002 now\); cannot --resume"):
         sweep_mod.run_sweep(changed, tmp_path / "s.h5", config_path=cfg_path, resume=True)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from femdem_cli.analysis.costs import costs
 from femdem_cli.analysis.runs import FemRun, curves
-from femdem_cli.status import Status
+from femdem_cli.status import Status, is_completed, is_unfinished
 
 
 def rows_near(run: FemRun, strains) -> list[int]:
@@ -48,13 +48,21 @@ def reached(run: FemRun) -> float:
     return float(np.nanmax(curves(run)[0]))
 
 
+def stopped_for_good(run: FemRun) -> bool:
+    """Whether a run ended short of its strain with no way on (``unstable``,
+    ``min_step_reached``): neither completed nor unfinished (a resume continues those)."""
+    status = run.result.status
+    return not (is_completed(status) or is_unfinished(status))
+
+
 def common_strain(group: list[FemRun]) -> float:
-    """The axial strain a group of runs is compared to: the one its completed runs all reached.
-    A run stopped early (unstable after one row, say) would pull it down to where that one
-    stopped, so it is not counted; with no completed run, the strain all runs past their
-    first row reached (else 0)."""
-    done = [r for r in group if r.result.status == Status.COMPLETED]
-    basis = done or [r for r in group if len(curves(r)[0]) > 1] or group
+    """The axial strain a group of runs is compared to: the one every run reached that was not
+    stopped for good — completed, or unfinished (an interrupted run, to be resumed, is compared
+    as far as it went). A run stopped for good (unstable after one row, say) would pull the
+    comparison down to where it broke, so it does not count; when every run was, the strain
+    all runs past their first row reached (else 0)."""
+    basis = ([r for r in group if not stopped_for_good(r)]
+             or [r for r in group if len(curves(r)[0]) > 1] or group)
     return min(reached(r) for r in basis)
 
 

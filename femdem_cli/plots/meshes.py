@@ -150,8 +150,8 @@ def _common_row(run: FemRun, strain: float) -> int:
 
 def figure(group: list[FemRun]) -> Figure:
     """(a) q/σ0 and (b) ε_v against ε_a per mesh (gid: the run's stem), then each mesh's
-    cumulative ε_d at the row nearest the strain the completed ones all reached
-    (:func:`~femdem_cli.analysis.response.common_strain`)."""
+    cumulative ε_d at the row nearest the strain all of them reached, those stopped for good
+    aside (:func:`~femdem_cli.analysis.response.common_strain`)."""
     reach = common_strain(group)
     map_in = 2.6
     widths = [4.4] + [map_in + 1.2] * len(group)

@@ -104,7 +104,8 @@ def revset_rows(groups: list[list[FemRun]], tests) -> list[dict]:
 def figure(group: list[FemRun], tests) -> Figure:
     """(a) q/σ0 and (b) ε_v against ε_a per run (gid: its stem) over the pure DEM tests of its
     REVs (gid ``dem``; ``tests``: :func:`tests_of`), then per run its REV pattern and its ε_d
-    at the row nearest the strain the completed ones all reached."""
+    at the row nearest the strain all of them reached, those stopped for good aside
+    (:func:`~femdem_cli.analysis.response.common_strain`)."""
     reach = common_strain(group)
     drawn: dict[int, dict] = {}   # each test once: two runs of one REV file share theirs
     for r in group:

@@ -1,8 +1,7 @@
 """Implicit against explicit: the runs of one specimen made with different schemes, on one plot,
-and what each cost to the strain its completed runs all reached
-(:func:`femdem_cli.analysis.response.common_strain`; a run that stopped short of it, unstable
-after one row say, is listed apart with its status rather than pulling the comparison to its
-strain).
+and what each cost to the strain they all reached, the runs stopped for good aside
+(:func:`femdem_cli.analysis.response.common_strain`: a run unstable after one row is listed
+apart with its status rather than pulling the comparison down to where it broke).
 
 A *specimen* is a FEM×DEM mesh and its REV layout: runs whose mesh
 (:func:`femdem_cli.analysis.runs.mesh_key`: node coordinates and elements) and
@@ -35,12 +34,13 @@ HEADER = ("specimen", "run", "scheme", "status", "ε_a reached", "to ε_a", "DEM
           "particle-steps [%]", "wall time [s]", "wall time [%]", "RMS Δq/σ0")
 FORMATS = {"axial_strain": ".4g", "common_strain": ".4g", "dem_steps": ".4g",
            "dem_steps_pct": ".3g", "wall_time": ".4g", "wall_time_pct": ".3g", "rms_q": ".3g"}
-NOTE = ("\nEach specimen's runs to the strain its completed runs all reached (to ε_a); "
-        "particle-steps and wall time relative to the group's reference, the first run that "
-        "reached it, explicit first (= 100 %); RMS Δq/σ0: q/σ0 of the run against the reference over 0 to "
-        "that strain. A run that stopped short of that strain is listed after its group's "
-        "(to ε_a —) with its status and its cost to where it stopped, not compared. Wall times "
-        "compare only between runs on one machine under the same load.\n")
+NOTE = ("\nEach specimen's runs to the strain all of them reached (to ε_a), the runs stopped "
+        "for good (unstable, min_step_reached) aside; particle-steps and wall time relative to "
+        "the group's reference, its first run that reached that strain, explicit first "
+        "(= 100 %); RMS Δq/σ0: q/σ0 of the run against the reference over 0 to that strain. A "
+        "run stopped for good short of that strain is listed after its group's (to ε_a —) with "
+        "its status and its cost to where it stopped, not compared. Wall times compare only "
+        "between runs on one machine under the same load.\n")
 
 
 def _specimen(run: FemRun) -> tuple:
@@ -71,8 +71,8 @@ def scheme_groups(runs: list[FemRun], pairing: Pairing | None = None) -> list[li
 
 
 def scheme_rows(groups: list[list[FemRun]]) -> list[dict]:
-    """Per group, its runs compared to the strain the completed ones share, then the runs that
-    stopped short of it, apart: their cost to where they stopped, nothing compared."""
+    """Per group, its runs compared to their common strain, then the runs stopped for good
+    short of it, apart: their cost to where they stopped, nothing compared."""
     rows = []
     for group in groups:
         reach = common_strain(group)

@@ -254,14 +254,12 @@ def test_schemes_one_specimen_both_schemes_cost_to_common_strain(cng, tmp_path):
     assert not any(k.startswith("compare_schemes") for k in items_of(cng, ["CN-A", "CN-B"]))
 
 
-def test_schemes_common_strain_is_the_shortest_completed_run_and_counts_the_first_tangent(
-        tmp_path):
-    # an explicit run completed to 3 % (13 of 33 rows, every 0.25 %: its max_axial_strain), an
-    # implicit one to 8 % whose initial row cost 5e6 particle-steps (its first tangent), and an
-    # explicit run of a specimen twice as wide (the same 5 x 10 elements and REVs): another
-    # specimen, in no group. (A run that stopped early is listed apart: the next test.)
+def test_schemes_common_strain_is_the_shortest_run_and_counts_the_first_tangent(tmp_path):
+    # an explicit run stopped at 3 % (13 of 33 rows, every 0.25 %), an implicit one to 8 % whose
+    # initial row cost 5e6 particle-steps (its first tangent), and an explicit run of a specimen
+    # twice as wide (the same 5 x 10 elements and REVs): another specimen, in no group
     ex = write_fem(tmp_path / "fem_ex.h5", "CN-B", name="ex", n=33, rows=13,
-                   dem_per_step=0.5e6, scheme="explicit")
+                   status="interrupted", dem_per_step=0.5e6, scheme="explicit")
     im = write_fem(tmp_path / "fem_im.h5", "CN-B", name="im", n=17, dem_per_step=2.0e6,
                    initial_dem_steps=5.0e6)
     wide = write_fem(tmp_path / "fem_wide.h5", "CN-B", name="wide", width=2.0,
@@ -499,20 +497,29 @@ def test_cli_plot_warns_of_results_of_other_revs_and_draws_no_pair(tmp_path):
 
 def test_schemes_a_run_that_stopped_at_once_is_listed_apart_not_compared_to(tmp_path):
     """Issue 29 item 2: one run `unstable` after one row collapsed the comparison to ε_a = 0
-    (RMS 0 and cost 0 for every run). The runs are compared to the strain the completed ones
-    share; a run short of it is listed after them with its status and what it cost to where it
-    stopped, with nothing measured against it."""
+    (RMS 0 and cost 0 for every run). A run stopped for good (unstable, min_step_reached) does
+    not set the common strain; short of it, it is listed after the others with its status and
+    what it cost to where it stopped, with nothing measured against it. (An interrupted run,
+    to be resumed, is compared as far as it went: the test above.)"""
     bad = write_fem(tmp_path / "fem_bad.h5", "CN-B", name="bad", n=33, rows=1, status="unstable",
                     dem_per_step=0.5e6, initial_dem_steps=1.0e5, scheme="explicit")
     ex = write_fem(tmp_path / "fem_ex.h5", "CN-B", name="ex", n=33, peak=1.6, e_peak=0.025,
                    dem_per_step=0.5e6, scheme="explicit")
     im = write_fem(tmp_path / "fem_im.h5", "CN-B", name="im", n=17, peak=1.7, e_peak=0.025,
                    dem_per_step=2.0e6)
-    items = items_of({"bad": bad, "ex": ex, "im": im}, ["bad", "ex", "im"])
+    # and an implicit run whose Newton solver gave up at 3 %: stopped for good too
+    stuck = write_fem(tmp_path / "fem_stuck.h5", "CN-B", name="stuck", n=17, rows=7,
+                      status="min_step_reached")
+    items = items_of({"bad": bad, "ex": ex, "im": im, "stuck": stuck},
+                     ["bad", "ex", "im", "stuck"])
     rows = list(csv.DictReader(io.StringIO(items["compare_schemes.csv"])))
     assert [(r["run"], r["status"]) for r in rows] == [("ex", "completed"), ("im", "completed"),
-                                                       ("bad", "unstable")]
-    ex_row, im_row, bad_row = rows
+                                                       ("bad", "unstable"),
+                                                       ("stuck", "min_step_reached")]
+    ex_row, im_row, bad_row, stuck_row = rows
+    assert float(stuck_row["axial_strain"]) == pytest.approx(0.03)
+    assert float(stuck_row["dem_steps"]) == pytest.approx(6 * 1.0e6)   # to where it stopped
+    assert math.isnan(float(stuck_row["common_strain"]))
     for r in (ex_row, im_row):
         assert float(r["common_strain"]) == pytest.approx(0.08)
     # the completed runs compared over 0-8 %: explicit 32 rows x 0.5e6, implicit 16 x 2e6
