@@ -50,9 +50,11 @@ def reached(run: FemRun) -> float:
 
 def stopped_for_good(run: FemRun) -> bool:
     """Whether a run ended short of its strain with no way on (``unstable``,
-    ``min_step_reached``): neither completed nor unfinished (a resume continues those)."""
+    ``min_step_reached``): not completed, and not one a resume continues (unfinished, or
+    stopped at its budget)."""
     status = run.result.status
-    return not (is_completed(status) or is_unfinished(status))
+    return not (is_completed(status) or is_unfinished(status)
+                or status == Status.BUDGET_REACHED)
 
 
 def common_strain(group: list[FemRun]) -> float:

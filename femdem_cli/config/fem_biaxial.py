@@ -115,8 +115,10 @@ class ExplicitConfig(StrictModel):
         "local non-viscous damping: fraction of each dof's unbalanced force removed "
         "against its velocity"))] = 0.7
     safety: Annotated[float, Field(gt=0, le=2, description=(
-        "time step over the stability bound 2/omega_max of the REVs' stiffness bound "
-        "(> 1 is unstable: allowed, to chart where the scheme fails)"))] = 0.5
+        "time step over the stability bound 2/(omega_max sqrt(1 + damping)) of the REVs' "
+        "stiffness bound (local damping lowers the central-difference limit): up to 1 is "
+        "stable, above it the run may go unstable (allowed, to chart where the scheme "
+        "fails)"))] = 0.5
     row_every: Annotated[float, Field(gt=0, le=0.1, description=(
         "axial-strain spacing of the output rows"))] = 5.0e-4
     kinetic_limit: Annotated[float, Field(gt=0, description=(
@@ -124,6 +126,18 @@ class ExplicitConfig(StrictModel):
     max_macro_steps: Annotated[int, Field(ge=1, le=10**9, description=(
         "bound on the run's macro steps: the run stops when it reaches them (a config "
         "estimated beyond config/limits.MAX_MACRO_STEPS is refused before any work)"))] = 10_000_000
+    platen_motion: Literal["top", "both"] = Field("top", description=(
+        "top: the top platen moves down at V, the bottom stands; both: each moves toward the "
+        "other at V/2 (the load enters the specimen from both ends: no end is the loaded one)"))
+    damping_frame: Literal["absolute", "affine"] = Field("absolute", description=(
+        "what the local damping resists: absolute, each dof's velocity; affine, its velocity "
+        "relative to the platens' affine field (a node moving with the platens is not held "
+        "back)"))
+    rev_stress: Literal["sampled", "rate_free"] = Field("sampled", description=(
+        "the stress an REV call returns: sampled, that of its last force evaluation, dashpots "
+        "included (as the pure DEM test samples it); rate_free, less the normal dashpot "
+        "forces the cell's imposed strain rate drives (their share grows as a call's DEM "
+        "steps fall, and lags the macro motion by a step)"))
     stress_window: Annotated[float, Field(ge=0, le=1, description=(
         "each REV call returns the mean stress of this fraction of its last DEM steps (0: the "
         "last step's). Measured not to help: its lag doubles the pre-peak error at 0.5 "

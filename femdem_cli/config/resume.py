@@ -7,10 +7,12 @@ Left out of the comparison:
   dotted keys): ``executor`` (where the work runs never changes a result, bitwise, on any
   backend and worker count, so ``--resume -j 4`` continues a run started with 2),
   ``fem.checkpoint_every`` (how often the file is written: a resume redoes the rows since the
-  last write to the same bits) and a sweep's ``keep_results`` (whether the runs' own files are
-  kept beside sweep.h5; sweep.h5 holds the same numbers either way). Nothing else is: a key
-  that only names or labels a result (``name``) or advises (``scale``, whose warnings the file
-  records) is part of what the file says, so it must still match.
+  last write to the same bits), a sweep's ``keep_results`` (whether the runs' own files are
+  kept beside sweep.h5; sweep.h5 holds the same numbers either way) and the budgets, which
+  bound how far a run goes, not what it computes (``max_macro_steps``: a run stopped at its
+  budget, ``budget_reached``, resumes with a larger one). Nothing else is: a key that only
+  names or labels a result (``name``) or advises (``scale``, whose warnings the file records)
+  is part of what the file says, so it must still match.
 * The input files a run reads, named by path (``revs``, ``ranking``: :data:`INPUTS`), when the
   result recorded their content hashes (``io/inputs.py`` checks those): the same bytes given as
   ``s.h5`` or ``/abs/s.h5``, or copied elsewhere, are the same input. A result written before
@@ -26,7 +28,8 @@ from typing import Any
 import yaml
 from pydantic import BaseModel
 
-OPERATIONAL = (("executor",), ("fem", "checkpoint_every"), ("keep_results",))
+OPERATIONAL = (("executor",), ("fem", "checkpoint_every"), ("keep_results",),
+               ("max_macro_steps",))
 INPUTS = ("revs", "ranking")
 SHOWN = 4          # differing keys a refusal names (then "+N more")
 VALUE_CHARS = 40   # of each value it shows
