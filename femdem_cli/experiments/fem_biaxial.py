@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from femdem_cli.config.base import dump_config
-from femdem_cli.config.resume import refusal
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+from femdem_cli.config.resume import refusal
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
 from femdem_cli.fem.biaxial import BiaxialSimulation
