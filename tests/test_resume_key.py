@@ -63,7 +63,8 @@ def test_a_refusal_names_each_key_that_differs_and_both_values():
                                               "fem.EF=0.5", "fem.max_iterations=7"])
     assert differences(text, many) == ["fem.ED", "fem.EF", "fem.max_iterations", "mesh.nx",
                                        "mesh.ny"]
-    assert refusal(text, many, "x.h5").count(" now)") == 4 and "(+1 more)" in refusal(text, many, "x.h5")
+    line = refusal(text, many, "x.h5")
+    assert line.count(" now)") == 4 and "(+1 more)" in line
     assert refusal(text, cfg, "x.h5") is None
     assert "unreadable" in refusal("[1, 2", cfg, "x.h5")
 

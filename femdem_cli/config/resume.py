@@ -103,7 +103,8 @@ def refusal(stored: str, cfg: BaseModel, result, inputs_by_content: bool = False
         return None
     tail = "; cannot --resume it (pass --overwrite to start again)"
     if keys is None:
-        return f"{result}: was written with a different config (its stored config is unreadable){tail}"
+        return (f"{result}: was written with a different config (its stored config is "
+                f"unreadable){tail}")
     old, new = compared(stored, inputs_by_content), compared(cfg, inputs_by_content)
     named = ", ".join(f"{k} ({_shown(old, k)} in the file, {_shown(new, k)} now)"
                       for k in keys[:SHOWN])

@@ -14,9 +14,10 @@ through ``experiments/runner.run_batch``, and by ``sweep`` (one run per item, a 
 * Fresh: the file is created with provenance and ``status = running``; each item is written
   (signals held back, :func:`femdem_cli.interrupts.deferred`) and flushed as it finishes.
 * ``--resume``: the same file is reopened; its config must ask for the same numbers (the
-  executor and other keys that change none may differ: ``config/resume.py``) and its input files must hold what they held when it started
-  (``io/inputs.py``); items already there are skipped. The final file holds what an
-  uninterrupted run writes (items are stored by name, summaries rebuilt from the file).
+  executor and other keys that change none may differ: ``config/resume.py``) and its input
+  files must hold what they held when it started (``io/inputs.py``); items already there are
+  skipped. The final file holds what an uninterrupted run writes (items are stored by name,
+  summaries rebuilt from the file).
 * SIGINT / SIGTERM: ``status = interrupted``, the file is closed valid, and
   :class:`~femdem_cli.errors.Interrupted` says how many items it keeps.
 * Any other exception: ``status = error`` and its cause, then it propagates.

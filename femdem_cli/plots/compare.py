@@ -92,7 +92,8 @@ def counterparts(run: FemRun, runs: list[FemRun], pairing: Pairing | None = None
     pairing = pairing or Pairing()
     found = [h for h in runs if h.homogeneous and h.material == run.material
              and h.labels[0] in run.labels
-             and pairing.same(run.source, h.source, f"{run.name} against homogeneous {h.labels[0]}")]
+             and pairing.same(run.source, h.source,
+                              f"{run.name} against homogeneous {h.labels[0]}")]
     key = mesh_key(run)
     found = [h for h in found if mesh_key(h) == key] or found
     return sorted(found, key=lambda h: (run.labels.index(h.labels[0]), h.stem))
