@@ -1,5 +1,6 @@
 """The global response of fem_biaxial runs, measured: peak, residual, the rows nearest given
-strains, the strain a group of runs all reached and the difference of two runs' curves."""
+strains, the strain a group of runs is compared to (and the runs short of it) and the
+difference of two runs' curves."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from femdem_cli.analysis.costs import costs
 from femdem_cli.analysis.runs import FemRun, curves
-from femdem_cli.status import Status
+from femdem_cli.status import Status, is_completed, is_unfinished
 
 
 def rows_near(run: FemRun, strains) -> list[int]:
@@ -43,9 +44,33 @@ def summary(run: FemRun) -> dict:
             "wall_time": cost["wall_time"]}
 
 
+def reached(run: FemRun) -> float:
+    return float(np.nanmax(curves(run)[0]))
+
+
+def stopped_for_good(run: FemRun) -> bool:
+    """Whether a run ended short of its strain with no way on (``unstable``,
+    ``min_step_reached``): not completed, and not one a resume continues (unfinished, or
+    stopped at its budget)."""
+    status = run.result.status
+    return not (is_completed(status) or is_unfinished(status)
+                or status == Status.BUDGET_REACHED)
+
+
 def common_strain(group: list[FemRun]) -> float:
-    """The axial strain every run of ``group`` reached."""
-    return min(float(np.nanmax(curves(r)[0])) for r in group)
+    """The axial strain a group of runs is compared to: the one every run reached that was not
+    stopped for good — completed, or unfinished (an interrupted run, to be resumed, is compared
+    as far as it went). A run stopped for good (unstable after one row, say) would pull the
+    comparison down to where it broke, so it does not count; when every run was, the strain
+    all runs past their first row reached (else 0)."""
+    basis = ([r for r in group if not stopped_for_good(r)]
+             or [r for r in group if len(curves(r)[0]) > 1] or group)
+    return min(reached(r) for r in basis)
+
+
+def short_runs(group: list[FemRun], strain: float) -> list[FemRun]:
+    """The runs of ``group`` that stopped short of ``strain`` (to a part in 1e9), in order."""
+    return [r for r in group if reached(r) < strain * (1.0 - 1e-9)]
 
 
 def rms_difference(run: FemRun, ref: FemRun, strain: float) -> float:
