@@ -272,3 +272,58 @@ def test_the_rate_free_stress_drops_only_the_dashpots_of_the_imposed_rate(select
     assert a["steps"][0] == 100
     gap = np.abs(a["stress"][0] - b["stress"][0]).max()
     assert gap == pytest.approx(viscous, rel=0.5)
+
+
+def test_local_damping_does_not_bias_the_answer_at_a_slow_rate(tmp_path, selected):
+    """α = 0.7 (against v, or against v − v_affine) against α = 0 on the smoke specimen at a
+    slow platen (transit strain 2e-4): the q/σ0 curves past the ramp differ by less than 3 % of
+    q/σ0 on average (measured: +0.010 and +0.008 for q/σ0 ≈ 1.3, within the REVs' chaos
+    between runs; local damping acts on the unbalanced force only)."""
+    curves = {}
+    for name, ex in (("free", {"damping": 0.0}), ("absolute", {"damping": 0.7}),
+                     ("affine", {"damping": 0.7, "damping_frame": "affine"})):
+        cfg = config(tmp_path, selected, f"{name}.yaml", **{
+            "fem.explicit": {"transit_strain": 2e-4, "ramp_transits": 10, "safety": 0.5,
+                             "row_every": 2.5e-4, **ex}})
+        out = tmp_path / f"{name}.h5"
+        run_fem_biaxial(cfg, out)
+        s = read_fem(out).steps
+        curves[name] = (np.asarray(s["axial_strain"]), np.asarray(s["q_over_p"]))
+    ea, q0 = curves["free"]
+    past = ea > 0.002
+    for name in ("absolute", "affine"):
+        ea_n, q = curves[name]
+        assert np.allclose(ea_n, ea)
+        assert abs(np.mean(q[past] - q0[past])) < 0.03 * np.mean(q0[past]), name
+
+
+def test_a_held_platen_past_the_peak_rests_only_without_the_rate_dashpots(tmp_path, selected):
+    """The platen stopped past the peak (2 x 4 smoke specimen at 1.2 %, 1500 macro steps of
+    hold). With the REVs' sampled stress the Gauss points keep alternating their strain
+    increment at every macro step (an odd-even limit cycle fed by the dashpots' response to
+    the imposed cell rate, lagged by one macro step) and each call keeps taking its DEM steps;
+    without those dashpots (rev_stress rate_free) the alternation stops, the kinetic energy
+    keeps decaying and the DEM work per macro step falls. Measured: flips 1.00 against 0.03-0.06,
+    particle-steps per macro step 9.3e3 against 3.0e3 (1 280 is one DEM step a call)."""
+    from femdem_cli.experiments.fem_biaxial import build_simulation
+
+    held = {}
+    for kind in ("sampled", "rate_free"):
+        cfg = config(tmp_path, selected, f"{kind}.yaml", **{
+            "mesh.nx": 2, "mesh.ny": 4, "loading.max_axial_strain": 0.012,
+            "fem.explicit": {"transit_strain": 2e-4, "ramp_transits": 10, "row_every": 5e-4,
+                             "rev_stress": kind}})
+        sim = build_simulation(cfg)
+        try:
+            sim.initial_record()
+            assert sim.run(0.012 * sim.mesh.height)[0] == "completed"
+            held[kind] = sim.hold(1500)
+        finally:
+            sim.law.close()
+    s, f = held["sampled"], held["rate_free"]
+    assert s["cause"] == f["cause"] == ""
+    assert np.nanmean(s["sign_flip_share"][-200:]) > 0.5
+    assert np.nanmean(f["sign_flip_share"][-200:]) < 0.15
+    assert f["kinetic"][-100:].mean() < 0.1 * f["kinetic"][:100].mean()
+    assert f["particle_steps"][-100:].mean() < 0.7 * f["particle_steps"][:100].mean()
+    assert f["particle_steps"][-100:].mean() < 0.5 * s["particle_steps"][-100:].mean()
