@@ -57,7 +57,7 @@ WRONG_CATEGORY = "finished, wrong (RMS > 20 % of the reference peak)"
 STATUS_COLOURS = {"finished": "#2e8b57", WRONG_CATEGORY: "#d4ac0d",
                   Status.MIN_STEP_REACHED.value: "#e67e22", Status.ERROR.value: "#c0392b",
                   Status.FAILED.value: "#8e44ad", Status.INTERRUPTED.value: "#7f8c8d",
-                  Status.UNSTABLE.value: "#a04000"}
+                  Status.UNSTABLE.value: "#a04000", Status.BUDGET_REACHED.value: "#5d6d7e"}
 OTHER_COLOURS = ("#2471a3", "#b7950b", "#6c3483", "#117864", "#873600", "#1b2631")
 CURVE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
                  "#7f7f7f", "#bcbd22", "#17becf")
