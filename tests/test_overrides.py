@@ -53,10 +53,12 @@ def test_a_mapping_set_keeps_the_blocks_other_keys():
 def test_a_merged_set_does_not_take_the_blame_for_the_files_error(tmp_path):
     """An error in a key the --set did not write names the file's line, not the --set."""
     p = tmp_path / "c.yaml"
-    p.write_text(EXPLICIT.read_text().replace("safety: 0.5", "safety: 5"))
+    text = EXPLICIT.read_text().replace("safety: 0.5", "safety: 5")
+    p.write_text(text)
+    line = 1 + next(i for i, t in enumerate(text.splitlines()) if "safety: 5" in t)
     with pytest.raises(InputError) as exc:
         load_config(p, FemBiaxialConfig, ["fem.explicit={damping: 0.5}"])
-    assert str(exc.value).startswith(f"{p}:14: fem.explicit.safety: Input should be less than")
+    assert str(exc.value).startswith(f"{p}:{line}: fem.explicit.safety: Input should be less than")
 
 
 def test_a_reference_given_as_a_nested_mapping_merges_into_the_base():

@@ -44,8 +44,10 @@ COMMANDS = {
                      ["loading.max_axial_strain=0.001", "fem.tangent.method=contact_stiffness"]),
     "fem-explicit": ("fem-biaxial", "fem_explicit.yaml", True,
                      # rows of 7e6 DEM steps at dem.IN 2e-8, calls of ~1e6 (8 REVs: ~10 s);
-                     # no platen ramp, whose first calls are short
-                     ["dem.IN=2.0e-8", "fem.explicit.ramp_transits=0"],
+                     # no platen ramp, whose first calls are short; to 0.2 %, within the run
+                     # length a config may ask (experiments/fem_dem.MAX_STEPS_PER_REV)
+                     ["dem.IN=2.0e-8", "fem.explicit.ramp_transits=0",
+                      "loading.max_axial_strain=0.002"],
                      ["loading.max_axial_strain=0.0005"]),
 }
 # (case, signal, over an existing result, seed)
