@@ -1,8 +1,15 @@
-"""Signals: SIGTERM stops a run like Ctrl-C, no signal cuts a write in half, and a compiled
-loop stops at once.
+"""Signals: SIGTERM stops a run like Ctrl-C, the first signal alone stops it, no signal cuts a
+write in half, and a compiled loop stops at once.
 
 :func:`install` makes SIGTERM (what ``kill``, SLURM and CI send) raise :class:`Terminated`, a
-KeyboardInterrupt, so runners record what finished and say ``interrupted`` for both.
+KeyboardInterrupt, so runners record what finished and say ``interrupted`` for both. Only the
+first SIGINT or SIGTERM raises: the ones after it (a storm of Ctrl-C, a SIGTERM after a
+Ctrl-C) are absorbed while the process stops, so none can land in the clean-up that records
+what finished (a second KeyboardInterrupt there left the file ``running``, a ``.tmp`` behind
+and a traceback). The CLI installs this before its own imports (``cli.py``), so a signal in
+the start-up second is one line too, and :func:`absorb` once the command has ended, so one
+during the exit is no traceback. A process that never called :func:`install` (a library
+user, a test) keeps Python's behaviour: every SIGINT raises.
 :func:`deferred` holds SIGINT and SIGTERM back while an item is being written to a result file
 and delivers them after it, so an interrupted file never holds half an item.
 
@@ -26,27 +33,79 @@ import signal
 import socket
 import threading
 
-import numpy as np
-
 from femdem_cli.errors import Terminated
 
 _STOP = (signal.SIGINT, signal.SIGTERM)
-# the signal number of the first SIGINT/SIGTERM since install(), else 0; read by every DEM step
-STOP = np.zeros(1, np.int64)
 _watcher: list = []  # the socket pair of the running watcher (once per process)
+_flag: list = []     # the STOP array, made on first use (numpy is not imported before)
+# [installed, the signal stopping this process (0: none), raising (False: absorb all)]
+_state = [False, 0, True]
 
 
-def _raise_terminated(signum, frame):
-    raise Terminated()
+def __getattr__(name: str):
+    # STOP: the signal number of the first SIGINT/SIGTERM since install(), else 0; read by
+    # every DEM step. Made here on first use: the CLI installs its handlers before numpy loads.
+    if name == "STOP":
+        return _stop_flag()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _stop_flag():
+    if not _flag:
+        import numpy as np
+
+        _flag.append(np.zeros(1, np.int64))
+    return _flag[0]
+
+
+def _raise(signum: int) -> None:
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _on_stop(signum, frame):
+    """The first SIGINT/SIGTERM raises in the main thread; the rest are absorbed."""
+    if _state[1]:
+        return
+    _state[1] = signum
+    if _state[2]:
+        _raise(signum)
 
 
 def install() -> None:
-    """SIGTERM raises Terminated in the main thread, and SIGINT/SIGTERM stop the compiled
-    loops (a no-op outside the main thread)."""
+    """SIGINT raises KeyboardInterrupt and SIGTERM Terminated in the main thread, the first of
+    them only, and both stop the compiled loops (a no-op outside the main thread)."""
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _raise_terminated)
-        STOP[0] = 0
+        _state[:] = [True, 0, True]
+        for s in _STOP:
+            if signal.getsignal(s) is not signal.SIG_IGN:  # a pool worker leaves SIGINT
+                signal.signal(s, _on_stop)
+        if _flag:
+            _flag[0][0] = 0
         _watch()
+
+
+def absorb() -> None:
+    """From now on every SIGINT/SIGTERM is only recorded (:func:`stopped_by`): the command has
+    ended and the process is on its way out."""
+    _state[2] = False
+
+
+def leave() -> None:
+    """The process is leaving: SIGINT/SIGTERM are ignored from now on. (Python's finalization
+    resets the handlers it installed to the default action, which kills: a signal in the last
+    milliseconds would turn an exit 130 into death by the signal. It leaves ignored ones.)"""
+    if threading.current_thread() is threading.main_thread():
+        for s in _STOP:
+            signal.signal(s, signal.SIG_IGN)
+    # CPython records a KeyboardInterrupt that ended any code run from a string (dataclasses,
+    # namedtuple: a signal in an import) and, under ``python -m``, exits by SIGINT whatever
+    # the exit code (Py_RunMain's unhandled_keyboard_interrupt); a string run resets it
+    exec("None", {})
+
+
+def stopped_by() -> int:
+    """The signal that stopped this process since :func:`install` (0: none)."""
+    return _state[1]
 
 
 def _watch() -> None:
@@ -71,8 +130,9 @@ def _watch() -> None:
             if not data:
                 return
             for signum in data:
-                if signum in _STOP and STOP[0] == 0:
-                    STOP[0] = signum
+                stop = _stop_flag()
+                if signum in _STOP and stop[0] == 0:
+                    stop[0] = signum
 
     threading.Thread(target=run, daemon=True, name="femdem-signal-watch").start()
 
@@ -80,14 +140,13 @@ def _watch() -> None:
 def raise_stopped() -> None:
     """Raise what the signal that set :data:`STOP` raises in the main thread (a compiled loop
     returned ``engine.STOPPED``; its REV is half-way and must not be recorded)."""
-    if STOP[0] == signal.SIGTERM:
-        raise Terminated()
-    raise KeyboardInterrupt()
+    _raise(signal.SIGTERM if _stop_flag()[0] == signal.SIGTERM else signal.SIGINT)
 
 
 @contextlib.contextmanager
 def deferred():
-    """Hold SIGINT/SIGTERM until the block is done, then act on the last one received.
+    """Hold SIGINT/SIGTERM until the block is done, then act on the last one received (after
+    :func:`install`: on the first, unless a signal already stops the process).
 
     A signal this process ignores (a pool worker's SIGINT) stays ignored."""
     if threading.current_thread() is not threading.main_thread():
@@ -103,6 +162,7 @@ def deferred():
         for s, h in old.items():
             signal.signal(s, h)
     if got:
-        if got[-1] == signal.SIGTERM:
-            raise Terminated()
-        raise KeyboardInterrupt()
+        if _state[0]:
+            _on_stop(got[0], None)
+        else:
+            _raise(got[-1])

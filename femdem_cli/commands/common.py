@@ -15,6 +15,7 @@ from rich.markup import escape
 from femdem_cli import interrupts
 from femdem_cli.errors import InputError, Interrupted, RunFailed, Terminated
 from femdem_cli.io import outputs
+from femdem_cli.io.disk import is_full
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Double-scale FEM x DEM simulation of granular materials.")
@@ -41,6 +42,22 @@ def _line(exc: BaseException) -> str:
     return escape(text or type(exc).__name__)  # "[Errno 2]" is text, not rich markup
 
 
+def _quiet_h5py_dealloc(hook):
+    """sys.excepthook without the traceback h5py prints (through it) when it frees an object
+    of a file HDF5 failed to write to (a full disk): the run's own error says what failed."""
+    if getattr(hook, "quiet_h5py", False):
+        return hook
+
+    def quiet(kind, value, tb):
+        if issubclass(kind, RuntimeError) and tb is not None and any(
+                fr.filename.endswith("_objects.pyx") for fr in traceback.extract_tb(tb)):
+            return
+        hook(kind, value, tb)
+
+    quiet.quiet_h5py = True
+    return quiet
+
+
 def guarded(fn: Callable) -> Callable:
     """Every way a command ends, as one line on stderr and an exit code.
 
@@ -56,6 +73,7 @@ def guarded(fn: Callable) -> Callable:
         interrupts.install()
         if not verbose:  # h5py reports failed closes of a broken file this way: not to a user
             sys.unraisablehook = lambda unraisable: None
+            sys.excepthook = _quiet_h5py_dealloc(sys.excepthook)
         try:
             return fn(*args, **kwargs)
         except typer.Exit:
@@ -82,6 +100,10 @@ def guarded(fn: Callable) -> Callable:
         except Exception as exc:
             if verbose:
                 err_console.print(traceback.format_exc(), markup=False, highlight=False)
+            if is_full(exc):  # HDF5's word for a full disk is a RuntimeError
+                err_console.print(f"[bold red]run failed:[/] no space left on the disk: "
+                                  f"{_line(exc)}", soft_wrap=True)
+                raise typer.Exit(1)
             err_console.print(f"[bold red]internal error:[/] {type(exc).__name__}: {_line(exc)} "
                               "(a bug: please report it; -v shows the traceback)", soft_wrap=True)
             raise typer.Exit(3)

@@ -39,7 +39,7 @@ from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_lab
 from femdem_cli.io import inputs as input_files
 from femdem_cli.io.fem_file import FemWriter, read_fem
 from femdem_cli.io.outputs import Destination
-from femdem_cli.io.xdmf import write_xdmf, xdmf_paths
+from femdem_cli.io.xdmf import sidecar_failed, write_xdmf, xdmf_paths
 from femdem_cli.progress import SILENT, Reporter
 from femdem_cli.status import Status
 
@@ -144,12 +144,17 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
                                          found)
         finally:
             sim.law.close()
+        # the ParaView sidecar is part of the result: a replacement takes the old one's place
+        # only with it (a failure removes the replacement: Destination.release); a fresh
+        # result is complete without it and says how to write it later
+        xml, data = xdmf_paths(out)
         try:
-            xml, data = xdmf_paths(out)
             data_tmp = dest.side(data)           # renamed before the XML that reads it
             write_xdmf(dest.side(xml), data_tmp, writer.mesh, writer.rows, data.name)
-        except OSError:
-            pass
+        except OSError as exc:
+            if dest.work != out:
+                dest.discard()
+            raise sidecar_failed(exc, xml, out, replaced=dest.work != out) from None
         dest.commit()        # finished (completed or stopped with its cause): it replaces
     finally:
         dest.release()

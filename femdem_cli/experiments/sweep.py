@@ -46,6 +46,7 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import RunSpec, SweepConfig
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.io.batch import BatchFile
+from femdem_cli.io.disk import DiskFull, NoRoom
 from femdem_cli.io.schema import attr_text, attributes
 from femdem_cli.io.sweep_file import finished_runs, write_run, write_summary
 from femdem_cli.io.sweep_metrics import curve_error, pareto_front
@@ -263,6 +264,8 @@ def run_one(run: Run, experiment: str, path: Path, reporter: Reporter) -> dict:
                 run_dem_biaxial(run.config, path, resume=resume, reporter=reporter)
         except RunFailed:
             pass  # the run's file records why; the sweep records it in turn
+        except NoRoom as exc:  # no room for the run's file: the sweep's disk is full
+            raise DiskFull(str(exc), hit=False) from None
         except (InputError, KeyboardInterrupt, OSError, MemoryError):
             raise
         except Exception as exc:  # a crash inside one run is that run's result
@@ -426,6 +429,8 @@ def _open_runs_folder(b: BatchFile, out: Path) -> tuple[Path, set[str]]:
         b.f.attrs[RUNS_ATTR] = folder.name
         b.f.flush()
     folder.mkdir(parents=True, exist_ok=True)
+    if replacing:
+        b.dest.own(folder)  # a replacement that runs out of disk goes with its runs
     return folder, {n for n in old if n in names and n != folder.name}
 
 

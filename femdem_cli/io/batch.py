@@ -35,23 +35,14 @@ from pydantic import BaseModel
 
 from femdem_cli import interrupts
 from femdem_cli.config.base import dump_config, same_experiment
-from femdem_cli.errors import InputError, Interrupted, RunFailed
+from femdem_cli.errors import InputError, Interrupted
 from femdem_cli.io import inputs as input_files
+from femdem_cli.io.disk import (HDF5_BROKEN, MIN_FREE, DiskFull, NoRoom, free_bytes, full,
+                                is_full, mib)
 from femdem_cli.io.h5 import create, open_result, write_provenance
 from femdem_cli.io.outputs import Destination
 from femdem_cli.io.schema import TMP
 from femdem_cli.status import Status, is_unfinished, write as write_status
-
-MIN_FREE = 4 * 2**20  # bytes kept free beyond the next item (summaries, HDF5 metadata)
-
-
-def _free(folder: Path) -> int | None:
-    try:
-        st = os.statvfs(folder)
-    except OSError:
-        return None
-    return st.f_bavail * st.f_frsize
-
 
 def _size(p: Path) -> int:
     try:
@@ -75,14 +66,11 @@ class BatchFile:
              groups: tuple[str, ...] = ()) -> "BatchFile":
         """``inputs``: the files the run reads, {role: path} (a sequence: each its own role)."""
         roles = dict(inputs) if isinstance(inputs, Mapping) else {str(p): p for p in inputs}
+        f = None
         dest = Destination.open(out, inputs=list(roles.values()), overwrite=overwrite,
                                 resume=resume, kind=kind)
         try:
             found = input_files.digests(roles)
-            free = _free(dest.work.parent)
-            if free is not None and free < MIN_FREE:
-                raise InputError(f"{out}: only {free / 2**20:.1f} MiB left on its disk (at least "
-                                 f"{MIN_FREE / 2**20:.0f} MiB needed to start)")
             if dest.resuming:
                 try:
                     f = open_result(dest.work, kind, mode="a")
@@ -108,8 +96,18 @@ class BatchFile:
                 if g not in f:
                     f.create_group(g)
             f.flush()
-        except BaseException:
+        except BaseException as exc:
+            full_disk = is_full(exc)
+            if full_disk:
+                HDF5_BROKEN.append(dest.work)
+            try:
+                if f is not None:
+                    f.close()   # (a file HDF5 failed to write may fail to close: the
+            except Exception:      # error in flight says why)
+                pass
             dest.release()
+            if full_disk:  # before any work: a destination that cannot take the file
+                raise NoRoom(f"{out}: no space left on its disk to start the file") from None
             raise
         return cls(dest, f, groups)
 
@@ -127,34 +125,34 @@ class BatchFile:
     def _room(self) -> None:
         """Stop cleanly before an item that the disk may not hold: HDF5 hitting a full disk in
         the middle of a write can leave the whole file unreadable (and crash at exit)."""
-        free = _free(self.dest.work.parent)
+        free = free_bytes(self.dest.work.parent)
         if free is None:
             return
         need = 2 * self._last_growth + MIN_FREE
         if free < need:
             kept = sum(len(self.done(g)) for g in self.groups)
-            raise RunFailed(f"{self.dest.work}: {free / 2**20:.1f} MiB left on its disk, about "
-                            f"{need / 2**20:.1f} MiB needed for the next item; stopped with "
-                            f"{kept} finished item(s) kept: free some space and rerun with "
-                            "--resume")
+            raise DiskFull(f"{self.dest.work}: {mib(free)} left on its disk, about {mib(need)} "
+                           "needed for the next item",
+                           kept=f"stopped with {kept} finished item(s) kept: free some space "
+                                "and rerun with --resume", hit=False)
+
+    def _writing(self):
+        """h5py's failures of a write as an OSError naming the file (a full disk: DiskFull)."""
+        return _h5_writing(self.dest.work)
 
     def write(self, fn: Callable[[h5py.File], None]) -> None:
         """Write one finished item (no signal can cut it in half) and flush it to disk."""
         self._room()
         before = _size(self.dest.work)
-        with interrupts.deferred():
-            try:
-                fn(self.f)
-                self.f.flush()
-            except RuntimeError as exc:  # h5py's word for a failed write (disk full, I/O error)
-                raise OSError(f"{self.dest.work}: writing failed: "
-                              f"{str(exc).splitlines()[0] if str(exc) else 'HDF5 error'}") from None
+        with interrupts.deferred(), self._writing():
+            fn(self.f)
+            self.f.flush()
         self._last_growth = max(self._last_growth, _size(self.dest.work) - before)
 
     def finish(self, fn: Callable[[h5py.File], Any]) -> Any:
         """Write the summaries and the final status (``fn`` sets ``status``); returns what
         ``fn`` returns."""
-        with interrupts.deferred():
+        with interrupts.deferred(), self._writing():
             out = fn(self.f)
             self.f.flush()
         self.complete = True
@@ -171,22 +169,57 @@ class BatchFile:
     def __enter__(self) -> "BatchFile":
         return self
 
+    def _close(self) -> None:
+        """Close the file whatever state a failed write left HDF5 in (the error in flight, if
+        any, says what failed)."""
+        try:
+            if self.f.id.valid:
+                self.f.close()
+        except Exception:
+            pass
+
     def __exit__(self, et, exc, tb) -> bool:
         try:
             if exc is None:
-                self.f.close()
+                with self._writing():
+                    self.f.close()
                 if self.complete:
                     self.dest.commit()
                 return False
             if isinstance(exc, KeyboardInterrupt):
                 self._mark(Status.INTERRUPTED, "stopped by a signal")
                 kept = sum(len(self.done(g)) for g in self.groups)
-                self.f.close()
+                self._close()
                 raise Interrupted.of(exc, f"{self.dest.work} keeps {kept} finished item(s); "
                                           "the same command with --resume continues") from None
-            self._mark(Status.ERROR, f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+            stopped_in_time = isinstance(exc, DiskFull) and not exc.hit
+            if stopped_in_time or not is_full(exc):  # a full disk would fail this write too
+                why = exc.message if stopped_in_time else " ".join(str(exc).split())
+                self._mark(Status.ERROR, f"{type(exc).__name__}: {why}")
             return False
         finally:
-            if self.f.id.valid:
-                self.f.close()
+            self._close()
             self.dest.release()
+
+
+class _h5_writing:
+    """h5py's failed write (a RuntimeError or OSError from HDF5) as an OSError naming
+    ``path``; a full disk as a DiskFull."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, et, exc, tb) -> bool:
+        if exc is None or isinstance(exc, (DiskFull, KeyboardInterrupt)):
+            return False
+        if isinstance(exc, (RuntimeError, OSError)):
+            HDF5_BROKEN.append(self.path)
+        if is_full(exc):
+            raise full(self.path) from None
+        if isinstance(exc, RuntimeError):  # h5py's word for a failed write (I/O error)
+            first = str(exc).splitlines()[0] if str(exc) else "HDF5 error"
+            raise OSError(f"{self.path}: writing failed: {first}") from None
+        return False

@@ -52,7 +52,8 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
-from femdem_cli.io.h5 import (checked, create, dataset, fsync_file, open_result, reading,
+from femdem_cli import interrupts
+from femdem_cli.io.h5 import (checked, create_in_memory, dataset, open_result, reading, save,
                               write_provenance)
 from femdem_cli.io.locks import describe, holder
 from femdem_cli.io.validate import check_fem
@@ -139,9 +140,12 @@ class FemWriter:
 
     def write(self, upto: int | None = None) -> None:
         """The whole file under a temporary name, every dataset with its CRC-32 (``io/h5.py``),
-        flushed to disk, then renamed over the old one."""
+        flushed to disk, then renamed over the old one. Built in memory first, so a full
+        disk is a :class:`~femdem_cli.io.disk.DiskFull` and leaves no temporary file (the old
+        file stays); no signal cuts the write and the rename apart."""
         tmp = self.path.with_name(self.path.name + ".tmp")
-        with create(tmp) as f:
+        f = create_in_memory(tmp)
+        try:
             if self.provenance is None:
                 write_provenance(f, KIND, self.config_text, self.seed)
                 self.provenance = dict(f.attrs)
@@ -162,8 +166,12 @@ class FemWriter:
             g = f.create_group("checkpoint")
             for k, v in self.checkpoint.items():
                 dataset(g, k, np.asarray(v))
-        fsync_file(tmp)
-        os.replace(tmp, self.path)
+        except BaseException:
+            f.close()
+            raise
+        with interrupts.deferred():
+            save(f, tmp)
+            os.replace(tmp, self.path)
 
 
 @dataclass

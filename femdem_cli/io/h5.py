@@ -24,6 +24,7 @@ import numpy as np
 from femdem_cli import __version__
 from femdem_cli.errors import InputError
 from femdem_cli.io import validate
+from femdem_cli.io.disk import write_bytes
 from femdem_cli.io.inputs import check_input_file
 from femdem_cli.io.locks import describe, holder
 from femdem_cli.io.schema import RESULT_KINDS, SCHEMA, VERIFIED_KINDS, identity
@@ -38,6 +39,24 @@ LIBVER = ("v108", "v108")
 def create(path: Path | str) -> h5py.File:
     """A new result file (truncating ``path``) in the checksummed format."""
     return h5py.File(path, "w", libver=LIBVER)
+
+
+def create_in_memory(path: Path | str) -> h5py.File:
+    """A new file of the same format built in memory (``path`` names it in HDF5's messages,
+    nothing is written there): :func:`save` puts it on the disk whole, where a full disk is a
+    clean error (``io/disk.py``). Its bytes are those :func:`create` would have written."""
+    return h5py.File(str(path), "w", libver=LIBVER, driver="core", backing_store=False)
+
+
+def save(f: h5py.File, path: Path | str) -> None:
+    """Close the in-memory file ``f`` and write its bytes to ``path`` (flushed; on failure no
+    ``path`` is left; a full disk is a :class:`~femdem_cli.io.disk.DiskFull` naming it)."""
+    try:
+        f.flush()
+        image = f.id.get_file_image()
+    finally:
+        f.close()
+    write_bytes(path, image)
 
 
 CRC = "crc32"  # attribute of a dataset: zlib.crc32 of its bytes as written

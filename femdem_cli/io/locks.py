@@ -142,10 +142,17 @@ class OutputLock:
                 os.close(fd)
                 continue
             old = _read(fd)
-            os.ftruncate(fd, 0)
-            os.lseek(fd, 0, os.SEEK_SET)
-            os.write(fd, json.dumps(_me()).encode())
-            os.fsync(fd)
+            try:
+                os.ftruncate(fd, 0)
+                os.lseek(fd, 0, os.SEEK_SET)
+                os.write(fd, json.dumps(_me()).encode())
+                os.fsync(fd)
+            except OSError as exc:  # a full disk: before any work, so a bad destination
+                cls(lp, fd, None).release()
+                from femdem_cli.io.disk import NoRoom, is_full
+
+                raise (NoRoom if is_full(exc) else InputError)(
+                    f"{path}: cannot write its lock {lp.name}: {exc.strerror or exc}") from None
             return cls(lp, fd, old or None)
         raise InputError(f"{path}: could not take its lock {lp} (contended)")
 

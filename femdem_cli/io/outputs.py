@@ -29,6 +29,13 @@ was no result there (so a reader sees the progress, status ``running``); beside 
 ``NAME.part``, when it replaces one, so the old complete result stays until :meth:`commit`. A
 killed replacement leaves ``NAME.part``; ``resume`` continues it.
 
+A full disk (``io/disk.py``): a disk with less than ``MIN_FREE`` free, or one that cannot take
+the lock, is refused before any work (exit 2). One that fills during the run is a
+:class:`~femdem_cli.io.disk.DiskFull` (exit 1, one line naming the file); :meth:`release`
+removes what the run wrote beside the old result (a replacement and its side files: the old
+result stays whole and the space is given back) and says what was kept (a fresh result keeps
+what was finished, and ``--resume`` continues it).
+
 A trailing ``/`` on ``--out`` means a folder (:func:`resolve_out`).
 """
 
@@ -36,9 +43,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import sys
 from pathlib import Path
 
 from femdem_cli.errors import InputError
+from femdem_cli.io.disk import MIN_FREE, DiskFull, NoRoom, free_bytes, is_full, mib
 from femdem_cli.io.inputs import file_type
 from femdem_cli.io.locks import OutputLock, describe, holder
 from femdem_cli.io.schema import SCHEMA, identity
@@ -99,6 +109,10 @@ def check_path(path: Path, inputs=()) -> None:
     except OSError as exc:
         raise InputError(f"{path}: cannot create the folder {path.parent}: "
                          f"{exc.strerror or exc}")
+    free = free_bytes(path.parent)
+    if free is not None and free < MIN_FREE:
+        raise NoRoom(f"{path}: only {mib(free)} left on its disk (at least "
+                     f"{MIN_FREE / 2**20:.0f} MiB needed to start)")
 
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -166,6 +180,7 @@ class Destination:
         self.resuming = resuming
         self.lock = lock
         self._sides: list[tuple[Path, Path]] = []
+        self._owned: list[Path] = []
 
     @classmethod
     def open(cls, path: Path | str, *, inputs=(), overwrite: bool = False,
@@ -211,6 +226,11 @@ class Destination:
         self._sides.append((tmp, final))
         return tmp
 
+    def own(self, folder: Path | str) -> None:
+        """A folder the new result refers to (a sweep's runs): removed with it by
+        :meth:`discard` when the disk runs out during a replacement."""
+        self._owned.append(Path(folder))
+
     def commit(self) -> None:
         """Move the new result and its side files into place (the result last: once it is
         there, everything is)."""
@@ -230,9 +250,37 @@ class Destination:
             _unlink(tmp)
         if self.work != self.path:
             _unlink(self.work)
+            for folder in self._owned:
+                shutil.rmtree(folder, ignore_errors=True)
 
     def release(self) -> None:
-        self.lock.release()
+        """Give the lock back. Called from a ``finally`` (or ``__exit__``) while an exception
+        ends the run, it cleans up after it: the side files not yet in place are removed
+        (they are rebuilt from the result), and on a full disk a replacement is removed too
+        and the :class:`DiskFull` says what was kept."""
+        exc = sys.exc_info()[1]
+        try:
+            if exc is not None:
+                for tmp, _ in self._sides:
+                    _unlink(tmp)
+                if is_full(exc):
+                    self._out_of_space(exc)
+        finally:
+            self.lock.release()
+
+    def _out_of_space(self, exc: BaseException) -> None:
+        replacing = self.work != self.path
+        if replacing:
+            self.discard()
+            kept = (f"the unfinished replacement is removed: {self.path} and its side files "
+                    "are as they were; free some space and run again")
+        elif self.path.exists():
+            kept = (f"{self.path} keeps what was finished: free some space, then --resume "
+                    "continues it")
+        else:
+            kept = "nothing was kept: free some space and run again"
+        if isinstance(exc, DiskFull) and (replacing or not exc.kept):
+            exc.kept = kept
 
 
 @contextlib.contextmanager
@@ -245,21 +293,18 @@ def atomic_result(path: Path, kind: str, config_text: str = "", seed: int | None
     loses nothing that was already there; a second run aimed at the same file is refused.
     """
     # here, not at the top: h5 needs h5py, which the CLI starts without (0.17 s)
-    from femdem_cli.io.h5 import create, write_provenance
+    from femdem_cli.io.disk import write_bytes
+    from femdem_cli.io.h5 import create_in_memory, save, write_provenance
 
     dest = Destination.open(path, inputs=inputs, overwrite=overwrite, resumable=False, kind=kind)
     try:
-        f = create(dest.work)
+        f = create_in_memory(dest.work)  # on the disk only whole (io/disk.py)
         try:
             write_provenance(f, kind, config_text, seed)
-            try:
-                yield f
-                f.close()
-            except RuntimeError as exc:  # h5py's word for a failed write (disk full, I/O)
-                raise OSError(f"{dest.work}: writing failed: "
-                              f"{str(exc).splitlines()[0] if str(exc) else 'HDF5 error'}") from None
+            yield f
+            save(f, dest.work)
             for side, text in (side_texts or {}).items():
-                dest.side(side).write_text(text)
+                write_bytes(dest.side(side), text.encode())
             dest.commit()
         finally:
             if f.id.valid:

@@ -49,6 +49,7 @@ import h5py
 import numpy as np
 
 from femdem_cli.errors import InputError
+from femdem_cli.io.disk import DiskFull, is_full, unlink, write_bytes
 from femdem_cli.fem import element_q8 as q8
 from femdem_cli.fem.quadrature import gauss_square
 from femdem_cli.io.fem_file import read_fem
@@ -107,15 +108,17 @@ def write_xdmf(out: Path | str, data_out: Path | str, mesh: Mapping, rows: Mappi
             f'    <Information Name="time" Value={quoteattr(note)}/>\n'
             + _collection("mesh", mesh_grids) + _collection("gauss_points", gp_grids)
             + "  </Domain>\n</Xdmf>\n")
-    Path(out).write_text(text)
+    write_bytes(out, text.encode())
     return Path(out)
 
 
 def _write_data(path, nodes, elements, gauss, times, rows) -> None:
-    """The heavy data: mesh, times and, per row, the arrays each grid shows."""
+    """The heavy data: mesh, times and, per row, the arrays each grid shows. Built in memory
+    and written whole (``io/disk.py``: a full disk is one clean error, no partial file)."""
     ne, ng = len(elements), len(gauss)
     interp = q8.shape(gauss_square(2)[0])                        # (4, 8): N_a at Gauss point k
-    with h5py.File(path, "w") as f:
+    f = h5py.File(str(path), "w", driver="core", backing_store=False)
+    try:
         f.attrs["describes"] = "XDMF heavy data derived from the fem_biaxial result beside it"
         m = f.create_group("mesh")
         m["nodes"], m["elements"], m["gauss_points"] = nodes, elements, gauss
@@ -136,6 +139,11 @@ def _write_data(path, nodes, elements, gauss, times, rows) -> None:
                                  ("gauss_points", gp)):
                 for name, a in arrays.items():
                     g[f"{grid}/{name}"] = a
+        f.flush()
+        image = f.id.get_file_image()
+    finally:
+        f.close()
+    write_bytes(path, image)
 
 
 def write_xdmf_for(result: Path | str) -> Path:
@@ -147,10 +155,28 @@ def write_xdmf_for(result: Path | str) -> Path:
     try:
         write_xdmf(tmp_xml, tmp_data, res.mesh, {**res.steps, **res.fields}, data.name)
     except OSError as exc:
-        raise InputError(f"{xml}: cannot write the XDMF sidecar: {exc.strerror or exc}")
+        unlink(tmp_data)
+        raise InputError(f"{xml}: cannot write the XDMF sidecar: {exc.strerror or exc}") from None
     os.replace(tmp_data, data)
     os.replace(tmp_xml, xml)
     return xml
+
+
+def sidecar_failed(exc: OSError, xml: Path, result: Path, replaced: bool) -> OSError:
+    """The one-line error of a sidecar that could not be written for ``result``: a
+    :class:`~femdem_cli.io.disk.DiskFull` on a full disk. ``replaced``: the result was a
+    replacement, removed with it (the old result and its sidecar stand); else the result is
+    complete without it, and this module writes it later."""
+    full_disk = is_full(exc)
+    why = "no space left on its disk" if full_disk else (exc.strerror or str(exc))
+    message = f"{xml}: cannot write the ParaView sidecar of {result.name} ({why})"
+    kept = (f"the unfinished replacement is removed: {result} and its side files are as they "
+            "were" if replaced else
+            f"{result} is complete without it: free some space, then write it with "
+            f"`python -m femdem_cli.io.xdmf {result}`")
+    if full_disk:
+        return DiskFull(message, kept=kept)
+    return OSError(f"{message}; {kept}")
 
 
 def _vec3(a: np.ndarray) -> np.ndarray:
