@@ -24,7 +24,7 @@ import numpy as np
 from femdem_cli import __version__
 from femdem_cli.errors import InputError
 from femdem_cli.io import validate
-from femdem_cli.io.disk import write_bytes
+from femdem_cli.io.disk import is_full, write_bytes
 from femdem_cli.io.inputs import check_input_file
 from femdem_cli.io.locks import describe, holder
 from femdem_cli.io.schema import RESULT_KINDS, SCHEMA, VERIFIED_KINDS, identity
@@ -218,6 +218,8 @@ def reading(path: Path | str, what: str = "it"):
         raise
     except (OSError, KeyError, ValueError, TypeError, IndexError, AttributeError,
             RuntimeError) as exc:
+        if is_full(exc):  # a result written inside the block met a full disk: not the input
+            raise
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"{path}: cannot read {what} (damaged or inconsistent file): "
                          f"{first}") from None
