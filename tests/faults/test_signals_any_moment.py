@@ -1,0 +1,141 @@
+"""A signal at any moment, from start-up to exit, is exit 130 / 143, one line, and a file that
+``--resume`` continues (issue 29, item 6).
+
+Before: SIGINT 0.3 s after start printed a 43-line KeyboardInterrupt traceback (it landed in
+the imports, before any handler); a storm of SIGINTs (every 1-10 ms) killed the process by the
+signal (rc -2: a second KeyboardInterrupt in the clean-up, or Python's finalization putting the
+default handler back), left the file ``running`` with a ``.tmp`` beside it, and at 1 ms
+printed a traceback. The moments are seeded; the storm is the first signal followed by more
+while the process stops.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from femdem_cli.io.fem_file import read_fem
+
+from tests.faults.conftest import GEN, SMOKE, sets
+from tests.faults.helpers import femdem, read_until, run
+
+# about 60 implicit steps of 20-30 ms each, the file written after every one
+FEM = ["fem-biaxial", SMOKE / "fe_elastic.yaml", *sets(["loading.max_axial_strain=0.06",
+                                                         "fem.checkpoint_every=0"])]
+CODE = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def one_line(text: str) -> str:
+    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, text
+    assert "Traceback" not in text and "Exception ignored" not in text, text
+    return lines[0]
+
+
+def storm(p, sig, rng: random.Random, lo: float, hi: float, limit_s: float = 30.0) -> int:
+    """Send ``sig`` to ``p`` every ``lo``-``hi`` s until it exits; how many were sent."""
+    sent, end = 0, time.monotonic() + limit_s
+    while p.poll() is None and time.monotonic() < end:
+        try:
+            os.kill(p.pid, sig)
+        except ProcessLookupError:
+            break
+        sent += 1
+        time.sleep(rng.uniform(lo, hi))
+    return sent
+
+
+def assert_same_numbers(a, b) -> None:
+    """Two fem results hold the same rows, bit for bit (their timings aside)."""
+    ra, rb = read_fem(a), read_fem(b)
+    assert ra.status == rb.status == "completed"
+    for k in ra.steps:
+        if k not in ("wall_time", "material_time", "fe_time", "io_time"):
+            assert np.array_equal(ra.steps[k], rb.steps[k]), k
+    for k in ra.fields:   # gp_cn is NaN for a law without grains
+        assert np.array_equal(ra.fields[k], rb.fields[k], equal_nan=True), k
+
+
+def leftovers(folder) -> list[str]:
+    return sorted(p.name for p in folder.iterdir()
+                  if p.name.endswith((".tmp", ".part", ".lock")))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_in_the_start_up_second_is_one_line(tmp_path, sig):
+    """From 0.1 s (the interpreter is up) to the first row: imports, parsing, the config."""
+    rng = random.Random(29 + sig)
+    for delay in sorted(rng.uniform(0.1, 1.5) for _ in range(4)) + [0.3]:
+        out = tmp_path / f"s{delay:.3f}.h5"
+        p = femdem(*FEM, "--out", out)
+        time.sleep(delay)
+        os.kill(p.pid, sig)
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == CODE[sig], (delay, p.returncode, err)
+        assert one_line(err).startswith("interrupted"), (delay, err)
+        assert not leftovers(tmp_path), delay
+
+
+def _reference(tmp_path):
+    ref = tmp_path / "ref.h5"
+    r = run(*FEM, "--out", ref, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return ref
+
+
+@pytest.mark.parametrize("case", ["fresh", "overwrite"])
+def test_a_storm_of_signals_stops_once_and_resume_continues(tmp_path, case):
+    """SIGINT every 1-10 ms from the third row on: one stop, one line, the file (or the
+    replacement) says interrupted with no .tmp beside it, and --resume ends in the bits of
+    an uninterrupted run."""
+    ref = _reference(tmp_path)
+    out = tmp_path / "s.h5"
+    if case == "overwrite":
+        assert run(*FEM, "--out", out, "--set", "loading.max_axial_strain=0.01").returncode == 0
+    rng = random.Random(290 + len(case))
+    for attempt in range(2):
+        p = femdem(*FEM, "--out", out, *(["--overwrite"] if case == "overwrite" else []))
+        read_until(p, f"step {rng.randint(3, 20)} ", 1, timeout=300)
+        sent = storm(p, signal.SIGINT, rng, 0.001, 0.01)
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 130, (attempt, p.returncode, err)
+        assert one_line(err).startswith("interrupted"), err
+        assert sent >= 2, sent  # a storm, not one signal
+        work = out.with_name(out.name + ".part") if case == "overwrite" else out
+        assert leftovers(tmp_path) == ([work.name] if case == "overwrite" else [])
+        with h5py.File(work, "r") as f:
+            assert f.attrs["status"] == "interrupted"
+        r = run(*FEM, "--out", out, "--resume", timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert not leftovers(tmp_path)
+        assert_same_numbers(out, ref)
+        if case == "overwrite":  # again over the completed result
+            continue
+        out.unlink()
+
+
+@pytest.mark.parametrize("command", ["fem-biaxial", "generate-revs"])
+def test_a_one_millisecond_storm_from_the_start(tmp_path, command):
+    """SIGINT every millisecond from 0.05-1.5 s after start, whatever the process is doing
+    (imports, its first write, numba loading, a DEM item): 130, one line, and whatever file
+    it left --resume completes."""
+    rng = random.Random(2906 + len(command))
+    args = (FEM if command == "fem-biaxial" else
+            ["generate-revs", SMOKE / "revs.yaml", *sets(GEN)])
+    for attempt in range(3):
+        out = tmp_path / f"m{attempt}.h5"
+        p = femdem(*args, "--out", out)
+        time.sleep(rng.uniform(0.05, 1.5))
+        storm(p, signal.SIGINT, rng, 0.001, 0.001)
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 130, (attempt, p.returncode, err)
+        assert one_line(err).startswith("interrupted"), err
+        assert [n for n in leftovers(tmp_path)] == []
+        r = run(*args, "--out", out, "--resume", "-q", timeout=300)
+        assert r.returncode == 0, r.stderr
