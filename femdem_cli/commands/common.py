@@ -137,15 +137,15 @@ MaxMemoryOpt = typer.Option(None, "--max-memory", help="Refuse a run whose memor
                              "or FEMDEM_MAX_MEMORY).")
 
 
-def preflight(cfg, max_memory: str | None = None) -> None:
+def preflight(cfg, max_memory: str | None = None, revs=None) -> None:
     """What a config asks of the machine, checked before any file is written (exit 2, one
-    line): a dask executor's packages, cluster keywords and scheduler address
-    (:func:`femdem_cli.parallel.dask_client.check_executor`), and the memory the run will need
-    (:func:`femdem_cli.config.limits.check`)."""
+    line): the memory the run will need (:func:`femdem_cli.config.limits.check`; ``revs``: a
+    REV file given on the command line), and a dask executor's packages, cluster keywords and
+    scheduler (:func:`femdem_cli.parallel.dask_client.check_executor`)."""
     from femdem_cli.config import limits
     from femdem_cli.parallel.dask_client import check_executor
 
+    limits.check(cfg, max_memory, revs)
     ex = getattr(cfg, "executor", None)
     if ex is not None:
         check_executor(ex.kind, ex.address, ex.cluster)
-    limits.check(cfg, max_memory)

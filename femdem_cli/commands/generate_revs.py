@@ -8,7 +8,8 @@ from typing import List, Optional
 import typer
 
 from femdem_cli.commands.common import (OutStrOpt, OverwriteOpt, QuietOpt, ResumeOpt, SeedOpt,
-                                        SetOpt, VerboseOpt, WorkersOpt, app, guarded, preflight,
+                                        SetOpt, VerboseOpt, WorkersOpt, MaxMemoryOpt, app, guarded,
+                                        preflight,
                                         overrides,
                                         resolve_out)
 from femdem_cli.config.base import load_config
@@ -22,7 +23,8 @@ def generate_revs(config: Path = typer.Argument(..., help="generate-revs YAML co
                   out: Optional[str] = OutStrOpt, overwrite: bool = OverwriteOpt,
                   resume: bool = ResumeOpt,
                   set_: Optional[List[str]] = SetOpt, seed: Optional[int] = SeedOpt,
-                  workers: Optional[int] = WorkersOpt, quiet: bool = QuietOpt,
+                  workers: Optional[int] = WorkersOpt,
+                  max_memory: Optional[str] = MaxMemoryOpt, quiet: bool = QuietOpt,
                   verbose: bool = VerboseOpt):
     """Generate REVs: grid, frictionless shaking, isotropic compaction, servo hold at P.
 
@@ -33,6 +35,6 @@ def generate_revs(config: Path = typer.Argument(..., help="generate-revs YAML co
     cfg = load_config(config, GenerateConfig, overrides(set_, seed, workers))
     out = resolve_out(out, "results/revs.h5", inputs=[config])
     rep = Reporter(quiet, verbose)
-    preflight(cfg)
+    preflight(cfg, max_memory)
     stats = run_generate(cfg, out, overwrite=overwrite, resume=resume, reporter=rep)
     rep.summary(summary_line(out, stats))

@@ -164,11 +164,19 @@ def _about(n: float) -> str:
     return f"about {n:.3g}" if math.isfinite(n) else "unboundedly many"
 
 
-def check(cfg, max_memory_option: str | None = None) -> None:
+def check(cfg, max_memory_option: str | None = None, revs: str | Path | None = None) -> None:
     """Refuse (InputError, exit 2) a config whose estimated memory exceeds the limit, or
-    whose explicit run would take absurdly many macro steps (:func:`check_macro_steps`)."""
+    whose explicit run would take absurdly many macro steps (:func:`check_macro_steps`).
+    ``revs``: the REV file a dem-biaxial run reads (its ``--revs``; default ``cfg.revs``)."""
+    if hasattr(cfg, "n_particles"):
+        return _refuse_above(generate_memory_terms(cfg), max_memory_option, _generate_words(cfg))
+    if hasattr(cfg, "sample_every"):
+        path = revs if revs is not None else cfg.revs
+        grains = file_grains(path, cfg.labels) if path else 0
+        return _refuse_above(dem_biaxial_memory_terms(cfg, grains), max_memory_option,
+                             _dem_biaxial_words(cfg, grains, path))
     if not (hasattr(cfg, "mesh") and hasattr(cfg, "loading") and hasattr(cfg, "fem")):
-        return  # only fem-biaxial's memory grows with its config
+        return  # show-config, demo, bench: sizes of their own
     limit, source = max_memory(max_memory_option)
     if limit is not None:
         grains = rev_grains(cfg)
@@ -180,6 +188,141 @@ def check(cfg, max_memory_option: str | None = None) -> None:
                              f"the memory estimate, more than {source}, {size(limit)}; "
                              f"{_memory_advice(cfg, terms)} or raise --max-memory")
     check_macro_steps(cfg)
+
+
+# ------------------------------------------------------------------- the DEM commands
+# Peak RSS of generate-revs (1 REV, a short preparation) on 2026-12-24: 217 MB at 200 grains,
+# 251 MB at 20 000: 1.8 kB a grain being prepared (positions, velocities, forces, the cell
+# lists and contacts), rounded up
+GEN_GRAIN_BYTES = 2_000
+SAMPLE_BYTES = 8 * 32   # one row of a dem-biaxial test's samples (6 + N_CRIT doubles, rounded)
+
+
+def _at_once(cfg, items: int) -> tuple[int, int]:
+    """(items worked on at once, worker processes) of a DEM command's executor."""
+    ex = cfg.executor
+    if ex.kind == "serial" or items <= 1:
+        return 1, 0
+    k = min(ex.workers, items)
+    return k, (k if ex.kind in ("process", "dask") else 0)
+
+
+def generate_memory_terms(cfg) -> dict[str, float]:
+    """Estimated peak memory (bytes) of generate-revs: the interpreter and its DEM kernels,
+    the worker processes, and one REV of ``n_particles`` per item worked on at once."""
+    k, procs = _at_once(cfg, cfg.count)
+    return {"base": float(BASE_BYTES + DEM_DRIVER_BYTES + procs * WORKER_BYTES),
+            "revs": float(k) * cfg.n_particles * GEN_GRAIN_BYTES}
+
+
+def _generate_words(cfg):
+    def driver(terms):
+        k, procs = _at_once(cfg, cfg.count)
+        if max(terms, key=terms.get) == "base":
+            return _base_words(cfg, procs)
+        return (f"n_particles={cfg.n_particles}: {k} REV(s) of {cfg.n_particles} grains at a "
+                f"time (executor {cfg.executor.kind}, {cfg.executor.workers} workers)",
+                "lower n_particles (or executor.workers)")
+    return driver
+
+
+def _base_words(cfg, procs: int) -> tuple[str, str]:
+    return (f"executor.kind={cfg.executor.kind}, executor.workers={cfg.executor.workers}: "
+            f"the interpreter, its DEM kernels and {procs} worker process(es)",
+            "use fewer executor.workers")
+
+
+def file_grains(path, labels=None) -> int:
+    """Grains of the largest REV in a REV file (of ``labels``, when given; 0: a file the
+    run's own reading refuses, with its own message)."""
+    if not path or not Path(path).is_file():
+        return 0
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            revs = f["revs"]
+            names = [k for k in revs if labels is None or k in labels] or list(revs)
+            return max((revs[k]["radius"].shape[0] for k in names
+                        if isinstance(revs[k], h5py.Group) and "radius" in revs[k]), default=0)
+    except (OSError, KeyError, TypeError, ValueError, IndexError):
+        return 0
+
+
+def dem_biaxial_memory_terms(cfg, grains: int) -> dict[str, float]:
+    """Estimated peak memory (bytes) of dem-biaxial: the interpreter, the worker processes,
+    and per test run at once one REV of ``grains`` and its samples (one row every
+    ``sample_every`` of axial strain)."""
+    tests = len(cfg.labels) if cfg.labels else 6
+    k, procs = _at_once(cfg, tests)
+    rows = cfg.max_axial_strain / cfg.sample_every + 2
+    return {"base": float(BASE_BYTES + DEM_DRIVER_BYTES + procs * WORKER_BYTES),
+            "revs": float(k) * grains * GRAIN_BYTES,
+            "rows": float(k) * rows * SAMPLE_BYTES if math.isfinite(rows) else math.inf}
+
+
+def _dem_biaxial_words(cfg, grains: int, path):
+    def driver(terms):
+        tests = len(cfg.labels) if cfg.labels else 6
+        k, procs = _at_once(cfg, tests)
+        if max(terms, key=terms.get) == "base":
+            return _base_words(cfg, procs)
+        if max(terms, key=terms.get) == "rows":
+            rows = _count(cfg.max_axial_strain / cfg.sample_every + 2)
+            return (f"sample_every={cfg.sample_every:g}: {rows} samples per test, {k} at a time",
+                    "raise sample_every")
+        return (f"{path}: REVs of {grains} grains, {k} test(s) at a time",
+                "use smaller REVs (or fewer executor.workers)")
+    return driver
+
+
+def select_memory_bytes(revs) -> float:
+    """Estimated peak memory (bytes) of select: the interpreter and the new file, built in
+    memory (six REVs, the largest of the population, and its summary, as declared)."""
+    import h5py
+
+    def declared(obj) -> int:
+        total = [0]
+
+        def add(_, o):
+            if isinstance(o, h5py.Dataset):
+                total[0] += int(o.size or 0) * o.dtype.itemsize
+        if isinstance(obj, h5py.Dataset):
+            return int(obj.size or 0) * obj.dtype.itemsize
+        obj.visititems(add)
+        return total[0]
+
+    try:
+        with h5py.File(revs, "r") as f:
+            groups = f["revs"]
+            largest = max((declared(groups[k]) for k in groups), default=0)
+            summary = declared(f["summary"]) if "summary" in f else 0
+    except (OSError, KeyError, TypeError, ValueError, IndexError):
+        return float(BASE_BYTES)  # refused by select's own reading, with its own message
+    return float(BASE_BYTES + 2 * (6 * largest + summary))  # the image, then its bytes
+
+
+def check_select(revs, max_memory_option: str | None = None) -> None:
+    """Refuse (exit 2, one line) a select whose REV file declares more than the limit."""
+    if not Path(revs).is_file():
+        return
+    need = select_memory_bytes(revs)
+    _refuse_above({"file": need}, max_memory_option,
+                  lambda terms: (f"{revs}: its REVs and summary as declared",
+                                 "select from a smaller population"))
+
+
+def _refuse_above(terms: dict, max_memory_option: str | None, words) -> None:
+    """InputError (exit 2, one line with the estimate and the key that drives it) when the
+    sum of ``terms`` exceeds the limit; ``words(terms)``: (what drives it, what to change)."""
+    limit, source = max_memory(max_memory_option)
+    need = sum(terms.values())
+    if limit is None or need <= limit:
+        return
+    what, advice = words(terms)
+    raise InputError(f"{what} need {'about ' if math.isfinite(need) else ''}{size(need)} by "
+                     f"the memory estimate, more than {source}, {size(limit)}; {advice} or "
+                     "raise --max-memory")
 
 
 def _memory_driver(cfg, terms: dict, grains: int) -> str:

@@ -35,7 +35,8 @@ from femdem_cli.coupling.shard import RevShard
 from femdem_cli.coupling.worker import serve
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.dem.state import DemParams, RevState
-from femdem_cli.parallel.dask_client import close_dask, open_dask, wait_for_dask_workers
+from femdem_cli.parallel.dask_client import (ClusterLost, close_dask, open_dask,
+                                             wait_for_dask_workers, workers_of)
 
 EXECUTOR_KINDS = ("serial", "threads", "process", "dask")  # executor.kind
 
@@ -247,7 +248,7 @@ class DaskExecutor(Executor):
                                   pure=False)
 
     def _alive(self) -> set[str]:
-        return set(self.client.scheduler_info(n_workers=-1)["workers"])
+        return set(workers_of(self.client))   # ClusterLost when the scheduler is gone
 
     def _lost(self, worker: str, settle_s: float = 10.0) -> bool:
         """Whether ``worker`` left the cluster (given the scheduler ``settle_s`` to notice)."""
@@ -262,7 +263,7 @@ class DaskExecutor(Executor):
 
     def _rebuild(self, k: int) -> None:
         """Shard k again, on the surviving worker with the fewest shards, at the state it had."""
-        alive = self._alive() or set(wait_for_dask_workers(self.client, 1))
+        alive = self._alive() or set(wait_for_dask_workers(self.client, 1, during_run=True))
         load = {w: sum(p == w for i, p in enumerate(self.placement) if i != k) for w in alive}
         worker = min(sorted(alive), key=load.get)
         fut = self._submit(k, worker)
@@ -287,7 +288,19 @@ class DaskExecutor(Executor):
         elif op in ("commit", "advance"):   # advance: the explicit scheme's in-place call
             log.append((op, args))
 
+    def _result(self, fut, poll_s: float = 1.0):
+        """An actor call's result, the scheduler checked every ``poll_s`` meanwhile (a call
+        to a worker that lost its scheduler waits for the client's 30 s reconnection)."""
+        while True:
+            try:
+                return fut.result(timeout=poll_s)
+            except TimeoutError:
+                if self.client.status != "running":
+                    workers_of(self.client)   # ClusterLost
+
     def _call(self, op, args):
+        if self.client.status != "running":   # the scheduler is gone: fail, never hang
+            workers_of(self.client)
         futs = []
         for a, x in zip(self.actors, args):
             try:
@@ -299,9 +312,14 @@ class DaskExecutor(Executor):
             try:
                 if isinstance(f, Exception):
                     raise f
-                r = f.result()
+                r = self._result(f)
+            except ClusterLost:
+                raise
             except Exception:
-                if self.client is None or not self._lost(self.placement[k]):
+                if self.client is None:
+                    raise
+                self._alive()                # a scheduler gone: ClusterLost (exit 1)
+                if not self._lost(self.placement[k]):
                     raise                    # the shard failed, not its worker: a bug
                 self._rebuild(k)
                 r = getattr(self.actors[k], op)(*x).result()

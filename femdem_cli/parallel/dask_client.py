@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
+import time
 
-from femdem_cli.errors import InputError
+from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.parallel.process_pool import worker_init
 
 DASK_EXTRA = 'pip install ".[dask]"'
@@ -49,6 +51,12 @@ def _check_cluster(cluster: dict) -> tuple[str, dict]:
     kind = opts.pop("kind", "local")
     if kind == "slurm":
         jq = _need("dask_jobqueue", "executor.cluster.kind slurm")
+        import shutil
+
+        if shutil.which("sbatch") is None:  # dask-jobqueue would retry its submission for minutes
+            raise InputError("executor.cluster.kind: slurm submits its workers with sbatch, "
+                             "which is not on PATH (not a SLURM login node?); run where "
+                             "sbatch is, or use executor.cluster.kind local")
         from dask_jobqueue.core import Job
 
         cls, accepted = jq.SLURMCluster, _keywords(jq.SLURMCluster, jq.slurm.SLURMJob, Job)
@@ -71,22 +79,24 @@ def _check_cluster(cluster: dict) -> tuple[str, dict]:
 
 
 def check_address(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
-    """Refuse a scheduler address nobody listens on (exit 2 before any work), instead of a
-    client that waits 30 s and fails the run."""
+    """Refuse, before any work (exit 2, one line naming the key), a scheduler address that is
+    malformed, that nobody listens on, or where what listens is not a dask scheduler (a web
+    server, another service: a client would wait there for minutes, saying nothing)."""
     import socket
-    from urllib.parse import urlsplit
 
-    text = address if "://" in address else f"tcp://{address}"
-    parts = urlsplit(text)
-    if parts.scheme not in ("tcp", "tls"):
-        return  # ucx, inproc, ...: let dask say
+    from femdem_cli.config.common import address_parts
+
     try:
-        host, port = parts.hostname, parts.port
-    except ValueError:
-        host, port = None, None
-    if not host or port is None:
-        raise InputError(f"executor.address: {address!r} is not host:port (e.g. "
-                         "tcp://10.0.0.1:8786)")
+        scheme, host, port = address_parts(address)
+    except ValueError as exc:  # a caller from Python may not have gone through the config
+        raise InputError(f"executor.address: {exc}") from None
+    if scheme == "ucx":
+        import importlib.util
+
+        if importlib.util.find_spec("ucp") is None:
+            raise InputError(f"executor.address: {address!r} needs dask's UCX transport "
+                             "(the ucx-py package), which is not installed; use tcp://")
+        return
     try:
         with socket.create_connection((host, port), timeout=timeout):
             pass
@@ -94,6 +104,39 @@ def check_address(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
         why = exc.strerror or str(exc) or type(exc).__name__
         raise InputError(f"executor.address: no dask scheduler answers at {address} ({why}); "
                          "start it first, or drop address to start a local cluster") from None
+    why = _not_a_scheduler(address if "://" in address else f"{scheme}://{address}", timeout)
+    if why:
+        raise InputError(f"executor.address: what listens at {address} is not a dask "
+                         f"scheduler ({why}); give the scheduler's address (`dask scheduler` "
+                         "prints it)")
+
+
+def _not_a_scheduler(address: str, timeout: float) -> str | None:
+    """Why ``address`` is not a dask scheduler (None: it is one): dask's handshake and an
+    ``identity`` call, within ``timeout`` seconds."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity():
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            await comm.close()
+
+    try:
+        info = asyncio.run(asyncio.wait_for(identity(), timeout))
+    except (asyncio.TimeoutError, TimeoutError):
+        return f"no dask answer within {timeout:g} s"
+    except Exception as exc:  # a closed connection, bytes that are not dask's protocol
+        if isinstance(exc, OSError) and "closed" in str(exc).lower() or isinstance(
+                exc, (ConnectionError, EOFError)):
+            return "it closed the connection at dask's handshake"
+        return f"its answer is not dask's protocol: {type(exc).__name__}"
+    kind = info.get("type") if isinstance(info, dict) else None
+    return None if kind == "Scheduler" else f"it answers as {kind or type(info).__name__!s}"
 
 
 def check_executor(kind: str, address: str | None = None, cluster: dict | None = None) -> None:
@@ -109,11 +152,21 @@ def check_executor(kind: str, address: str | None = None, cluster: dict | None =
         _check_cluster(cluster or {})
 
 
+def quiet_logs() -> None:
+    """distributed's loggers (each has a level of its own) at CRITICAL in this process."""
+    for name in ["distributed", *logging.root.manager.loggerDict]:
+        if name == "distributed" or name.startswith("distributed."):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
 def open_dask(address: str | None, cluster: dict | None, workers: int):
     """A client and the cluster it owns (None for an external scheduler, which outlives us)."""
     check_executor("dask", address, cluster)
     from dask.distributed import Client, LocalCluster
 
+    # the client's own log lines (a lost connection, its reconnection attempts) are not for a
+    # user: the run's one line says what failed (ClusterLost)
+    quiet_logs()
     if address:
         return Client(address), None
     kind, opts = _check_cluster(cluster or {})
@@ -155,23 +208,92 @@ def dask_wait_s() -> float:
     return value
 
 
-def wait_for_dask_workers(client, n: int, timeout: float | None = None) -> list[str]:
+class ClusterLost(RunFailed):
+    """The dask cluster stopped working under a run (its scheduler gone, every worker gone for
+    longer than :func:`dask_wait_s`): exit 1, the run's file records why and ``--resume``
+    continues it on a cluster that works."""
+
+
+SAY_EVERY_S = 30.0   # a waiting line at once, then this often
+
+
+def _say(msg: str) -> None:
+    # a wait is never silent, -q or not: it says what it waits for and for how long
+    print(msg, file=sys.stderr, flush=True)
+
+
+def where(client) -> str:
+    return getattr(client.scheduler, "address", None) or "the scheduler"
+
+
+def workers_of(client) -> dict:
+    """The scheduler's workers now; ClusterLost when the scheduler no longer answers (the
+    client reconnects for 30 s, then reports no workers at all, as a KeyError)."""
+    lost = ClusterLost(f"dask: the scheduler at {where(client)} stopped answering: the run "
+                       "lost its cluster; --resume continues it once a scheduler runs")
+    if client.status != "running":
+        raise lost
+    try:
+        info = client.scheduler_info(n_workers=-1)
+    except Exception:
+        raise lost from None
+    workers = info.get("workers") if isinstance(info, dict) else None
+    if workers is None or client.status != "running":
+        raise lost
+    return workers
+
+
+def wait_for_dask_workers(client, n: int, timeout: float | None = None,
+                          during_run: bool = False) -> list[str]:
     """Block until the scheduler has ``n`` running workers; their addresses, sorted.
 
     A SLURMCluster's ``scale`` only submits jobs, and workers started by hand join when they
     join: placing shards on the workers present at the first one would put all of them there.
-    Fewer than ``n`` within ``timeout`` (default :func:`dask_wait_s`) is an InputError that says
-    how many came and what to do."""
+    While fewer than ``n`` are there it says so on stderr, with the time left (at once, then
+    every SAY_EVERY_S). Fewer than ``n`` within ``timeout`` (default :func:`dask_wait_s`): an
+    InputError (exit 2) before the run, a ClusterLost (exit 1) ``during_run`` (every worker
+    lost); both say how many came and what to do. A scheduler gone: ClusterLost."""
     timeout = dask_wait_s() if timeout is None else timeout
-    try:
-        client.wait_for_workers(n, timeout=timeout)
-    except TimeoutError:  # distributed's WorkerStartTimeoutError is one
-        have = len(client.scheduler_info(n_workers=-1)["workers"])
-        where = getattr(client.scheduler, "address", None) or "the scheduler"
-        raise InputError(f"dask: {have} of the {n} workers asked for (executor.workers) joined "
-                         f"{where} within {timeout:g} s: start more (`dask worker {where}`), "
-                         f"wait longer ({DASK_WAIT_ENV}=seconds) or ask for fewer") from None
-    return sorted(client.scheduler_info(n_workers=-1)["workers"])
+    at = where(client)
+    start = time.monotonic()
+    said = None
+    while True:
+        have = len(workers_of(client))
+        if have >= n:
+            return sorted(workers_of(client))
+        now = time.monotonic()
+        left = timeout - (now - start)
+        if left <= 0:
+            break
+        if said is None or now - said >= SAY_EVERY_S:
+            what = (f"every worker of {at} left; waiting for one to join" if during_run
+                    else f"waiting for the {n} workers of executor.workers at {at} ({have} "
+                         "joined)")
+            _say(f"dask: {what}: {left:.0f} s left ({DASK_WAIT_ENV} sets the wait)")
+            said = now
+        try:
+            client.wait_for_workers(n, timeout=min(1.0, left))
+        except Exception:  # TimeoutError; the scheduler's loss is seen by workers_of
+            pass
+    if during_run:
+        raise ClusterLost(f"dask: every worker of {at} left and {have} of the {n} needed "
+                          f"joined within {timeout:g} s; the run stopped: start workers "
+                          f"(`dask worker {at}`) and --resume")
+    raise InputError(f"dask: {have} of the {n} workers asked for (executor.workers) joined "
+                     f"{at} within {timeout:g} s: start more (`dask worker {at}`), "
+                     f"wait longer ({DASK_WAIT_ENV}=seconds) or ask for fewer")
+
+
+class WorkerWatch:
+    """What a run on dask checks while it waits for results: its scheduler answers, and it
+    has a worker; with none, it waits (saying so) for one to join, then fails the run."""
+
+    def __init__(self, client, period_s: float = 1.0):
+        self.client, self.period_s = client, period_s
+
+    def check(self) -> None:
+        if not workers_of(self.client):
+            wait_for_dask_workers(self.client, 1, during_run=True)
 
 
 def close_dask(client, cluster) -> None:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import concurrent.futures as cf
 from typing import Any, Callable, Sequence
 
-from femdem_cli.parallel.dask_client import close_dask, open_dask, reraise_interrupt
+from femdem_cli.parallel.dask_client import (ClusterLost, WorkerWatch, close_dask, open_dask,
+                                             reraise_interrupt, workers_of)
 from femdem_cli.parallel.process_pool import start_pool, stop_pool
 from femdem_cli.progress import SILENT, Reporter
 
@@ -44,11 +45,15 @@ def pmap(fn: Callable, items: Sequence[Any], kind: str = "serial", workers: int 
             client, owned = open_dask(address, cluster, workers)
             try:
                 try:
-                    from dask.distributed import as_completed
-
                     futs = {client.submit(fn, it, pure=False): i for i, it in enumerate(items)}
-                    for fut in as_completed(futs):
-                        done(futs[fut], fut.result(), advance)
+                    try:
+                        for fut in _as_completed(client, futs):
+                            done(futs[fut], fut.result(), advance)
+                    except ClusterLost:
+                        raise
+                    except Exception:  # futures cancelled: the scheduler is gone
+                        workers_of(client)
+                        raise
                 finally:
                     close_dask(client, owned)
             except Exception as exc:
@@ -68,3 +73,19 @@ def pmap(fn: Callable, items: Sequence[Any], kind: str = "serial", workers: int 
             raise
         pool.shutdown(wait=True)
     return results
+
+
+def _as_completed(client, futs):
+    """The futures as they finish, the cluster watched meanwhile (``WorkerWatch``): a
+    scheduler gone or every worker gone is a ClusterLost, not a wait for ever."""
+    from dask.distributed import wait
+
+    watch = WorkerWatch(client)
+    pending = set(futs)
+    while pending:
+        try:
+            finished, pending = wait(pending, timeout=watch.period_s, return_when="FIRST_COMPLETED")
+        except TimeoutError:  # distributed's TimeoutError is the builtin one
+            watch.check()
+            continue
+        yield from finished
