@@ -233,8 +233,9 @@ def workers_of(client) -> dict:
                        "lost its cluster; --resume continues it once a scheduler runs")
     if client.status != "running":
         raise lost
-    try:
-        info = client.scheduler_info(n_workers=-1)
+    try:  # scheduler_info, bounded: a scheduler that hangs is no better than a dead one
+        info = client.sync(client.scheduler.identity, n_workers=-1,
+                           callback_timeout=CONNECT_TIMEOUT_S)
     except Exception:
         raise lost from None
     workers = info.get("workers") if isinstance(info, dict) else None
@@ -299,7 +300,11 @@ class WorkerWatch:
 def close_dask(client, cluster) -> None:
     """Close the client and the cluster it started (Client.close alone leaves workers alive)."""
     try:
-        client.close()
+        # bounded: with its scheduler gone a plain close waits out the reconnection (30-60 s)
+        client.close(timeout=2 * CONNECT_TIMEOUT_S)
+    except Exception:  # TimeoutError: nothing left to close cleanly; the error in flight says
+        if client.status == "running":  # what went wrong
+            raise
     finally:
         if cluster is not None:
             cluster.close()

@@ -51,8 +51,10 @@ def pmap(fn: Callable, items: Sequence[Any], kind: str = "serial", workers: int 
                             done(futs[fut], fut.result(), advance)
                     except ClusterLost:
                         raise
-                    except Exception:  # futures cancelled: the scheduler is gone
+                    except Exception as exc:  # futures cancelled: the scheduler is gone
                         workers_of(client)
+                        if type(exc).__name__ == "KilledWorker":  # workers died under a task
+                            raise ClusterLost(f"dask: {' '.join(str(exc).split())}") from None
                         raise
                 finally:
                     close_dask(client, owned)
