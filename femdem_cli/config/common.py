@@ -7,6 +7,7 @@ from typing import Literal, Optional
 from pydantic import Field, field_validator, model_validator
 
 from femdem_cli.config.base import StrictModel
+from femdem_cli.parallel.addresses import address_parts
 
 # f_dt beyond which an integrator is known to misbehave with damping 0.95 (docs/dem.md,
 # tests/dem/test_integrator_stability.py): gear3's linear limit is 0.0995; leapfrog agrees with
@@ -49,34 +50,6 @@ class DemNumerics(_TimeStep):
 
 # schemes of a scheduler another process runs (dask's inproc:// lives inside one process;
 # ucx needs ucx-py, checked when the run starts: parallel/dask_client.check_address)
-ADDRESS_SCHEMES = ("tcp", "tls", "ucx")
-
-
-def address_parts(address: str) -> tuple[str, str, int]:
-    """(scheme, host, port) of a dask scheduler address (``tcp://10.0.0.1:8786``,
-    ``10.0.0.1:8786``, ``tls://[::1]:8786``); ValueError saying what is wrong."""
-    from urllib.parse import urlsplit
-
-    text = address.strip()
-    scheme, sep, _ = text.partition("://")
-    if not sep:
-        scheme, text = "tcp", f"tcp://{text}"
-    if scheme not in ADDRESS_SCHEMES:
-        extra = (": inproc:// is a scheduler inside one process, not one a run connects to"
-                 if scheme == "inproc" else "")
-        raise ValueError(f"{address!r}: the scheme {scheme!r} is not one of "
-                         f"{', '.join(s + '://' for s in ADDRESS_SCHEMES)}{extra}")
-    try:
-        parts = urlsplit(text)
-        host, port = parts.hostname, parts.port
-    except ValueError as exc:  # "Invalid IPv6 URL", "Port out of range 0-65535"
-        raise ValueError(f"{address!r} is not a scheduler address ({exc}); give "
-                         "tcp://HOST:PORT, e.g. tcp://10.0.0.1:8786") from None
-    if not host or port is None or parts.path not in ("", "/") or parts.query:
-        raise ValueError(f"{address!r} is not host:port (e.g. tcp://10.0.0.1:8786)")
-    return scheme, host, port
-
-
 class ExecutorConfig(StrictModel):
     """Where the work runs: serial, threads (a thread pool over GIL-free kernels), a process
     pool, or dask."""

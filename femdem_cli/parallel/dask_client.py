@@ -84,7 +84,7 @@ def check_address(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
     server, another service: a client would wait there for minutes, saying nothing)."""
     import socket
 
-    from femdem_cli.config.common import address_parts
+    from femdem_cli.parallel.addresses import address_parts
 
     try:
         scheme, host, port = address_parts(address)

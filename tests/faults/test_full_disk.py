@@ -33,7 +33,9 @@ from tests.faults.helpers import run
 SIDES = {"select": (".table3.md", ".table3.csv"), "fem-biaxial": (".xdmf", ".xdmf.h5")}
 # a 16 x 32 mesh: a result of 3 MB and a sidecar of 4.6 MB, each more than MIN_FREE (4 MiB)
 # beyond which a run starts, so the disk can fill in the middle of writing either
-BIG_FEM = ["mesh.nx=16", "mesh.ny=32"]
+# written twice, at row 0 and at the end, however slow the machine (no periodic write between);
+# 41 rows: a result larger than the free space a command starts with (disk.MIN_FREE)
+BIG_FEM = ["mesh.nx=16", "mesh.ny=32", "fem.checkpoint_every=3600", "fem.max_step=5.0e-4"]
 
 
 def one_line(text: str) -> str:
@@ -193,11 +195,12 @@ def test_fem_biaxial_on_a_disk_that_fills_while_it_writes(small_disk, smoke_file
     if not fresh:
         assert run(*args, "-q", timeout=600).returncode == 0
     before = state(d)
-    # a checkpoint is written beside the file it replaces (both on the disk at once); the
+    # room to start (row 0's small file) but not for the whole result written at the end (a
+    # checkpoint is written beside the file it replaces: both on the disk at once); the
     # sidecar's data once the result is in place
-    leave = (max(disk.MIN_FREE, result) + result // 2 if where == "result"
+    leave = (max(disk.MIN_FREE, result // 2) if where == "result"
              else 2 * result + (sidecar - result) // 2)
-    assert leave < 2 * result if where == "result" else 2 * result < leave < result + sidecar
+    assert leave < result if where == "result" else 2 * result < leave < result + sidecar
     fill(d, leave)
     r = run(*args, *(["--overwrite"] if not fresh else []), "-q", timeout=600)
     assert r.returncode == 1, r.stderr
