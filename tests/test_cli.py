@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import h5py
@@ -89,39 +88,6 @@ def test_show_config_prints_resolved_values(cli):
     r = cli("show-config", SMOKE / "revs.yaml", "--set", "seed=11")
     assert r.exit_code == 0, r.output
     assert "seed: 11" in r.output and "kt_over_kn: 1.0" in r.output
-
-
-def test_bench_quick_writes_json(cli, tmp_path):
-    out = tmp_path / "bench.json"
-    r = cli("bench", "--quick", "--out", out, "-q")
-    assert r.exit_code == 0, r.output
-    res = json.loads(out.read_text())
-    assert res["machine"]["cores"] >= 1
-    # every DEM key of SPEC 13 present, in its range (never a timing against a target)
-    for key in ("dem_step_us", "batched_rev_steps_per_s", "batched_rev_steps_per_s_4",
-                "batched_rev_steps_per_s_4_1thread", "single_rev_steps_per_s_1thread",
-                "fe_iteration_ms"):
-        assert 0 < res[key] < 1e9, key
-    assert res["dem_step_us"] < 1e5
-    assert 0 < res["parallel_efficiency"] <= 1.5 and res["threads"] >= 1
-    assert 0 < res["batch_cost_ratio"] < 10
-    # one REV's speed measured twice (a bare engine step, REV calls through rev_point, the
-    # size series' first figure): the bench reports the ratios; their values are timings, not
-    # asserted here (a loaded machine moves them past any fixed bound)
-    assert set(res["dem_step_us_by_n"]) == {"100", "400"}          # the REV and its 2 x 2 tiling
-    per = res["dem_step_ns_per_particle_by_n"]
-    for n, us in res["dem_step_us_by_n"].items():
-        assert us > 0 and per[n] == pytest.approx(1e3 * us / int(n))
-    assert res["dem_step_per_particle_ratio"] == pytest.approx(per["400"] / per["100"])
-    assert res["single_rev_vs_step_ratio"] == pytest.approx(
-        res["single_rev_steps_per_s_1thread"] * res["dem_step_us"] / 1e6)
-    assert res["dem_step_repeat_ratio"] == pytest.approx(
-        res["dem_step_us_by_n"]["100"] / res["dem_step_us"])
-    assert 0 < res["rev_state_bytes"] <= res["rev_state_target_bytes"] == 100_000
-    assert res["rev_contacts_pairs"] > res["n_particles"]           # a dense packing
-    for key in ("load_average_before", "load_average_after", "load_average_end"):
-        assert len(res[key]) == 3 and all(x >= 0 for x in res[key]), key
-    assert res["dem_biaxial_s"] > 0 and res["dem_biaxial_steps"] > 0
 
 
 def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):

@@ -31,6 +31,7 @@ def fem_biaxial(
     verbose: bool = VerboseOpt,
 ) -> None:
     """Biaxial compression of a meshed specimen; writes fem_<name>.h5 (default under results/)."""
+    import femdem_cli.dem  # noqa: F401  (numba's CPU features, before fem/ declares its kernels)
     from femdem_cli.experiments.fem_biaxial import default_out, run_fem_biaxial
 
     sets = list(sets or []) + ([f"revs={revs}"] if revs is not None else [])

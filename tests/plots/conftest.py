@@ -3,33 +3,27 @@
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-os.environ.setdefault("NUMBA_CACHE_DIR", "/tmp/nc_plots")
-
-from femdem_cli.io import dem_biaxial_file  # noqa: E402
-from femdem_cli.io.h5 import write_provenance  # noqa: E402
+from femdem_cli.io import dem_biaxial_file
+from femdem_cli.io.h5 import write_provenance
 
 
 @pytest.fixture(scope="session")
-def rev_files(tmp_path_factory) -> dict:
-    """revs.h5 (6 REVs of 40 disks, smoke config) and the selected.h5 made from it."""
+def rev_files(smoke_files) -> dict:
+    """revs.h5 (6 REVs of 40 disks, smoke config) and the selected.h5 made from it: the
+    session's ``smoke_files`` (tests/conftest.py), read only; ``count``: the REVs its config
+    asks for."""
     from femdem_cli.config.base import load_config
     from femdem_cli.config.revs import GenerateConfig
-    from femdem_cli.experiments.generate import run_generate
-    from femdem_cli.experiments.select import run_select
 
-    tmp = tmp_path_factory.mktemp("plots_revs")
     root = Path(__file__).resolve().parents[2]
-    cfg = load_config(root / "configs/smoke/revs.yaml", GenerateConfig)
-    run_generate(cfg, tmp / "revs.h5")
-    run_select(tmp / "revs.h5", tmp / "selected.h5")
-    return {"revs": tmp / "revs.h5", "selected": tmp / "selected.h5", "count": cfg.count}
+    count = load_config(root / "configs/smoke/revs.yaml", GenerateConfig).count
+    return {"revs": smoke_files[0], "selected": smoke_files[1], "count": count}
 
 
 # peak q/σ0 and strain at peak of the synthetic runs; the stronger of each pair as in paper Table V
