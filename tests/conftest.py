@@ -1,4 +1,9 @@
-"""Shared fixtures: a smoke REV population made once per session (real generation, small)."""
+"""Shared fixtures: a smoke REV population made once per session (real generation, small).
+
+On a parallel run (pytest-xdist, ``-n`` in pyproject's addopts) the population is made once for
+every worker by ``tests/warm_kernels.py``, started beside the workers as soon as one of them has
+collected a test that needs it; that compiles numba's kernels once, while the workers run the
+tests that need no DEM (ordered first, :data:`DEM_FREE`)."""
 
 from __future__ import annotations
 
@@ -7,26 +12,91 @@ import os
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), "..", ".numba_cache"))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+SHARED = "FEMDEM_TEST_SHARED"    # the folder of the warm-up (set by the xdist controller)
+# tests that run no DEM kernel unless they ask for the smoke REVs (a hint for the order of a
+# parallel run: they keep the workers busy while the kernels compile; nothing else depends on it)
+DEM_FREE = ("tests/fem/", "tests/plots/", "tests/test_config.py")
+WARM_WAIT_S = 1800.0             # a warm-up that never says ready or failed: make them here
+_warm: list[subprocess.Popen] = []   # the controller's warm-up process
+
+
+def _controller(config) -> bool:
+    return getattr(config, "workerinput", None) is None and bool(
+        config.pluginmanager.hasplugin("xdist") and config.getoption("numprocesses", None))
+
+
+def pytest_configure(config):
+    if _controller(config):
+        os.environ[SHARED] = tempfile.mkdtemp(prefix="femdem-tests-")  # the workers inherit it
+
+
+def _needs_smoke(item) -> bool:
+    return "smoke_files" in getattr(item, "fixturenames", ())
+
+
+def pytest_collection_modifyitems(config, items):
+    shared = os.environ.get(SHARED)
+    if getattr(config, "workerinput", None) is None or not shared:
+        return
+    if any(_needs_smoke(i) for i in items):
+        Path(shared, "wanted").touch()
+    rel = lambda i: Path(str(i.path)).resolve().relative_to(ROOT).as_posix()  # noqa: E731
+    free = [i for i in items if rel(i).startswith(DEM_FREE) and not _needs_smoke(i)]
+    ids = {id(i) for i in free}
+    items[:] = free + [i for i in items if id(i) not in ids]
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_node_collection_finished(node, ids):
+    # the controller, before it schedules any test: start the warm-up once, if a worker wants it
+    shared = Path(os.environ[SHARED])
+    if (shared / "wanted").exists() and not (shared / "started").exists():
+        with (shared / "warm.log").open("w") as log:
+            _warm.append(subprocess.Popen([sys.executable, "-m", "tests.warm_kernels",
+                                           str(shared)], cwd=ROOT, stdout=log,
+                                          stderr=subprocess.STDOUT))
+        (shared / "started").touch()
+
+
+def pytest_unconfigure(config):
+    if _controller(config):
+        for warm in _warm:
+            if warm.poll() is None:   # an interrupted run, or one that needed little
+                warm.kill()
+            warm.wait()
+        shutil.rmtree(os.environ.pop(SHARED), ignore_errors=True)
+
+
+def _warmed_smoke() -> tuple[Path, Path] | None:
+    """The warm-up's smoke REVs, once ready; None where there is none (or it failed)."""
+    shared = os.environ.get(SHARED)
+    if not shared or not Path(shared, "started").exists():
+        return None
+    d = Path(shared)
+    end = time.monotonic() + WARM_WAIT_S
+    while not (d / "ready").exists():
+        if (d / "failed").exists() or time.monotonic() > end:
+            return None       # made here instead: a failure shows in the test that needs them
+        time.sleep(0.2)
+    return d / "revs.h5", d / "selected.h5"
 
 
 @pytest.fixture(scope="session")
 def smoke_files(tmp_path_factory):
-    """(revs.h5, selected.h5) of configs/smoke/revs.yaml."""
-    from femdem_cli.config.base import load_config
-    from femdem_cli.config.revs import GenerateConfig
-    from femdem_cli.experiments.generate import run_generate
-    from femdem_cli.experiments.select import run_select
+    """(revs.h5, selected.h5) of configs/smoke/revs.yaml (read only: shared by the workers)."""
+    from tests.warm_kernels import make_smoke
 
-    d = tmp_path_factory.mktemp("smoke")
-    cfg = load_config(ROOT / "configs/smoke/revs.yaml", GenerateConfig)
-    run_generate(cfg, d / "revs.h5")
-    run_select(d / "revs.h5", d / "selected.h5")
-    return d / "revs.h5", d / "selected.h5"
+    return _warmed_smoke() or make_smoke(tmp_path_factory.mktemp("smoke"))
 
 
 @pytest.fixture
