@@ -21,6 +21,11 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
+# numba's CPU features set before any test module declares or imports a kernel: a module that
+# imported femdem_cli/fem/explicit_kernels first (experiments.fem_biaxial does) would give this
+# process other settings than the commands', and a second set of compiled DEM kernels
+import femdem_cli.dem  # noqa: E402,F401
+
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = "FEMDEM_TEST_SHARED"    # the folder of the warm-up (set by the xdist controller)
 # tests that run no DEM kernel unless they ask for the smoke REVs (a hint for the order of a

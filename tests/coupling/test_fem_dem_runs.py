@@ -17,6 +17,7 @@ from femdem_cli.errors import InputError
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.io.fem_file import read_fem
 from femdem_cli.io.locks import OutputLock, holder
+from tests.faults.helpers import here
 
 from .conftest import SMOKE, same_results, smoke_dict
 
@@ -243,9 +244,7 @@ def test_kill_and_resume_equals_uninterrupted(tmp_path, selected, fem_cfg):
             if mode != "timer" or killed.status != "completed":  # (a timer may fire at the exit)
                 assert killed.status == "interrupted" and "--resume" in killed.cause
             assert killed.n_steps >= 1
-        r = subprocess.run([sys.executable, "-m", "femdem_cli", "fem-biaxial", str(cfg_path),
-                            "--out", str(out), "--resume", "-q"], env=env, capture_output=True,
-                           text=True, timeout=300)
+        r = here("fem-biaxial", cfg_path, "--out", out, "--resume", "-q")  # (no kill: in here)
         assert r.returncode == 0, r.stderr[-2000:]
         b = read_fem(out)
         assert b.status == "completed"

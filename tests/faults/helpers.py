@@ -40,6 +40,20 @@ def run(*args, timeout: float = 300, **kw) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
+def here(*args) -> subprocess.CompletedProcess:
+    """``femdem ARGS`` run in this process, returned as :func:`run` returns a child's: for the
+    runs whose process is not the subject (a resume after a kill, a second writer), sparing a
+    child's start-up (its imports and numba cache loads, about 2 s)."""
+    from typer.testing import CliRunner
+
+    import femdem_cli.cli  # noqa: F401  (registers every subcommand)
+    from femdem_cli.commands.common import app
+
+    r = CliRunner(env={"FEMDEM_WORKERS": None}).invoke(app, [str(a) for a in args])
+    return subprocess.CompletedProcess(["femdem", *map(str, args)], r.exit_code, r.stdout,
+                                       r.stderr)
+
+
 def children(pid: int) -> list[int]:
     """Every descendant of ``pid`` (from /proc)."""
     kids: dict[int, list[int]] = {}

@@ -17,7 +17,7 @@ import h5py
 import pytest
 
 from tests.faults.conftest import BX, GEN, SMOKE, sets
-from tests.faults.helpers import assert_same_file, femdem, read_until, run
+from tests.faults.helpers import assert_same_file, femdem, here, read_until
 
 RESUME_ELSEWHERE = ["--set", "executor.kind=process", "-j", "2"]
 
@@ -53,9 +53,9 @@ def test_generate_revs_sigkilled_then_resumed_equals_uninterrupted(tmp_path, ref
     with h5py.File(out, "r") as f:
         kept = len(f["revs"])
     assert 1 <= kept < 6
-    again = run(*args)                          # not without --resume: exit 2, file untouched
+    again = here(*args)                          # not without --resume: exit 2, file untouched
     assert again.returncode == 2 and "--resume" in again.stderr
-    done = run(*args, "--resume", *RESUME_ELSEWHERE)
+    done = here(*args, "--resume", *RESUME_ELSEWHERE)
     assert done.returncode == 0, done.stderr
     assert f"{kept} of 6 REVs done" in done.stderr
     assert_same_file(out, reference_revs)
@@ -78,7 +78,7 @@ def test_generate_revs_interrupted_says_so_and_resumes(tmp_path, reference_revs,
     assert len(said) == 1, err  # one line, no worker's warning, no traceback
     assert said[0].startswith("interrupted:") and "--resume" in said[0]
     assert status(out) == "interrupted"
-    done = run("generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), "--resume")
+    done = here("generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), "--resume")
     assert done.returncode == 0, done.stderr
     assert_same_file(out, reference_revs)
 
@@ -93,7 +93,7 @@ def test_dem_biaxial_sigkilled_then_resumed_equals_uninterrupted(tmp_path, smoke
     code, _ = kill_after(args, "peak", rng.randint(1, 4), rng.uniform(0.0, 0.2), signal.SIGKILL)
     assert code == -signal.SIGKILL
     assert status(out) == "running"
-    done = run(*args, "--resume", *RESUME_ELSEWHERE)
+    done = here(*args, "--resume", *RESUME_ELSEWHERE)
     assert done.returncode in (0, 1), done.stderr  # 1: a test failed, recorded in the file
     assert_same_file(out, reference_biaxial)
 
@@ -106,7 +106,7 @@ def test_dem_biaxial_sigint_keeps_finished_tests(tmp_path, smoke_files, referenc
     assert rc == 130 and err.strip().splitlines()[-1].startswith("interrupted:"), err
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "interrupted" and len(f["runs"]) + len(f["failures"]) >= 2
-    done = run(*args, "--resume")
+    done = here(*args, "--resume")
     assert done.returncode in (0, 1), done.stderr
     assert_same_file(out, reference_biaxial)
 
@@ -124,7 +124,7 @@ def test_killed_overwrite_leaves_the_old_result_whole(tmp_path, reference_revs):
     part = tmp_path / "revs.h5.part"
     assert part.exists() and status(part) == "running"
     # --resume continues the replacement, and only its end replaces the old file
-    done = run(*args[:-1], "--resume")
+    done = here(*args[:-1], "--resume")
     assert done.returncode == 0, done.stderr
     assert not part.exists()
     with h5py.File(out, "r") as f:
@@ -141,6 +141,6 @@ def test_generate_revs_sigkilled_at_a_random_instant(tmp_path, reference_revs, s
     time.sleep(random.Random(seed).uniform(0.5, 6.0))
     p.send_signal(signal.SIGKILL)
     p.communicate(timeout=60)
-    done = run(*args, "--resume")
+    done = here(*args, "--resume")
     assert done.returncode == 0, done.stderr
     assert_same_file(out, reference_revs)

@@ -17,7 +17,7 @@ import pytest
 
 from femdem_cli.io.locks import OutputLock, holder, lock_path
 from tests.faults.conftest import GEN, SMOKE, sets
-from tests.faults.helpers import femdem, read_until, run
+from tests.faults.helpers import femdem, here, read_until, run
 
 
 def one_line(text: str) -> str:
@@ -130,7 +130,7 @@ def test_two_writers_on_one_file(tmp_path):
     args = ["generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN)]
     first = femdem(*args)
     read_until(first, "rev ", 1)
-    second = run(*args, "--overwrite")
+    second = here(*args, "--overwrite")
     assert second.returncode == 2
     assert f"is being written by run PID {first.pid}" in one_line(second.stderr)
     _, err = first.communicate(timeout=120)
@@ -145,7 +145,7 @@ def test_reading_a_file_being_written_names_the_run(tmp_path):
     first = femdem(*args)
     try:
         read_until(first, "rev ", 1)
-        r = run("select", out, "--out", tmp_path / "s.h5")
+        r = here("select", out, "--out", tmp_path / "s.h5")
         assert r.returncode == 2
         line = one_line(r.stderr)
         assert f"run PID {first.pid}" in line or "unfinished (status running)" in line
@@ -246,7 +246,7 @@ def test_a_full_disk_stops_the_run_cleanly_and_resume_continues(small_disk, tmp_
     # room again (the file moves to a bigger disk): --resume continues from the kept REVs
     big = tmp_path / "r.h5"
     shutil.copy(out, big)
-    r = run(*args[:3], big, *args[4:], "--resume", "-q")
+    r = here(*args[:3], big, *args[4:], "--resume", "-q")
     assert r.returncode == 0, r.stderr
     with h5py.File(big, "r") as f:
         assert f.attrs["status"] == "completed" and len(f["revs"]) == 8

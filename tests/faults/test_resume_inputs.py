@@ -16,7 +16,7 @@ import pytest
 from femdem_cli.errors import InputError
 from femdem_cli.io.inputs import ATTR
 from tests.faults.conftest import BX, SMOKE, sets
-from tests.faults.helpers import run
+from tests.faults.helpers import here
 from tests.faults.test_kill_resume import kill_after, status
 
 
@@ -57,7 +57,7 @@ def test_dem_biaxial_resume_refuses_other_revs_and_takes_the_same_bytes(tmp_path
     before = out.read_bytes()
 
     replace(revs, other_selected)                 # another REV set under the same name
-    r = run(*args, "--resume", "--set", "executor.kind=process", "-j", "2")
+    r = here(*args, "--resume", "--set", "executor.kind=process", "-j", "2")
     assert r.returncode == 2, r.stderr
     line = one_line(r.stderr)
     assert str(revs) in line and "changed since the run" in line
@@ -66,7 +66,7 @@ def test_dem_biaxial_resume_refuses_other_revs_and_takes_the_same_bytes(tmp_path
     elsewhere = tmp_path / "copy" / "selected.h5"  # the original bytes, under another path
     elsewhere.parent.mkdir()
     shutil.copyfile(smoke_files[1], elsewhere)
-    r = run(*args[:3], elsewhere, *args[4:], "--resume")
+    r = here(*args[:3], elsewhere, *args[4:], "--resume")
     assert r.returncode in (0, 1), r.stderr        # 1: a test failed, recorded in the file
     assert status(out) in ("completed", "partial")
     with h5py.File(out, "r") as f:

@@ -20,7 +20,7 @@ import pytest
 import yaml
 
 from tests.faults.conftest import BX, SMOKE, sets
-from tests.faults.helpers import femdem, kill, read_until, run
+from tests.faults.helpers import femdem, here, kill, read_until
 
 RUNS = 3  # reference + 2 grid points
 
@@ -52,9 +52,9 @@ def referred(out: Path) -> dict[str, bytes]:
 def test_killed_overwrites_leave_the_old_sweep_whole(tmp_path, smoke_files):
     cfg = _config(tmp_path, smoke_files[1])
     out = tmp_path / "r" / "a2.h5"
-    r = run("sweep", cfg, "--out", out, timeout=600)
+    r = here("sweep", cfg, "--out", out)
     assert r.returncode == 0, r.stderr
-    r = run("sweep", cfg, "--out", out, "--overwrite", timeout=600)
+    r = here("sweep", cfg, "--out", out, "--overwrite")
     assert r.returncode == 0, r.stderr
     first = referred(out)
     assert len(first) == 1 + RUNS
@@ -90,14 +90,14 @@ def test_killed_overwrites_leave_the_old_sweep_whole(tmp_path, smoke_files):
     read_until(p, f"run 2/{RUNS}", 1, timeout=300)
     kill(p, signal.SIGKILL)
     assert referred(out) == first
-    r = run("sweep", cfg, "--out", out, "--resume", timeout=600)
+    r = here("sweep", cfg, "--out", out, "--resume")
     assert r.returncode == 0, r.stderr
     resumed = referred(out)
     used = {k.split("/")[0] for k in resumed if "/" in k}
     assert used != {k.split("/")[0] for k in first if "/" in k}
     assert sorted(p.name for p in out.parent.iterdir() if p.is_dir()) == sorted(used)
 
-    r = run("sweep", cfg, "--out", out, "--overwrite", timeout=600)
+    r = here("sweep", cfg, "--out", out, "--overwrite")
     assert r.returncode == 0, r.stderr
     last = referred(out)  # every file the new result refers to exists
     folders = sorted(p.name for p in out.parent.iterdir() if p.is_dir())
@@ -126,7 +126,7 @@ def test_killed_overwrites_of_other_commands_leave_the_old_result_whole(tmp_path
         args = ["fem-biaxial", SMOKE / "fe_elastic.yaml", "--set", "loading.max_axial_strain=0.06",
                 "--out", out]  # about 1.5 s of steps
         sides, marker, last = (".xdmf", ".xdmf.h5"), "step {k} ", 30  # 30 steps or more
-    assert run(*args, timeout=600).returncode in (0, 1)
+    assert here(*args).returncode in (0, 1)
     old = _state(out, sides)
     assert all(v is not None for v in old.values())
     rng = random.Random(hash(command) % 1000 + 19)
