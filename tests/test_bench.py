@@ -14,6 +14,8 @@ import pytest
 import yaml
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper"
+# one worker runs them all, so that the bench runs once (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("bench")
 
 
 @pytest.fixture(scope="module")

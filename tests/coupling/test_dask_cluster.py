@@ -113,14 +113,16 @@ def test_too_few_workers_in_time_is_one_line_saying_how_many(revs, scheduler, mo
     states, mat = revs
     address, start_worker = scheduler
     start_worker("only")
+    from dask.distributed import Client
+
+    with Client(address) as c:   # joined before the 3 s start (a loaded machine took longer)
+        c.wait_for_workers(1, timeout=120)
     monkeypatch.setenv("FEMDEM_DASK_WAIT", "3")
     with pytest.raises(InputError) as e:
         make_executor("dask", states, mat, FAST, 2, address=address)
     msg = str(e.value)
     assert "\n" not in msg and "1 of the 2 workers" in msg and address in msg
     assert "FEMDEM_DASK_WAIT" in msg and "within 3 s" in msg
-    from dask.distributed import Client
-
     with Client(address) as c:   # nothing of ours left on the worker
         assert list(c.run(lambda dask_worker: len(dask_worker.state.actors)).values()) == [0]
 
