@@ -30,7 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = "FEMDEM_TEST_SHARED"    # the folder of the warm-up (set by the xdist controller)
 # tests that run no DEM kernel unless they ask for the smoke REVs (a hint for the order of a
 # parallel run: they keep the workers busy while the kernels compile; nothing else depends on it)
-DEM_FREE = ("tests/fem/", "tests/plots/", "tests/test_config.py")
+DEM_FREE = ("tests/fem/", "tests/plots/", "tests/test_config.py", "tests/test_status.py",
+            "tests/test_resume_key.py", "tests/faults/test_exit_codes.py",
+            "tests/faults/test_non_regular_inputs.py")
 WARM_WAIT_S = 1800.0             # a warm-up that never says ready or failed: make them here
 _warm: list[subprocess.Popen] = []   # the controller's warm-up process
 
