@@ -75,6 +75,14 @@ def pytest_xdist_node_collection_finished(node, ids):
         (shared / "started").touch()
 
 
+def pytest_terminal_summary(terminalreporter, config):
+    # a failed warm-up costs only time (each worker then makes the REVs itself): say why
+    failed = Path(os.environ.get(SHARED, "/nonexistent"), "failed")
+    if _controller(config) and failed.exists():
+        terminalreporter.write_line("tests/warm_kernels.py failed (the workers made the smoke "
+                                    "REVs themselves):\n" + failed.read_text(), yellow=True)
+
+
 def pytest_unconfigure(config):
     if _controller(config):
         for warm in _warm:
