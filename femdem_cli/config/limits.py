@@ -306,7 +306,10 @@ def check_select(revs, max_memory_option: str | None = None) -> None:
     """Refuse (exit 2, one line) a select whose REV file declares more than the limit."""
     if not Path(revs).is_file():
         return
-    need = select_memory_bytes(revs)
+    try:
+        need = select_memory_bytes(revs)
+    except (OSError, RuntimeError, KeyError, ValueError):
+        return      # an unreadable file: select's own reader says what is wrong with it
     _refuse_above({"file": need}, max_memory_option,
                   lambda terms: (f"{revs}: its REVs and summary as declared",
                                  "select from a smaller population"))

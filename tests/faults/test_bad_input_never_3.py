@@ -5,6 +5,7 @@ any file is written."""
 
 from __future__ import annotations
 
+import shutil
 import socket
 import sys
 
@@ -87,8 +88,10 @@ def test_a_missing_dask_extra_names_the_extra(cli, tmp_path, smoke_files, monkey
 @pytest.mark.parametrize("cluster,expected", [
     ("{nosuch_keyword: 1}", "executor.cluster.nosuch_keyword: not a keyword of dask's LocalCluster"),
     ("{n_workers: 4}", "executor.cluster.n_workers: is set by executor.workers"),
+    # without sbatch on PATH the run fails first on that, naming it (no silent wait)
     ("{kind: slurm, cores: 1, memory: 1GB, nosuch: 2}",
-     "executor.cluster.nosuch: not a keyword of dask's SLURMCluster"),
+     "executor.cluster.nosuch: not a keyword of dask's SLURMCluster" if shutil.which("sbatch")
+     else "slurm submits its workers with sbatch, which is not on PATH"),
 ])
 def test_a_bad_cluster_keyword_is_one_line(cli, tmp_path, smoke_files, cluster, expected):
     r = _dem(cli, tmp_path, smoke_files, f"{{kind: dask, workers: 2, cluster: {cluster}}}")

@@ -16,7 +16,7 @@ import pytest
 from femdem_cli.errors import InputError
 from femdem_cli.io.inputs import ATTR
 from tests.faults.conftest import BX, SMOKE, sets
-from tests.faults.helpers import here
+from tests.faults.helpers import here, run
 from tests.faults.test_kill_resume import kill_after, status
 
 

@@ -73,7 +73,9 @@ def test_a_signal_in_the_start_up_second_is_one_line(tmp_path, sig):
     rng = random.Random(29 + sig)
     for delay in sorted(rng.uniform(0.1, 1.5) for _ in range(4)) + [0.3]:
         out = tmp_path / f"s{delay:.3f}.h5"
-        p = femdem(*FEM, "--out", out)
+        # -q: on a fast machine the first rows come within the window, and their progress
+        # lines are not what this test is about
+        p = femdem(*FEM, "--out", out, "-q")
         time.sleep(delay)
         os.kill(p.pid, sig)
         _, err = p.communicate(timeout=120)
@@ -130,7 +132,7 @@ def test_a_one_millisecond_storm_from_the_start(tmp_path, command):
             ["generate-revs", SMOKE / "revs.yaml", *sets(GEN)])
     for attempt in range(3):
         out = tmp_path / f"m{attempt}.h5"
-        p = femdem(*args, "--out", out)
+        p = femdem(*args, "--out", out, "-q")   # progress lines are not the subject
         time.sleep(rng.uniform(0.05, 1.5))
         storm(p, signal.SIGINT, rng, 0.001, 0.001)
         _, err = p.communicate(timeout=120)
