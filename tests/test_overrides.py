@@ -14,18 +14,12 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.errors import InputError
 from femdem_cli.experiments.sweep import plan
+from tests.faults.helpers import one_line
 
 ROOT = Path(__file__).resolve().parents[1]
 # fem.explicit: transit 1e-3, ramp 5, damping 0.7, safety 0.5, rows 2.5e-4
 EXPLICIT = ROOT / "configs/smoke/fem_explicit.yaml"
 SWEEP = ROOT / "configs/sweeps/smoke/implicit_explicit.yaml"  # reference: explicit at 1e-4
-
-
-def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text
-    return lines[0]
 
 
 def explicit_keys(cfg) -> tuple:

@@ -460,13 +460,14 @@ class ExplicitSimulation:
                 return Status.UNSTABLE.value, cause
             self.state, fr = out.state, out.frame
             tally.add(out)
-            if not out.row_done and bound_mark(p, self.state.u) > mark:
+            now = bound_mark(p, self.state.u)
+            passed, mark = now > mark, now
+            if passed and not out.row_done:
                 # the stiffness may have moved since the row began (row_every can be coarse)
                 t3 = time.perf_counter()
                 self.state = dataclasses.replace(
                     self.state, dt=stiffness_bound(p, self.state.u, self.state.law_state)[1])
                 tally.fe_time += time.perf_counter() - t3
-            mark = bound_mark(p, self.state.u)
             if out.row_done:
                 t3 = time.perf_counter()
                 self._end_row(out.stats)
@@ -495,9 +496,8 @@ class ExplicitSimulation:
                 cause = st.cause
                 break
             self.state, fr = st.state, st.frame
-            eps = 0.5 * (st.h + np.swapaxes(st.h, 1, 2))
-            flips = (np.nan if eps_prev is None else
-                     float(np.mean(np.einsum("gij,gij->g", eps, eps_prev) < 0.0)))
+            eps = _strain(st.h)
+            flips = np.nan if eps_prev is None else _reversing_share(eps, eps_prev)
             eps_prev = eps
             cost = self.law.cost().particle_steps
             out["kinetic"].append(kinetic_energy(p, self.state.v))
@@ -578,9 +578,9 @@ class _RowTally:
         r = out.frame.r
         self.r_sum += r
         self.ef2 += _out_of_balance(self.p, r) ** 2
-        eps = 0.5 * (out.h + np.swapaxes(out.h, 1, 2))
+        eps = _strain(out.h)
         if self._eps is not None:
-            self.flips += float(np.mean(np.einsum("gij,gij->g", eps, self._eps) < 0.0))
+            self.flips += _reversing_share(eps, self._eps)
             self.pairs += 1
         self._eps = eps
         n = out.stats.get("dem_steps")
@@ -609,6 +609,16 @@ class _RowTally:
                 "EF_instant_rms": math.sqrt(self.ef2 / self.steps) if self.steps else nan,
                 "dem_steps_per_call": self.dem_steps / self.calls if self.calls else nan,
                 "one_step_call_share": self.one_step / self.calls if self.calls else nan}
+
+
+def _strain(h: np.ndarray) -> np.ndarray:
+    """sym(h) (ng, 2, 2) of the increments h (ng, 2, 2)."""
+    return 0.5 * (h + np.swapaxes(h, 1, 2))
+
+
+def _reversing_share(eps: np.ndarray, eps_prev: np.ndarray) -> float:
+    """The share of Gauss points whose strain increment reverses: ε_n : ε_{n−1} < 0."""
+    return float(np.mean(np.einsum("gij,gij->g", eps, eps_prev) < 0.0))
 
 
 def _out_of_balance(p: ExplicitProblem, r: np.ndarray) -> float:

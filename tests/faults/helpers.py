@@ -172,3 +172,11 @@ def numba_threads(_=None) -> int:
     import numba
 
     return numba.get_num_threads()
+
+
+def one_line(text: str) -> str:
+    """The one non-blank line of a command's stderr (or output), which holds no traceback."""
+    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, text
+    assert "Traceback" not in text, text
+    return lines[0]

@@ -16,13 +16,7 @@ from femdem_cli.config.base import load_config
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.experiments.sweep import plan
 from tests.faults.conftest import SMOKE
-
-
-def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text
-    return lines[0]
+from tests.faults.helpers import one_line
 
 
 def _sweep(tmp_path, grid, base=None):

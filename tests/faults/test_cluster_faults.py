@@ -26,17 +26,10 @@ import h5py
 import pytest
 
 from tests.faults.conftest import GEN, SMOKE, sets
-from tests.faults.helpers import ROOT, femdem, read_until, run
+from tests.faults.helpers import ROOT, femdem, one_line, read_until, run
 
 DASK = [sys.executable, "-m", "dask"]
 GEN_DASK = ["generate-revs", SMOKE / "revs.yaml", *sets(GEN)]
-
-
-def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text
-    return lines[0]
 
 
 def dask_set(address: str, workers: int = 2) -> list[str]:

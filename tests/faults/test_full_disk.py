@@ -28,7 +28,7 @@ import yaml
 
 from femdem_cli.io import disk
 from tests.faults.conftest import BX, GEN, SMOKE, sets
-from tests.faults.helpers import run
+from tests.faults.helpers import one_line, run
 
 SIDES = {"select": (".table3.md", ".table3.csv"), "fem-biaxial": (".xdmf", ".xdmf.h5")}
 # a 16 x 32 mesh: a result of 3 MB and a sidecar of 4.6 MB, each more than MIN_FREE (4 MiB)
@@ -36,13 +36,6 @@ SIDES = {"select": (".table3.md", ".table3.csv"), "fem-biaxial": (".xdmf", ".xdm
 # written twice, at row 0 and at the end, however slow the machine (no periodic write between);
 # 41 rows: a result larger than the free space a command starts with (disk.MIN_FREE)
 BIG_FEM = ["mesh.nx=16", "mesh.ny=32", "fem.checkpoint_every=3600", "fem.max_step=5.0e-4"]
-
-
-def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text
-    return lines[0]
 
 
 @pytest.fixture

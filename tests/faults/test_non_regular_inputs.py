@@ -12,14 +12,7 @@ import subprocess
 import pytest
 
 from tests.faults.conftest import SMOKE
-from tests.faults.helpers import femdem
-
-
-def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text
-    return lines[0]
+from tests.faults.helpers import femdem, one_line
 
 
 @pytest.fixture

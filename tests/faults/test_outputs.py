@@ -17,14 +17,7 @@ import pytest
 
 from femdem_cli.io.locks import OutputLock, holder, lock_path
 from tests.faults.conftest import GEN, SMOKE, sets
-from tests.faults.helpers import femdem, here, read_until, run
-
-
-def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text
-    return lines[0]
+from tests.faults.helpers import femdem, here, one_line, read_until, run
 
 
 def gen(cli, out, *extra):

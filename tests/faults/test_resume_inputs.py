@@ -16,7 +16,7 @@ import pytest
 from femdem_cli.errors import InputError
 from femdem_cli.io.inputs import ATTR
 from tests.faults.conftest import BX, SMOKE, sets
-from tests.faults.helpers import here, run
+from tests.faults.helpers import here, one_line, run
 from tests.faults.test_kill_resume import kill_after, status
 
 
@@ -36,12 +36,6 @@ def replace(path, by) -> None:
     tmp = path.with_name(path.name + ".new")
     shutil.copyfile(by, tmp)
     os.replace(tmp, path)
-
-
-def one_line(err: str) -> str:
-    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
 
 
 def test_dem_biaxial_resume_refuses_other_revs_and_takes_the_same_bytes(tmp_path, smoke_files,

@@ -18,6 +18,7 @@ from femdem_cli.config.kinds import model_for
 from femdem_cli.config.sweep import SweepConfig
 from femdem_cli.errors import InputError
 from tests.faults.conftest import SMOKE
+from tests.faults.helpers import one_line
 
 ROOT = Path(__file__).resolve().parents[2]
 ELASTIC = SMOKE / "fe_elastic.yaml"
@@ -26,13 +27,6 @@ EXPLICIT = SMOKE / "fem_explicit.yaml"
 ELASTIC_EXPLICIT = ["mesh.nx=2", "mesh.ny=4", "fem.scheme=explicit",
                     "loading.max_axial_strain=0.01",
                     "fem.explicit={transit_strain: 1.0e-3, ramp_transits: 10, row_every: 1.0e-3}"]
-
-
-def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text
-    return lines[0]
 
 
 # ------------------------------------------------------------------------------ macro steps

@@ -24,6 +24,7 @@ from femdem_cli.io.fem_file import read_fem
 
 from tests.faults.conftest import GEN, SMOKE, sets
 from tests.faults.helpers import femdem, read_until, run
+from tests.faults.helpers import one_line as helpers_one_line
 
 # about 60 implicit steps of 20-30 ms each, the file written after every one
 FEM = ["fem-biaxial", SMOKE / "fe_elastic.yaml", *sets(["loading.max_axial_strain=0.06",
@@ -32,10 +33,9 @@ CODE = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
 def one_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1, text
-    assert "Traceback" not in text and "Exception ignored" not in text, text
-    return lines[0]
+    """helpers.one_line, and no "Exception ignored" either (what a signal in a finaliser says)."""
+    assert "Exception ignored" not in text, text
+    return helpers_one_line(text)
 
 
 def storm(p, sig, rng: random.Random, lo: float, hi: float, limit_s: float = 30.0) -> int:

@@ -10,10 +10,10 @@ import yaml
 
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
-from femdem_cli.errors import InputError, RunFailed
+from femdem_cli.errors import RunFailed
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
-from femdem_cli.fem import explicit as explicit_module
 from femdem_cli.io.fem_file import read_fem
+from tests.coupling.test_explicit_runs import interrupt_at
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke" / "fe_elastic.yaml"
@@ -83,19 +83,7 @@ def test_a_resumed_run_keeps_its_first_warning(tmp_path, monkeypatch):
     first = next(w for w in ref.attrs["warnings"].split("\n") if "quasi-static" in w)
     cfg = config(tmp_path, "r.yaml", transit_strain=0.01, ramp_transits=0, row_every=5e-4)
     out = tmp_path / "r.h5"
-    real = explicit_module.ExplicitSimulation.run
-
-    def interrupted(self, target, on_row=None, on_note=None):
-        def on(rec):
-            on_row(rec)
-            if rec.row == 6:
-                raise KeyboardInterrupt
-        return real(self, target, on, on_note)
-
-    with monkeypatch.context() as m:
-        m.setattr(explicit_module.ExplicitSimulation, "run", interrupted)
-        with pytest.raises(KeyboardInterrupt):
-            run_fem_biaxial(cfg, out)
+    interrupt_at(monkeypatch, 6, cfg, out)
     run_fem_biaxial(cfg, out, resume=True)
     back = read_fem(out)
     assert same(ref, back) == []
