@@ -13,6 +13,7 @@ os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__),
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import shutil  # noqa: E402
+import signal  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -71,7 +72,7 @@ def pytest_xdist_node_collection_finished(node, ids):
         with (shared / "warm.log").open("w") as log:
             _warm.append(subprocess.Popen([sys.executable, "-m", "tests.warm_kernels",
                                            str(shared)], cwd=ROOT, stdout=log,
-                                          stderr=subprocess.STDOUT))
+                                          stderr=subprocess.STDOUT, start_new_session=True))
         (shared / "started").touch()
 
 
@@ -87,7 +88,7 @@ def pytest_unconfigure(config):
     if _controller(config):
         for warm in _warm:
             if warm.poll() is None:   # an interrupted run, or one that needed little
-                warm.kill()
+                os.killpg(warm.pid, signal.SIGKILL)   # its explicit half too
             warm.wait()
         shutil.rmtree(os.environ.pop(SHARED), ignore_errors=True)
 
