@@ -59,6 +59,9 @@ def main() -> None:
     except KeyboardInterrupt:  # between the command's end and here
         code = _stopped()
     interrupts.absorb()  # from here on, a signal only changes the exit code (below)
+    from femdem_cli.io import locks
+
+    locks.release_all()  # a lock a signal kept from its owner's release (none on a clean end)
     late = interrupts.stopped_by()
     if late and code == 0:  # the command had finished: its result is complete
         print("interrupted (after the command had finished: its result is complete)",

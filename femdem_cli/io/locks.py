@@ -97,6 +97,17 @@ def holder(path: Path | str) -> dict | None:
         os.close(fd)
 
 
+# the locks this process holds: what the CLI releases on its way out whatever stopped it (a
+# signal between taking a lock and the caller's ``try`` would otherwise leave NAME.lock)
+_HELD: dict[int, "OutputLock"] = {}
+
+
+def release_all() -> None:
+    """Release every lock this process still holds (the CLI, once its command has ended)."""
+    for lock in list(_HELD.values()):
+        lock.release()
+
+
 class OutputLock:
     """The lock of one result file, held by this process until :meth:`release`."""
 
@@ -104,11 +115,19 @@ class OutputLock:
         self.path = path
         self._fd: int | None = fd
         self.stale = stale  # what a dead run left in the lock file, if anything
+        _HELD[id(self)] = self
 
     @classmethod
     def acquire(cls, path: Path | str) -> "OutputLock":
         """Take the lock of ``path``; InputError (exit 2) when another live run holds it or the
-        folder is not writable."""
+        folder is not writable. Signals wait until the lock is taken and registered."""
+        from femdem_cli import interrupts
+
+        with interrupts.deferred():
+            return cls._acquire(path)
+
+    @classmethod
+    def _acquire(cls, path: Path | str) -> "OutputLock":
         lp = lock_path(path)
         for _ in range(10):  # retries only when a holder removed the file under us
             try:
@@ -157,6 +176,7 @@ class OutputLock:
         raise InputError(f"{path}: could not take its lock {lp} (contended)")
 
     def release(self) -> None:
+        _HELD.pop(id(self), None)
         if self._fd is None:
             return
         try:

@@ -245,3 +245,17 @@ def test_a_full_disk_stops_the_run_cleanly_and_resume_continues(small_disk, tmp_
     assert r.returncode == 0, r.stderr
     with h5py.File(big, "r") as f:
         assert f.attrs["status"] == "completed" and len(f["revs"]) == 8
+
+
+def test_a_lock_its_owner_never_released_goes_with_the_process(tmp_path):
+    """A signal between taking a lock and the caller's try (seen: SIGTERM 0.67 s into a
+    fem-biaxial run left NAME.lock) leaves a lock nobody releases: the CLI releases every lock
+    the process still holds on its way out (io/locks.release_all, from cli.main)."""
+    from femdem_cli.io import locks
+
+    out = tmp_path / "r.h5"
+    locks.OutputLock.acquire(out)                  # its owner is gone before its release
+    assert locks.lock_path(out).exists()
+    locks.release_all()
+    assert not locks.lock_path(out).exists()
+    locks.OutputLock.acquire(out).release()        # and the result can be written again
