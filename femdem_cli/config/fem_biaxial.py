@@ -104,6 +104,24 @@ class TangentConfig(StrictModel):
     n_steps: Annotated[int, Field(ge=1)] = 10
 
 
+class LazyConfig(StrictModel):
+    """Lazy REVs (``coupling/lazy.py``): which Gauss points may take their stress from their
+    REV's elastic operator instead of a DEM call."""
+    threshold: Annotated[float, Field(gt=0, le=0.01, allow_inf_nan=False, description=(
+        "accumulated strain since a point's last DEM call (largest principal |strain|) that "
+        "sends it to the DEM"))] = 1.0e-4
+    ratio_margin: Annotated[float, Field(ge=0, lt=1, description=(
+        "a point whose stress ratio q/p is within this fraction of the highest it reached "
+        "runs the DEM (it is loading: plastic)"))] = 0.05
+    check_every: Annotated[int, Field(ge=1, le=10**6, description=(
+        "rows between checks of the predictor against the DEM"))] = 10
+    check_share: Annotated[float, Field(gt=0, le=1, description=(
+        "of the lazy points, the share a check strains by the DEM"))] = 0.1
+    tolerance: Annotated[float, Field(gt=0, allow_inf_nan=False, description=(
+        "predictor error |sigma_DEM - sigma_pred| / p above which the threshold halves"))] = 0.02
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
 class ExplicitConfig(StrictModel):
     """The explicit scheme's numerics (``fem/explicit.py`` gives the reasons)."""
     transit_strain: Annotated[float, Field(gt=0, le=0.01, allow_inf_nan=False, description=(
@@ -142,6 +160,10 @@ class ExplicitConfig(StrictModel):
         "each REV call returns the mean stress of this fraction of its last DEM steps (0: the "
         "last step's). Measured not to help: its lag doubles the pre-peak error at 0.5 "
         "(docs/explicit.md)"))] = 0.0
+    lazy: Optional[LazyConfig] = Field(None, description=(
+        "lazy REVs (off when absent): points strained little since their last DEM call, "
+        "and below their highest stress ratio, take the stress of their REV's elastic "
+        "operator (coupling/lazy.py)"))
 
 
 class FemConfig(StrictModel):
@@ -201,6 +223,10 @@ class FemBiaxialConfig(StrictModel):
                 and self.dem.integrator != "verlet":
             raise ValueError("dem.integrator: the explicit scheme runs the verlet (leapfrog) "
                              "integrator only")
+        if self.fem.explicit.lazy is not None and (self.fem.scheme != "explicit"
+                                                   or self.material.kind != "dem"):
+            raise ValueError("fem.explicit.lazy: lazy REVs apply to the explicit scheme with "
+                             "material.kind dem only")
         return self
 
     @field_validator("name")

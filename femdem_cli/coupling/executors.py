@@ -97,19 +97,32 @@ class Executor:
     def commit(self) -> None:
         self._call("commit", [() for _ in self.parts])
 
-    def advance(self, hs: np.ndarray, rebuild: bool = False, measure: bool = False) -> dict:
+    def advance(self, hs: np.ndarray, rebuild=False, measure: bool = False,
+                active: np.ndarray | None = None) -> dict:
         """hs (n, 2, 2) -> stress (n, 2, 2), status, steps, cn (n,); the REVs advanced in place
-        (explicit scheme: no trial, nothing to commit)."""
-        return self._merge(self._call("advance", [(a, rebuild, measure)
-                                                  for (a,) in self._split(hs)]))
+        (explicit scheme: no trial, nothing to commit). ``rebuild``: bool or (n,) bool per
+        point; ``active`` (n,) bool: the points this call strains (None: all)."""
+        if active is None and np.ndim(rebuild) == 0:
+            return self._merge(self._call("advance", [(a, rebuild, measure)
+                                                      for (a,) in self._split(hs)]))
+        rb = np.broadcast_to(np.asarray(rebuild, dtype=bool), (self.n,))
+        act = np.ones(self.n, bool) if active is None else np.asarray(active, dtype=bool)
+        return self._merge(self._call("advance", [
+            (hs[idx], rb[idx], measure, act[idx]) for idx in self.parts]))
 
     def perturb(self, hs: np.ndarray) -> dict:
         """hs (n, k, 2, 2) -> stress (n, k, 2, 2), status, steps (n, k); nothing kept."""
         return self._merge(self._call("perturb", self._split(hs)))
 
-    def operator(self, which: str, condensed: bool) -> np.ndarray:
-        return _scatter(self._call("operator", [(which, condensed) for _ in self.parts]),
-                        self.parts, self.n)
+    def operator(self, which: str, condensed: bool, subset: np.ndarray | None = None
+                 ) -> np.ndarray:
+        """(n, 4, 4) contact-list operators; with ``subset`` (n,) bool only those points'."""
+        if subset is None:
+            args = [(which, condensed) for _ in self.parts]
+        else:
+            sub = np.asarray(subset, dtype=bool)
+            args = [(which, condensed, sub[idx]) for idx in self.parts]
+        return _scatter(self._call("operator", args), self.parts, self.n)
 
     def states(self) -> list[RevState]:
         return self.gather(self._call("states", [() for _ in self.parts]))

@@ -141,13 +141,14 @@ class DemLaw:
                         "(the step is cut instead of running the REV)")
         return h_r, rot, cause != "", cause
 
-    def _count(self, res: dict) -> None:
-        """Add a call's DEM work (grains x steps) to the running totals."""
+    def _count(self, res: dict, calls: int | None = None) -> None:
+        """Add a call's DEM work (grains x steps) to the running totals (``calls``: the
+        points that ran, when not all did)."""
         steps = res["steps"]
         grains = self.executor.grains.reshape((-1,) + (1,) * (steps.ndim - 1))
         self.particle_steps += float(np.sum(grains * steps))
         self.forced_particle_steps += float(np.sum(grains * res["forced"]))
-        self.rev_calls += int(steps.size)
+        self.rev_calls += int(steps.size) if calls is None else int(calls)
 
     def evaluate(self, state: State, h: np.ndarray) -> Trial:
         n = h.shape[0]
@@ -171,29 +172,41 @@ class DemLaw:
         return self._last
 
     def advance(self, state: State, h: np.ndarray, measure: bool = False,
-                refresh: bool = False) -> Trial:
+                refresh=False, active: np.ndarray | None = None) -> Trial:
         """The explicit scheme's call: each REV strained by h (in its co-rotational frame)
         from where it is, in place, at ``dem.IN`` and without relaxation; the Trial returned
         is already committed, its state the new committed one (``cn`` only with ``measure``,
-        else the last measured)."""
+        else the last measured). ``refresh`` bool or (n,) bool per point; ``active`` (n,)
+        bool: only those points run (``coupling/lazy.py``), the others keep their state and
+        take no DEM step (their h is ignored)."""
         n = h.shape[0]
+        if active is not None:
+            h = np.where(active[:, None, None], h, 0.0)
         h_r, rot, failed, cause = self._guard(h, state["rotation"])
         if failed.any():
             return Trial(state, h, np.full((n, 2, 2), np.nan), state, failed, {"cause": cause})
         # the committed REVs move in place: no earlier evaluation's trial may be committed now
         self._last = None
-        res = self.executor.advance(h_r, refresh, measure)
-        self._count(res)
+        res = self.executor.advance(h_r, refresh, measure, active)
+        self._count(res, None if active is None else int(np.count_nonzero(active)))
         self.kernel_time += float(np.sum(res["kernel_s"]))
         bad = res["status"] != engine.OK
         for i in np.nonzero(bad)[0]:
             cause[i] = f"REV {engine.STATUS_TEXT.get(int(res['status'][i]), 'failed')}"
-        sig = to_global(res["stress"], rot)
+        sig_r = res["stress"]
         cn = res["cn"] if measure else state["cn"]
-        new = {"stress": sig, "stress_rev": res["stress"], "rotation": rot, "cn": cn,
+        if active is not None:
+            keep = ~np.asarray(active, dtype=bool)
+            sig_r = np.where(keep[:, None, None], state["stress_rev"], sig_r)
+            rot = np.where(keep[:, None, None], state["rotation"], rot)
+            cn = np.where(keep, state["cn"], cn)
+        sig = to_global(sig_r, rot)
+        new = {"stress": sig, "stress_rev": sig_r, "rotation": rot, "cn": cn,
                "token": np.array(-1)}
         # dem_steps (n,): each REV's DEM steps in this call (the explicit rows' per-call figures)
-        stats = {"cause": cause, "not_equilibrium": 0, "dem_steps": np.asarray(res["steps"])}
+        steps = np.asarray(res["steps"])
+        stats = {"cause": cause, "not_equilibrium": 0,
+                 "dem_steps": steps if active is None else steps[np.asarray(active, bool)]}
         if measure:
             stats["cn"] = cn
         return Trial(state, h, sig, new, bad, stats)

@@ -100,16 +100,18 @@ class RevShard:
             raise RuntimeError("commit without a trial state")
         self.committed, self.trial = self.trial, None
 
-    def advance(self, hs: np.ndarray, rebuild: bool, measure: bool) -> dict:
+    def advance(self, hs: np.ndarray, rebuild, measure: bool,
+                active: np.ndarray | None = None) -> dict:
         """Strain every committed REV by its h (m, 2, 2) in place, no relaxation (the explicit
-        scheme): stress (m, 2, 2) in the REV frames, status, steps, reached, cn, forced (m,)."""
+        scheme): stress (m, 2, 2) in the REV frames, status, steps, reached, cn, forced (m,).
+        ``rebuild`` bool or (m,) bool; ``active`` (m,) bool: only those REVs run (None: all)."""
         if self.resident is None:
             self.resident = ResidentBatch(self.committed, self.material, self.point.IN,
                                           self.point.stress_window, self.point.rate_free_stress)
             rebuild = True
         n = numba.config.NUMBA_NUM_THREADS
         numba.set_num_threads(1 if not self.threads else min(n, int(self.threads)))
-        out = self.resident.advance(hs, rebuild, measure)
+        out = self.resident.advance(hs, rebuild, measure, active)
         m = len(self.committed)
         out["reached"] = np.ones(m, np.bool_)
         out["forced"] = np.zeros(m, np.int64)
@@ -128,11 +130,18 @@ class RevShard:
         return {"stress": sig.reshape(m, k, 2, 2), "status": status.reshape(m, k),
                 "steps": steps.reshape(m, k), "forced": forced.reshape(m, k)}
 
-    def operator(self, which: str, condensed: bool) -> np.ndarray:
-        """Contact-list operators (m, 4, 4) of the committed or the trial REVs."""
+    def operator(self, which: str, condensed: bool, subset: np.ndarray | None = None
+                 ) -> np.ndarray:
+        """Contact-list operators (m, 4, 4) of the committed or the trial REVs; with
+        ``subset`` (m,) bool only those (the others zero)."""
         self._sync()
         states = self.committed if which == "committed" or self.trial is None else self.trial
-        return np.stack([contact_operator(st, self.material, condensed) for st in states])
+        if subset is None:
+            return np.stack([contact_operator(st, self.material, condensed) for st in states])
+        out = np.zeros((len(states), 4, 4))
+        for b in np.nonzero(subset)[0]:
+            out[b] = contact_operator(states[b], self.material, condensed)
+        return out
 
     def states(self) -> list[RevState]:
         self._sync()

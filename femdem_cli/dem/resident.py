@@ -62,13 +62,15 @@ from femdem_cli.dem.state import DemParams, RevState, dem_params
 
 
 @njit(cache=True, parallel=True, nogil=True)  # nogil: the signal watcher runs meanwhile
-def _advance(kss, prms, h_all, n_all, rebuild, measure, window, rate_free, sig_all, status_all,
-             steps_all, contacts_all, grains_all):
+def _advance(kss, prms, h_all, n_all, rebuild_all, measure, window, rate_free, sig_all,
+             status_all, steps_all, contacts_all, grains_all):
     m = h_all.shape[0]
     for b in prange(m):
+        if n_all[b] == 0:        # a point left out of this call (lazy): not touched
+            continue
         mean_steps = max(1, int(np.ceil(window * n_all[b]))) if window > 0.0 else 1
         status, k, c, g = strain_through(kss[np.int64(b)], prms[np.int64(b)], h_all[b],
-                                         n_all[b], rebuild, measure, mean_steps, rate_free,
+                                         n_all[b], rebuild_all[b], measure, mean_steps, rate_free,
                                          sig_all[b])
         status_all[b] = status
         steps_all[b] = k
@@ -131,23 +133,31 @@ class ResidentBatch:
         """DEM steps (m,) the increments hs (m, 2, 2) will take."""
         return _ceil_steps(np.ascontiguousarray(hs, dtype=np.float64), self.rate, self.dt)
 
-    def advance(self, hs: np.ndarray, rebuild: bool = False, measure: bool = False) -> dict:
+    def advance(self, hs: np.ndarray, rebuild=False, measure: bool = False,
+                active: np.ndarray | None = None) -> dict:
         """Strain REV b by hs[b] (m, 2, 2) in place -> stress (m, 2, 2) in the REV frames,
-        status, steps (m,) int64, and with ``measure`` cn (m,) (else NaN)."""
+        status, steps (m,) int64, and with ``measure`` cn (m,) (else NaN). ``rebuild``: bool,
+        or (m,) bool per REV; ``active`` (m,) bool: the REVs this call strains (the others
+        take no step and return a zero stress; None: all)."""
         m = len(self.states)
         hs = np.ascontiguousarray(hs, dtype=np.float64)
         n = _ceil_steps(hs, self.rate, self.dt)
+        if active is not None:
+            n[~np.asarray(active, dtype=bool)] = 0
+        rebuild = np.ascontiguousarray(np.broadcast_to(np.asarray(rebuild, dtype=np.bool_), (m,)))
         sig = np.zeros((m, 2, 2))
         status = np.zeros(m, np.int64)
         steps = np.zeros(m, np.int64)
         contacts = np.zeros(m)
         grains = np.zeros(m)
         t0 = time.perf_counter()
-        _advance(self.kss, self.prm, hs, n, bool(rebuild), bool(measure), self.stress_window,
+        _advance(self.kss, self.prm, hs, n, rebuild, bool(measure), self.stress_window,
                  self.rate_free, sig, status, steps, contacts, grains)
         kernel = time.perf_counter() - t0
         raise_if_stopped(status)
         cn = coordination_number(contacts, grains) if measure else np.full(m, np.nan)
+        if active is not None and measure:
+            cn[n == 0] = np.nan
         # the kernel's wall time spread over the points, so that summing over points (and
         # shards) gives the time spent in compiled DEM code (the bench's overhead fraction)
         return {"stress": sig, "status": status, "steps": steps, "cn": np.atleast_1d(cn),

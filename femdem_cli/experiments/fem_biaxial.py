@@ -83,7 +83,8 @@ def element_labels(cfg: FemBiaxialConfig) -> np.ndarray:
 
 def explicit_options(cfg: FemBiaxialConfig) -> ExplicitOptions:
     # the REV call's business (experiments/fem_dem.point_params), not the FE's
-    return ExplicitOptions(**cfg.fem.explicit.model_dump(exclude={"stress_window", "rev_stress"}))
+    return ExplicitOptions(**cfg.fem.explicit.model_dump(
+        exclude={"stress_window", "rev_stress", "lazy"}))
 
 
 def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> Scheme:

@@ -7,6 +7,7 @@ import numpy as np
 
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.coupling.executors import make_executor
+from femdem_cli.coupling.lazy import LazyLaw, LazyOptions
 from femdem_cli.coupling.rev_law import DemLaw
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.errors import InputError
@@ -97,7 +98,7 @@ def check_run_length(cfg: FemBiaxialConfig, revs: dict, material) -> None:
                              f"beyond the {MAX_STEPS_PER_REV:.0e} a run may take")
 
 
-def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
+def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw | LazyLaw:
     if cfg.revs is None:
         raise InputError("revs: material.kind dem needs a REV file (revs: selected.h5, or --revs FILE)")
     wanted = sorted({str(l) for l in labels})
@@ -118,5 +119,9 @@ def make_dem_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> DemLaw:
     def executor(states):
         return make_executor(ex.kind, states, material, point, ex.workers, ex.address, ex.cluster)
 
-    return DemLaw(revs, stress, cn, executor, how=how_of(cfg.fem.tangent.method),
-                  PM=cfg.fem.tangent.PM)
+    law = DemLaw(revs, stress, cn, executor, how=how_of(cfg.fem.tangent.method),
+                 PM=cfg.fem.tangent.PM)
+    lazy = cfg.fem.explicit.lazy
+    if lazy is not None and cfg.fem.scheme == "explicit":
+        return LazyLaw(law, LazyOptions(**lazy.model_dump()))
+    return law

@@ -596,6 +596,9 @@ class _RowTally:
                     cost.particle_steps - self.cost0.particle_steps, self.material_time,
                     self.fe_time, cost.not_equilibrium - self.cost0.not_equilibrium)
         out.update(self.jitter())
+        row_scalars = getattr(self.p.law, "row_scalars", None)
+        if row_scalars is not None:      # a law's own row figures (coupling/lazy.py)
+            out.update(row_scalars())
         return out
 
     def jitter(self) -> dict:

@@ -7,6 +7,8 @@ Layout::
             wall_time, dem_steps, step_cuts, material_time, fe_time, io_time,
             dem_not_equilibrium, kinetic_ratio, macro_steps, sign_flip_share,
             EF_instant_rms, dem_steps_per_call, one_step_call_share}     (k,)
+    /steps/{lazy_share, lazy_error_max, lazy_error_mean, lazy_checks, lazy_operators,
+            shard_imbalance}      (k,) only in runs with fem.explicit.lazy (coupling/lazy.py)
     /fields/{displacement (k,nn,2), gp_stress (k,ng,2,2), gp_dev_strain (k,ng),
              gp_cn (k,ng), gp_localisation (k,ng)}
     /checkpoint/...   everything needed to continue after the last row
@@ -67,6 +69,10 @@ STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iter
              "step_size", "ED", "EF", "wall_time", "dem_steps", "step_cuts", "material_time",
              "fe_time", "io_time", "dem_not_equilibrium", "kinetic_ratio", "macro_steps",
              "sign_flip_share", "EF_instant_rms", "dem_steps_per_call", "one_step_call_share")
+# the lazy REVs' row figures (``coupling/lazy.LazyLaw.row_scalars``): written only by a run
+# that has them, so every other file keeps its layout
+LAZY_KEYS = ("lazy_share", "lazy_error_max", "lazy_error_mean", "lazy_checks",
+             "lazy_operators", "shard_imbalance")
 FIELD_KEYS = ("displacement", "gp_stress", "gp_dev_strain", "gp_cn", "gp_localisation")
 MESH_KEYS = ("nodes", "elements", "gauss_points")
 _STR = h5py.string_dtype("utf-8")
@@ -101,6 +107,9 @@ class FemWriter:
                            if k not in ("status", "status_cause")}
         for k in STEP_KEYS:
             self.rows[k] = list(res.steps.get(k, np.zeros(res.n_steps)))
+        for k in LAZY_KEYS:
+            if k in res.steps:
+                self.rows[k] = list(res.steps[k])
         for k in FIELD_KEYS:
             self.rows[k] = list(res.fields[k])
         ck = read_checkpoint(path)
@@ -120,6 +129,11 @@ class FemWriter:
         write is copied: the file may be written from it much later."""
         for k in STEP_KEYS:
             self.rows[k].append(float(scalars.get(k, 0.0)))
+        for k in LAZY_KEYS:
+            if k in scalars or k in self.rows:
+                # row 0 (before any call) has none: NaN
+                self.rows.setdefault(k, [np.nan] * (self.n_rows - 1)).append(
+                    float(scalars.get(k, np.nan)))
         for k in FIELD_KEYS:
             self.rows[k].append(np.asarray(fields[k], dtype=float))
         if checkpoint is None:
@@ -163,7 +177,8 @@ class FemWriter:
             for k, v in self.mesh.items():
                 dataset(g, k, v)
             g.create_dataset("element_rev", data=self.element_rev, dtype=_STR)
-            for grp, keys in (("steps", STEP_KEYS), ("fields", FIELD_KEYS)):
+            lazy = tuple(k for k in LAZY_KEYS if k in self.rows)
+            for grp, keys in (("steps", STEP_KEYS + lazy), ("fields", FIELD_KEYS)):
                 g = f.create_group(grp)
                 for k in keys:
                     a = np.asarray(self.rows[k][:upto], dtype=float)

@@ -107,8 +107,8 @@ def test_cost_is_counted_whole(tmp_path, selected, reference):
     counted = []
     real = resident.ResidentBatch.advance
 
-    def counting(self, hs, rebuild=False, measure=False):
-        out = real(self, hs, rebuild, measure)
+    def counting(self, hs, rebuild=False, measure=False, active=None):
+        out = real(self, hs, rebuild, measure, active)
         counted.append(float(np.sum(out["steps"] * np.array([st.n for st in self.states]))))
         return out
 
