@@ -129,3 +129,20 @@ def test_the_explicit_figures_are_of_the_explicit_run(bench):
     assert 0 < res["explicit_call_kernel_ms"] and _measured(res["explicit_call_ms"])
     assert res["explicit_call_overhead_fraction"] == pytest.approx(
         1 - res["explicit_call_kernel_ms"] / res["explicit_call_ms"])
+
+
+def test_the_localised_figures_are_of_their_runs(bench):
+    """The past-the-peak keys: each ratio is its run's particle-steps over the floor of that
+    run (both runs to the same strain, over the same points), the lazy run's share recorded."""
+    res, _ = bench
+    full, lazy = res["explicit_localised"], res["explicit_localised_lazy"]
+    for run in (full, lazy):
+        assert run["status"] == "completed" and run["elements"] == 2
+        assert run["strain"] == pytest.approx(0.002, rel=1e-6)
+        assert run["floor_ratio"] == pytest.approx(run["particle_steps"]
+                                                   / run["floor_particle_steps"])
+    assert lazy["floor_particle_steps"] == pytest.approx(full["floor_particle_steps"])
+    assert res["explicit_localised_floor_ratio"] == full["floor_ratio"]
+    assert res["explicit_localised_lazy_floor_ratio"] == lazy["floor_ratio"]
+    assert 0 <= lazy["lazy_share_past_peak"] <= 1 or math.isnan(lazy["lazy_share_past_peak"])
+    assert math.isfinite(res["explicit_localised_lazy_rms"])

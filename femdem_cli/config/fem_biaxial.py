@@ -119,6 +119,9 @@ class LazyConfig(StrictModel):
         "of the lazy points, the share a check strains by the DEM"))] = 0.1
     tolerance: Annotated[float, Field(gt=0, allow_inf_nan=False, description=(
         "predictor error |sigma_DEM - sigma_pred| / p above which the threshold halves"))] = 0.02
+    operator_strain: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False, description=(
+        "a point's predictor operator is recomputed once its REV has been strained by the "
+        "DEM through this much since (a condensation costs thousands of DEM steps)"))] = 1.0e-3
     seed: Annotated[int, Field(ge=0)] = 0
 
 

@@ -17,8 +17,12 @@ yield surface follows. In the REV's co-rotational frame (``frames``)::
 
     (h_r, R) = to_rev_frame(a, R_last),   σ_r = σ_r,last + C_r : h_r,   σ = R σ_r Rᵀ
 
-C_r is computed once per lazy episode (when a point turns lazy; its REV has not moved since),
-and its cost counted (``lazy_operators`` per row).
+C_r is computed when a point turns lazy (its REV has not moved since its last call) and then
+kept while the point's REV has been strained by the DEM through less than
+``operator_strain`` since (the sum of its calls' largest principal |ε|): a condensation costs
+as much as thousands of DEM steps (measured 31 ms for a 400-disk REV, 5 000 of its steps;
+the affine operator 0.5 ms, but it ignores the grains' relaxation), so it is computed a few
+times per point over a run, not at every episode (``lazy_operators`` per row counts them).
 
 A point runs the DEM (and is strained through its whole accumulated increment in one call, at
 the rate of ``dem.IN`` as every call) when
@@ -38,7 +42,8 @@ halves (kept in the state, so a resumed run continues with it).
 State (a mapping, never changed in place): ``stress`` (n, 2, 2) the current stress (DEM or
 predicted), ``cn`` (n,), ``dem`` the wrapped :class:`DemLaw`'s state at each point's last DEM
 call, ``pending`` (n, 2, 2) the accumulated increment a, ``c_r`` (n, 4, 4) and ``c_ok`` (n,)
-the predictor operators, ``eta_max`` (n,), ``rebuild`` (n,) the neighbour-list rebuilds a lazy
+the predictor operators, ``op_strain`` (n,) the DEM strain since each was computed,
+``eta_max`` (n,), ``rebuild`` (n,) the neighbour-list rebuilds a lazy
 point owes (a sync point it skipped: taken at its next call, so that a resumed run rebuilds
 where the uninterrupted one did), ``threshold`` () and ``rows`` () the sync points so far.
 """
@@ -61,6 +66,7 @@ class LazyOptions:
     check_every: int = 10
     check_share: float = 0.1
     tolerance: float = 0.02
+    operator_strain: float = 1.0e-3
     seed: int = 0
 
 
@@ -119,11 +125,12 @@ class LazyLaw:
         n = len(labels)
         return {"stress": dem["stress"], "cn": dem["cn"], "dem": dem,
                 "pending": np.zeros((n, 2, 2)), "c_r": np.zeros((n, 4, 4)),
-                "c_ok": np.zeros(n, bool), "eta_max": stress_ratio(dem["stress"]),
+                "c_ok": np.zeros(n, bool), "op_strain": np.zeros(n),
+                "eta_max": stress_ratio(dem["stress"]),
                 "rebuild": np.zeros(n, bool), "threshold": np.array(self.opt.threshold),
                 "rows": np.array(0, np.int64)}
 
-    _OWN = ("stress", "cn", "pending", "c_r", "c_ok", "eta_max", "rebuild", "threshold", "rows")
+    _OWN = ("stress", "cn", "pending", "c_r", "c_ok", "op_strain", "eta_max", "rebuild", "threshold", "rows")
 
     def state_arrays(self, state: State) -> dict:
         out = {k: np.array(state[k]) for k in self._OWN}
@@ -155,13 +162,14 @@ class LazyLaw:
         thr = float(state["threshold"])
         lazy = ((major_strain(a) < thr)
                 & (stress_ratio(state["stress"]) < (1.0 - o.ratio_margin) * state["eta_max"]))
-        c_r, c_ok = state["c_r"], state["c_ok"]
+        c_r, c_ok, op_strain = state["c_r"], state["c_ok"], state["op_strain"]
         need = lazy & ~c_ok
         if need.any():
             # the REV of a point turning lazy is where its last DEM call left it
             c_r = np.where(need[:, None, None],
                            self.inner.executor.operator("committed", True, need), c_r)
             c_ok = c_ok | need
+            op_strain = np.where(need, 0.0, op_strain)
             self._row["operators"] += int(np.count_nonzero(need))
         check = np.zeros(n, bool)
         if refresh and rows % o.check_every == 0 and lazy.any():
@@ -185,9 +193,10 @@ class LazyLaw:
                 self._record_check(dem["stress"][check], full[check])
                 thr = self._tighten(thr)
         eta = stress_ratio(dem["stress"])
+        op_strain = np.where(active, op_strain + major_strain(a), op_strain)
         new = {"stress": stress, "cn": np.where(active, dem["cn"], state["cn"]), "dem": dem,
                "pending": np.where(active[:, None, None], 0.0, a), "c_r": c_r,
-               "c_ok": c_ok & ~active,
+               "c_ok": c_ok & ~(op_strain > o.operator_strain), "op_strain": op_strain,
                "eta_max": np.where(active, np.maximum(state["eta_max"], eta), state["eta_max"]),
                "rebuild": owed & ~active, "threshold": np.array(thr),
                "rows": np.array(rows, np.int64)}

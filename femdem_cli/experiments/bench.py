@@ -22,7 +22,8 @@
   ``paper_scale_estimate_h`` from a real 5 x 10 run, ``state_transfer``):
   ``experiments/bench_coupled.py``; the explicit scheme's (``explicit_paper_scale_min``,
   ``explicit_floor_ratio``, ``explicit_overhead_fraction``, ``explicit_call_profile``):
-  ``experiments/bench_explicit.py``.
+  ``experiments/bench_explicit.py``; past the peak (``explicit_localised_floor_ratio`` and
+  its lazy twin, from a real localised 4 × 8 run to 3 %): ``experiments/bench_localised.py``.
 ``quick`` shrinks everything (100 disks, one repeat, 0.5% strain) for smoke tests.
 """
 
@@ -271,6 +272,10 @@ def run_bench(out: Path | None, quick: bool = False, reporter: Reporter = SILENT
     from femdem_cli.experiments.bench_explicit import run_explicit_bench
 
     res.update(run_explicit_bench(st, mat, r["wall_time"], r["dem_steps"], quick, reporter))
+    reporter.log("bench: explicit FEM x DEM run past the peak")
+    from femdem_cli.experiments.bench_localised import run_localised_bench
+
+    res.update(run_localised_bench(quick, reporter))
     res["rev_call_ms"] = 1e3 * res["rev_call_s"]   # the REV call timed above, in ms
     res["paper_scale_target_h"] = 2.0
     res["load_average_end"] = list(os.getloadavg())

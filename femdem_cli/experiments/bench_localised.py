@@ -138,8 +138,8 @@ def rms_against(rows: dict, ref: dict) -> float:
 
 def run_localised_bench(quick: bool = False, reporter: Reporter = SILENT) -> dict:
     workers = os.cpu_count() or 1
-    n, nx, ny, strain = (40, 2, 4, 0.004) if quick else (100, NX, NY, STRAIN)
-    weak = (0, 1) if quick else WEAK_ELEMENT
+    n, nx, ny, strain = (40, 1, 2, 0.002) if quick else (100, NX, NY, STRAIN)
+    weak = (0, 0) if quick else WEAK_ELEMENT
     reporter.log(f"bench: localised specimen ({n}-disk REVs, {nx}x{ny})")
     revs, mat = localised_revs(n)
     full = localised_run(revs, mat, None, workers, nx, ny, strain, weak=weak, reporter=reporter)
