@@ -99,7 +99,7 @@ def localised_run(revs: dict[str, RevState], mat: DemParams, lazy: LazyOptions |
     finally:
         law.close()
     s = {k: np.array([r.scalars.get(k, np.nan) for r in rows]) for k in rows[-1].scalars}
-    dev = rows[-1].dev_strain
+    dev = rows[-1].gp_dev_strain
     el = element_of_gauss_point(mesh)
     by_element = np.bincount(el, weights=dev) / np.bincount(el)
     weak_index = weak[1] * nx + weak[0]
