@@ -10,7 +10,7 @@ import re
 from pathlib import Path
 from typing import Annotated, List, Literal, Optional
 
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_serializer, model_validator
 
 from femdem_cli.config.base import StrictModel
 from femdem_cli.config.common import DemNumerics, ExecutorConfig
@@ -63,18 +63,66 @@ class PatternConfig(StrictModel):
         return self
 
 
+class WeakSpotConfig(StrictModel):
+    """One weakened element: the one containing the point ``at`` (mesh units, origin at the
+    bottom-left corner; a point on an edge between elements belongs to the element above /
+    to the right), so that it sits at the same physical place on every mesh."""
+    at: Annotated[List[Annotated[float, Field(allow_inf_nan=False)]],
+                  Field(min_length=2, max_length=2)]
+    factor: Annotated[float, Field(gt=0, le=1, description=(
+        "the element's yield curve (initial, softening and residual) times this"))]
+
+
+_SOFTENING_KEYS = ("yield_stress", "softening_modulus", "residual_yield_stress")
+_PLASTIC_KEYS = _SOFTENING_KEYS + ("weak",)
+
+
 class MaterialConfig(StrictModel):
-    kind: Literal["dem", "linear_elastic", "neo_hookean"] = "dem"
+    kind: Literal["dem", "linear_elastic", "neo_hookean", "softening_plasticity"] = "dem"
     E: Optional[PosFloat] = None
     nu: Optional[Annotated[float, Field(gt=-1.0, lt=0.5)]] = None
+    # softening_plasticity (fem/softening.py): von Mises, sigma_y = max(sy0 - S kappa, s_res)
+    yield_stress: Optional[PosFloat] = Field(None, description="initial yield stress sy0 "
+                                             "(von Mises equivalent stress)")
+    softening_modulus: Optional[Annotated[float, Field(ge=0, allow_inf_nan=False)]] = Field(
+        None, description="S >= 0: the yield stress falls by S per unit equivalent plastic "
+                          "strain kappa (the hardening modulus is -S); S < 3G")
+    residual_yield_stress: Optional[Annotated[float, Field(ge=0, allow_inf_nan=False)]] = Field(
+        None, description="the yield stress it softens to, <= yield_stress")
+    weak: Optional[WeakSpotConfig] = None
+
+    @model_serializer(mode="wrap")
+    def _without_unset_plastic_keys(self, handler):
+        # the keys of softening_plasticity are left out where null, so that every other
+        # material dumps the text it did before they existed: the config stored in a result
+        # (and a resume's comparison with it) stays what it was, bitwise
+        data = handler(self)
+        return {k: v for k, v in data.items() if not (k in _PLASTIC_KEYS and v is None)}
 
     @model_validator(mode="after")
     def _params(self):
         if self.kind == "dem":
             if self.E is not None or self.nu is not None:
-                raise ValueError("material: E and nu apply to linear_elastic and neo_hookean only")
+                raise ValueError("material: E and nu apply to linear_elastic, neo_hookean and "
+                                 "softening_plasticity only")
         elif self.E is None or self.nu is None:
             raise ValueError(f"material: kind {self.kind} needs E and nu")
+        if self.kind != "softening_plasticity":
+            for key in _PLASTIC_KEYS:
+                if getattr(self, key) is not None:
+                    raise ValueError(f"material.{key} applies to kind softening_plasticity only")
+            return self
+        for key in _SOFTENING_KEYS:
+            if getattr(self, key) is None:
+                raise ValueError(f"material.{key}: kind softening_plasticity needs it")
+        if self.residual_yield_stress > self.yield_stress:
+            raise ValueError(f"material.residual_yield_stress {self.residual_yield_stress:g} "
+                             f"must be <= material.yield_stress {self.yield_stress:g}")
+        three_g = 3.0 * self.E / (2.0 * (1.0 + self.nu))
+        if not self.softening_modulus < three_g:
+            raise ValueError(f"material.softening_modulus {self.softening_modulus:g} must be "
+                             f"below 3G = {three_g:.4g} (the return map has no unique "
+                             "solution beyond)")
         return self
 
 
@@ -201,6 +249,16 @@ class FemBiaxialConfig(StrictModel):
                 and self.dem.integrator != "verlet":
             raise ValueError("dem.integrator: the explicit scheme runs the verlet (leapfrog) "
                              "integrator only")
+        return self
+
+    @model_validator(mode="after")
+    def _weak_in_mesh(self):
+        weak, m = self.material.weak, self.mesh
+        if weak is not None:
+            x, y = weak.at
+            if not (0 <= x <= m.width and 0 <= y <= m.height):
+                raise ValueError(f"material.weak.at [{x:g}, {y:g}] is outside the "
+                                 f"{m.width:g} x {m.height:g} specimen")
         return self
 
     @field_validator("name")

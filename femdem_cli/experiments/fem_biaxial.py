@@ -32,10 +32,12 @@ from femdem_cli.fem.explicit import ExplicitOptions, ExplicitSimulation
 from femdem_cli.fem.record import RowRecord, Scheme
 from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.materials_elastic import LinearElastic, lame
-from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
+from femdem_cli.fem.mesh import (element_at, element_of_gauss_point, gauss_point_coordinates,
+                                 rectangle_mesh)
 from femdem_cli.fem.neo_hookean import NeoHookean
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
 from femdem_cli.fem.tangent_methods import policy_of
+from femdem_cli.fem.softening import SofteningPlasticity
 from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_labels
 from femdem_cli.io import inputs as input_files
 from femdem_cli.io.fem_file import FemWriter, read_fem
@@ -58,11 +60,25 @@ def make_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> GaussPointLaw:
         return make_dem_law(cfg, labels)
     if m.kind == "linear_elastic":
         return LinearElastic(m.E, m.nu)
+    if m.kind == "softening_plasticity":
+        return SofteningPlasticity(m.E, m.nu, m.yield_stress, m.softening_modulus,
+                                   m.residual_yield_stress, yield_factors(cfg))
     _, mu = lame(m.E, m.nu)
     if mu <= cfg.loading.confining_pressure:
         raise InputError(f"material.E: neo_hookean needs shear modulus E/2(1+nu) = {mu:.4g} > "
                          f"loading.confining_pressure = {cfg.loading.confining_pressure}")
     return NeoHookean(m.E, m.nu)
+
+
+def yield_factors(cfg: FemBiaxialConfig) -> np.ndarray:
+    """(ng,) the yield factor of each Gauss point: ``material.weak.factor`` in the element
+    containing ``material.weak.at``, 1 elsewhere."""
+    mc, weak = cfg.mesh, cfg.material.weak
+    mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
+    factor = np.ones(mesh.n_elements)
+    if weak is not None:
+        factor[element_at(mesh, *weak.at)] = weak.factor
+    return factor[element_of_gauss_point(mesh)]
 
 
 def element_labels(cfg: FemBiaxialConfig) -> np.ndarray:

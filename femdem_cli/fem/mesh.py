@@ -87,3 +87,14 @@ def gauss_point_coordinates(mesh: RectangleMesh, x: np.ndarray | None = None) ->
 def element_of_gauss_point(mesh: RectangleMesh) -> np.ndarray:
     """Element index of each Gauss point (ng,)."""
     return np.repeat(np.arange(mesh.n_elements), 4)
+
+
+def element_at(mesh: RectangleMesh, x: float, y: float) -> int:
+    """Index of the element containing the reference point (x, y) (origin bottom-left); a
+    point on an edge between elements belongs to the one above / to the right, the far
+    sides to the last column / row."""
+    ix = min(int(np.floor(x / mesh.width * mesh.nx)), mesh.nx - 1)
+    iy = min(int(np.floor(y / mesh.height * mesh.ny)), mesh.ny - 1)
+    if ix < 0 or iy < 0:
+        raise ValueError(f"point ({x:g}, {y:g}) is outside the mesh")
+    return iy * mesh.nx + ix
