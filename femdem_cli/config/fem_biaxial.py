@@ -251,15 +251,16 @@ class FemBiaxialConfig(StrictModel):
                              "integrator only")
         return self
 
-    @model_validator(mode="after")
-    def _weak_in_mesh(self):
-        weak, m = self.material.weak, self.mesh
-        if weak is not None:
-            x, y = weak.at
-            if not (0 <= x <= m.width and 0 <= y <= m.height):
+    @field_validator("material")
+    @classmethod
+    def _weak_in_mesh(cls, m: MaterialConfig, info: ValidationInfo) -> MaterialConfig:
+        mesh = info.data.get("mesh")
+        if m.weak is not None and mesh is not None:
+            x, y = m.weak.at
+            if not (0 <= x <= mesh.width and 0 <= y <= mesh.height):
                 raise ValueError(f"material.weak.at [{x:g}, {y:g}] is outside the "
-                                 f"{m.width:g} x {m.height:g} specimen")
-        return self
+                                 f"{mesh.width:g} x {mesh.height:g} specimen")
+        return m
 
     @field_validator("name")
     @classmethod
