@@ -21,7 +21,7 @@ on every mesh (``material.weak.at``), then per mesh:
   above the residual plateau (the softening energy, what a band width scales);
 * the row diagnostics of quasi-statics (EF, kinetic_ratio after the ramp, the file's verdict).
 
-Writes DIR/summary.json and DIR/summary.csv and a figure (q/σ0 curves, the ε_d excess profile
+Writes DIR/summary.json, DIR/summary.csv, DIR/summary.md (the table) and a figure (q/σ0 curves, the ε_d excess profile
 across the band, the width against the element size).
 
 ``--regularisation`` takes a YAML mapping (e.g. ``"{kind: second_gradient, D: 0.05}"``) and
@@ -166,7 +166,7 @@ def measure(cfg: FemBiaxialConfig, out: Path) -> dict:
            "quasi_static": bool(r.attrs.get("quasi_static", False)),
            "macro_steps": int(np.sum(np.asarray(r.steps["macro_steps"]))),
            "wall_time_s": float(r.attrs.get("wall_time_total", float("nan")))}
-    curves = {"axial_strain": ea, "q_over_p": q, "fq": en["fq"], "d": en["d"]}
+    curves = {"axial_strain": ea, "q_over_p": q, "fq": en["fq"], "d": en["d"], "field": (x, dev)}
     if band.localised:
         curves["profile"] = profile(x, dev, band, h)
     return row, curves
@@ -178,7 +178,19 @@ def figure(rows: list[dict], curves: list[dict], path: Path, title: str) -> None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.6))
+    n = len(rows)
+    fig = plt.figure(figsize=(15, 9.5))
+    grid = fig.add_gridspec(2, max(3, n), height_ratios=[1, 1.25])
+    ax = [fig.add_subplot(grid[0, i]) for i in range(3)]
+    for i, (row, c) in enumerate(zip(rows, curves)):     # the bands themselves, last row
+        a = fig.add_subplot(grid[1, i])
+        nx, ny = (int(v) for v in row["mesh"].split("x"))
+        el = c["field"][1].reshape(ny, nx, 4).mean(axis=2)         # element means, e = iy nx + ix
+        im = a.imshow(el, origin="lower", extent=(0, 1, 0, 2), cmap="viridis",
+                      vmax=np.quantile(el, 0.995))
+        fig.colorbar(im, ax=a, fraction=0.08, shrink=0.8)
+        a.set_title(f"ε_d at {100 * row['axial_strain']:.3g} %: {row['mesh']}", fontsize=9)
+        a.set_xticks([0, 0.5, 1])
     for row, c in zip(rows, curves):
         lab = f"{row['mesh']} (h = {row['element_size']:.3g})"
         ax[0].plot(100 * c["axial_strain"], c["q_over_p"], label=lab)
@@ -197,7 +209,11 @@ def figure(rows: list[dict], curves: list[dict], path: Path, title: str) -> None
     for m, ls in ((1, "--"), (2, ":")):
         ax[2].loglog(hh, m * hh, color="0.5", ls=ls, label=f"{m} element{'s' if m > 1 else ''}")
     ax[2].set(xlabel="element size h (specimen units)", ylabel="band width (specimen units)",
-              title="band width against element size")
+              title="band width (FWHM) against element size")
+    ax[2].set_xticks(h, [f"{v:.3g}" for v in h])
+    ax[2].set_xticks([], minor=True)
+    ax[2].set_yticks(w, [f"{v:.3g}" for v in w])
+    ax[2].set_yticks([], minor=True)
     for a in ax:
         a.legend(fontsize=8)
         a.grid(alpha=0.3)
@@ -206,6 +222,22 @@ def figure(rows: list[dict], curves: list[dict], path: Path, title: str) -> None
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def table(rows: list[dict]) -> str:
+    """The study's rows as a markdown table (docs/fem.md)."""
+    head = ("| mesh | h | width (specimen units) | width / H | width (elements) | inclination (°) "
+            "| through weak | peak q/σ0 (at ε_a) | q/σ0 at the end | dissipated after the peak "
+            "| softening energy (law) | max EF, kinetic ratio | macro steps, run time |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    body = "".join(
+        f"| {r['mesh']} | {r['element_size']:.4g} | {r['width']:.4g} | {r['width_over_height']:.4g} "
+        f"| {r['width_elements']:.3g} | {r['inclination_deg']:.1f} | {'yes' if r['through_weak'] else 'no'} "
+        f"| {r['peak_q_over_p']:.4g} ({100 * r['peak_strain']:.3g} %) | {r['end_q_over_p']:.4g} "
+        f"| {r['dissipated_post_peak']:.4g} | {r['softening_energy']:.4g} "
+        f"| {r['max_EF']:.2g}, {r['max_kinetic_ratio']:.2g} | {r['macro_steps']}, {r['wall_time_s']:.0f} s |\n"
+        for r in rows)
+    return head + body
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -218,6 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--figure", type=Path, default=None,
                     help="default docs/figures/mesh_study_{unregularised,regularised}.png")
     ap.add_argument("--resume", action="store_true", help="continue or keep finished runs")
+    ap.add_argument("--measure-only", action="store_true",
+                    help="measure the results already in --out, run nothing")
     args = ap.parse_args(argv)
     reg = None
     if args.regularisation is not None:
@@ -231,8 +265,11 @@ def main(argv: list[str] | None = None) -> int:
         cfg = config(nx, ny, reg, args.max_strain)
         out = args.out / f"fem_{cfg.name}.h5"
         t0 = time.perf_counter()
-        status = run_fem_biaxial(cfg, out, overwrite=not args.resume, resume=args.resume
-                                 and out.exists())
+        if args.measure_only:
+            status = "measured"
+        else:
+            status = run_fem_biaxial(cfg, out, overwrite=not args.resume,
+                                     resume=args.resume and out.exists())
         row, c = measure(cfg, out)
         row["run_s"] = time.perf_counter() - t0
         rows.append(row)
@@ -248,6 +285,7 @@ def main(argv: list[str] | None = None) -> int:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+    (args.out / "summary.md").write_text(table(rows))
     name = "regularised" if reg is not None else "unregularised"
     fig = args.figure or ROOT / "docs" / "figures" / f"mesh_study_{name}.png"
     figure(rows, curves, fig, f"Softening law, biaxial, smooth platens, one weak element: {name}"
