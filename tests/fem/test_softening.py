@@ -12,7 +12,7 @@ import yaml
 
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
-from femdem_cli.errors import InputError
+from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.fem_biaxial import make_law, run_fem_biaxial, yield_factors
 from femdem_cli.fem.biaxial import BiaxialSimulation
 from femdem_cli.fem.material import numerical_tangent
@@ -379,3 +379,25 @@ def test_runner_runs_the_law_on_both_schemes(tmp_path, scheme):
 
 # the implicit scheme's peak q/σ0 of that 2 × 4 test (measured; the explicit gives 2.193)
 PEAK_2x4 = 2.183
+
+
+def test_explicit_resume_after_a_budget_stop_is_bitwise(tmp_path):
+    """Stopped by its macro-step budget near the peak (600 of 998 steps), then resumed: the
+    rows and fields are the uninterrupted run's, bit for bit (the timing columns aside)."""
+    fem = {"scheme": "explicit", "checkpoint_every": 0.0,
+           "explicit": {"transit_strain": 2e-4, "row_every": 5e-4}}
+    mat = {**SOFT, "weak": {"at": [0.5, 1.0], "factor": 0.9}}
+    whole = config(tmp_path, mat, fem=fem)
+    run_fem_biaxial(whole, tmp_path / "a.h5")
+    budget = config(tmp_path, mat, fem={**fem, "explicit": {**fem["explicit"],
+                                                            "max_macro_steps": 600}})
+    with pytest.raises(RunFailed, match="budget_reached"):
+        run_fem_biaxial(budget, tmp_path / "b.h5")
+    assert run_fem_biaxial(whole, tmp_path / "b.h5", resume=True) == "completed"
+    a, b = read_fem(tmp_path / "a.h5"), read_fem(tmp_path / "b.h5")
+    timing = {"wall_time", "material_time", "fe_time", "io_time"}
+    for k in set(a.steps) - timing:
+        assert np.asarray(a.steps[k]).tobytes() == np.asarray(b.steps[k]).tobytes(), k
+    for k in a.fields:
+        assert np.asarray(a.fields[k]).tobytes() == np.asarray(b.fields[k]).tobytes(), k
+    assert np.asarray(a.steps["q_over_p"]).argmax() < len(a.steps["q_over_p"]) - 1
