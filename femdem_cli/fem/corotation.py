@@ -1,12 +1,12 @@
-"""Co-rotational frame of an analytic Gauss-point law, with its exact operator.
+"""Co-rotational frame of an analytic Gauss-point law: its exact operator.
 
 The convention of the REV law (``coupling/frames.py``, docs/coupling.md), restated here
 because ``fem/`` may not import ``coupling/``: each point carries R_n (n, 2, 2) from its local
 frame to the global one (kept as a matrix, as the REV law keeps it). A step's ΔF = I + h is pulled back, F_r = R_nᵀ ΔF R_n = R_Δ U (polar),
 the local law is strained by the symmetric h_r = U − I, and its stress is pushed forward with
-R_{n+1} = R_n R_Δ: σ = R_{n+1} σ_r R_{n+1}ᵀ. The products are written out by component (the
-2 × 2 stacked matmuls of ``frames`` cost 16 ms a call on 12 800 points, most of an explicit
-macro step of a 40 × 80 mesh).
+R_{n+1} = R_n R_Δ: σ = R_{n+1} σ_r R_{n+1}ᵀ. The step itself is compiled with the law that
+uses it (``softening_kernel.py``, the same formulas written out by component); here is what
+the implicit scheme's tangent needs.
 
 :func:`corotated_operator` differentiates σ(h) exactly (not only at h = 0, as
 ``frames.operator_to_global`` does for the REV), so an analytic law's Newton stays quadratic
@@ -31,43 +31,12 @@ def polar(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     c, s = np.cos(theta), np.sin(theta)
     R = np.empty_like(F)
     R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = c, -s, s, c
-    U = np.empty_like(F)                 # Rᵀ F, symmetrised (round-off)
+    U = np.empty_like(F)                 # Rᵀ F, symmetrised (round-off), written out
     U[:, 0, 0] = c * F[:, 0, 0] + s * F[:, 1, 0]
     U[:, 1, 1] = -s * F[:, 0, 1] + c * F[:, 1, 1]
     U[:, 0, 1] = U[:, 1, 0] = 0.5 * ((c * F[:, 0, 1] + s * F[:, 1, 1])
                                      + (-s * F[:, 0, 0] + c * F[:, 1, 0]))
     return R, U
-
-
-def rotate(A: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """R A Rᵀ (n, 2, 2) for A (n, 2, 2) and R = [[c, −s], [s, c]] given by c, s (n,): written
-    out, about ten times faster than stacked matmuls for the 2 × 2 blocks."""
-    a, b, d, e = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
-    cc, ss, cs = c * c, s * s, c * s
-    out = np.empty_like(A)
-    out[:, 0, 0] = cc * a - cs * (b + d) + ss * e
-    out[:, 0, 1] = cs * (a - e) + cc * b - ss * d
-    out[:, 1, 0] = cs * (a - e) + cc * d - ss * b
-    out[:, 1, 1] = ss * a + cs * (b + d) + cc * e
-    return out
-
-
-def to_local(h: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Global step gradients h (n, 2, 2) and rotations R_n (n, 2, 2) -> (h_r = U − I,
-    R_{n+1}) both (n, 2, 2)."""
-    c, s = rotation[:, 0, 0], rotation[:, 1, 0]
-    dR, U = polar(rotate(EYE + h, c, -s))
-    cd, sd = dR[:, 0, 0], dR[:, 1, 0]
-    R1 = np.empty_like(rotation)
-    R1[:, 0, 0] = R1[:, 1, 1] = c * cd - s * sd
-    R1[:, 1, 0] = s * cd + c * sd
-    R1[:, 0, 1] = -R1[:, 1, 0]
-    return U - EYE, R1
-
-
-def to_global(sig_r: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-    """σ = R σ_r Rᵀ for (n, 2, 2) arrays."""
-    return rotate(sig_r, rotation[:, 0, 0], rotation[:, 1, 0])
 
 
 def corotated_operator(c_r: np.ndarray, sig_r: np.ndarray, h: np.ndarray,

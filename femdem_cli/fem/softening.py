@@ -11,11 +11,12 @@ would tilt the band by its friction angle but brings the apex and the volumetric
 
 Formulation (local frame; docs/fem.md, "Softening verification law"):
 
-* Step: h_r = U − I (``corotation.to_local``), Δε = h_r in-plane, Δε_zz = 0. Elastic trial
+* Step (compiled, ``softening_kernel.py``): h_r = U − I (the frame of ``corotation.py``),
+  Δε = h_r in-plane, Δε_zz = 0. Elastic trial
   σ_tr = σ_n + λ tr Δε I + 2G Δε (3D: σ_zz is a state), s_tr its deviator,
   q_tr = sqrt(3/2 s_tr:s_tr).
 * Yield stress per point: σ_y(κ) = f · max(σ_y0 − S κ, σ_res), κ the equivalent plastic strain,
-  S ≥ 0 the softening rate (σ_y falls by S per unit κ; the brief's H = −S), f the point's
+  S ≥ 0 the softening rate (σ_y falls by S per unit κ; the hardening modulus is −S), f the point's
   ``yield_factor`` (1; below 1 in a weak element: the whole curve is scaled, so κ_r =
   (σ_y0 − σ_res)/S, where the residual is reached, is the same everywhere).
 * Radial return: plastic where q_tr > σ_y(κ_n); Δκ solves q_tr − 3G Δκ = σ_y(κ_n + Δκ),
@@ -48,7 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femdem_cli.fem.corotation import EYE, corotated_operator, to_global, to_local
+from femdem_cli.fem import softening_kernel as kern
+from femdem_cli.fem.corotation import EYE, corotated_operator
 from femdem_cli.fem.material import AnalyticLaw, State
 from femdem_cli.fem.materials_elastic import isotropic_operator, lame
 
@@ -104,36 +106,29 @@ class SofteningPlasticity(AnalyticLaw):
         k1 = np.minimum(kappa, self.kappa_r)
         return factor * (sy0 * k1 - 0.5 * S * k1 * k1 + sr * (kappa - k1))
 
-    # -- the return map (local frame) -------------------------------------------------------
-    def _return(self, state: State, eps: np.ndarray) -> dict:
-        """Radial return of every point for the symmetric local strain increment eps
-        (n, 2, 2) from ``state``; returns the new local arrays and what the operator needs."""
-        G, lam = self.G, self.lam
-        f = state["yield_factor"]
-        kap = state["kappa"]
-        tr = eps[:, 0, 0] + eps[:, 1, 1]
-        st = state["stress_local"] + lam * tr[:, None, None] * EYE + 2.0 * G * eps
-        szz = state["stress_zz"] + lam * tr
-        p = (st[:, 0, 0] + st[:, 1, 1] + szz) / 3.0
-        s = st - p[:, None, None] * EYE
-        s_zz = szz - p
-        norm = np.sqrt(s[:, 0, 0] ** 2 + s[:, 1, 1] ** 2 + 2.0 * s[:, 0, 1] ** 2 + s_zz ** 2)
-        q = np.sqrt(1.5) * norm
-        plastic = q > self.yield_curve(kap, f)
-        S, sy0 = self.softening_modulus, self.yield_stress
-        dk = (q - f * (sy0 - S * kap)) / (3.0 * G - f * S)
-        residual = kap + dk > self.kappa_r
-        dk = np.where(residual, (q - f * self.residual_yield_stress) / (3.0 * G), dk)
-        dk = np.where(plastic, dk, 0.0)
-        ratio = np.where(plastic, dk / np.where(plastic, q, 1.0), 0.0)      # Δκ / q_tr
-        sig = st - (3.0 * G * ratio)[:, None, None] * s
-        return {"stress_local": sig, "stress_zz": szz - 3.0 * G * ratio * s_zz,
-                "plastic_strain": state["plastic_strain"] + (1.5 * ratio)[:, None, None] * s,
-                "kappa": kap + dk, "plastic": plastic, "residual": residual,
-                "s": s, "norm": norm, "q": q, "dk": dk}
+    # -- the step (compiled: softening_kernel.py) -------------------------------------------
+    def _step(self, state: State, h: np.ndarray) -> dict:
+        """Every point strained by h (n, 2, 2) from ``state``: the new state's arrays and what
+        the operator needs (trial deviator, q_tr, Δκ, the plastic / residual / bad flags)."""
+        n = h.shape[0]
+        out = {"stress": np.empty((n, 2, 2)), "stress_local": np.empty((n, 2, 2)),
+               "stress_zz": np.empty(n), "plastic_strain": np.empty((n, 2, 2)),
+               "kappa": np.empty(n), "rotation": np.empty((n, 2, 2)), "s": np.empty((n, 3)),
+               "s_zz": np.empty(n), "q": np.empty(n), "dk": np.empty(n),
+               "plastic": np.empty(n, bool), "residual": np.empty(n, bool),
+               "bad": np.empty(n, bool)}
+        c = np.ascontiguousarray
+        kern.advance(c(h, dtype=float), c(state["rotation"]), c(state["stress_local"]),
+                     c(state["stress_zz"]), c(state["plastic_strain"]), c(state["kappa"]),
+                     c(state["yield_factor"]), self.lam, self.G, self.yield_stress,
+                     self.softening_modulus, self.residual_yield_stress, float(self.kappa_r),
+                     *(out[k] for k in ("stress", "stress_local", "stress_zz", "plastic_strain",
+                                        "kappa", "rotation", "s", "s_zz", "q", "dk",
+                                        "plastic", "residual", "bad")))
+        return out
 
     def _local_operator(self, r: dict, f: np.ndarray) -> np.ndarray:
-        """C_r (n, 4, 4) = dσ_r/dh_r of the return ``r`` (elastic where it did not yield)."""
+        """C_r (n, 4, 4) = dσ_r/dh_r of the step ``r`` (elastic where it did not yield)."""
         n = len(f)
         G = self.G
         pl = r["plastic"]
@@ -144,36 +139,24 @@ class SofteningPlasticity(AnalyticLaw):
         theta = 1.0 - 3.0 * G * r["dk"][pl] / q
         hp = np.where(r["residual"][pl], 0.0, -f[pl] * self.softening_modulus)
         theta_bar = 3.0 * G / (3.0 * G + hp) - (1.0 - theta)
-        nh = (r["s"][pl] / r["norm"][pl, None, None]).reshape(-1, 4)
+        sxx, syy, sxy = r["s"][pl].T
+        nh = np.stack([sxx, sxy, sxy, syy], axis=1) / (q / np.sqrt(1.5))[:, None]   # s/|s|
         dev = _SYM4 - _ONE / 3.0
         c[pl] = (self.K * _ONE + 2.0 * G * theta[:, None, None] * dev
                  - 2.0 * G * theta_bar[:, None, None] * np.einsum("ni,nj->nij", nh, nh))
         return c
 
     # -- the protocol ----------------------------------------------------------------------
-    def _guard(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(h with failed points zeroed, failed (n,)): not finite or det(I + h) ≤ 0."""
-        det = (1.0 + h[:, 0, 0]) * (1.0 + h[:, 1, 1]) - h[:, 0, 1] * h[:, 1, 0]
-        bad = ~(det > 0) | ~np.isfinite(h).all(axis=(1, 2))
-        if not bad.any():
-            return h, bad
-        return np.where(bad[:, None, None], 0.0, h), bad
-
     def _evaluate(self, state: State, h: np.ndarray):
-        hs, bad = self._guard(h)
-        h_r, rot = to_local(hs, state["rotation"])
-        r = self._return(state, h_r)
-        sig = to_global(r["stress_local"], rot)
-        sig[bad] = np.nan
-        new = {"stress": sig, "stress_local": r["stress_local"], "stress_zz": r["stress_zz"],
-               "plastic_strain": r["plastic_strain"], "kappa": r["kappa"], "rotation": rot,
-               "yield_factor": state["yield_factor"]}
-        return sig, new, bad
+        r = self._step(state, h)
+        new = {k: r[k] for k in ("stress", "stress_local", "stress_zz", "plastic_strain",
+                                 "kappa", "rotation")}
+        new["yield_factor"] = state["yield_factor"]
+        return r["stress"], new, r["bad"]
 
     def _tangent(self, state: State, h: np.ndarray) -> np.ndarray:
-        hs, _ = self._guard(h)
-        h_r, _ = to_local(hs, state["rotation"])
-        r = self._return(state, h_r)
+        r = self._step(state, h)
+        hs = np.where(r["bad"][:, None, None], 0.0, h)
         c_r = self._local_operator(r, state["yield_factor"])
         return corotated_operator(c_r, r["stress_local"], hs, state["rotation"])
 
