@@ -29,7 +29,8 @@ puts it under the configs' ``fem.regularisation``: the option another branch add
 the key is left out, so the configs are those of today's code.
 
 The numerics (chosen, measured: docs/fem.md, "Softening verification law"): explicit scheme,
-transit_strain 2e-4 (the peak is at 0.25 % of strain, 12 transits in), the default damping 0.7
+transit_strain 2e-4 (the peak is at 0.225 % of strain, 11 transits in; 40 × 80 breaks the
+kinetic-ratio threshold at its snap-back, the others stay quasi-static), the default damping 0.7
 and safety 0.5, rows every 2.5e-4 of strain to 1 %.
 """
 
