@@ -10,6 +10,10 @@ REVs (``coupling/lazy.py``, ``LAZY``).
   Gauss points of the loading steps of a pure DEM test of their REV to the same strain
   (ε / (rate dt) each: the test's own rule, the major compressive rate at dem.IN, without the
   settling a test starts with) × its grains;
+* ``net_floor_ratio`` (per run): its particle-steps over the *net* floor, Σ over the Gauss
+  points of the DEM steps that strain each REV straight to where the run left it (the
+  explicit call's rule on its net strain): what the path costs over the destination; the net
+  floor over the floor is what the band's concentration of strain costs by itself;
 * ``explicit_localised_lazy_floor_ratio``: the same for the lazy run, and its curve against the
   full run's (``explicit_localised_lazy_rms``: RMS of q/p over the rows, over the full run's
   peak);
@@ -68,6 +72,28 @@ def floor_particle_steps(revs: dict[str, RevState], mat: DemParams, labels: np.n
     return float(total)
 
 
+def net_floor_particle_steps(revs: dict[str, RevState], mat: DemParams, mesh, labels,
+                             u: np.ndarray, IN: float) -> float:
+    """Σ over Gauss points of grains × the DEM steps of their *net* strain at displacement u
+    (nn, 2), by the explicit call's own rule (``resident._ceil_steps``: the major compressive
+    strain of sym(h), or the major extension over the allowance) in one go: the least DEM work
+    that strains every REV to where the run left it, whatever path it took."""
+    from femdem_cli.dem.resident import EXTENSION_ALLOWANCE
+    from femdem_cli.fem.assembly import step_geometry
+
+    geo = step_geometry(mesh.nodes, mesh.elements)
+    h = np.einsum("eai,egaj->egij", u[mesh.elements], geo.grad_n).reshape(-1, 2, 2)
+    lam = np.linalg.eigvalsh(0.5 * (h + np.swapaxes(h, 1, 2)))
+    big = np.maximum(np.maximum(-lam[:, 0], lam[:, 1] / EXTENSION_ALLOWANCE), 0.0)
+    gp_labels = np.asarray(labels, dtype=object)[element_of_gauss_point(mesh)]
+    total = 0.0
+    for name, st in revs.items():
+        rate = inertial_rate(IN, st.mean_diameter(), mat.density, mat.pressure)
+        at = gp_labels == name
+        total += st.n * float(np.sum(big[at])) / (rate * time_step(st.radius, mat))
+    return total
+
+
 def localised_run(revs: dict[str, RevState], mat: DemParams, lazy: LazyOptions | None,
                   workers: int, nx: int = NX, ny: int = NY, strain: float = STRAIN,
                   IN: float = IN, weak: tuple[int, int] = WEAK_ELEMENT,
@@ -107,8 +133,10 @@ def localised_run(revs: dict[str, RevState], mat: DemParams, lazy: LazyOptions |
     peak = int(np.argmax(s["q_over_p"]))
     past = np.arange(len(s["q_over_p"])) > peak
     floor = floor_particle_steps(revs, mat, labels, float(s["axial_strain"][-1]), IN)
+    net = net_floor_particle_steps(revs, mat, mesh, labels, rows[-1].displacement, IN)
     out = {"status": status, "cause": cause, "wall_s": wall, "particle_steps": particle_steps,
            "floor_particle_steps": floor, "floor_ratio": particle_steps / floor,
+           "net_floor_particle_steps": net, "net_floor_ratio": particle_steps / net,
            "peak_q_over_p": float(s["q_over_p"][peak]),
            "peak_strain": float(s["axial_strain"][peak]),
            "strain": float(s["axial_strain"][-1]), "weak_element_rank": rank,
