@@ -138,7 +138,7 @@ def test_the_localised_figures_are_of_their_runs(bench):
     full, lazy = res["explicit_localised"], res["explicit_localised_lazy"]
     for run in (full, lazy):
         assert run["status"] == "completed" and run["elements"] == 2
-        assert run["strain"] == pytest.approx(0.002, rel=1e-6)
+        assert run["strain"] == pytest.approx(0.001, rel=1e-6)     # the quick run's
         assert run["floor_ratio"] == pytest.approx(run["particle_steps"]
                                                    / run["floor_particle_steps"])
     assert lazy["floor_particle_steps"] == pytest.approx(full["floor_particle_steps"])

@@ -166,7 +166,7 @@ def rms_against(rows: dict, ref: dict) -> float:
 
 def run_localised_bench(quick: bool = False, reporter: Reporter = SILENT) -> dict:
     workers = os.cpu_count() or 1
-    n, nx, ny, strain = (40, 1, 2, 0.002) if quick else (100, NX, NY, STRAIN)
+    n, nx, ny, strain = (40, 1, 2, 0.001) if quick else (100, NX, NY, STRAIN)
     weak = (0, 0) if quick else WEAK_ELEMENT
     reporter.log(f"bench: localised specimen ({n}-disk REVs, {nx}x{ny})")
     revs, mat = localised_revs(n)
