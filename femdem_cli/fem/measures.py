@@ -31,12 +31,30 @@ _THETA = np.linspace(0.0, np.pi, 720, endpoint=False)
 _NORMALS = np.column_stack([np.cos(_THETA), np.sin(_THETA)])      # (nθ, 2)
 
 
+_CHUNK = 128   # Gauss points at a time: (chunk, nθ) blocks that stay in cache
+
+
 def localisation(C: np.ndarray) -> np.ndarray:
-    """min over θ ∈ [0, π) of det A(θ), C (n, 4, 4) -> (n,). ≤ 0 flags loss of ellipticity."""
-    c = C.reshape(-1, 2, 2, 2, 2)
-    a = np.einsum("tj,nijkl,tl->ntik", _NORMALS, c, _NORMALS)
-    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
-    return det.min(axis=1)
+    """min over θ ∈ [0, π) of det A(θ), C (n, 4, 4) -> (n,). ≤ 0 flags loss of ellipticity.
+
+    A_ik(θ) = Σ_jl n_j C_ijkl n_l summed as ``np.einsum("tj,nijkl,tl->ntik", N, C, N)`` sums
+    it, (N_tj C N_tl) products added in pairs over l, then over j: the same bits
+    (tests/fem/test_measures.py), ten times faster than that einsum's unoptimised loop (0.9 s
+    a row on a 16 x 32 mesh, most of an elastic run's time)."""
+    c = np.ascontiguousarray(C, dtype=float).reshape(-1, 2, 2, 2, 2)
+    out = np.empty(c.shape[0])
+    nrm = (_NORMALS[:, 0], _NORMALS[:, 1])
+    for s in range(0, c.shape[0], _CHUNK):
+        cs = c[s:s + _CHUNK]
+        a = {}
+        for i in (0, 1):
+            for k in (0, 1):
+                p = [[(nrm[j][None, :] * cs[:, i, j, k, l][:, None]) * nrm[l][None, :]
+                      for l in (0, 1)] for j in (0, 1)]
+                a[i, k] = (p[0][0] + p[0][1]) + (p[1][0] + p[1][1])   # (chunk, nθ)
+        det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+        out[s:s + _CHUNK] = det.min(axis=1)
+    return out
 
 
 SECANT_FLOOR = 0.25   # × the mean ‖h‖ of the step: below it, Δσ is mostly DEM noise

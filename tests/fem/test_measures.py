@@ -74,3 +74,22 @@ def test_hardly_strained_points_keep_the_base_operator():
     S = measures.secant_operator(C, h, dsig)
     np.testing.assert_array_equal(S[3], C[3])
     assert np.all(measures.localisation(S[:3]) <= 0.0)
+
+
+def test_the_indicator_is_bitwise_the_einsum_of_its_definition():
+    """min_θ det(n_j C_ijkl n_l): the same bits as the einsum the shipped results were made
+    with, over random operators of every scale and sizes across the chunks of 128 points."""
+    rng = np.random.default_rng(11)
+    for n in (1, 3, 127, 128, 129, 300):
+        C = rng.standard_normal((n, 4, 4)) * 10.0 ** rng.uniform(-4, 4, (n, 1, 1))
+        a = np.einsum("tj,nijkl,tl->ntik", measures._NORMALS, C.reshape(-1, 2, 2, 2, 2),
+                      measures._NORMALS)
+        ref = (a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]).min(axis=1)
+        np.testing.assert_array_equal(measures.localisation(C), ref)
+
+
+def test_an_isotropic_operator_gives_mu_times_the_p_wave_modulus():
+    """A_ik = μ δ_ik + (λ + μ) n_i n_k for every n: det A = μ (λ + 2μ) at every angle."""
+    lam, mu = lame(100.0, 0.25)
+    np.testing.assert_allclose(measures.localisation(C_EL[None]), mu * (lam + 2 * mu),
+                               rtol=1e-12)
