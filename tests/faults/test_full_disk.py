@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import errno
 import os
+import shutil
 import subprocess
 import threading
 import time
@@ -28,13 +29,12 @@ import yaml
 
 from femdem_cli.io import disk
 from tests.faults.conftest import BX, GEN, SMOKE, sets
-from tests.faults.helpers import one_line, run
+from tests.faults.helpers import here, one_line, run
 
 SIDES = {"select": (".table3.md", ".table3.csv"), "fem-biaxial": (".xdmf", ".xdmf.h5")}
-# a 16 x 32 mesh: a result of 3 MB and a sidecar of 4.6 MB, each more than MIN_FREE (4 MiB)
-# beyond which a run starts, so the disk can fill in the middle of writing either
-# written twice, at row 0 and at the end, however slow the machine (no periodic write between);
-# 41 rows: a result larger than the free space a command starts with (disk.MIN_FREE)
+# a 16 x 32 mesh, 41 rows: a result of 6.8 MB and a sidecar of 14 MB, each more than MIN_FREE
+# (4 MiB) beyond which a run starts, so the disk can fill in the middle of writing either;
+# written twice, at row 0 and at the end, however slow the machine (no periodic write between)
 BIG_FEM = ["mesh.nx=16", "mesh.ny=32", "fem.checkpoint_every=3600", "fem.max_step=5.0e-4"]
 
 
@@ -97,6 +97,9 @@ def _sweep_config(folder: Path, selected: Path) -> Path:
 
 
 def command(name: str, out: Path, smoke_files, extra=()) -> list:
+    """``name``'s arguments; ``smoke_files`` (revs.h5, selected.h5): None for fem-biaxial."""
+    if name == "fem-biaxial":
+        return ["fem-biaxial", SMOKE / "fe_elastic.yaml", "--out", out, *sets(extra)]
     revs, selected = smoke_files
     if name == "generate-revs":
         return ["generate-revs", SMOKE / "revs.yaml", "--out", out, *sets(GEN), *extra]
@@ -105,8 +108,6 @@ def command(name: str, out: Path, smoke_files, extra=()) -> list:
     if name == "dem-biaxial":
         return ["dem-biaxial", SMOKE / "dem_biaxial.yaml", "--revs", selected, "--out", out,
                 *sets(BX), *extra]
-    if name == "fem-biaxial":
-        return ["fem-biaxial", SMOKE / "fe_elastic.yaml", "--out", out, *sets(extra)]
     if name == "sweep":
         return ["sweep", _sweep_config(out.parent, selected), "--out", out, *extra]
     raise KeyError(name)
@@ -164,29 +165,33 @@ def test_a_disk_that_fills_during_an_overwrite_leaves_the_old_result(small_disk,
     assert_nothing_lost(d, before, line, out)
 
 
-def _sizes(name: str, folder: Path, smoke_files) -> tuple[int, int]:
-    """(result, sidecar data) bytes of the big fem-biaxial run, measured on a roomy disk."""
-    out = folder / "m.h5"
-    r = run(*command(name, out, smoke_files, BIG_FEM), "-q", timeout=600)
+@pytest.fixture(scope="module")
+def big_fem(tmp_path_factory) -> tuple[Path, int, int]:
+    """The big fem-biaxial run, once, on a roomy disk: (its folder, holding y.h5 and its
+    sidecar; the result's bytes; the sidecar data's bytes). Run in this process: its
+    process is not the subject, only its files and their sizes."""
+    folder = tmp_path_factory.mktemp("big_fem")
+    out = folder / "y.h5"
+    r = here(*command("fem-biaxial", out, None, BIG_FEM), "-q")
     assert r.returncode == 0, r.stderr
-    return out.stat().st_size, out.with_suffix(".xdmf.h5").stat().st_size
+    return folder, out.stat().st_size, out.with_suffix(".xdmf.h5").stat().st_size
 
 
 @pytest.mark.parametrize("where", ["result", "sidecar"])
 @pytest.mark.parametrize("fresh", [False, True])
-def test_fem_biaxial_on_a_disk_that_fills_while_it_writes(small_disk, smoke_files, where,
-                                                          fresh):
+def test_fem_biaxial_on_a_disk_that_fills_while_it_writes(small_disk, big_fem, where, fresh):
     """The disk is left with room to start, but not for what the run writes: the result's
     checkpoint (written beside the file it replaces, then renamed) or, once the result is
     written, its ParaView sidecar. An overwrite changes nothing; a fresh run keeps what it
     finished: its last checkpoint (a file --resume continues), or a complete result that
     lacks only the sidecar, whose line says how to write it."""
-    room, d = small_disk(40), small_disk(40)
-    result, sidecar = _sizes("fem-biaxial", room, smoke_files)
+    d = small_disk(40)
+    folder, result, sidecar = big_fem
     out = d / "y.h5"
-    args = command("fem-biaxial", out, smoke_files, BIG_FEM)
-    if not fresh:
-        assert run(*args, "-q", timeout=600).returncode == 0
+    args = command("fem-biaxial", out, None, BIG_FEM)
+    if not fresh:   # the old result: that run's files (what the same run here would write)
+        for p in sorted(folder.iterdir()):
+            shutil.copyfile(p, d / p.name)
     before = state(d)
     # room to start (row 0's small file) but not for the whole result written at the end (a
     # checkpoint is written beside the file it replaces: both on the disk at once); the
