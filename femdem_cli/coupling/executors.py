@@ -262,16 +262,39 @@ class DaskExecutor(Executor):
         return True
 
     def _rebuild(self, k: int) -> None:
-        """Shard k again, on the surviving worker with the fewest shards, at the state it had."""
-        alive = self._alive() or set(wait_for_dask_workers(self.client, 1, during_run=True))
-        load = {w: sum(p == w for i, p in enumerate(self.placement) if i != k) for w in alive}
-        worker = min(sorted(alive), key=load.get)
-        fut = self._submit(k, worker)
-        actor = fut.result()
-        for op, args in self._log[k]:
-            getattr(actor, op)(*args).result()
-        self.actors[k], self.placement[k] = actor, worker
-        self.recoveries += 1
+        """Shard k again, on the surviving worker with the fewest shards, at the state it had;
+        on another if that one leaves too before the shard stands (with none left: the wait
+        of :func:`wait_for_dask_workers`, then ClusterLost)."""
+        while True:
+            alive = self._alive() or set(wait_for_dask_workers(self.client, 1, during_run=True))
+            load = {w: sum(p == w for i, p in enumerate(self.placement) if i != k) for w in alive}
+            worker = min(sorted(alive), key=load.get)
+            try:
+                actor = self._placed(self._submit(k, worker), worker)
+                for op, args in self._log[k]:
+                    self._result(getattr(actor, op)(*args))
+            except ClusterLost:
+                raise
+            except Exception:
+                if not self._lost(worker):
+                    raise                    # the shard failed, not its worker: a bug
+                continue
+            self.actors[k], self.placement[k] = actor, worker
+            self.recoveries += 1
+            return
+
+    def _placed(self, fut, worker: str, poll_s: float = 1.0):
+        """The actor of a shard submitted to ``worker``. A worker that leaves before it
+        stands fails the wait (a task pinned to a worker the scheduler lost waits for it
+        for ever: two workers SIGKILLed together, the second still listed when the first's
+        shard was sent to it, hung a run)."""
+        while True:
+            try:
+                return fut.result(timeout=poll_s)
+            except TimeoutError:
+                if worker not in self._alive():   # ClusterLost when the scheduler is gone
+                    fut.cancel()
+                    raise OSError(f"dask: worker {worker} left before its shard stood") from None
 
     def _record(self, k: int, op: str, args: tuple, result) -> None:
         log = self._log[k]

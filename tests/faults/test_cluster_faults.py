@@ -222,9 +222,7 @@ def test_a_scheduler_killed_mid_run_is_exit_1_and_resumable(tmp_path, smoke_file
     assert attrs(out)["status"] == "completed"
 
 
-@pytest.mark.parametrize("command", ["generate-revs", pytest.param("fem-biaxial", marks=pytest.mark.xfail(
-    strict=False, reason="seen hanging past 120 s after its workers were killed in a fresh-clone "
-    "CI run with two test processes (2026-12-24), passing alone: under investigation"))])
+@pytest.mark.parametrize("command", ["generate-revs", "fem-biaxial"])
 def test_losing_every_worker_says_what_it_waits_for_then_exit_1(tmp_path, smoke_files, cluster,
                                                                  command, monkeypatch):
     address, _, workers = cluster
