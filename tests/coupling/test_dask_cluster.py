@@ -227,3 +227,53 @@ def test_a_worker_killed_between_explicit_advances_loses_nothing(revs, scheduler
     bits as serial."""
     ex, _, _ = _killed_run(revs, scheduler, _advances)
     assert ex.recoveries == 1
+
+
+def test_a_shard_sent_to_a_worker_that_died_too_goes_to_a_survivor(revs, scheduler):
+    """Shard 1's worker and the spare die; the scheduler still lists the spare when shard 1
+    is rebuilt, so it is sent there: the executor sees the spare leave and sends it to the
+    survivor (it waited for ever on the dead spare: a run hung, both its workers killed);
+    every answer is the serial one."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from dask.distributed import Client
+
+    states, mat = revs
+    ref_ex = make_executor("serial", states, mat, FAST)
+    try:
+        ref = _advances(ref_ex, len(states))
+    finally:
+        ref_ex.close()
+    address, start_worker = scheduler
+    procs = {f"w{i}": start_worker(f"w{i}") for i in range(3)}
+    ex = make_executor("dask", states, mat, FAST, 2, address=address)
+    pool = ThreadPoolExecutor(1)
+    try:
+        with Client(address) as c:
+            names = {a: w["name"] for a, w in c.scheduler_info(n_workers=-1)["workers"].items()}
+        spare = next(a for a in names if a not in ex.placement)
+        survivor, victim = ex.placement[0], names[ex.placement[1]]
+        real_alive, real_submit, sent = ex._alive, ex._submit, []
+        # the scheduler's late news: the spare listed until a shard has been sent to it
+        ex._alive = lambda: real_alive() | ({spare} if not sent else set())
+        ex._submit = lambda k, w: (sent.append(w), real_submit(k, w))[1]
+
+        def kill():
+            for name in (names[spare], victim):
+                os.killpg(procs[name].pid, signal.SIGKILL)
+                procs[name].wait(timeout=20)
+            with Client(address) as c:   # the spare gone from the scheduler's list
+                deadline = time.monotonic() + 30
+                while spare in c.scheduler_info(n_workers=-1)["workers"]:
+                    assert time.monotonic() < deadline
+                    time.sleep(0.1)
+
+        got = pool.submit(_advances, ex, len(states), kill).result(timeout=180)  # no hang
+    finally:
+        pool.shutdown(wait=False)
+        ex.close()
+    assert sent == [spare, survivor] and ex.placement == [survivor, survivor]
+    assert ex.recoveries == 1
+    for x, y in zip(ref, got):
+        for k in x:
+            assert np.array_equal(x[k], y[k]), k
