@@ -23,10 +23,10 @@ import pytest
 from femdem_cli.io.fem_file import read_fem
 
 from tests.faults.conftest import GEN, SMOKE, sets
-from tests.faults.helpers import femdem, read_until, run
+from tests.faults.helpers import femdem, here, read_until
 from tests.faults.helpers import one_line as helpers_one_line
 
-# about 60 implicit steps of 20-30 ms each, the file written after every one
+# about 60 implicit steps of 10-30 ms each, the file written after every one
 FEM = ["fem-biaxial", SMOKE / "fe_elastic.yaml", *sets(["loading.max_axial_strain=0.06",
                                                          "fem.checkpoint_every=0"])]
 CODE = {signal.SIGINT: 130, signal.SIGTERM: 143}
@@ -85,8 +85,9 @@ def test_a_signal_in_the_start_up_second_is_one_line(tmp_path, sig):
 
 
 def _reference(tmp_path):
+    # the runs before and after the storm, in this process: theirs is not the subject
     ref = tmp_path / "ref.h5"
-    r = run(*FEM, "--out", ref, timeout=300)
+    r = here(*FEM, "--out", ref)
     assert r.returncode == 0, r.stderr
     return ref
 
@@ -99,7 +100,7 @@ def test_a_storm_of_signals_stops_once_and_resume_continues(tmp_path, case):
     ref = _reference(tmp_path)
     out = tmp_path / "s.h5"
     if case == "overwrite":
-        assert run(*FEM, "--out", out, "--set", "loading.max_axial_strain=0.01").returncode == 0
+        assert here(*FEM, "--out", out, "--set", "loading.max_axial_strain=0.01").returncode == 0
     rng = random.Random(290 + len(case))
     for attempt in range(2):
         p = femdem(*FEM, "--out", out, *(["--overwrite"] if case == "overwrite" else []))
@@ -113,7 +114,7 @@ def test_a_storm_of_signals_stops_once_and_resume_continues(tmp_path, case):
         assert leftovers(tmp_path) == ([work.name] if case == "overwrite" else [])
         with h5py.File(work, "r") as f:
             assert f.attrs["status"] == "interrupted"
-        r = run(*FEM, "--out", out, "--resume", timeout=300)
+        r = here(*FEM, "--out", out, "--resume")
         assert r.returncode == 0, r.stderr
         assert not leftovers(tmp_path)
         assert_same_numbers(out, ref)
@@ -139,5 +140,5 @@ def test_a_one_millisecond_storm_from_the_start(tmp_path, command):
         assert p.returncode == 130, (attempt, p.returncode, err)
         assert one_line(err).startswith("interrupted"), err
         assert [n for n in leftovers(tmp_path)] == []
-        r = run(*args, "--out", out, "--resume", "-q", timeout=300)
+        r = here(*args, "--out", out, "--resume", "-q")   # the file, not the process
         assert r.returncode == 0, r.stderr
