@@ -29,11 +29,29 @@ import femdem_cli.dem  # noqa: E402,F401
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = "FEMDEM_TEST_SHARED"    # the folder of the warm-up (set by the xdist controller)
-# tests that run no DEM kernel unless they ask for the smoke REVs (a hint for the order of a
-# parallel run: they keep the workers busy while the kernels compile; nothing else depends on it)
+# tests that run no DEM kernel unless they ask for the smoke REVs, by path or node id prefix (a
+# hint for the order of a parallel run: they keep the workers busy while the kernels compile;
+# nothing else depends on it)
 DEM_FREE = ("tests/fem/", "tests/plots/", "tests/test_config.py", "tests/test_status.py",
             "tests/test_resume_key.py", "tests/faults/test_exit_codes.py",
-            "tests/faults/test_non_regular_inputs.py")
+            "tests/faults/test_non_regular_inputs.py",
+            "tests/faults/test_full_disk.py::test_fem_biaxial_on_a_disk",   # fe_elastic runs
+            "tests/faults/test_signals_any_moment.py::test_a_s",
+            "tests/faults/test_signals_any_moment.py::test_a_one_millisecond_storm_from_the_start[fem")
+# the tests of more than ~8 s on a quiet 2-core run (CI's --durations), sent first within their
+# part (DEM-free, then the rest): a long one sent last runs alone at the end, the other worker idle
+LONG = ("tests/faults/test_signals_any_moment.py::test_a_storm",
+        "tests/faults/test_signals_any_moment.py::test_a_one_millisecond",
+        "tests/faults/test_full_disk.py::test_fem_biaxial_on_a_disk",
+        "tests/faults/test_sweep_overwrite_kill.py",
+        "tests/coupling/test_dask_cluster.py",
+        "tests/coupling/test_advice.py::test_min_iterations_warning_on_real_runs",
+        "tests/test_cli.py::test_demo_runs_the_pipeline_at_toy_size",
+        "tests/coupling/test_fem_dem_runs.py::test_kill_and_resume_equals_uninterrupted",
+        "tests/faults/test_hostile_data.py",
+        "tests/faults/test_cluster_faults.py::test_a_scheduler_killed",
+        "tests/faults/test_cluster_faults.py::test_losing_every_worker",
+        "tests/test_bench.py")   # one xdist group: its setup runs the real bench
 WARM_WAIT_S = 1800.0             # a warm-up that never says ready or failed: make them here
 _warm: list[subprocess.Popen] = []   # the controller's warm-up process
 
@@ -49,7 +67,7 @@ def pytest_configure(config):
 
 
 def _needs_smoke(item) -> bool:
-    return "smoke_files" in getattr(item, "fixturenames", ())
+    return bool({"smoke_files", "warm_kernels"} & set(getattr(item, "fixturenames", ())))
 
 
 def pytest_collection_modifyitems(config, items):
@@ -59,9 +77,12 @@ def pytest_collection_modifyitems(config, items):
     if any(_needs_smoke(i) for i in items):
         Path(shared, "wanted").touch()
     rel = lambda i: Path(str(i.path)).resolve().relative_to(ROOT).as_posix()  # noqa: E731
-    free = [i for i in items if rel(i).startswith(DEM_FREE) and not _needs_smoke(i)]
-    ids = {id(i) for i in free}
-    items[:] = free + [i for i in items if id(i) not in ids]
+
+    def rank(i) -> tuple[bool, bool]:
+        node = rel(i) + "::" + i.name
+        return not (node.startswith(DEM_FREE) and not _needs_smoke(i)), not node.startswith(LONG)
+
+    items.sort(key=rank)   # stable: the collection's order within each part
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -113,6 +134,13 @@ def smoke_files(tmp_path_factory):
     from tests.warm_kernels import make_smoke
 
     return _warmed_smoke() or make_smoke(tmp_path_factory.mktemp("smoke"))
+
+
+@pytest.fixture(scope="session")
+def warm_kernels() -> None:
+    """For a test that runs the DEM kernels without the smoke REVs (the demo, the bench): on a
+    parallel run, the warm-up's kernels compiled first (not compiled a second time beside it)."""
+    _warmed_smoke()
 
 
 @pytest.fixture

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.xdist_group("bench")
 
 
 @pytest.fixture(scope="module")
-def bench(tmp_path_factory):
+def bench(tmp_path_factory, warm_kernels):
     """(the JSON of one ``femdem bench --quick``, the seconds the command took)."""
     from typer.testing import CliRunner
 

@@ -90,7 +90,7 @@ def test_show_config_prints_resolved_values(cli):
     assert "seed: 11" in r.output and "kt_over_kn: 1.0" in r.output
 
 
-def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path):
+def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path, warm_kernels):
     out = tmp_path / "demo"
     toy = []
     for kv in ("generate.count=6", "generate.n_particles=24",
