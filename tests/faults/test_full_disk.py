@@ -177,6 +177,7 @@ def big_fem(tmp_path_factory) -> tuple[Path, int, int]:
     return folder, out.stat().st_size, out.with_suffix(".xdmf.h5").stat().st_size
 
 
+@pytest.mark.xdist_group("big_fem")   # one test process: the big run made once
 @pytest.mark.parametrize("where", ["result", "sidecar"])
 @pytest.mark.parametrize("fresh", [False, True])
 def test_fem_biaxial_on_a_disk_that_fills_while_it_writes(small_disk, big_fem, where, fresh):
