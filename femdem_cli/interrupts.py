@@ -38,6 +38,12 @@ from femdem_cli.errors import Terminated
 _STOP = (signal.SIGINT, signal.SIGTERM)
 _watcher: list = []  # the socket pair of the running watcher (once per process)
 _flag: list = []     # the STOP array, made on first use (numpy is not imported before)
+# the first SIGINT/SIGTERM the watcher saw, kept until STOP exists; the lock makes "no STOP
+# yet, keep it here" and "make STOP from it" exclusive (the watcher never imports numpy: in
+# the start-up second the main thread may be half-way through importing it, and the
+# watcher's import got the half-made module: "module 'numpy' has no attribute 'zeros'")
+_seen = [0]
+_seen_lock = threading.Lock()
 # [installed, the signal stopping this process (0: none), raising (False: absorb all)]
 _state = [False, 0, True]
 
@@ -54,7 +60,9 @@ def _stop_flag():
     if not _flag:
         import numpy as np
 
-        _flag.append(np.zeros(1, np.int64))
+        with _seen_lock:
+            if not _flag:
+                _flag.append(np.full(1, _seen[0], np.int64))
     return _flag[0]
 
 
@@ -79,8 +87,10 @@ def install() -> None:
         for s in _STOP:
             if signal.getsignal(s) is not signal.SIG_IGN:  # a pool worker leaves SIGINT
                 signal.signal(s, _on_stop)
-        if _flag:
-            _flag[0][0] = 0
+        with _seen_lock:
+            _seen[0] = 0
+            if _flag:
+                _flag[0][0] = 0
         _watch()
 
 
@@ -130,9 +140,13 @@ def _watch() -> None:
             if not data:
                 return
             for signum in data:
-                stop = _stop_flag()
-                if signum in _STOP and stop[0] == 0:
-                    stop[0] = signum
+                if signum not in _STOP:
+                    continue
+                with _seen_lock:
+                    if not _seen[0]:
+                        _seen[0] = signum
+                    if _flag and _flag[0][0] == 0:
+                        _flag[0][0] = signum
 
     threading.Thread(target=run, daemon=True, name="femdem-signal-watch").start()
 

@@ -73,3 +73,25 @@ def test_without_a_signal_the_same_calls_run(dense):
     st, mat = dense
     sig, new, stats = rev_point(st, H, mat, PointParams(min_iterations=50, max_iterations=100))
     assert stats.status == engine.OK and stats.steps > 1 and not np.array_equal(new.s, st.s)
+
+
+def test_a_signal_before_numpy_is_loaded_reaches_the_stop_flag_made_later():
+    """The watcher never imports numpy (in the start-up second the main thread may be half-way
+    through importing it: the watcher got the half-made module, a traceback on stderr): the
+    signal it saw is kept, and STOP, made on first use, starts with it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import os, signal, sys, time\n"
+            "from femdem_cli import interrupts\n"
+            "interrupts.install(); interrupts.absorb()\n"
+            "os.kill(os.getpid(), signal.SIGTERM)\n"
+            "time.sleep(0.5)\n"
+            "assert 'numpy' not in sys.modules, 'the watcher imported numpy'\n"
+            "print(int(interrupts.STOP[0]))\n")
+    root = Path(__file__).resolve().parents[2]
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root,
+                       timeout=60, env={**__import__("os").environ, "PYTHONPATH": str(root)})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == [str(int(signal.SIGTERM))] and r.stderr == "", r.stderr
