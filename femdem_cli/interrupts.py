@@ -44,8 +44,9 @@ _flag: list = []     # the STOP array, made on first use (numpy is not imported 
 # watcher's import got the half-made module: "module 'numpy' has no attribute 'zeros'")
 _seen = [0]
 _seen_lock = threading.Lock()
-# [installed, the signal stopping this process (0: none), raising (False: absorb all)]
-_state = [False, 0, True]
+# [installed, the signal stopping this process (0: none), raising (False: absorb all),
+#  a command has ended since the last install (so the next install starts a new record)]
+_state = [False, 0, True, True]
 
 
 def __getattr__(name: str):
@@ -81,17 +82,34 @@ def _on_stop(signum, frame):
 
 def install() -> None:
     """SIGINT raises KeyboardInterrupt and SIGTERM Terminated in the main thread, the first of
-    them only, and both stop the compiled loops (a no-op outside the main thread)."""
-    if threading.current_thread() is threading.main_thread():
-        _state[:] = [True, 0, True]
-        for s in _STOP:
-            if signal.getsignal(s) is not signal.SIG_IGN:  # a pool worker leaves SIGINT
-                signal.signal(s, _on_stop)
+    them only, and both stop the compiled loops (a no-op outside the main thread).
+
+    A signal recorded since the last install, with no command ended in between (the CLI
+    installs at import and again when its command starts), is kept and raised now: its
+    exception may have been lost where Python cannot raise (a weakref callback in the
+    start-up second: printed to ``sys.unraisablehook`` and dropped), and resetting the record
+    would let the run go on and end with exit 0."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    pending = 0 if _state[3] else _state[1]
+    _state[:] = [True, pending, True, False]
+    for s in _STOP:
+        if signal.getsignal(s) is not signal.SIG_IGN:  # a pool worker leaves SIGINT
+            signal.signal(s, _on_stop)
+    if not pending:
         with _seen_lock:
             _seen[0] = 0
             if _flag:
                 _flag[0][0] = 0
-        _watch()
+    _watch()
+    if pending:
+        _raise(pending)
+
+
+def ended() -> None:
+    """The command has ended: the next :func:`install` starts a new record (an in-process
+    caller, a test, runs several commands)."""
+    _state[3] = True
 
 
 def absorb() -> None:

@@ -70,11 +70,11 @@ def guarded(fn: Callable) -> Callable:
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         verbose = bool(kwargs.get("verbose"))
-        interrupts.install()
-        if not verbose:  # h5py reports failed closes of a broken file this way: not to a user
-            sys.unraisablehook = lambda unraisable: None
-            sys.excepthook = _quiet_h5py_dealloc(sys.excepthook)
         try:
+            interrupts.install()   # raises a signal the start-up second recorded
+            if not verbose:  # h5py reports failed closes of a broken file this way: not to a user
+                sys.unraisablehook = lambda unraisable: None
+                sys.excepthook = _quiet_h5py_dealloc(sys.excepthook)
             return fn(*args, **kwargs)
         except typer.Exit:
             raise
@@ -107,6 +107,8 @@ def guarded(fn: Callable) -> Callable:
             err_console.print(f"[bold red]internal error:[/] {type(exc).__name__}: {_line(exc)} "
                               "(a bug: please report it; -v shows the traceback)", soft_wrap=True)
             raise typer.Exit(3)
+        finally:
+            interrupts.ended()
 
     return wrapper
 

@@ -142,3 +142,24 @@ def test_a_one_millisecond_storm_from_the_start(tmp_path, command):
         assert [n for n in leftovers(tmp_path)] == []
         r = here(*args, "--out", out, "--resume", "-q")   # the file, not the process
         assert r.returncode == 0, r.stderr
+
+
+def test_a_signal_whose_exception_was_lost_still_stops_the_command(cli, tmp_path):
+    """A SIGTERM in the start-up second whose Terminated was raised where Python drops it (a
+    weakref callback during an h5py close: seen as exit 0 in a fresh-clone CI run) is kept by
+    the command's own install and stops it: exit 143, nothing written; the next command in the
+    same process starts with a clean record."""
+    import signal
+
+    from femdem_cli import interrupts
+
+    interrupts.install()
+    try:
+        interrupts._on_stop(signal.SIGTERM, None)   # recorded, its exception then lost
+    except KeyboardInterrupt:
+        pass
+    out = tmp_path / "revs.h5"
+    r = cli("generate-revs", SMOKE / "revs.yaml", "--out", out, "-q")
+    assert r.exit_code == 143 and "interrupted" in r.output and not out.exists()
+    r = cli("show-config", SMOKE / "revs.yaml")
+    assert r.exit_code == 0, r.output
