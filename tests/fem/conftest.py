@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -10,6 +10,17 @@ import pytest
 from femdem_cli.fem.material import AnalyticLaw
 from femdem_cli.fem.materials_elastic import LinearElastic
 from femdem_cli.fem.mesh import RectangleMesh
+
+
+@dataclass
+class PrescribedBC:
+    """Boundary conditions that prescribe ``values`` (ndof,) on the ``fixed`` dofs (ndof,)
+    bool, scaled by the step's load increment (the Newton loop's BC protocol)."""
+    fixed: np.ndarray
+    values: np.ndarray
+
+    def increment(self, delta):
+        return delta * self.values
 
 
 def distorted(mesh: RectangleMesh, amount: float, seed: int = 0) -> RectangleMesh:

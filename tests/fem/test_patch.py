@@ -1,7 +1,6 @@
 """Patch test: a homogeneous finite deformation imposed on the boundary of a distorted,
 curved-edged mesh is reproduced exactly inside (Newton with the neo-Hookean law)."""
 
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -12,16 +11,7 @@ from femdem_cli.fem.mesh import rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
 from femdem_cli.fem.newton import NewtonOptions, TangentPolicy, solve_step
 
-from .conftest import distorted
-
-
-@dataclass
-class PrescribedBC:
-    fixed: np.ndarray
-    values: np.ndarray
-
-    def increment(self, delta):
-        return delta * self.values
+from .conftest import PrescribedBC, distorted
 
 
 def boundary_dofs(m):

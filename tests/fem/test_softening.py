@@ -4,7 +4,6 @@ the config and the runner on both schemes."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -22,7 +21,7 @@ from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy, 
 from femdem_cli.fem.softening import SofteningPlasticity
 from femdem_cli.io.fem_file import read_fem
 
-from .conftest import distorted
+from .conftest import PrescribedBC, distorted
 
 E, NU, SY, S, SR = 1000.0, 0.3, 2.0, 20.0, 1.0
 G = E / (2 * (1 + NU))
@@ -252,15 +251,6 @@ def test_biaxial_patch_follows_the_single_point_to_the_peak():
     assert kappa.min() > 0 and np.ptp(kappa) < 1e-9 * kappa.max()       # yielded, alike
     sig = sim.committed["stress"]
     assert np.abs(sig - sig[0]).max() < 1e-9
-
-
-@dataclass
-class PrescribedBC:
-    fixed: np.ndarray
-    values: np.ndarray
-
-    def increment(self, delta):
-        return delta * self.values
 
 
 def test_prescribed_patch_follows_the_single_point_into_softening():
