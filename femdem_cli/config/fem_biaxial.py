@@ -10,7 +10,8 @@ import re
 from pathlib import Path
 from typing import Annotated, List, Literal, Optional
 
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import (Field, ValidationInfo, field_validator, model_serializer,
+                      model_validator)
 
 from femdem_cli.config.base import StrictModel
 from femdem_cli.config.common import DemNumerics, ExecutorConfig
@@ -144,6 +145,35 @@ class ExplicitConfig(StrictModel):
         "(docs/explicit.md)"))] = 0.0
 
 
+class RegularisationConfig(StrictModel):
+    """The second-gradient regularisation (``fem/second_gradient.py``; docs/regularisation.md):
+    the added energy ∫ ½ D ∇v ⋮ ∇v + ½ r |v − ∇u|² dA with v the relaxed displacement
+    gradient."""
+    kind: Literal["none", "second_gradient"] = Field("none", description=(
+        "none: the classical continuum (the shipped default); second_gradient: local "
+        "second-gradient model with a penalty-relaxed gradient v"))
+    D: Optional[Annotated[float, Field(ge=0, allow_inf_nan=False, description=(
+        "double-stress modulus (stress x length^2): double stress = D grad v; "
+        "sqrt(D / |H|) is the material length a softening modulus H gives"))]] = None
+    r: Optional[Annotated[float, Field(gt=0, allow_inf_nan=False, description=(
+        "penalty modulus (stress) of |v - grad u|^2; docs/regularisation.md gives the "
+        "measured bound (r >= 10 x the material's largest modulus)"))]] = None
+
+    @model_validator(mode="after")
+    def _params(self):
+        if self.kind == "none":
+            for key in ("D", "r"):
+                if getattr(self, key) is not None:
+                    raise ValueError(f"fem.regularisation.{key} applies to kind "
+                                     "second_gradient only")
+        else:
+            for key in ("D", "r"):
+                if getattr(self, key) is None:
+                    raise ValueError(f"fem.regularisation.{key}: kind second_gradient needs "
+                                     "D and r")
+        return self
+
+
 class FemConfig(StrictModel):
     scheme: Literal["implicit", "explicit"] = Field(
         "implicit", description="implicit: the paper's adaptive Newton (every REV rerun from its "
@@ -164,6 +194,16 @@ class FemConfig(StrictModel):
     acceleration: Literal["none", "aitken"] = Field(
         "none", description="relax modified-Newton corrections (aitken: Irons-Tuck factor; "
                             "fem/newton.py) so a frozen tangent can pass the peak")
+    regularisation: RegularisationConfig = RegularisationConfig()
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # kind none is left out of the dump, so the config text a result stores (and what a
+        # resume compares) is the one written before the key existed
+        data = handler(self)
+        if self.regularisation.kind == "none" and isinstance(data, dict):
+            data.pop("regularisation", None)
+        return data
 
     @model_validator(mode="after")
     def _steps(self):

@@ -34,6 +34,7 @@ from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.materials_elastic import LinearElastic, lame
 from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
 from femdem_cli.fem.neo_hookean import NeoHookean
+from femdem_cli.fem.second_gradient import SecondGradient
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
 from femdem_cli.fem.tangent_methods import policy_of
 from femdem_cli.fem.patterns import build_pattern, needs_resolution, resolve_labels
@@ -86,16 +87,23 @@ def explicit_options(cfg: FemBiaxialConfig) -> ExplicitOptions:
     return ExplicitOptions(**cfg.fem.explicit.model_dump(exclude={"stress_window", "rev_stress"}))
 
 
+def regularisation(cfg: FemBiaxialConfig, mesh) -> SecondGradient | None:
+    """The second-gradient terms of ``fem.regularisation`` (None for kind none)."""
+    reg = cfg.fem.regularisation
+    return None if reg.kind == "none" else SecondGradient(mesh, reg.D, reg.r)
+
+
 def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> Scheme:
     """The simulation of a config; its law holds workers until ``sim.law.close()``."""
     mc, f = cfg.mesh, cfg.fem
     mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
     labels = element_labels(cfg)
+    sg = regularisation(cfg, mesh)
     if f.scheme == "explicit":
         law = make_law(cfg, labels) if law is None else law
         try:
             return ExplicitSimulation(mesh, labels, law, cfg.loading.confining_pressure,
-                                      cfg.loading.platens, explicit_options(cfg))
+                                      cfg.loading.platens, explicit_options(cfg), sg)
         except BaseException:
             law.close()
             raise
@@ -107,7 +115,7 @@ def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) ->
     law = make_law(cfg, labels) if law is None else law
     try:
         return BiaxialSimulation(mesh, labels, law, cfg.loading.confining_pressure,
-                                 cfg.loading.platens, policy, newton, ctrl)
+                                 cfg.loading.platens, policy, newton, ctrl, sg)
     except BaseException:
         law.close()
         raise

@@ -31,8 +31,10 @@ class BiaxialSimulation:
 
     def __init__(self, mesh: RectangleMesh, element_labels: np.ndarray, law: GaussPointLaw,
                  sigma0: float, platens: str = "smooth", policy: TangentPolicy | None = None,
-                 newton: NewtonOptions | None = None, controller: StepController | None = None):
+                 newton: NewtonOptions | None = None, controller: StepController | None = None,
+                 regularisation=None):
         self.mesh = mesh
+        self.sg = regularisation      # a second_gradient.SecondGradient, or None
         self.law = law
         self.sigma0 = float(sigma0)
         self.bc = biaxial_bc(mesh, platens)
@@ -88,6 +90,8 @@ class BiaxialSimulation:
         kin = self.asm.kinematics(geo, np.zeros_like(self.u))
         sig = self.committed["stress"].reshape(-1, 4, 2, 2)
         r = self.asm.residual(geo, kin, sig, np.zeros_like(self.u))
+        if self.sg is not None:
+            r = r + self.sg.force_flat(self.u)
         # the operator of step 1 is computed here: its DEM work is row 0's, so that the rows
         # add up to the whole run's cost (tangent runs of an elastic policy included)
         cost0 = self._cost()[0]
@@ -111,7 +115,7 @@ class BiaxialSimulation:
         if delta <= self.controller.minimum * (1.0 + 1e-9):
             opts = dataclasses.replace(opts, max_growth=opts.max_iterations)  # never met
         return solve_step(self.asm, self.bc, self.law, self.committed, geo, delta, self.policy,
-                          self.row, opts)
+                          self.row, opts, self.sg, self.u)
 
     def commit(self, res: StepResult, info: dict) -> RowRecord:
         """Accept a converged step: new displacement, committed states, ε_d; return its record."""
@@ -134,8 +138,9 @@ class BiaxialSimulation:
         cn = np.full(self.mesh.n_gauss, np.nan)
         if trial is not None and "cn" in trial.stats:
             cn = np.asarray(trial.stats["cn"], dtype=float)
+        extra = {} if self.sg is None else self.sg.gauss_fields(self.u)
         return RowRecord(self.row, scal, self.u.copy(), self.committed["stress"].copy(),
-                          self.dev_strain.copy(), cn, measures.localisation(c), history)
+                          self.dev_strain.copy(), cn, measures.localisation(c), history, extra)
 
     def run(self, target: float, on_row: Callable[[RowRecord], None] | None = None,
             on_note: Callable[[str], None] | None = None) -> tuple[str, str]:

@@ -79,6 +79,7 @@ from femdem_cli.fem.material import GaussPointLaw
 from femdem_cli.fem.mesh import RectangleMesh, element_of_gauss_point
 from femdem_cli.fem.quadrature import gauss_1d, gauss_square
 from femdem_cli.fem.record import RowRecord
+from femdem_cli.fem.second_gradient import SecondGradient
 from femdem_cli.status import Status
 
 DENSITY = 1.0
@@ -116,6 +117,7 @@ class ExplicitProblem:
     ew: np.ndarray              # (2,) edge Gauss weights
     elements: np.ndarray        # (ne, 8) contiguous
     edges: np.ndarray           # (m, 3) lateral edges, contiguous
+    sg: SecondGradient | None = None   # the second-gradient regularisation (None: none)
 
     @property
     def area0(self) -> float:
@@ -124,7 +126,8 @@ class ExplicitProblem:
 
 def explicit_problem(mesh: RectangleMesh, element_labels: np.ndarray, law: GaussPointLaw,
                      sigma0: float, platens: str = "smooth",
-                     options: ExplicitOptions | None = None) -> ExplicitProblem:
+                     options: ExplicitOptions | None = None,
+                     regularisation: SecondGradient | None = None) -> ExplicitProblem:
     bc = biaxial_bc(mesh, platens)
     pts, w = gauss_square(2)
     s_e, ew = gauss_1d(2)
@@ -136,7 +139,7 @@ def explicit_problem(mesh: RectangleMesh, element_labels: np.ndarray, law: Gauss
         inv_m=np.repeat(1.0 / nodal_masses(mesh, DENSITY), 2), free=~bc.fixed,
         dn=np.ascontiguousarray(q8.shape_grad(pts)), w=w, en=en, edn=edn, ew=ew,
         elements=np.ascontiguousarray(mesh.elements),
-        edges=np.ascontiguousarray(mesh.lateral_edges))
+        edges=np.ascontiguousarray(mesh.lateral_edges), sg=regularisation)
 
 
 @dataclass(frozen=True)
@@ -210,20 +213,27 @@ def frame(p: ExplicitProblem, u: np.ndarray, stress: np.ndarray) -> Frame:
     jmin = kern.geometry(x, p.elements, p.dn, p.w, grad, dv)
     sig = np.ascontiguousarray(stress).reshape(-1, 4, 2, 2)
     kern.residual(x, sig, grad, dv, p.elements, p.edges, p.en, p.edn, p.ew, p.sigma0, r)
+    if p.sg is not None:
+        r += p.sg.force_flat(u)      # a function of u alone: nothing new to checkpoint
     return Frame(grad, dv, r, float(dv.sum()), jmin)
 
 
 def stiffness_bound(p: ExplicitProblem, u: np.ndarray, law_state: Mapping
                     ) -> tuple[np.ndarray, float]:
     """The law's stiffness-bound operator (ng, 4, 4) and the stable time step it gives,
-    safety × 2/(ω_max √(1+α)) over the elements (``lumped_mass.stable_time_step``)."""
+    safety × 2/(ω_max √(1+α)) over the elements (``lumped_mass.stable_time_step``). With the
+    second gradient, ω²_max ≤ ω²_law + λ_max(M⁻¹ K_sg) (Weyl's inequality: both operators are
+    symmetric positive semi-definite in the mass metric; λ_sg is computed once)."""
     geo = step_geometry(p.mesh.nodes + u, p.mesh.elements)
     c = p.law.stiffness_bound(law_state)
     ne = p.mesh.n_elements
     kin = kinematics(geo, np.zeros((ne, 8, 2)))
     ke = element_stiffness(law_state["stress"].reshape(ne, 4, 2, 2), c.reshape(ne, 4, 4, 4),
                            kin)
-    return c, p.opt.safety * stable_time_step(ke, p.me) / math.sqrt(1.0 + p.opt.damping)
+    dt0 = stable_time_step(ke, p.me)
+    if p.sg is not None:
+        dt0 = 2.0 / math.sqrt((2.0 / dt0) ** 2 + p.sg.max_eigenvalue(p.inv_m, p.free))
+    return c, p.opt.safety * dt0 / math.sqrt(1.0 + p.opt.damping)
 
 
 def initial_state(p: ExplicitProblem, law_state: Mapping) -> ExplicitState:
@@ -379,8 +389,10 @@ class ExplicitSimulation:
     checkpoint_each_row = False
 
     def __init__(self, mesh: RectangleMesh, element_labels: np.ndarray, law: GaussPointLaw,
-                 sigma0: float, platens: str = "smooth", options: ExplicitOptions | None = None):
-        self.problem = explicit_problem(mesh, element_labels, law, sigma0, platens, options)
+                 sigma0: float, platens: str = "smooth", options: ExplicitOptions | None = None,
+                 regularisation: SecondGradient | None = None):
+        self.problem = explicit_problem(mesh, element_labels, law, sigma0, platens, options,
+                                        regularisation)
         self._law_state0 = law.initial_state(self.problem.gp_labels, self.problem.sigma0)
         self.state: ExplicitState | None = None      # set by initial_record or restore
         self._row_start: tuple[np.ndarray, np.ndarray] | None = None
@@ -547,9 +559,10 @@ class ExplicitSimulation:
         scal = measures.global_response(x, s.u, fr.r, p.mesh.top, p.bc.top_v, fr.area,
                                         p.area0, p.mesh.height, p.sigma0, bottom)
         scal.update(info)
+        extra = {} if p.sg is None else p.sg.gauss_fields(s.u)
         return RowRecord(s.row if row is None else row, scal, s.u.copy(),
                          np.array(s.law_state["stress"]), s.dev_strain.copy(), s.cn.copy(),
-                         s.loc.copy(), [])
+                         s.loc.copy(), [], extra)
 
     def _partial_row(self, fr: Frame, tally: "_RowTally") -> RowRecord:
         """The last good state as a row of its own, with the work since the last row."""

@@ -200,10 +200,25 @@ def _norm_ratio(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a) / nb) if nb > 0 else (0.0 if np.linalg.norm(a) == 0 else np.inf)
 
 
+def _linear_solve(asm: Assembler, ke: np.ndarray, rhs: np.ndarray, sg) -> np.ndarray:
+    """K_ff⁻¹ rhs, or with the second gradient (K_ff + K_sg,ff)⁻¹ rhs from the sparse block
+    system in (u_f, v) (its v part is dropped: v is recomputed from u)."""
+    k = asm.free_matrix(ke)
+    if sg is None:
+        return spla.splu(k).solve(rhs)
+    full = np.concatenate([rhs, np.zeros(sg.n_v)])
+    return spla.splu(sg.block_matrix(k, asm.free)).solve(full)[:len(rhs)]
+
+
 def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: State,
                geo: StepGeometry, delta: float, policy: TangentPolicy, step_id: int,
-               opts: NewtonOptions) -> StepResult:
-    """Solve one step of top displacement increment ``delta`` from the committed state."""
+               opts: NewtonOptions, sg=None, u_n: np.ndarray | None = None) -> StepResult:
+    """Solve one step of top displacement increment ``delta`` from the committed state.
+
+    ``sg``: a ``second_gradient.SecondGradient`` (None: none), with ``u_n`` (nn, 2) the total
+    displacement at the step's start. Its force r C u − Bᵀ v(u) joins the residual, and each
+    linear solve takes u and v together (``SecondGradient.block_matrix``): the exact Newton
+    correction of the condensed problem, the added terms being quadratic."""
     mesh = asm.mesh
     ne, nn = mesh.n_elements, mesh.n_nodes
     free, cons = asm.free, asm.constrained
@@ -221,8 +236,11 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
     r0 = asm.residual(geo, kin, sig, zero)
     ke = asm.element_matrices(kin, sig, c_step.reshape(ne, 4, 4, 4))
     rhs = -(r0 + asm.matvec(ke, du))[free]
+    if sg is not None:
+        # f_sg is linear in u: f_sg(u_n) + K_sg Δu_c = f_sg(u_n + Δu_c)
+        rhs = rhs - sg.force_flat(u_n + du.reshape(nn, 2))[free]
     try:
-        d = spla.splu(asm.free_matrix(ke)).solve(rhs)
+        d = _linear_solve(asm, ke, rhs, sg)
     except RuntimeError as exc:
         return _fail(f"singular stiffness in the predictor ({exc})", du.reshape(nn, 2), 1,
                      np.nan, np.nan, [], tm, tf + time.perf_counter() - t0)
@@ -254,6 +272,8 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
         t0 = time.perf_counter()
         sig = trial.stress.reshape(ne, 4, 2, 2)
         r = asm.residual(geo, kin, sig, du.reshape(nn, 2))
+        if sg is not None:
+            r = r + sg.force_flat(u_n + du.reshape(nn, 2))
         ed = _norm_ratio(d, du[free])
         ef = _norm_ratio(r[free], r[cons])
         hist.append((ed, ef, float(np.linalg.norm(r[free]))))
@@ -284,7 +304,7 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
         t0 = time.perf_counter()
         ke = asm.element_matrices(kin, sig, c_used.reshape(ne, 4, 4, 4))
         try:
-            d = spla.splu(asm.free_matrix(ke)).solve(-r[free])
+            d = _linear_solve(asm, ke, -r[free], sg)
         except RuntimeError as exc:
             return _fail(f"singular stiffness ({exc})", du.reshape(nn, 2), it, ed, ef, hist, tm, tf)
         if opts.acceleration == "aitken":

@@ -18,7 +18,7 @@ result written so far reads the same):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
 import numpy as np
@@ -41,12 +41,17 @@ class RowRecord:
     gp_cn: np.ndarray           # (ng,)
     gp_localisation: np.ndarray # (ng,)
     history: list               # Newton (E_D, E_F, ‖R_f‖) per iterate; [] for explicit rows
+    extra: dict = field(default_factory=dict)   # optional fields (io/fem_file.OPTIONAL_FIELD_KEYS):
+                                                # the second gradient's, when it is on
 
     def fields(self) -> dict:
-        """The row's fields by their dataset names (``io/fem_file.FIELD_KEYS``)."""
-        return {"displacement": self.displacement, "gp_stress": self.gp_stress,
-                "gp_dev_strain": self.gp_dev_strain, "gp_cn": self.gp_cn,
-                "gp_localisation": self.gp_localisation}
+        """The row's fields by their dataset names (``io/fem_file.FIELD_KEYS`` and, when
+        present, ``OPTIONAL_FIELD_KEYS``)."""
+        out = {"displacement": self.displacement, "gp_stress": self.gp_stress,
+               "gp_dev_strain": self.gp_dev_strain, "gp_cn": self.gp_cn,
+               "gp_localisation": self.gp_localisation}
+        out.update(self.extra)
+        return out
 
 
 class Scheme(Protocol):

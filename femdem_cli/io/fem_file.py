@@ -8,7 +8,9 @@ Layout::
             dem_not_equilibrium, kinetic_ratio, macro_steps, sign_flip_share,
             EF_instant_rms, dem_steps_per_call, one_step_call_share}     (k,)
     /fields/{displacement (k,nn,2), gp_stress (k,ng,2,2), gp_dev_strain (k,ng),
-             gp_cn (k,ng), gp_localisation (k,ng)}
+             gp_cn (k,ng), gp_localisation (k,ng),
+             with fem.regularisation on: gp_sg_v (k,ng,2,2), gp_sg_tau (k,ng,2,2,2),
+             gp_sg_misfit (k,ng)}
     /checkpoint/...   everything needed to continue after the last row
 
 Every dataset carries the CRC-32 of its bytes and every reader (plot, --resume, sweep) checks
@@ -68,6 +70,8 @@ STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iter
              "fe_time", "io_time", "dem_not_equilibrium", "kinetic_ratio", "macro_steps",
              "sign_flip_share", "EF_instant_rms", "dem_steps_per_call", "one_step_call_share")
 FIELD_KEYS = ("displacement", "gp_stress", "gp_dev_strain", "gp_cn", "gp_localisation")
+# written only when a run gives them (the second gradient's: fem/second_gradient.gauss_fields)
+OPTIONAL_FIELD_KEYS = ("gp_sg_v", "gp_sg_tau", "gp_sg_misfit")
 MESH_KEYS = ("nodes", "elements", "gauss_points")
 _STR = h5py.string_dtype("utf-8")
 
@@ -103,6 +107,9 @@ class FemWriter:
             self.rows[k] = list(res.steps.get(k, np.zeros(res.n_steps)))
         for k in FIELD_KEYS:
             self.rows[k] = list(res.fields[k])
+        for k in OPTIONAL_FIELD_KEYS:
+            if k in res.fields:
+                self.rows[k] = list(res.fields[k])
         ck = read_checkpoint(path)
         self.checkpoint, self.ck_rows = ck, self.n_rows
         return self, ck
@@ -122,6 +129,9 @@ class FemWriter:
             self.rows[k].append(float(scalars.get(k, 0.0)))
         for k in FIELD_KEYS:
             self.rows[k].append(np.asarray(fields[k], dtype=float))
+        for k in OPTIONAL_FIELD_KEYS:
+            if k in fields:
+                self.rows.setdefault(k, []).append(np.asarray(fields[k], dtype=float))
         if checkpoint is None:
             return 0.0
         if not write:
@@ -163,7 +173,8 @@ class FemWriter:
             for k, v in self.mesh.items():
                 dataset(g, k, v)
             g.create_dataset("element_rev", data=self.element_rev, dtype=_STR)
-            for grp, keys in (("steps", STEP_KEYS), ("fields", FIELD_KEYS)):
+            optional = tuple(k for k in OPTIONAL_FIELD_KEYS if k in self.rows)
+            for grp, keys in (("steps", STEP_KEYS), ("fields", FIELD_KEYS + optional)):
                 g = f.create_group(grp)
                 for k in keys:
                     a = np.asarray(self.rows[k][:upto], dtype=float)
