@@ -1,0 +1,126 @@
+"""The second gradient through the runner (seconds, linear elastic law, rough platens so that
+the specimen barrels and strain gradients cost energy): checkpoint and resume bitwise in both
+schemes, its fields in the result, and the config's bad values."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from femdem_cli.config.base import dump_config, load_config
+from femdem_cli.config.fem_biaxial import FemBiaxialConfig
+from femdem_cli.errors import RunFailed
+from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
+from femdem_cli.io.fem_file import OPTIONAL_FIELD_KEYS, read_fem
+from femdem_cli.io.xdmf import xdmf_paths
+
+from tests.fem.test_cli_fem import Interrupting, invoke, write_cfg
+
+ROOT = Path(__file__).resolve().parents[2]
+SMOKE = ROOT / "configs" / "smoke" / "fe_elastic.yaml"
+TIMING = ("wall_time", "material_time", "fe_time", "io_time")
+REG = {"kind": "second_gradient", "D": 0.01, "r": 4000.0}
+
+
+def config(tmp_path, name="c.yaml", scheme="implicit", reg=REG, **explicit) -> FemBiaxialConfig:
+    d = yaml.safe_load(SMOKE.read_text())
+    d["mesh"].update(nx=2, ny=4)
+    d["loading"].update(platens="rough", max_axial_strain=explicit.pop("strain", 0.004))
+    d["fem"]["checkpoint_every"] = 0.0
+    if reg is not None:
+        d["fem"]["regularisation"] = reg
+    if scheme == "explicit":
+        d["fem"].update(scheme="explicit", explicit={"transit_strain": 1e-3, "ramp_transits": 2,
+                                                    "row_every": 5e-4, **explicit})
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(d))
+    return load_config(p, FemBiaxialConfig)
+
+
+def same(a, b) -> list[str]:
+    bad = [k for k in a.steps if k not in TIMING
+           and not np.array_equal(a.steps[k], b.steps[k], equal_nan=True)]
+    return bad + [k for k in a.fields
+                  if not np.array_equal(a.fields[k], b.fields[k], equal_nan=True)]
+
+
+def test_explicit_budget_stop_resumes_bitwise_with_the_second_gradient(tmp_path):
+    whole = tmp_path / "whole.h5"
+    run_fem_biaxial(config(tmp_path, scheme="explicit"), whole)
+    ref = read_fem(whole)
+    assert ref.status == "completed"
+    # the regularisation's fields, every row, and a barrelled specimen has strain gradients
+    for k in OPTIONAL_FIELD_KEYS:
+        assert len(ref.fields[k]) == ref.n_steps, k
+    assert np.abs(ref.fields["gp_sg_tau"][-1]).max() > 0
+    total = int(ref.attrs["macro_steps_total"])
+    out = tmp_path / "cut.h5"
+    with pytest.raises(RunFailed, match="budget_reached"):
+        run_fem_biaxial(config(tmp_path, scheme="explicit", max_macro_steps=total // 2), out)
+    assert 1 < read_fem(out).n_steps < ref.n_steps
+    run_fem_biaxial(config(tmp_path, scheme="explicit", max_macro_steps=10 * total), out,
+                    resume=True)
+    back = read_fem(out)
+    assert back.status == "completed" and same(ref, back) == []
+    assert sorted(back.fields) == sorted(ref.fields)
+
+
+def test_implicit_interrupted_run_resumes_bitwise_with_the_second_gradient(tmp_path):
+    cfg = config(tmp_path)
+    ref = tmp_path / "ref.h5"
+    run_fem_biaxial(cfg, ref)
+    out = tmp_path / "cut.h5"
+    with pytest.raises(KeyboardInterrupt):
+        run_fem_biaxial(cfg, out, law=Interrupting(400.0, 0.2, 9))
+    assert read_fem(out).status == "interrupted"
+    # on threads: where the work runs changes no bit (the regularisation is FE-side)
+    elsewhere = config(tmp_path, "t.yaml")
+    elsewhere.executor.kind, elsewhere.executor.workers = "threads", 3
+    assert run_fem_biaxial(elsewhere, out, resume=True) == "completed"
+    a, b = read_fem(ref), read_fem(out)
+    assert same(a, b) == [] and "gp_sg_misfit" in b.fields
+
+
+def test_the_second_gradient_stiffens_a_barrelling_specimen_only(tmp_path):
+    """Rough platens barrel the specimen (a strain gradient): the regularised one carries more
+    load; smooth platens keep it homogeneous, and the regularisation changes nothing there
+    beyond round-off."""
+    q = {}
+    for platens in ("rough", "smooth"):
+        for name, reg in (("plain", None), ("sg", REG)):
+            cfg = config(tmp_path, f"{platens}{name}.yaml", reg=reg)
+            cfg.loading.platens = platens
+            out = tmp_path / f"{platens}{name}.h5"
+            run_fem_biaxial(cfg, out)
+            q[platens, name] = read_fem(out).steps["q_over_p"][-1]
+    assert q["rough", "sg"] > q["rough", "plain"] * (1 + 1e-4)
+    assert q["smooth", "sg"] == pytest.approx(q["smooth", "plain"], rel=1e-10)
+
+
+def test_kind_none_leaves_the_stored_config_as_it_was(tmp_path):
+    """The default is left out of the stored config text: results written before the key
+    existed resume, and today's default runs store the same text."""
+    text = dump_config(config(tmp_path, reg=None))
+    assert "regularisation" not in text
+    assert "regularisation" in dump_config(config(tmp_path, "r.yaml"))
+    # the sidecar is written for a regularised run as for any
+    out = tmp_path / "x.h5"
+    run_fem_biaxial(config(tmp_path, "x.yaml"), out)
+    assert all(p.exists() for p in xdmf_paths(out))
+
+
+@pytest.mark.parametrize("reg,key", [
+    ({"kind": "second_gradient", "D": -0.1, "r": 100.0}, "fem.regularisation.D"),
+    ({"kind": "second_gradient", "D": 0.1, "r": 0.0}, "fem.regularisation.r"),
+    ({"kind": "second_gradient", "D": 0.1, "r": -5.0}, "fem.regularisation.r"),
+    ({"kind": "second_gradient", "D": 0.1}, "fem.regularisation.r"),
+    ({"kind": "none", "D": 0.1}, "fem.regularisation.D"),
+    ({"kind": "third_gradient"}, "fem.regularisation.kind"),
+])
+def test_bad_regularisation_values_exit_2_naming_the_key(tmp_path, reg, key):
+    r = invoke("fem-biaxial", write_cfg(tmp_path, **{"fem.regularisation": reg}), "--out",
+               tmp_path / "x.h5")
+    assert r.exit_code == 2, r.output
+    assert key in r.output and len(r.output.strip().splitlines()) == 1, r.output
+    assert not (tmp_path / "x.h5").exists()
