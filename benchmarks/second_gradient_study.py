@@ -1,0 +1,259 @@
+"""Mesh study of the second-gradient regularisation with the softening verification law.
+
+Biaxial test, smooth platens, J2 plasticity with linear softening (``fem/softening.py``), one
+weakened element at the same physical place (the specimen's centre) on every mesh; meshes
+5 × 10 to 40 × 80, each without and with ``fem.regularisation: second_gradient``; the implicit
+scheme (exact tangent: no rate effects in the answer). Per run: the band's width in specimen
+units (``analysis/bands.measure``, the measure ``femdem plot`` uses: FWHM of the ε_d excess
+binned at h/2; and the same FWHM of the post-peak ε_d increment, interpolated between bins of
+h/4, finer than the binned one), its inclination, the load curve, and the energy dissipated
+after the peak (Σ_g ∫ σ_y dκ dV over the post-peak rows: J2 flow is isochoric, so this is the
+plastic dissipation exactly, up to the trapezoid rule on κ between rows).
+
+Closed form (docs/regularisation.md): across a shear band of the J2 law the 1D bar's analysis
+holds with E → G and H → H_s = −G S/(3G − S), the shear tangent on loading, so the FWHM of the
+rate profile is ``second_gradient_bar.closed_form(D, H_s, G)``.
+
+Usage::
+
+    python benchmarks/second_gradient_study.py --out /tmp/study run [--meshes 5 10 20 40]
+    python benchmarks/second_gradient_study.py --out /tmp/study report   # table + figure
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from second_gradient_bar import closed_form  # noqa: E402
+
+from femdem_cli.analysis import bands  # noqa: E402
+from femdem_cli.config.fem_biaxial import FemBiaxialConfig  # noqa: E402
+from femdem_cli.experiments.fem_biaxial import build_simulation  # noqa: E402
+from femdem_cli.fem.assembly import step_geometry  # noqa: E402
+from femdem_cli.fem.mesh import gauss_point_coordinates  # noqa: E402
+
+E, NU, SY, S, SR = 1000.0, 0.3, 2.0, 20.0, 1.0
+G = E / (2 * (1 + NU))
+H_S = -G * S / (3 * G - S)          # shear tangent of the J2 law on loading
+D, R = 0.04, 1000.0
+STRAIN = 0.008
+
+
+def config(nx: int, reg: bool, r: float = R, d: float = D) -> FemBiaxialConfig:
+    fem = {"tangent": {"method": "perturbation_every_iteration"}, "ED": None, "EF": 1e-6,
+           "max_iterations": 30, "initial_step": 4e-4, "min_step": 2e-6, "max_step": 4e-4}
+    if reg:
+        fem["regularisation"] = {"kind": "second_gradient", "D": d, "r": r}
+    return FemBiaxialConfig.model_validate({
+        "name": f"study{nx}", "mesh": {"width": 1.0, "height": 2.0, "nx": nx, "ny": 2 * nx},
+        "pattern": {"kind": "homogeneous", "labels": ["soft"]},
+        "material": {"kind": "softening_plasticity", "E": E, "nu": NU, "yield_stress": SY,
+                     "softening_modulus": S, "residual_yield_stress": SR,
+                     "weak": {"at": [0.5, 1.0], "factor": 0.95}},
+        "loading": {"confining_pressure": 1.0, "max_axial_strain": STRAIN, "platens": "smooth"},
+        "fem": fem, "executor": {"kind": "serial", "workers": 1}})
+
+
+def run_one(nx: int, reg: bool, out: Path, r: float = R, d: float = D) -> dict:
+    """Run one mesh; save rows (strain, q, ε_d, u, κ) to an npz and return its summary."""
+    cfg = config(nx, reg, r, d)
+    sim = build_simulation(cfg)
+    rows = [sim.initial_record()]
+    kappa = [np.array(sim.committed["kappa"])]
+
+    def on_row(rec):
+        rows.append(rec)
+        kappa.append(np.array(sim.committed["kappa"]))
+
+    t0 = time.perf_counter()
+    status, cause = sim.run(STRAIN * sim.mesh.height, on_row)
+    wall = time.perf_counter() - t0
+    tag = f"{nx}_{'sg' if reg else 'none'}" + (f"_r{r:g}" if reg and r != R else "") \
+        + (f"_D{d:g}" if reg and d != D else "")
+    np.savez_compressed(out / f"{tag}.npz",
+                        ea=[x.scalars["axial_strain"] for x in rows],
+                        q=[x.scalars["q_over_p"] for x in rows],
+                        dev=np.array([x.gp_dev_strain for x in rows]),
+                        u=np.array([x.displacement for x in rows]), kappa=np.array(kappa),
+                        factor=np.array(sim.law.yield_factor if sim.law.yield_factor is not None
+                                        else np.ones(sim.mesh.n_gauss)),
+                        nx=nx, wall=wall, status=status, cause=cause,
+                        iterations=sum(x.scalars["iterations"] for x in rows[1:]))
+    return {"tag": tag, "status": status, "cause": cause, "wall": wall, "rows": len(rows)}
+
+
+def dissipation(kappa: np.ndarray, factor: np.ndarray, dv: np.ndarray, k0: int) -> float:
+    """Σ_g ∫ σ_y dκ dV from row k0 to the last (trapezoid in κ between rows)."""
+    sy = factor * np.maximum(SY - S * kappa, SR)                         # (k, ng)
+    dk = np.diff(kappa[k0:], axis=0)
+    return float(np.sum(0.5 * (sy[k0:-1] + sy[k0 + 1:]) * dk * dv))
+
+
+def profile_fwhm(dist: np.ndarray, excess: np.ndarray, bw: float) -> float:
+    """FWHM of the binned profile excess(dist) (bins bw), linearly interpolated at half the
+    peak on both flanks."""
+    b = np.floor(dist / bw).astype(int)
+    b0 = b.min()
+    sums = np.bincount(b - b0, weights=excess)
+    counts = np.bincount(b - b0)
+    keep = counts > 0
+    centres = (np.nonzero(keep)[0] + b0 + 0.5) * bw
+    prof = sums[keep] / counts[keep]
+    j = int(np.argmax(prof))
+    half = 0.5 * prof[j]
+    lo = j
+    while lo > 0 and prof[lo - 1] >= half:
+        lo -= 1
+    hi = j
+    while hi < len(prof) - 1 and prof[hi + 1] >= half:
+        hi += 1
+    x_lo = np.interp(half, [prof[lo - 1], prof[lo]], [centres[lo - 1], centres[lo]]) \
+        if lo > 0 else centres[0]
+    x_hi = np.interp(half, [prof[hi + 1], prof[hi]], [centres[hi + 1], centres[hi]]) \
+        if hi < len(prof) - 1 else centres[-1]
+    return float(x_hi - x_lo)
+
+
+def analyse(path: Path) -> dict:
+    z = np.load(path, allow_pickle=False)
+    nx = int(z["nx"])
+    cfg = config(nx, False)
+    from femdem_cli.fem.mesh import rectangle_mesh
+    mesh = rectangle_mesh(1.0, 2.0, nx, 2 * nx)
+    h = 1.0 / nx
+    ea, q, dev, u = z["ea"], z["q"], z["dev"], z["u"]
+    k = len(ea) - 1
+    peak = int(np.argmax(q))
+    x = gauss_point_coordinates(mesh, mesh.nodes + u[k])
+    band = bands.measure(x, dev[k], h)
+    out = {"nx": nx, "h": h, "status": str(z["status"]), "end_strain": float(ea[-1]),
+           "peak_q": float(q[peak]), "peak_strain": float(ea[peak]), "wall": float(z["wall"]),
+           "iterations": int(z["iterations"]), "band_width": band.width * h,
+           "inclination": band.inclination, "localised": bool(band.localised)}
+    dv = step_geometry(mesh.nodes, mesh.elements).dv_n.reshape(-1)
+    out["dissipated"] = dissipation(z["kappa"], z["factor"], dv, peak)
+    if band.localised:
+        a = math.radians(band.inclination)
+        normal = np.array([-math.sin(a), math.cos(a)])
+        dist = (x - band.point) @ normal
+        along = (x - band.point) @ np.array([math.cos(a), math.sin(a)])
+        inc = dev[k] - dev[peak]
+        excess = np.clip(inc - np.median(inc), 0.0, None)
+        sel = np.abs(along) < 0.35          # the band's middle, away from the sides
+        out["fwhm_post"] = profile_fwhm(dist[sel], excess[sel], 0.25 * h)
+        bins = np.floor(dist[sel] / (0.5 * h)).astype(int)
+        b0 = bins.min()
+        cnt = np.bincount(bins - b0)
+        prof = np.bincount(bins - b0, weights=excess[sel]) / np.maximum(cnt, 1)
+        out["profile"] = ((np.arange(len(prof)) + b0 + 0.5) * 0.5 * h)[cnt > 0].tolist(), \
+            prof[cnt > 0].tolist()
+    out["curve"] = (ea.tolist(), q.tolist())
+    return out
+
+
+def curve_gap(a: dict, b: dict) -> float:
+    """Largest |q_a − q_b| past the peak over the common strain range, over q_peak."""
+    ea, qa = map(np.asarray, a["curve"])
+    eb, qb = map(np.asarray, b["curve"])
+    lo = max(a["peak_strain"], b["peak_strain"])
+    hi = min(ea[-1], eb[-1])
+    grid = np.linspace(lo, hi, 200)
+    return float(np.max(np.abs(np.interp(grid, ea, qa) - np.interp(grid, eb, qb)))
+                 / max(a["peak_q"], b["peak_q"]))
+
+
+def report(out: Path) -> None:
+    res = {p.stem: analyse(p) for p in sorted(out.glob("*.npz"))}
+    w_cf, fwhm_cf = closed_form(D, H_S, G)
+    print(f"closed form: H_s = {H_S:.4g}, FWHM of the rate profile {fwhm_cf:.4f} "
+          f"(pi sqrt(D/|H_s|) = {math.pi * math.sqrt(D / abs(H_S)):.4f})")
+    print("| mesh | reg | status | end strain | peak q/σ0 | width (bands) | width (post-peak FWHM) "
+          "| incl. ° | dissipated after peak | wall s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for tag, r in sorted(res.items(), key=lambda kv: (kv[0].split("_")[1:], kv[1]["nx"])):
+        print(f"| {r['nx']}×{2 * r['nx']} | {tag.split('_', 1)[1]} | {r['status']} | "
+              f"{r['end_strain']:.4g} | {r['peak_q']:.4f} | {r['band_width']:.3f} | "
+              f"{r.get('fwhm_post', float('nan')):.3f} | {r['inclination']:.1f} | "
+              f"{r['dissipated']:.4g} | {r['wall']:.0f} |")
+    for reg in ("sg", "none"):
+        if f"20_{reg}" in res and f"40_{reg}" in res:
+            print(f"{reg}: post-peak curves 20×40 vs 40×80 differ by "
+                  f"{100 * curve_gap(res[f'20_{reg}'], res[f'40_{reg}']):.2f} % of the peak")
+    (out / "summary.json").write_text(json.dumps(res, indent=1))
+    figure(res, out / "mesh_study.png", fwhm_cf)
+
+
+def figure(res: dict, path: Path, fwhm_cf: float) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.4))
+    colours = {5: "C0", 10: "C1", 20: "C2", 40: "C3"}
+    for tag, r in res.items():
+        parts = tag.split("_")
+        if len(parts) != 2:
+            continue
+        reg = parts[1] == "sg"
+        c, ls = colours.get(r["nx"], "k"), "-" if reg else ":"
+        lab = f"{r['nx']}×{2 * r['nx']} {'second gradient' if reg else 'none'}"
+        if "profile" in r:
+            d, p = map(np.asarray, r["profile"])
+            ax[0].plot(d, p / p.max(), ls, color=c, label=lab)
+        ea, q = r["curve"]
+        ax[2].plot(ea, q, ls, color=c, label=lab)
+    ax[0].set(xlabel="distance from the band's line (specimen units)",
+              ylabel="post-peak ε_d excess / its maximum", xlim=(-0.6, 0.6),
+              title="profile across the band")
+    ax[0].legend(fontsize=7)
+    for reg, mk, name in (("sg", "o-", "second gradient"), ("none", "s:", "none")):
+        pts = sorted((r["h"], r["band_width"], r.get("fwhm_post", np.nan))
+                     for t, r in res.items() if t.split("_")[1:] == [reg])
+        if pts:
+            h, w, wp = map(np.array, zip(*pts))
+            ax[1].plot(h, w, mk, label=f"{name}: bands.measure")
+            ax[1].plot(h, wp, mk.replace("o", "^").replace("s", "v"), alpha=0.6,
+                       label=f"{name}: post-peak FWHM")
+    hh = np.array([0.02, 0.25])
+    ax[1].plot(hh, 1.5 * hh, "k--", lw=0.8, label="1.5 elements")
+    ax[1].axhline(fwhm_cf, color="grey", lw=0.8, label="closed form (rate FWHM)")
+    ax[1].set(xlabel="element size h", ylabel="band width (specimen units)",
+              title="width against the element size", xscale="log", yscale="log")
+    ax[1].legend(fontsize=7)
+    ax[2].set(xlabel="axial strain", ylabel="q / σ0", title="load curve")
+    ax[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"figure: {path}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("what", choices=("run", "report"))
+    ap.add_argument("--meshes", type=int, nargs="+", default=[5, 10, 20, 40])
+    ap.add_argument("--reg", choices=("both", "sg", "none"), default="both")
+    ap.add_argument("--r", type=float, default=R)
+    ap.add_argument("--D", type=float, default=D)
+    a = ap.parse_args(argv)
+    a.out.mkdir(parents=True, exist_ok=True)
+    if a.what == "report":
+        report(a.out)
+        return
+    for nx in a.meshes:
+        for reg in ((True, False) if a.reg == "both" else (a.reg == "sg",)):
+            print(run_one(nx, reg, a.out, a.r, a.D), flush=True)
+
+
+if __name__ == "__main__":
+    main()
