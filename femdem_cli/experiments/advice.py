@@ -17,6 +17,14 @@ answer, or that its answer cannot resolve. Each threshold is a measurement (docs
   one of its 2 × 2 Gauss points) is not a material point of that mesh — the mesh cannot
   resolve it; and when the REVs hold more grains in all than a direct DEM of the specimen
   would, FEM×DEM models more than the scene.
+* ``fem.regularisation.r``: the penalty relaxes v = ∇u, and a softening zone of tangent H is
+  then narrower by √(1 − |H|/r) (docs/regularisation.md; measured on the 1D bar,
+  ``benchmarks/second_gradient_bar.py``: −2.1 % at r = 20 |H|, −0.8 % at 40 |H|, −0.2 % at
+  100 |H|; the run fails at r = |H|). It warns when r < PENALTY_OVER_H |H| (width off by more
+  than 1 %), |H| the softening law's shear tangent G S/(3G − S), or, for a law whose softening
+  the config does not give, its elastic modulus over SOFT_SHARE (an REV's axial stiffness is
+  at least E_MIN σ0; λ + 2μ for the elastic laws). A warning, not an error: a weaker penalty
+  is still a well-posed (micromorphic) model, only not the second-gradient one.
 """
 
 from __future__ import annotations
@@ -29,6 +37,8 @@ PM_FLOOR = 10 * NOISE / E_MIN
 FORCED_SHARE = 0.5
 STEP_DRIFT = 4.3e-5
 PF = 0.85  # packing fraction of the paper REVs (0.847 ± 0.002)
+PENALTY_OVER_H = 50.0
+SOFT_SHARE = 20.0      # |H| assumed ≤ modulus / SOFT_SHARE where the config gives no H
 PERTURBATION = ("perturbation_averaged", "perturbation_every_step",
                 "perturbation_every_iteration", "elastic")
 
@@ -92,3 +102,30 @@ def sampling_warning(sample_every: float, strain_per_step: float) -> str | None:
     return (f"sample_every = {sample_every:g} is below the axial strain of one DEM time step "
             f"({strain_per_step:.3g}): a curve keeps at most one sample a step, so it holds no "
             f"more points than sample_every = {strain_per_step:.3g} would give")
+
+
+def penalty_warning(cfg) -> str | None:
+    """The warning for a penalty ``fem.regularisation.r`` too small to enforce v = ∇u."""
+    reg, m = cfg.fem.regularisation, cfg.material
+    if reg.kind == "none":
+        return None
+    if m.kind == "softening_plasticity":
+        g = m.E / (2.0 * (1.0 + m.nu))
+        h = g * m.softening_modulus / (3.0 * g - m.softening_modulus)
+        what = f"the softening law's shear tangent |H| = G S/(3G - S) = {h:.4g}"
+    else:
+        if m.kind == "dem":
+            modulus = E_MIN * cfg.loading.confining_pressure
+            what = f"an REV's axial stiffness (at least {E_MIN:g} sigma0)"
+        else:
+            modulus = m.E * (1 - m.nu) / ((1 + m.nu) * (1 - 2 * m.nu))
+            what = f"the law's modulus lambda + 2 mu = {modulus:.4g}"
+        h = modulus / SOFT_SHARE
+        what = f"{what} / {SOFT_SHARE:g}, the softening it may show"
+    bound = PENALTY_OVER_H * h
+    if reg.r >= bound:
+        return None
+    return (f"fem.regularisation.r = {reg.r:g} is below {bound:.4g} = {PENALTY_OVER_H:g} x "
+            f"{what}: the penalty under-enforces v = grad u and a band is narrower by about "
+            f"{100 * (1 - math.sqrt(max(0.0, 1 - h / reg.r))):.2g} % "
+            "(docs/regularisation.md); raise r")

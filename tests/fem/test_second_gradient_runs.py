@@ -124,3 +124,26 @@ def test_bad_regularisation_values_exit_2_naming_the_key(tmp_path, reg, key):
     assert r.exit_code == 2, r.output
     assert key in r.output and len(r.output.strip().splitlines()) == 1, r.output
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_a_penalty_below_the_measured_bound_is_warned_and_recorded(tmp_path):
+    """r < 50 |H| (the bar's measured 1 % bound) warns, naming the key, and the file keeps
+    the warning; the run still completes (a weak penalty is a valid, if other, model)."""
+    from femdem_cli.experiments.advice import penalty_warning
+
+    assert penalty_warning(config(tmp_path)) is None               # r = 4000 > 50 x 444/20
+    cfg = config(tmp_path, "weak.yaml", reg={**REG, "r": 100.0})
+    w = penalty_warning(cfg)
+    assert w.startswith("fem.regularisation.r = 100 is below 1111")
+    out = tmp_path / "weak.h5"
+    run_fem_biaxial(cfg, out)
+    res = read_fem(out)
+    assert res.status == "completed" and w in str(res.attrs["warnings"])
+    soft = {"kind": "softening_plasticity", "E": 1000.0, "nu": 0.3, "yield_stress": 2.0,
+            "softening_modulus": 20.0, "residual_yield_stress": 1.0}
+    cfg = FemBiaxialConfig.model_validate({**config(tmp_path).model_dump(mode="json"),
+                                          "material": soft})
+    # |H| = G S / (3G − S) = 6.784: the bound is 339
+    assert "below 339.2" in penalty_warning(cfg.model_copy(update={"fem": cfg.fem.model_copy(
+        update={"regularisation": cfg.fem.regularisation.model_copy(update={"r": 300.0})})}))
+    assert penalty_warning(cfg) is None
