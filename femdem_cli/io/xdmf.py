@@ -55,6 +55,24 @@ from femdem_cli.fem.quadrature import gauss_square
 from femdem_cli.io.fem_file import read_fem
 
 GP_FIELDS = ("stress", "dev_strain", "cn", "localisation")   # result names without "gp_"
+# with the second-gradient regularisation (fem/second_gradient.py): the relaxed gradient v as a
+# tensor, |v − ∇u|, and the double stress's norm |τ| (a third-order tensor has no XDMF
+# attribute type ParaView shows; the result file holds its 8 components)
+SG_FIELDS = ("sg_v", "sg_misfit", "sg_tau_norm")
+_TENSORS = ("stress", "sg_v")
+
+
+def _fields_of(rows: Mapping) -> tuple:
+    """The Gauss-point fields a sidecar shows: GP_FIELDS, and SG_FIELDS when the rows have them."""
+    return GP_FIELDS + (SG_FIELDS if len(rows.get("gp_sg_v", ())) else ())
+
+
+def _gp_array(rows: Mapping, name: str, k: int) -> np.ndarray:
+    if name == "sg_tau_norm":
+        t = np.asarray(rows["gp_sg_tau"][k], dtype=float)
+        return np.sqrt(np.sum(t.reshape(len(t), -1) ** 2, axis=1))
+    a = np.asarray(rows["gp_" + name][k], dtype=float)
+    return _tensor9(a) if name in _TENSORS else a
 
 
 def xdmf_paths(result: Path | str) -> tuple[Path, Path]:
@@ -82,6 +100,7 @@ def write_xdmf(out: Path | str, data_out: Path | str, mesh: Mapping, rows: Mappi
     _write_data(data_out, nodes, elements, gauss, times, rows)
 
     ref = escape(data_name or Path(data_out).name)
+    fields = _fields_of(rows)
     mesh_grids, gp_grids = [], []
     for k in range(n_rows):
         t = f'<Time Value="{float(times[k]) + 0.0!r}"/>'     # + 0.0: no "-0.0"
@@ -92,7 +111,7 @@ def write_xdmf(out: Path | str, data_out: Path | str, mesh: Mapping, rows: Mappi
             _item("Geometry", 'GeometryType="XY"', ref, "/mesh/nodes", (len(nodes), 2)),
             [_attr("displacement", "Vector", "Node", ref, f"/rows/{k}/mesh/displacement",
                    (len(nodes), 3))]
-            + [_field(n, "Cell", ref, f"/rows/{k}/mesh/{n}", ne) for n in GP_FIELDS]))
+            + [_field(n, "Cell", ref, f"/rows/{k}/mesh/{n}", ne) for n in fields]))
         gp_grids.append(_grid(
             f"gauss_points_{k}", t,
             _item("Topology", f'TopologyType="Polyvertex" NumberOfElements="{ng}" '
@@ -101,7 +120,7 @@ def write_xdmf(out: Path | str, data_out: Path | str, mesh: Mapping, rows: Mappi
             [_attr("element", "Scalar", "Node", ref, "/mesh/gauss_element", (ng,), "Int"),
              _attr("displacement", "Vector", "Node", ref,
                    f"/rows/{k}/gauss_points/displacement", (ng, 3))]
-            + [_field(n, "Cell", ref, f"/rows/{k}/gauss_points/{n}", ng) for n in GP_FIELDS]))
+            + [_field(n, "Cell", ref, f"/rows/{k}/gauss_points/{n}", ng) for n in fields]))
     note = ("Time is the axial strain of each row" if increasing else
             "Time is the row index (the axial strains of the rows do not increase strictly)")
     text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n'
@@ -116,6 +135,7 @@ def _write_data(path, nodes, elements, gauss, times, rows) -> None:
     """The heavy data: mesh, times and, per row, the arrays each grid shows. Built in memory
     and written whole (``io/disk.py``: a full disk is one clean error, no partial file)."""
     ne, ng = len(elements), len(gauss)
+    fields = _fields_of(rows)
     interp = q8.shape(gauss_square(2)[0])                        # (4, 8): N_a at Gauss point k
     f = h5py.File(str(path), "w", driver="core", backing_store=False)
     try:
@@ -129,11 +149,10 @@ def _write_data(path, nodes, elements, gauss, times, rows) -> None:
             u = np.asarray(rows["displacement"][k], dtype=float)                  # (nn, 2)
             u_gp = np.einsum("ka,eai->eki", interp, u[elements]).reshape(ng, 2)
             gp = {"displacement": _vec3(u_gp)}
-            for name in GP_FIELDS:
-                a = np.asarray(rows["gp_" + name][k], dtype=float)
-                gp[name] = _tensor9(a) if name == "stress" else a
+            for name in fields:
+                gp[name] = _gp_array(rows, name, k)
             cells = {name: gp[name].reshape(ne, 4, *gp[name].shape[1:]).mean(axis=1)
-                     for name in GP_FIELDS}
+                     for name in fields}
             g = f.create_group(f"rows/{k}")
             for grid, arrays in (("mesh", {"displacement": _vec3(u), **cells}),
                                  ("gauss_points", gp)):
@@ -190,7 +209,7 @@ def _tensor9(s: np.ndarray) -> np.ndarray:
 
 
 def _field(name: str, center: str, ref: str, path: str, n: int) -> str:
-    if name == "stress":
+    if name in _TENSORS:
         return _attr(name, "Tensor", center, ref, path, (n, 9))
     return _attr(name, "Scalar", center, ref, path, (n,))
 

@@ -104,10 +104,35 @@ def test_kind_none_leaves_the_stored_config_as_it_was(tmp_path):
     text = dump_config(config(tmp_path, reg=None))
     assert "regularisation" not in text
     assert "regularisation" in dump_config(config(tmp_path, "r.yaml"))
-    # the sidecar is written for a regularised run as for any
-    out = tmp_path / "x.h5"
-    run_fem_biaxial(config(tmp_path, "x.yaml"), out)
-    assert all(p.exists() for p in xdmf_paths(out))
+
+
+def test_the_sidecar_carries_the_second_gradient_fields(tmp_path):
+    """v as a tensor, |v − ∇u| and |τ| on both grids, the Gauss points' own values (element
+    means on the mesh); a run without the regularisation has none of them."""
+    import xml.etree.ElementTree as ET
+
+    import h5py
+
+    for name, reg in (("x", REG), ("plain", None)):
+        out = tmp_path / f"{name}.h5"
+        run_fem_biaxial(config(tmp_path, f"{name}.yaml", reg=reg), out)
+        xml, data = xdmf_paths(out)
+        grids = [g for g in ET.parse(xml).iter("Grid") if g.get("GridType") == "Uniform"]
+        names = {a.get("Name"): a.get("AttributeType") for a in grids[-1].iter("Attribute")}
+        if reg is None:
+            assert not any(n.startswith("sg_") for n in names)
+            continue
+        assert names["sg_v"] == "Tensor" and names["sg_misfit"] == names["sg_tau_norm"] == "Scalar"
+        res = read_fem(out)
+        k = res.n_steps - 1
+        with h5py.File(data, "r") as f:
+            mis = f[f"rows/{k}/gauss_points/sg_misfit"][()]
+            v9 = f[f"rows/{k}/gauss_points/sg_v"][()].reshape(-1, 3, 3)
+            cell = f[f"rows/{k}/mesh/sg_tau_norm"][()]
+        assert np.array_equal(mis, res.fields["gp_sg_misfit"][k])
+        assert np.array_equal(v9[:, :2, :2], res.fields["gp_sg_v"][k])
+        tau = np.sqrt(np.sum(res.fields["gp_sg_tau"][k].reshape(len(mis), -1) ** 2, axis=1))
+        assert np.allclose(cell, tau.reshape(-1, 4).mean(axis=1), rtol=1e-14)
 
 
 @pytest.mark.parametrize("reg,key", [
