@@ -16,7 +16,7 @@ rate profile is ``second_gradient_bar.closed_form(D, H_s, G)``.
 
 Usage::
 
-    python benchmarks/second_gradient_study.py --out /tmp/study run [--meshes 5 10 20 40]
+    python benchmarks/second_gradient_study.py --out /tmp/study run [--meshes 5 10 20 40] [--scheme explicit]
     python benchmarks/second_gradient_study.py --out /tmp/study report   # table + figure
 """
 
@@ -47,11 +47,20 @@ G = E / (2 * (1 + NU))
 H_S = -G * S / (3 * G - S)          # shear tangent of the J2 law on loading
 D, R = 0.04, 1000.0
 STRAIN = 0.008
+TRANSIT = 1e-4
 
 
-def config(nx: int, reg: bool, r: float = R, d: float = D) -> FemBiaxialConfig:
+def config(nx: int, reg: bool, r: float = R, d: float = D,
+           scheme: str = "implicit") -> FemBiaxialConfig:
     fem = {"tangent": {"method": "perturbation_every_iteration"}, "ED": None, "EF": 1e-6,
            "max_iterations": 30, "initial_step": 4e-4, "min_step": 2e-6, "max_step": 4e-4}
+    if scheme == "explicit":
+        # both platens move, damping against the platens' affine field: the load enters from
+        # both ends, so the band nucleates at the weak spot, not under the moving platen
+        # (measured on 10 × 20: with the top platen alone a wedge formed under it)
+        fem = {"scheme": "explicit",
+               "explicit": {"transit_strain": TRANSIT, "row_every": 2e-4,
+                            "platen_motion": "both", "damping_frame": "affine"}}
     if reg:
         fem["regularisation"] = {"kind": "second_gradient", "D": d, "r": r}
     return FemBiaxialConfig.model_validate({
@@ -64,16 +73,21 @@ def config(nx: int, reg: bool, r: float = R, d: float = D) -> FemBiaxialConfig:
         "fem": fem, "executor": {"kind": "serial", "workers": 1}})
 
 
-def run_one(nx: int, reg: bool, out: Path, r: float = R, d: float = D) -> dict:
+def run_one(nx: int, reg: bool, out: Path, r: float = R, d: float = D,
+            scheme: str = "implicit") -> dict:
     """Run one mesh; save rows (strain, q, ε_d, u, κ) to an npz and return its summary."""
-    cfg = config(nx, reg, r, d)
+    cfg = config(nx, reg, r, d, scheme)
     sim = build_simulation(cfg)
     rows = [sim.initial_record()]
-    kappa = [np.array(sim.committed["kappa"])]
+
+    def law_state():
+        return sim.committed if scheme == "implicit" else sim.state.law_state
+
+    kappa = [np.array(law_state()["kappa"])]
 
     def on_row(rec):
         rows.append(rec)
-        kappa.append(np.array(sim.committed["kappa"]))
+        kappa.append(np.array(law_state()["kappa"]))
 
     t0 = time.perf_counter()
     status, cause = sim.run(STRAIN * sim.mesh.height, on_row)
@@ -88,7 +102,8 @@ def run_one(nx: int, reg: bool, out: Path, r: float = R, d: float = D) -> dict:
                         factor=np.array(sim.law.yield_factor if sim.law.yield_factor is not None
                                         else np.ones(sim.mesh.n_gauss)),
                         nx=nx, wall=wall, status=status, cause=cause,
-                        iterations=sum(x.scalars["iterations"] for x in rows[1:]))
+                        iterations=sum(x.scalars["iterations"] for x in rows[1:]),
+                        dt=getattr(getattr(sim, "state", None), "dt", np.nan))
     return {"tag": tag, "status": status, "cause": cause, "wall": wall, "rows": len(rows)}
 
 
@@ -245,6 +260,7 @@ def main(argv=None):
     ap.add_argument("--reg", choices=("both", "sg", "none"), default="both")
     ap.add_argument("--r", type=float, default=R)
     ap.add_argument("--D", type=float, default=D)
+    ap.add_argument("--scheme", choices=("implicit", "explicit"), default="implicit")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.what == "report":
@@ -252,7 +268,7 @@ def main(argv=None):
         return
     for nx in a.meshes:
         for reg in ((True, False) if a.reg == "both" else (a.reg == "sg",)):
-            print(run_one(nx, reg, a.out, a.r, a.D), flush=True)
+            print(run_one(nx, reg, a.out, a.r, a.D, a.scheme), flush=True)
 
 
 if __name__ == "__main__":
