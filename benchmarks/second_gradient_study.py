@@ -42,12 +42,14 @@ from femdem_cli.experiments.fem_biaxial import build_simulation  # noqa: E402
 from femdem_cli.fem.assembly import step_geometry  # noqa: E402
 from femdem_cli.fem.mesh import gauss_point_coordinates  # noqa: E402
 
-E, NU, SY, S, SR = 1000.0, 0.3, 2.0, 20.0, 1.0
+# the law, weak spot and strain of benchmarks/mesh_study.py (the unregularised study)
+E, NU, SY, S, SR = 1000.0, 0.3, 2.0, 40.0, 1.0
+WEAK = {"at": [0.505, 1.005], "factor": 0.9}
 G = E / (2 * (1 + NU))
 H_S = -G * S / (3 * G - S)          # shear tangent of the J2 law on loading
-D, R = 0.04, 1000.0
-STRAIN = 0.008
-TRANSIT = 1e-4
+D, R = 0.06, 1000.0
+STRAIN = 0.01
+TRANSIT = 2e-4
 
 
 def config(nx: int, reg: bool, r: float = R, d: float = D,
@@ -57,9 +59,11 @@ def config(nx: int, reg: bool, r: float = R, d: float = D,
     if scheme == "explicit":
         # both platens move, damping against the platens' affine field: the load enters from
         # both ends, so the band nucleates at the weak spot, not under the moving platen
-        # (measured on 10 × 20: with the top platen alone a wedge formed under it)
+        # (measured with the second gradient, D = 0.06: with the top platen alone a wedge
+        # formed under it on 20 × 40, and a diffuse X on 5 × 10; the one-element weak spot is
+        # a small imperfection for a band four elements wide)
         fem = {"scheme": "explicit",
-               "explicit": {"transit_strain": TRANSIT, "row_every": 2e-4,
+               "explicit": {"transit_strain": TRANSIT, "row_every": 2.5e-4,
                             "platen_motion": "both", "damping_frame": "affine"}}
     if reg:
         fem["regularisation"] = {"kind": "second_gradient", "D": d, "r": r}
@@ -68,7 +72,7 @@ def config(nx: int, reg: bool, r: float = R, d: float = D,
         "pattern": {"kind": "homogeneous", "labels": ["soft"]},
         "material": {"kind": "softening_plasticity", "E": E, "nu": NU, "yield_stress": SY,
                      "softening_modulus": S, "residual_yield_stress": SR,
-                     "weak": {"at": [0.5, 1.0], "factor": 0.95}},
+                     "weak": dict(WEAK)},
         "loading": {"confining_pressure": 1.0, "max_axial_strain": STRAIN, "platens": "smooth"},
         "fem": fem, "executor": {"kind": "serial", "workers": 1}})
 
