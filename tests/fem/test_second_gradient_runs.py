@@ -59,8 +59,10 @@ def test_explicit_budget_stop_resumes_bitwise_with_the_second_gradient(tmp_path)
     with pytest.raises(RunFailed, match="budget_reached"):
         run_fem_biaxial(config(tmp_path, scheme="explicit", max_macro_steps=total // 2), out)
     assert 1 < read_fem(out).n_steps < ref.n_steps
-    run_fem_biaxial(config(tmp_path, scheme="explicit", max_macro_steps=10 * total), out,
-                    resume=True)
+    # resumed on threads: where the work runs changes no bit (the regularisation is FE-side)
+    more = config(tmp_path, "more.yaml", scheme="explicit", max_macro_steps=10 * total)
+    more.executor.kind, more.executor.workers = "threads", 2
+    run_fem_biaxial(more, out, resume=True)
     back = read_fem(out)
     assert back.status == "completed" and same(ref, back) == []
     assert sorted(back.fields) == sorted(ref.fields)
