@@ -164,18 +164,33 @@ def analyse(path: Path) -> dict:
     if band.localised:
         a = math.radians(band.inclination)
         normal = np.array([-math.sin(a), math.cos(a)])
-        dist = (x - band.point) @ normal
-        along = (x - band.point) @ np.array([math.cos(a), math.sin(a)])
-        inc = dev[k] - dev[peak]
-        excess = np.clip(inc - np.median(inc), 0.0, None)
+        tangent = np.array([math.cos(a), math.sin(a)])
+        dist, along = (x - band.point) @ normal, (x - band.point) @ tangent
         sel = np.abs(along) < 0.35          # the band's middle, away from the sides
-        out["fwhm_post"] = profile_fwhm(dist[sel], excess[sel], 0.25 * h)
+        # the profile femdem plot measures: the last row's ε_d excess over its median
+        excess = np.clip(dev[k] - np.median(dev[k]), 0.0, None)
         bins = np.floor(dist[sel] / (0.5 * h)).astype(int)
         b0 = bins.min()
         cnt = np.bincount(bins - b0)
         prof = np.bincount(bins - b0, weights=excess[sel]) / np.maximum(cnt, 1)
         out["profile"] = ((np.arange(len(prof)) + b0 + 0.5) * 0.5 * h)[cnt > 0].tolist(), \
             prof[cnt > 0].tolist()
+        # the closed form's quantity: the rate profile of the softening band, the ε_d increment
+        # while the load falls from 10 % to 40 % of its post-peak drop (before the band's
+        # centre reaches the residual plateau), about the line fitted at the window's end
+        drop = (q[peak] - q[peak:]) / (q[peak] - q[-1])
+        k0, k1 = peak + int(np.argmax(drop >= 0.1)), peak + int(np.argmax(drop >= 0.4))
+        x1 = gauss_point_coordinates(mesh, mesh.nodes + u[k1])
+        b1 = bands.measure(x1, dev[k1], h)
+        if b1.localised and k1 > k0:
+            a1 = math.radians(b1.inclination)
+            d1 = (x1 - b1.point) @ np.array([-math.sin(a1), math.cos(a1)])
+            l1 = (x1 - b1.point) @ np.array([math.cos(a1), math.sin(a1)])
+            inc = dev[k1] - dev[k0]
+            ex1 = np.clip(inc - np.median(inc), 0.0, None)
+            keep = np.abs(l1) < 0.35
+            out["fwhm_rate"] = profile_fwhm(d1[keep], ex1[keep], 0.25 * h)
+            out["kappa_max_window"] = float(z["kappa"][k1].max())
     out["curve"] = (ea.tolist(), q.tolist())
     return out
 
@@ -196,13 +211,13 @@ def report(out: Path) -> None:
     w_cf, fwhm_cf = closed_form(D, H_S, G)
     print(f"closed form: H_s = {H_S:.4g}, FWHM of the rate profile {fwhm_cf:.4f} "
           f"(pi sqrt(D/|H_s|) = {math.pi * math.sqrt(D / abs(H_S)):.4f})")
-    print("| mesh | reg | status | end strain | peak q/σ0 | width (bands) | width (post-peak FWHM) "
+    print("| mesh | reg | status | end strain | peak q/σ0 | width (bands) | rate FWHM "
           "| incl. ° | dissipated after peak | wall s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for tag, r in sorted(res.items(), key=lambda kv: (kv[0].split("_")[1:], kv[1]["nx"])):
         print(f"| {r['nx']}×{2 * r['nx']} | {tag.split('_', 1)[1]} | {r['status']} | "
               f"{r['end_strain']:.4g} | {r['peak_q']:.4f} | {r['band_width']:.3f} | "
-              f"{r.get('fwhm_post', float('nan')):.3f} | {r['inclination']:.1f} | "
+              f"{r.get('fwhm_rate', float('nan')):.3f} | {r['inclination']:.1f} | "
               f"{r['dissipated']:.4g} | {r['wall']:.0f} |")
     for reg in ("sg", "none"):
         if f"20_{reg}" in res and f"40_{reg}" in res:
@@ -213,13 +228,14 @@ def report(out: Path) -> None:
 
 
 def figure(res: dict, path: Path, fwhm_cf: float) -> None:
+    """Profiles without and with the regularisation, width against h, load curves."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.4))
+    fig, ax = plt.subplots(1, 4, figsize=(19, 4.6))
     colours = {5: "C0", 10: "C1", 20: "C2", 40: "C3"}
-    for tag, r in res.items():
+    for tag, r in sorted(res.items(), key=lambda kv: kv[1]["nx"]):
         parts = tag.split("_")
         if len(parts) != 2:
             continue
@@ -228,31 +244,34 @@ def figure(res: dict, path: Path, fwhm_cf: float) -> None:
         lab = f"{r['nx']}×{2 * r['nx']} {'second gradient' if reg else 'none'}"
         if "profile" in r:
             d, p = map(np.asarray, r["profile"])
-            ax[0].plot(d, p / p.max(), ls, color=c, label=lab)
+            ax[1 if reg else 0].plot(d, p / p.max(), ls, marker=".", ms=3, color=c, label=lab)
         ea, q = r["curve"]
-        ax[2].plot(ea, q, ls, color=c, label=lab)
-    ax[0].set(xlabel="distance from the band's line (specimen units)",
-              ylabel="post-peak ε_d excess / its maximum", xlim=(-0.6, 0.6),
-              title="profile across the band")
-    ax[0].legend(fontsize=7)
+        ax[3].plot(100 * np.asarray(ea), q, ls, color=c, label=lab)
+    for a, t in ((ax[0], "without regularisation"),
+                 (ax[1], f"second gradient, D = {D:g}, r = {R:g}")):
+        a.set(xlabel="distance from the band's line (specimen units)",
+              ylabel="ε_d excess / its maximum (last row)", xlim=(-0.5, 0.5),
+              title=f"profile across the band: {t}")
+        a.axhline(0.5, color="0.6", lw=0.8, ls=":")
     for reg, mk, name in (("sg", "o-", "second gradient"), ("none", "s:", "none")):
-        pts = sorted((r["h"], r["band_width"], r.get("fwhm_post", np.nan))
+        pts = sorted((r["h"], r["band_width"], r.get("fwhm_rate", np.nan))
                      for t, r in res.items() if t.split("_")[1:] == [reg])
         if pts:
-            h, w, wp = map(np.array, zip(*pts))
-            ax[1].plot(h, w, mk, label=f"{name}: bands.measure")
-            ax[1].plot(h, wp, mk.replace("o", "^").replace("s", "v"), alpha=0.6,
-                       label=f"{name}: post-peak FWHM")
+            h, w, wr = map(np.array, zip(*pts))
+            ax[2].plot(h, w, mk, label=f"{name}: band width (bands.measure, last row)")
+            if reg == "sg":
+                ax[2].plot(h, wr, "^--", alpha=0.7, label=f"{name}: rate FWHM (softening)")
     hh = np.array([0.02, 0.25])
-    ax[1].plot(hh, 1.5 * hh, "k--", lw=0.8, label="1.5 elements")
-    ax[1].axhline(fwhm_cf, color="grey", lw=0.8, label="closed form (rate FWHM)")
-    ax[1].set(xlabel="element size h", ylabel="band width (specimen units)",
+    ax[2].plot(hh, hh, "k--", lw=0.8, label="one element")
+    ax[2].axhline(fwhm_cf, color="grey", lw=0.8, label="closed form (rate FWHM)")
+    ax[2].set(xlabel="element size h", ylabel="band width (specimen units)",
               title="width against the element size", xscale="log", yscale="log")
-    ax[1].legend(fontsize=7)
-    ax[2].set(xlabel="axial strain", ylabel="q / σ0", title="load curve")
-    ax[2].legend(fontsize=7)
+    ax[3].set(xlabel="axial strain (%)", ylabel="q / σ0", title="load curves")
+    for a in ax:
+        a.legend(fontsize=7)
+        a.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     print(f"figure: {path}")
 
 
