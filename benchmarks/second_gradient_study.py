@@ -53,7 +53,7 @@ TRANSIT = 2e-4
 
 
 def config(nx: int, reg: bool, r: float = R, d: float = D,
-           scheme: str = "implicit") -> FemBiaxialConfig:
+           scheme: str = "implicit", transit: float | None = None) -> FemBiaxialConfig:
     fem = {"tangent": {"method": "perturbation_every_iteration"}, "ED": None, "EF": 1e-6,
            "max_iterations": 30, "initial_step": 4e-4, "min_step": 2e-6, "max_step": 4e-4}
     if scheme == "explicit":
@@ -63,7 +63,7 @@ def config(nx: int, reg: bool, r: float = R, d: float = D,
         # formed under it on 20 × 40, and a diffuse X on 5 × 10; the one-element weak spot is
         # a small imperfection for a band four elements wide)
         fem = {"scheme": "explicit",
-               "explicit": {"transit_strain": TRANSIT, "row_every": 2.5e-4,
+               "explicit": {"transit_strain": transit or TRANSIT, "row_every": 2.5e-4,
                             "platen_motion": "both", "damping_frame": "affine"}}
     if reg:
         fem["regularisation"] = {"kind": "second_gradient", "D": d, "r": r}
@@ -78,9 +78,9 @@ def config(nx: int, reg: bool, r: float = R, d: float = D,
 
 
 def run_one(nx: int, reg: bool, out: Path, r: float = R, d: float = D,
-            scheme: str = "implicit") -> dict:
+            scheme: str = "implicit", transit: float | None = None) -> dict:
     """Run one mesh; save rows (strain, q, ε_d, u, κ) to an npz and return its summary."""
-    cfg = config(nx, reg, r, d, scheme)
+    cfg = config(nx, reg, r, d, scheme, transit)
     sim = build_simulation(cfg)
     rows = [sim.initial_record()]
 
@@ -284,6 +284,8 @@ def main(argv=None):
     ap.add_argument("--r", type=float, default=R)
     ap.add_argument("--D", type=float, default=D)
     ap.add_argument("--scheme", choices=("implicit", "explicit"), default="implicit")
+    ap.add_argument("--transit", type=float, default=None,
+                    help=f"explicit transit strain (default {TRANSIT:g})")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.what == "report":
@@ -291,7 +293,7 @@ def main(argv=None):
         return
     for nx in a.meshes:
         for reg in ((True, False) if a.reg == "both" else (a.reg == "sg",)):
-            print(run_one(nx, reg, a.out, a.r, a.D, a.scheme), flush=True)
+            print(run_one(nx, reg, a.out, a.r, a.D, a.scheme, a.transit), flush=True)
 
 
 if __name__ == "__main__":
