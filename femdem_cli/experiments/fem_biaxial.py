@@ -26,7 +26,8 @@ from femdem_cli.config.base import dump_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.resume import refusal
 from femdem_cli.errors import InputError, RunFailed
-from femdem_cli.experiments.advice import fem_config_warnings, min_iterations_warning
+from femdem_cli.experiments.advice import (fem_config_warnings, min_iterations_warning,
+                                          penalty_warning)
 from femdem_cli.fem.biaxial import BiaxialSimulation
 from femdem_cli.fem.explicit import ExplicitOptions, ExplicitSimulation
 from femdem_cli.fem.record import RowRecord, Scheme
@@ -35,6 +36,7 @@ from femdem_cli.fem.materials_elastic import LinearElastic, lame
 from femdem_cli.fem.mesh import (element_at, element_of_gauss_point, gauss_point_coordinates,
                                  rectangle_mesh)
 from femdem_cli.fem.neo_hookean import NeoHookean
+from femdem_cli.fem.second_gradient import SecondGradient
 from femdem_cli.fem.newton import NewtonOptions, StepController, TangentPolicy
 from femdem_cli.fem.tangent_methods import policy_of
 from femdem_cli.fem.softening import SofteningPlasticity
@@ -103,16 +105,23 @@ def explicit_options(cfg: FemBiaxialConfig) -> ExplicitOptions:
         exclude={"stress_window", "rev_stress", "lazy"}))
 
 
+def regularisation(cfg: FemBiaxialConfig, mesh) -> SecondGradient | None:
+    """The second-gradient terms of ``fem.regularisation`` (None for kind none)."""
+    reg = cfg.fem.regularisation
+    return None if reg.kind == "none" else SecondGradient(mesh, reg.D, reg.r)
+
+
 def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) -> Scheme:
     """The simulation of a config; its law holds workers until ``sim.law.close()``."""
     mc, f = cfg.mesh, cfg.fem
     mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
     labels = element_labels(cfg)
+    sg = regularisation(cfg, mesh)
     if f.scheme == "explicit":
         law = make_law(cfg, labels) if law is None else law
         try:
             return ExplicitSimulation(mesh, labels, law, cfg.loading.confining_pressure,
-                                      cfg.loading.platens, explicit_options(cfg))
+                                      cfg.loading.platens, explicit_options(cfg), sg)
         except BaseException:
             law.close()
             raise
@@ -124,7 +133,7 @@ def build_simulation(cfg: FemBiaxialConfig, law: GaussPointLaw | None = None) ->
     law = make_law(cfg, labels) if law is None else law
     try:
         return BiaxialSimulation(mesh, labels, law, cfg.loading.confining_pressure,
-                                 cfg.loading.platens, policy, newton, ctrl)
+                                 cfg.loading.platens, policy, newton, ctrl, sg)
     except BaseException:
         law.close()
         raise
@@ -197,6 +206,8 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
 def _config_warnings(cfg: FemBiaxialConfig, law: GaussPointLaw, reporter: Reporter) -> list[str]:
     """advice.py's warnings for this config and its REVs, shown as they are found."""
     found = fem_config_warnings(cfg, law.grains)
+    if (w := penalty_warning(cfg)) is not None:
+        found.append(w)
     for w in found:
         reporter.warn(w)
     return found

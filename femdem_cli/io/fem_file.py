@@ -10,7 +10,9 @@ Layout::
     /steps/{lazy_share, lazy_error_max, lazy_error_mean, lazy_checks, lazy_operators,
             shard_imbalance}      (k,) only in runs with fem.explicit.lazy (coupling/lazy.py)
     /fields/{displacement (k,nn,2), gp_stress (k,ng,2,2), gp_dev_strain (k,ng),
-             gp_cn (k,ng), gp_localisation (k,ng)}
+             gp_cn (k,ng), gp_localisation (k,ng),
+             with fem.regularisation on: gp_sg_v (k,ng,2,2), gp_sg_tau (k,ng,2,2,2),
+             gp_sg_misfit (k,ng)}
     /checkpoint/...   everything needed to continue after the last row
 
 Every dataset carries the CRC-32 of its bytes and every reader (plot, --resume, sweep) checks
@@ -74,6 +76,8 @@ STEP_KEYS = ("axial_strain", "q_over_p", "volumetric_strain", "top_force", "iter
 LAZY_KEYS = ("lazy_share", "lazy_error_max", "lazy_error_mean", "lazy_checks",
              "lazy_operators", "shard_imbalance")
 FIELD_KEYS = ("displacement", "gp_stress", "gp_dev_strain", "gp_cn", "gp_localisation")
+# written only when a run gives them (the second gradient's: fem/second_gradient.gauss_fields)
+OPTIONAL_FIELD_KEYS = ("gp_sg_v", "gp_sg_tau", "gp_sg_misfit")
 MESH_KEYS = ("nodes", "elements", "gauss_points")
 _STR = h5py.string_dtype("utf-8")
 
@@ -112,6 +116,9 @@ class FemWriter:
                 self.rows[k] = list(res.steps[k])
         for k in FIELD_KEYS:
             self.rows[k] = list(res.fields[k])
+        for k in OPTIONAL_FIELD_KEYS:
+            if k in res.fields:
+                self.rows[k] = list(res.fields[k])
         ck = read_checkpoint(path)
         self.checkpoint, self.ck_rows = ck, self.n_rows
         return self, ck
@@ -136,6 +143,9 @@ class FemWriter:
                     float(scalars.get(k, np.nan)))
         for k in FIELD_KEYS:
             self.rows[k].append(np.asarray(fields[k], dtype=float))
+        for k in OPTIONAL_FIELD_KEYS:
+            if k in fields:
+                self.rows.setdefault(k, []).append(np.asarray(fields[k], dtype=float))
         if checkpoint is None:
             return 0.0
         if not write:
@@ -178,7 +188,8 @@ class FemWriter:
                 dataset(g, k, v)
             g.create_dataset("element_rev", data=self.element_rev, dtype=_STR)
             lazy = tuple(k for k in LAZY_KEYS if k in self.rows)
-            for grp, keys in (("steps", STEP_KEYS + lazy), ("fields", FIELD_KEYS)):
+            optional = tuple(k for k in OPTIONAL_FIELD_KEYS if k in self.rows)
+            for grp, keys in (("steps", STEP_KEYS + lazy), ("fields", FIELD_KEYS + optional)):
                 g = f.create_group(grp)
                 for k in keys:
                     a = np.asarray(self.rows[k][:upto], dtype=float)
