@@ -176,8 +176,11 @@ def open_dask(address: str | None, cluster: dict | None, workers: int):
         c = SLURMCluster(**opts)
         c.scale(workers)
         return Client(c), c
-    # a cancelled task (Ctrl-C) is expected here, not worth a warning per worker on stderr
-    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
+    # a cancelled task (Ctrl-C) is expected here, not worth a warning per worker on stderr;
+    # nor a worker's "failed to communicate with scheduler during heartbeat" (ERROR, with a
+    # 30-line traceback) when a Ctrl-C to the process group ends the scheduler first (seen in
+    # a fresh-clone CI run): the run's one line says what happened
+    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
     # nor the tornado callback error a Ctrl-C can leave in the client's cancel (seen once in CI:
     # 12 log lines where the run says one)
     logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
