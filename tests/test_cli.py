@@ -149,9 +149,16 @@ def test_demo_runs_the_pipeline_at_toy_size(cli, tmp_path, warm_kernels):
         assert name in figs, name
     assert any(n.startswith("compare_fig6_") for n in figs)
     assert all((out / "figures" / n).stat().st_size > 0 for n in figs)
-    # a second demo into its own folder is allowed (it replaces its own output)
-    r = cli("demo", "--out", out, "-q", *toy)
+    # a second demo into its own folder is allowed (it replaces its own output): its first
+    # stages are enough to show it (the rest would only redo the run above)
+    before = (out / "revs.h5").stat().st_mtime_ns
+    stages = [a for k in ("dem_biaxial", "fem_homogeneous", "fem_explicit", "fem_imperfection",
+                          "sweep") for a in ("--set", f"{k}=null")]
+    r = cli("demo", "--out", out, "-q", *toy[:8], *stages)     # generate.* only
     assert r.exit_code == 0, r.output
+    assert (out / "revs.h5").stat().st_mtime_ns > before
+    with h5py.File(out / "revs.h5") as f:
+        assert f.attrs["status"] == "completed"
     # and never into a folder it did not make
     other = tmp_path / "other"
     other.mkdir()
