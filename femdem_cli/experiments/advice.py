@@ -25,6 +25,9 @@ answer, or that its answer cannot resolve. Each threshold is a measurement (docs
   the config does not give, its elastic modulus over SOFT_SHARE (an REV's axial stiffness is
   at least E_MIN σ0; λ + 2μ for the elastic laws). A warning, not an error: a weaker penalty
   is still a well-posed (micromorphic) model, only not the second-gradient one.
+* ``fem.regularisation.D``: the band's FWHM π √(D/|H|) must span BAND_ELEMENTS (2) elements
+  (measured: two widen it by 10 %, one leaves a diffuse X on 5 × 10) and fit in the specimen's
+  width (no band otherwise): :func:`band_width_warning`.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ FORCED_SHARE = 0.5
 STEP_DRIFT = 4.3e-5
 PF = 0.85  # packing fraction of the paper REVs (0.847 ± 0.002)
 PENALTY_OVER_H = 50.0
+BAND_ELEMENTS = 2.0    # elements a regularised band's FWHM must span (docs/regularisation.md)
 SOFT_SHARE = 20.0      # |H| assumed ≤ modulus / SOFT_SHARE where the config gives no H
 PERTURBATION = ("perturbation_averaged", "perturbation_every_step",
                 "perturbation_every_iteration", "elastic")
@@ -104,11 +108,10 @@ def sampling_warning(sample_every: float, strain_per_step: float) -> str | None:
             f"more points than sample_every = {strain_per_step:.3g} would give")
 
 
-def penalty_warning(cfg) -> str | None:
-    """The warning for a penalty ``fem.regularisation.r`` too small to enforce v = ∇u."""
-    reg, m = cfg.fem.regularisation, cfg.material
-    if reg.kind == "none":
-        return None
+def _softening_tangent(cfg) -> tuple[float, str]:
+    """(|H|, what it is) for the regularisation's warnings: the softening law's shear tangent,
+    or a modulus over SOFT_SHARE for a law whose softening the config does not give."""
+    m = cfg.material
     if m.kind == "softening_plasticity":
         g = m.E / (2.0 * (1.0 + m.nu))
         h = g * m.softening_modulus / (3.0 * g - m.softening_modulus)
@@ -122,6 +125,15 @@ def penalty_warning(cfg) -> str | None:
             what = f"the law's modulus lambda + 2 mu = {modulus:.4g}"
         h = modulus / SOFT_SHARE
         what = f"{what} / {SOFT_SHARE:g}, the softening it may show"
+    return h, what
+
+
+def penalty_warning(cfg) -> str | None:
+    """The warning for a penalty ``fem.regularisation.r`` too small to enforce v = ∇u."""
+    reg = cfg.fem.regularisation
+    if reg.kind == "none":
+        return None
+    h, what = _softening_tangent(cfg)
     bound = PENALTY_OVER_H * h
     if reg.r >= bound:
         return None
@@ -129,3 +141,28 @@ def penalty_warning(cfg) -> str | None:
             f"{what}: the penalty under-enforces v = grad u and a band is narrower by about "
             f"{100 * (1 - math.sqrt(max(0.0, 1 - h / reg.r))):.2g} % "
             "(docs/regularisation.md); raise r")
+
+
+def band_width_warning(cfg) -> str | None:
+    """The warning for a ``fem.regularisation.D`` whose band the mesh cannot resolve or the
+    specimen cannot hold: the linearised band's FWHM π √(D/|H|) (docs/regularisation.md, the
+    bar's closed form for |H| ≪ E) under BAND_ELEMENTS elements of the mesh (measured: two
+    elements across it widen the band by 10 %, one gives a diffuse X on 5 × 10), or over the
+    specimen's width (no band: the whole specimen softens together)."""
+    reg = cfg.fem.regularisation
+    if reg.kind == "none":
+        return None
+    h, what = _softening_tangent(cfg)
+    fwhm = math.pi * math.sqrt(reg.D / h)
+    mc = cfg.mesh
+    size = max(mc.width / mc.nx, mc.height / mc.ny)
+    if fwhm < BAND_ELEMENTS * size:
+        return (f"fem.regularisation.D = {reg.D:g} gives a band of width about {fwhm:.3g} "
+                f"(pi sqrt(D/|H|), |H| from {what}), under {BAND_ELEMENTS:g} elements of "
+                f"this mesh ({size:.3g} each): the mesh, not D, sets it; refine the mesh or "
+                "raise D (docs/regularisation.md)")
+    if fwhm > mc.width:
+        return (f"fem.regularisation.D = {reg.D:g} gives a band of width about {fwhm:.3g} "
+                f"(pi sqrt(D/|H|), |H| from {what}), wider than the specimen ({mc.width:g}): "
+                "no band can form; lower D (docs/regularisation.md)")
+    return None

@@ -27,7 +27,7 @@ from femdem_cli.config.fem_biaxial import FemBiaxialConfig
 from femdem_cli.config.resume import refusal
 from femdem_cli.errors import InputError, RunFailed
 from femdem_cli.experiments.advice import (fem_config_warnings, min_iterations_warning,
-                                          penalty_warning)
+                                          band_width_warning, penalty_warning)
 from femdem_cli.fem.biaxial import BiaxialSimulation
 from femdem_cli.fem.explicit import ExplicitOptions, ExplicitSimulation
 from femdem_cli.fem.record import RowRecord, Scheme
@@ -206,8 +206,9 @@ def run_fem_biaxial(cfg: FemBiaxialConfig, out: Path, *, overwrite: bool = False
 def _config_warnings(cfg: FemBiaxialConfig, law: GaussPointLaw, reporter: Reporter) -> list[str]:
     """advice.py's warnings for this config and its REVs, shown as they are found."""
     found = fem_config_warnings(cfg, law.grains)
-    if (w := penalty_warning(cfg)) is not None:
-        found.append(w)
+    for check in (penalty_warning, band_width_warning):
+        if (w := check(cfg)) is not None:
+            found.append(w)
     for w in found:
         reporter.warn(w)
     return found

@@ -174,3 +174,31 @@ def test_a_penalty_below_the_measured_bound_is_warned_and_recorded(tmp_path):
     assert "below 339.2" in penalty_warning(cfg.model_copy(update={"fem": cfg.fem.model_copy(
         update={"regularisation": cfg.fem.regularisation.model_copy(update={"r": 300.0})})}))
     assert penalty_warning(cfg) is None
+
+
+def test_a_band_the_mesh_cannot_resolve_or_the_specimen_cannot_hold_is_warned(tmp_path):
+    """The band's FWHM π √(D/|H|) against two elements and the specimen's width: the study's
+    D = 0.06 with the study's softening law (S 40: |H| = G S/(3G − S) = 13.8, FWHM 0.207, the
+    docs' 0.208) warns on 5 × 10 (elements 0.2) and not on 20 × 40 (0.05); a D whose band is
+    wider than the specimen warns too."""
+    import math
+
+    from femdem_cli.experiments.advice import band_width_warning
+
+    soft = {"kind": "softening_plasticity", "E": 1000.0, "nu": 0.3, "yield_stress": 2.0,
+            "softening_modulus": 40.0, "residual_yield_stress": 1.0}
+    base = {**config(tmp_path).model_dump(mode="json"), "material": soft}
+
+    def cfg(nx, ny, D):
+        return FemBiaxialConfig.model_validate({
+            **base, "mesh": {**base["mesh"], "nx": nx, "ny": ny},
+            "fem": {**base["fem"], "regularisation": {**REG, "D": D, "r": 1000.0}}})
+
+    g = 1000.0 / 2.6
+    fwhm = math.pi * math.sqrt(0.06 / (g * 40.0 / (3 * g - 40.0)))    # 0.207
+    assert 2 * 0.05 < fwhm < 2 * 0.2
+    coarse = band_width_warning(cfg(5, 10, 0.06))
+    assert coarse.startswith("fem.regularisation.D = 0.06") and "under 2 elements" in coarse
+    assert band_width_warning(cfg(20, 40, 0.06)) is None
+    assert "wider than the specimen" in band_width_warning(cfg(20, 40, 10.0))
+    assert band_width_warning(config(tmp_path, reg=None)) is None
