@@ -108,7 +108,12 @@ def closed_form(D: float, H: float, E: float = E) -> tuple[float, float]:
 def profile_fwhm(y: np.ndarray, f: np.ndarray) -> float:
     """FWHM of a single-peaked profile f(y) (sorted y), linearly interpolated at half the
     peak over the far field (the profile's median)."""
-    g = f - np.median(f)
+    return half_max_width(y, f - np.median(f))
+
+
+def half_max_width(y: np.ndarray, g: np.ndarray) -> float:
+    """Width of the single peak of g(y) (sorted y) at half its height above 0, each flank
+    linearly interpolated (the profile's ends where it does not fall to half)."""
     j = int(np.argmax(g))
     half = 0.5 * g[j]
     lo = j

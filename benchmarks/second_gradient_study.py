@@ -34,7 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from second_gradient_bar import closed_form  # noqa: E402
+from second_gradient_bar import closed_form, half_max_width  # noqa: E402
 
 from femdem_cli.analysis import bands  # noqa: E402
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig  # noqa: E402
@@ -128,19 +128,7 @@ def profile_fwhm(dist: np.ndarray, excess: np.ndarray, bw: float) -> float:
     keep = counts > 0
     centres = (np.nonzero(keep)[0] + b0 + 0.5) * bw
     prof = sums[keep] / counts[keep]
-    j = int(np.argmax(prof))
-    half = 0.5 * prof[j]
-    lo = j
-    while lo > 0 and prof[lo - 1] >= half:
-        lo -= 1
-    hi = j
-    while hi < len(prof) - 1 and prof[hi + 1] >= half:
-        hi += 1
-    x_lo = np.interp(half, [prof[lo - 1], prof[lo]], [centres[lo - 1], centres[lo]]) \
-        if lo > 0 else centres[0]
-    x_hi = np.interp(half, [prof[hi + 1], prof[hi]], [centres[hi + 1], centres[hi]]) \
-        if hi < len(prof) - 1 else centres[-1]
-    return float(x_hi - x_lo)
+    return half_max_width(centres, prof)
 
 
 def analyse(path: Path) -> dict:

@@ -102,13 +102,11 @@ class Executor:
         """hs (n, 2, 2) -> stress (n, 2, 2), status, steps, cn (n,); the REVs advanced in place
         (explicit scheme: no trial, nothing to commit). ``rebuild``: bool or (n,) bool per
         point; ``active`` (n,) bool: the points this call strains (None: all)."""
-        if active is None and np.ndim(rebuild) == 0:
-            return self._merge(self._call("advance", [(a, rebuild, measure)
-                                                      for (a,) in self._split(hs)]))
         rb = np.broadcast_to(np.asarray(rebuild, dtype=bool), (self.n,))
-        act = np.ones(self.n, bool) if active is None else np.asarray(active, dtype=bool)
+        act = None if active is None else np.asarray(active, dtype=bool)
         return self._merge(self._call("advance", [
-            (hs[idx], rb[idx], measure, act[idx]) for idx in self.parts]))
+            (hs[idx], rb[idx], measure, None if act is None else act[idx])
+            for idx in self.parts]))
 
     def perturb(self, hs: np.ndarray) -> dict:
         """hs (n, k, 2, 2) -> stress (n, k, 2, 2), status, steps (n, k); nothing kept."""

@@ -189,9 +189,9 @@ class LazyLaw:
             full = np.zeros((n, 2, 2))
             full[both] = pred
             stress[stay] = full[stay]
-            if check.any():
-                self._record_check(dem["stress"][check], full[check])
-                thr = self._tighten(thr)
+            if check.any() and self._record_check(dem["stress"][check],
+                                                  full[check]) > o.tolerance:
+                thr *= 0.5
         eta = stress_ratio(dem["stress"])
         op_strain = np.where(active, op_strain + major_strain(a), op_strain)
         new = {"stress": stress, "cn": np.where(active, dem["cn"], state["cn"]), "dem": dem,
@@ -211,14 +211,12 @@ class LazyLaw:
     def _new_row() -> dict:
         return {"points": 0, "lazy": 0, "operators": 0, "errors": [], "work": None}
 
-    def _record_check(self, sig_dem: np.ndarray, sig_pred: np.ndarray) -> None:
+    def _record_check(self, sig_dem: np.ndarray, sig_pred: np.ndarray) -> float:
+        """Record the checked points' ‖σ_DEM − σ_pred‖/p; returns the largest."""
         p = -0.5 * (sig_dem[:, 0, 0] + sig_dem[:, 1, 1])
         err = np.linalg.norm((sig_dem - sig_pred).reshape(-1, 4), axis=1) / np.abs(p)
         self._row["errors"].extend(err.tolist())
-        self._last_error = float(err.max())
-
-    def _tighten(self, thr: float) -> float:
-        return 0.5 * thr if self._last_error > self.opt.tolerance else thr
+        return float(err.max())
 
     def _tally(self, active: np.ndarray, steps: np.ndarray) -> None:
         r = self._row

@@ -79,3 +79,14 @@ class BreakingElastic(LinearElastic):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+TIMING = ("wall_time", "material_time", "fe_time", "io_time")
+
+
+def same_results(a, b) -> list[str]:
+    """Names of the datasets that differ between two FemResults (timing columns skipped)."""
+    bad = [k for k in a.steps if k not in TIMING
+           and not np.array_equal(a.steps[k], b.steps[k], equal_nan=True)]
+    return bad + [k for k in a.fields
+                  if not np.array_equal(a.fields[k], b.fields[k], equal_nan=True)]

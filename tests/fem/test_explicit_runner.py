@@ -14,10 +14,10 @@ from femdem_cli.errors import RunFailed
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.io.fem_file import read_fem
 from tests.coupling.test_explicit_runs import interrupt_at
+from tests.fem.conftest import same_results
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke" / "fe_elastic.yaml"
-TIMING = ("wall_time", "material_time", "fe_time", "io_time")
 
 
 def config(tmp_path, name="c.yaml", **explicit) -> FemBiaxialConfig:
@@ -30,13 +30,6 @@ def config(tmp_path, name="c.yaml", **explicit) -> FemBiaxialConfig:
     p = tmp_path / name
     p.write_text(yaml.safe_dump(d))
     return load_config(p, FemBiaxialConfig)
-
-
-def same(a, b) -> list[str]:
-    bad = [k for k in a.steps if k not in TIMING
-           and not np.array_equal(a.steps[k], b.steps[k], equal_nan=True)]
-    return bad + [k for k in a.fields
-                  if not np.array_equal(a.fields[k], b.fields[k], equal_nan=True)]
 
 
 def test_a_budget_stop_is_resumable_and_resumes_bitwise(tmp_path):
@@ -58,7 +51,7 @@ def test_a_budget_stop_is_resumable_and_resumes_bitwise(tmp_path):
         run_fem_biaxial(config(tmp_path, max_macro_steps=total // 2), out, resume=True)
     run_fem_biaxial(config(tmp_path, max_macro_steps=10 * total), out, resume=True)
     back = read_fem(out)
-    assert back.status == "completed" and same(ref, back) == []
+    assert back.status == "completed" and same_results(ref, back) == []
 
 
 def not_quasi_static(tmp_path, name, **kw):
@@ -86,7 +79,7 @@ def test_a_resumed_run_keeps_its_first_warning(tmp_path, monkeypatch):
     interrupt_at(monkeypatch, 6, cfg, out)
     run_fem_biaxial(cfg, out, resume=True)
     back = read_fem(out)
-    assert same(ref, back) == []
+    assert same_results(ref, back) == []
     assert first in back.attrs["warnings"].split("\n")
     assert not back.attrs["quasi_static"]
 

@@ -15,11 +15,11 @@ from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.io.fem_file import OPTIONAL_FIELD_KEYS, read_fem
 from femdem_cli.io.xdmf import xdmf_paths
 
+from tests.fem.conftest import same_results
 from tests.fem.test_cli_fem import Interrupting, invoke, write_cfg
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke" / "fe_elastic.yaml"
-TIMING = ("wall_time", "material_time", "fe_time", "io_time")
 REG = {"kind": "second_gradient", "D": 0.01, "r": 4000.0}
 
 
@@ -36,13 +36,6 @@ def config(tmp_path, name="c.yaml", scheme="implicit", reg=REG, **explicit) -> F
     p = tmp_path / name
     p.write_text(yaml.safe_dump(d))
     return load_config(p, FemBiaxialConfig)
-
-
-def same(a, b) -> list[str]:
-    bad = [k for k in a.steps if k not in TIMING
-           and not np.array_equal(a.steps[k], b.steps[k], equal_nan=True)]
-    return bad + [k for k in a.fields
-                  if not np.array_equal(a.fields[k], b.fields[k], equal_nan=True)]
 
 
 def test_explicit_budget_stop_resumes_bitwise_with_the_second_gradient(tmp_path):
@@ -64,7 +57,7 @@ def test_explicit_budget_stop_resumes_bitwise_with_the_second_gradient(tmp_path)
     more.executor.kind, more.executor.workers = "threads", 2
     run_fem_biaxial(more, out, resume=True)
     back = read_fem(out)
-    assert back.status == "completed" and same(ref, back) == []
+    assert back.status == "completed" and same_results(ref, back) == []
     assert sorted(back.fields) == sorted(ref.fields)
 
 
@@ -81,7 +74,7 @@ def test_implicit_interrupted_run_resumes_bitwise_with_the_second_gradient(tmp_p
     elsewhere.executor.kind, elsewhere.executor.workers = "threads", 3
     assert run_fem_biaxial(elsewhere, out, resume=True) == "completed"
     a, b = read_fem(ref), read_fem(out)
-    assert same(a, b) == [] and "gp_sg_misfit" in b.fields
+    assert same_results(a, b) == [] and "gp_sg_misfit" in b.fields
 
 
 def test_the_second_gradient_stiffens_a_barrelling_specimen_only(tmp_path):
