@@ -149,21 +149,32 @@ def assert_same_file(a, b) -> None:
 
 
 def read_until(p: subprocess.Popen, marker: str, count: int, timeout: float = 120) -> list[str]:
-    """Read the child's stderr lines until ``count`` of them contain ``marker``."""
+    """Read the child's stderr lines until ``count`` of them contain ``marker``.
+
+    Byte by byte from the pipe itself, never through ``p.stderr``'s buffer: a buffered
+    ``readline`` takes every line that has arrived, and ``select`` on the pipe then waits for
+    more output while the marker's line sits read in the buffer (a kill meant for run k came
+    after the last run when two lines arrived together). What follows the marker stays in the
+    pipe for whoever reads it next."""
+    import os
     import selectors
 
-    seen, lines = 0, []
+    fd = p.stderr.fileno()
+    seen, lines, line = 0, [], bytearray()
     sel = selectors.DefaultSelector()
-    sel.register(p.stderr, selectors.EVENT_READ)
+    sel.register(fd, selectors.EVENT_READ)
     end = time.monotonic() + timeout
     while seen < count:
         if time.monotonic() > end or not sel.select(timeout=max(0.0, end - time.monotonic())):
             raise AssertionError(f"no {count} x {marker!r} within {timeout} s: {lines}")
-        line = p.stderr.readline()
-        if not line:
+        byte = os.read(fd, 1)
+        if not byte:
             raise AssertionError(f"child ended before {count} x {marker!r}: {lines}")
-        lines.append(line)
-        seen += marker in line
+        line += byte
+        if byte == b"\n":
+            lines.append(line.decode(errors="replace"))
+            seen += marker in lines[-1]
+            line = bytearray()
     return lines
 
 

@@ -27,9 +27,9 @@ RUNS = 3  # reference + 2 grid points
 
 def _config(tmp_path, selected) -> Path:
     base = yaml.safe_load((SMOKE / "dem_biaxial.yaml").read_text())
-    # runs long enough (about 1-2 s each on a quiet 2-core machine; at 1 % strain and IN 1e-4
-    # they took 0.1 s there, and the seeded kills, up to 0.4 s into a run, came after the end)
-    base.update(revs=str(selected), labels=["PF-A"], max_axial_strain=0.08,
+    # runs long enough (0.7-1 s each on a quiet 2-core machine; at 1 % strain and IN 1e-4
+    # they took 0.1 s there, and the seeded kills, up to 0.3 s into a run, came after the end)
+    base.update(revs=str(selected), labels=["PF-A"], max_axial_strain=0.04,
                 sample_every=1.0e-3)
     p = tmp_path / "a2.yaml"
     p.write_text(yaml.safe_dump({"name": "a2", "experiment": "dem-biaxial", "base": base,
@@ -66,7 +66,7 @@ def test_killed_overwrites_leave_the_old_sweep_whole(tmp_path, smoke_files):
     landed = 0
     for attempt in range(5):
         k = rng.randint(1, RUNS)
-        delay = rng.uniform(0.0, 0.4)  # into run k (a run takes 1-2 s)
+        delay = rng.uniform(0.0, 0.3)  # into run k (a run takes 0.7-1 s)
         p = femdem("sweep", cfg, "--out", out, "--overwrite")
         read_until(p, f"run {k}/{RUNS}", 1, timeout=300)
         time.sleep(delay)
@@ -129,7 +129,7 @@ def test_killed_overwrites_of_other_commands_leave_the_old_result_whole(tmp_path
     assert here(*args).returncode in (0, 1)
     old = _state(out, sides)
     assert all(v is not None for v in old.values())
-    rng = random.Random(hash(command) % 1000 + 19)
+    rng = random.Random(sum(map(ord, command)) + 19)  # the same moments in every process
     landed = 0
     for attempt in range(4):
         p = femdem(*args, "--overwrite")
