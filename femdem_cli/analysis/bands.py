@@ -91,6 +91,30 @@ def measure(x: np.ndarray, dev: np.ndarray, h: float) -> Band:
     top = band_points(dev)
     if not c >= LOCALISED:
         return Band(False, c, np.nan, np.nan, np.zeros(len(dev), bool), np.full(2, np.nan))
+    strip = _strip(x, dev, h, top)
+    a, point = _centreline(x[strip.fit], strip.excess[strip.fit], strip.angle, strip.offset,
+                           strip.width, h)
+    theta = float(np.degrees(a))
+    theta = theta - 180.0 if theta > 90.0 else theta
+    dist = (x - point) @ np.array([-np.sin(a), np.cos(a)])
+    on_line = top & (np.abs(dist) <= 0.5 * strip.width + 0.5 * h)
+    return Band(True, c, theta, strip.width / h, on_line, point)
+
+
+@dataclass(frozen=True)
+class _Strip:
+    excess: np.ndarray       # (ng,) ε_d over its median, clipped at 0
+    fit: np.ndarray          # (ng,) bool: the band points the line is fitted to
+    angle: float             # the strip's direction (radians from the horizontal)
+    offset: float            # its middle's offset along the normal
+    width: float             # the band's width, specimen units (at least h)
+    dist: np.ndarray         # (m,) distances from the middle of the points the width is
+    across: np.ndarray       # (m,) measured on, and their excess
+
+
+def _strip(x: np.ndarray, dev: np.ndarray, h: float, top: np.ndarray) -> _Strip:
+    """The strip search of :func:`measure` (the module's "band's line", before the centreline)
+    and the profile across it that the width is the FWHM of."""
     excess = np.clip(dev - float(np.median(dev)), 0.0, None)
     y = x[:, 1]
     interior = (y < y.max() - 0.6 * h) & (y > y.min() + 0.6 * h)     # not the platens' rows
@@ -106,12 +130,7 @@ def measure(x: np.ndarray, dev: np.ndarray, h: float) -> Band:
         span = along[fit & (np.abs(dist) <= width)]
         inside = interior & (along >= span.min()) & (along <= span.max())
         width = max(_fwhm(dist[inside], excess[inside], h), h)
-    a, point = _centreline(x[fit], excess[fit], a, off, width, h)
-    theta = float(np.degrees(a))
-    theta = theta - 180.0 if theta > 90.0 else theta
-    dist = (x - point) @ np.array([-np.sin(a), np.cos(a)])
-    on_line = top & (np.abs(dist) <= 0.5 * width + 0.5 * h)
-    return Band(True, c, theta, width / h, on_line, point)
+    return _Strip(excess, fit, a, off, width, dist[inside], excess[inside])
 
 
 def _centreline(x, excess, a, off, width, h) -> tuple[float, np.ndarray]:
@@ -138,14 +157,20 @@ def _centreline(x, excess, a, off, width, h) -> tuple[float, np.ndarray]:
     return float(a + np.arctan(slope)), (off + icpt + slope * mid) * normal + mid * direction
 
 
-def _fwhm(dist: np.ndarray, excess: np.ndarray, h: float) -> float:
-    """Full width at half maximum of the binned profile excess(dist), bins h/2."""
+def _binned(dist: np.ndarray, excess: np.ndarray, h: float) -> tuple[int, np.ndarray]:
+    """(first bin's index, mean excess per bin (nb,), NaN where empty): bins h/2 wide,
+    bin b covering [b, b + 1) × h/2 of ``dist``."""
     bw = 0.5 * h
     b = np.floor(dist / bw).astype(int)
     b0 = b.min()
     sums = np.bincount(b - b0, weights=excess)
     counts = np.bincount(b - b0)
-    prof = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+    return int(b0), np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def _half_max(prof: np.ndarray) -> tuple[int, int]:
+    """First and last bin of the run about the maximum at or above half of it (empty bins
+    bridged)."""
     j = int(np.nanargmax(prof))
     half = 0.5 * prof[j]
     lo = hi = j
@@ -153,7 +178,47 @@ def _fwhm(dist: np.ndarray, excess: np.ndarray, h: float) -> float:
         lo -= 1
     while hi + 1 < len(prof) and (np.isnan(prof[hi + 1]) or prof[hi + 1] >= half):
         hi += 1
+    return lo, hi
+
+
+def _fwhm(dist: np.ndarray, excess: np.ndarray, h: float) -> float:
+    """Full width at half maximum of the binned profile excess(dist), bins h/2."""
+    bw = 0.5 * h
+    lo, hi = _half_max(_binned(dist, excess, h)[1])
     return (hi - lo + 1) * bw
+
+
+@dataclass(frozen=True)
+class Profile:
+    """The ε_d excess across a band, as :func:`measure` takes its width from."""
+    distance: np.ndarray     # (nb,) bin centres: distance from the band's middle along its
+    #                          normal, specimen units (bins h/2; empty bins left out)
+    excess: np.ndarray       # (nb,) mean ε_d excess over the specimen's median in each bin
+    span: float              # the half-maximum run of bins (its FWHM), specimen units
+    width: float             # max(span, h): :attr:`Band.width` × h
+
+
+def profile(x: np.ndarray, dev: np.ndarray, h: float) -> Profile | None:
+    """The profile across the band of one row (x (ng, 2), dev (ng,), h as :func:`measure`),
+    None where the row is not localised. The points are those whose FWHM :func:`measure`
+    gives as the band's width (within the band's length, the platens' rows left out), binned
+    as it bins them. Distances are from the middle of the half-maximum run of bins (the
+    band's middle as the profile shows it; the Hough strip's middle, which the bins are laid
+    from, lies within an element of it, and the line the maps draw, turned onto the band's
+    centres, too)."""
+    x = np.asarray(x, dtype=float)
+    dev = np.asarray(dev, dtype=float)
+    if not contrast(dev) >= LOCALISED:
+        return None
+    strip = _strip(x, dev, h, band_points(dev))
+    b0, prof = _binned(strip.dist, strip.across, h)
+    lo, hi = _half_max(prof)
+    bw = 0.5 * h
+    centres = (np.arange(len(prof)) + b0 + 0.5) * bw
+    middle = 0.5 * (centres[lo] + centres[hi])
+    keep = np.isfinite(prof)
+    span = (hi - lo + 1) * bw
+    return Profile(centres[keep] - middle, prof[keep], span, max(span, h))
 
 
 def onset(dev_rows: np.ndarray, persist: int = 3) -> int | None:

@@ -44,6 +44,11 @@ def summary(run: FemRun) -> dict:
             "wall_time": cost["wall_time"]}
 
 
+def row_nearest(run: FemRun, strain: float) -> int:
+    """The row whose axial strain is nearest ``strain``."""
+    return int(np.argmin(np.abs(curves(run)[0] - strain)))
+
+
 def reached(run: FemRun) -> float:
     return float(np.nanmax(curves(run)[0]))
 

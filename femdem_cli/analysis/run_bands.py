@@ -51,6 +51,12 @@ def measure_row(result, k: int) -> bands.Band:
                          element_size(result))
 
 
+def profile_row(result, k: int) -> bands.Profile | None:
+    """Row k's ε_d excess across its band (:func:`.bands.profile`), None if not localised."""
+    return bands.profile(gauss_coordinates(result, k), result.fields["gp_dev_strain"][k],
+                         element_size(result))
+
+
 def weak_label(result) -> str | None:
     try:
         pattern = (yaml.safe_load(str(result.attrs.get("config", ""))) or {}).get("pattern", {})

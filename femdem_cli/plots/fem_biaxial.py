@@ -81,7 +81,7 @@ def _fem_settings(result: FemResult) -> dict:
         return {}
 
 
-def _status_note(result: FemResult) -> str:
+def status_note(result: FemResult) -> str:
     return "" if result.status == Status.COMPLETED else f" [{result.status}]"
 
 
@@ -106,7 +106,7 @@ def response_figure(result: FemResult) -> Figure:
         k = int(np.nanargmax(q))
         a.scatter([ea[k]], [q[k]], color="k", s=20, zorder=3, gid="peak")
     a.set_ylabel(style.two_lines(style.DEVIATOR))
-    a.set_title(f"(a) global response{_status_note(result)}", fontsize=10)
+    a.set_title(f"(a) global response{status_note(result)}", fontsize=10)
     b.plot(ea, s["volumetric_strain"], color="k", lw=1.5, marker=".", ms=3, label=name,
            gid="curve")
     b.axhline(0.0, color="0.6", lw=0.6)
@@ -144,7 +144,7 @@ def convergence_figure(result: FemResult) -> Figure:
                 ax.scatter(ea[hit], y[hit], marker="x", s=40, color=CUT_COLOUR, zorder=3,
                            label=lab, gid="cuts")
     a.set_ylabel(ITERATIONS)
-    a.set_title(f"(a) Newton iterations{_status_note(result)}", fontsize=10)
+    a.set_title(f"(a) Newton iterations{status_note(result)}", fontsize=10)
     b.set_ylabel(STEP_SIZE)
     b.set_title("(b) adaptive step size", fontsize=10)
     _finish_strain_axes(a, b)
@@ -192,34 +192,50 @@ def draw_band_line(ax, band: Band, outlines: np.ndarray) -> None:
     ax.plot(p[keep, 0], p[keep, 1], ls="--", color=BAND_COLOUR, lw=1.2, gid="band")
 
 
+def shared_norm(values: list[np.ndarray]) -> Normalize:
+    """One colour scale over the finite values of every array of ``values``."""
+    finite = np.concatenate([v[np.isfinite(v)] for v in values] + [np.zeros(0)])
+    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    if vmax <= vmin:
+        vmax = vmin + 1e-12
+    return Normalize(vmin=vmin, vmax=vmax)
+
+
+def draw_map(ax, result: FemResult, k: int, values: np.ndarray, norm: Normalize,
+             deformation_scale: float = 1.0) -> tuple[PolyCollection, np.ndarray]:
+    """Per-element ``values`` (ne,) on row k's deformed mesh into ``ax``, over the reference
+    mesh (dotted); returns the coloured collection and the deformed outlines (ne, 8, 2)."""
+    nodes, elements = result.mesh["nodes"], result.mesh["elements"]
+    ref = element_outlines(nodes, elements)
+    outlines = element_outlines(nodes, elements, result.fields["displacement"][k],
+                                deformation_scale)
+    ax.add_collection(PolyCollection(ref, facecolors="none", edgecolors="0.75",
+                                     linewidths=0.4, linestyles=":", gid="reference"))
+    coll = PolyCollection(outlines, array=values, cmap=CMAP, norm=norm, edgecolors="0.2",
+                          linewidths=0.3, gid="elements")
+    ax.add_collection(coll)
+    mesh_axes(ax, np.concatenate([outlines, ref]))
+    return coll, outlines
+
+
+def row_title(result: FemResult, k: int) -> str:
+    return f"step {k}, ε_a = {float(result.steps['axial_strain'][k]):.4g}"
+
+
 def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: float = 1.0) -> list:
     """Cumulative deviatoric strain (element means) on the deformed mesh, one panel per row,
     drawn into ``fig`` (a Figure or SubFigure: its suptitle and colour bar); returns the axes."""
     if "gp_dev_strain" not in result.fields or "displacement" not in result.fields:
         raise InputError(f"{result.path}: has no gp_dev_strain/displacement fields to map")
-    nodes, elements = result.mesh["nodes"], result.mesh["elements"]
-    ne = len(elements)
+    ne = len(result.mesh["elements"])
     values = [element_means(result.fields["gp_dev_strain"][k], ne) for k in rows]
-    finite = np.concatenate([v[np.isfinite(v)] for v in values] + [np.zeros(0)])
-    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
-    if vmax <= vmin:
-        vmax = vmin + 1e-12
-    norm = Normalize(vmin=vmin, vmax=vmax)
+    norm = shared_norm(values)
     axes = list(fig.subplots(1, len(rows), squeeze=False)[0])
-    ref = element_outlines(nodes, elements)
-    ea = np.asarray(result.steps["axial_strain"], dtype=float)
     coll = None
     for ax, k, v in zip(axes, rows, values):
-        outlines = element_outlines(nodes, elements, result.fields["displacement"][k],
-                                    deformation_scale)
-        ax.add_collection(PolyCollection(ref, facecolors="none", edgecolors="0.75",
-                                         linewidths=0.4, linestyles=":", gid="reference"))
-        coll = PolyCollection(outlines, array=v, cmap=CMAP, norm=norm, edgecolors="0.2",
-                              linewidths=0.3, gid="elements")
-        ax.add_collection(coll)
-        mesh_axes(ax, np.concatenate([outlines, ref]))
+        coll, outlines = draw_map(ax, result, k, v, norm, deformation_scale)
         band = run_bands.measure_row(result, k)
-        title = f"step {k}, ε_a = {ea[k]:.4g}"
+        title = row_title(result, k)
         if band.localised and deformation_scale == 1.0:   # the line is in the true geometry
             draw_band_line(ax, band, outlines)
             title += f"\nband {band.inclination:.0f}°, {band.width:.1f} elements"
@@ -230,7 +246,7 @@ def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: floa
     if deformation_scale != 1.0:
         title += f", displacement ×{deformation_scale:g}"
     width = fig.get_figwidth() if hasattr(fig, "get_figwidth") else 3.2 * len(rows)  # SubFigure
-    fig.suptitle(style.wrap(title + _status_note(result), width), fontsize=10)
+    fig.suptitle(style.wrap(title + status_note(result), width), fontsize=10)
     fig.colorbar(coll, ax=axes, label=DEV_STRAIN, shrink=0.9)
     return axes
 

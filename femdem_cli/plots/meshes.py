@@ -26,7 +26,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from femdem_cli.analysis import run_bands
-from femdem_cli.analysis.response import common_strain, rows_near, summary
+from femdem_cli.analysis.response import common_strain, row_nearest, rows_near, summary
 from femdem_cli.analysis.rev_source import Pairing
 from femdem_cli.analysis.runs import FemRun, curves, n_elements, stored_config
 from femdem_cli.plots import style, tables
@@ -144,10 +144,6 @@ def mesh_rows(groups: list[list[FemRun]]) -> list[dict]:
     return rows
 
 
-def _common_row(run: FemRun, strain: float) -> int:
-    return int(np.argmin(np.abs(curves(run)[0] - strain)))
-
-
 def figure(group: list[FemRun]) -> Figure:
     """(a) q/σ0 and (b) ε_v against ε_a per mesh (gid: the run's stem), then each mesh's
     cumulative ε_d at the row nearest the strain all of them reached, those stopped for good
@@ -167,7 +163,7 @@ def figure(group: list[FemRun]) -> Figure:
     a.set_title(style.wrap(f"(a) {group[0].name} on {len(group)} meshes", 3.4), fontsize=10)
     style.stacked_response(subs[0], a, b)
     for k, (sub, r) in enumerate(zip(subs[1:], group)):
-        draw_fields(sub, r.result, [_common_row(r, reach)])
+        draw_fields(sub, r.result, [row_nearest(r, reach)])
         sub.suptitle(style.wrap(f"({chr(98 + k)}) {mesh_name(r)}: " + sub.get_suptitle(),
                                 map_in + 1.2, 9), fontsize=9)
     return fig
