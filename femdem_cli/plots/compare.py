@@ -75,6 +75,7 @@ from femdem_cli.io.fem_file import FemResult
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
 from femdem_cli.plots.meshes import mesh_items
+from femdem_cli.plots.regularisation import regularisation_items
 from femdem_cli.plots.revsets import revset_items
 from femdem_cli.plots.schemes import scheme_items
 
@@ -375,4 +376,4 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
                                                           TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
         items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
     return (items + scheme_items(fem, pairing) + mesh_items(fem, pairing)
-            + revset_items(fem, dem, pairing))
+            + revset_items(fem, dem, pairing) + regularisation_items(fem, pairing))

@@ -21,6 +21,9 @@ REV pattern map and cumulative deviatoric strain maps on the deformed mesh.
 * ``band.md`` / ``band.csv``: the shear band measured at the mapped rows and the last
   (:mod:`femdem_cli.analysis.run_bands`); the ``fields`` maps draw its line (dashed) when the
   specimen is localised.
+* ``regularisation``: only for a run made with ``fem.regularisation: second_gradient``: v's
+  shear strain, the double stress |τ| and |v − ∇u| on the deformed mesh at the band's onset and
+  the last row (:mod:`.second_gradient`).
 
 Options (others are ignored): ``steps=[k, ...]`` rows to map (negative counts from the end),
 ``strains=[ε_a, ...]`` the rows nearest to those axial strains (added to ``steps``),
@@ -34,25 +37,22 @@ from pathlib import Path
 import numpy as np
 import yaml
 from matplotlib.collections import PolyCollection
-from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from femdem_cli.analysis import run_bands
-from femdem_cli.analysis.bands import Band
+from femdem_cli.analysis.second_gradient import has_fields as sg_fields
 from femdem_cli.errors import InputError
 from femdem_cli.io.fem_file import FemResult, read_fem
-from femdem_cli.plots import style, tables
+from femdem_cli.plots import second_gradient, style, tables
 from femdem_cli.plots.localisation import localisation_figure
-from femdem_cli.plots.mesh_maps import element_means, element_outlines, label_colours, mesh_axes
-from femdem_cli.status import Status
+from femdem_cli.plots.mesh_maps import (draw_band_line, draw_map, element_means, element_outlines,
+                                        label_colours, mesh_axes, row_title, shared_norm)
 
-CMAP = "viridis"
 DEV_STRAIN = "cumulative deviatoric strain ε_d"
 ITERATIONS = "Newton iterations per step"
 STEP_SIZE = "step size Δ (top-displacement increment)"
 CUT_COLOUR = "#c0392b"
-BAND_COLOUR = "#c0392b"
 
 
 # ------------------------------------------------------------------------------------ data
@@ -81,10 +81,6 @@ def _fem_settings(result: FemResult) -> dict:
         return {}
 
 
-def status_note(result: FemResult) -> str:
-    return "" if result.status == Status.COMPLETED else f" [{result.status}]"
-
-
 # ---------------------------------------------------------------------------------- figures
 def _finish_strain_axes(*axes) -> None:
     """Common x axis (axial strain), grid and legend of the panels plotted against ε_a."""
@@ -106,7 +102,7 @@ def response_figure(result: FemResult) -> Figure:
         k = int(np.nanargmax(q))
         a.scatter([ea[k]], [q[k]], color="k", s=20, zorder=3, gid="peak")
     a.set_ylabel(style.two_lines(style.DEVIATOR))
-    a.set_title(f"(a) global response{status_note(result)}", fontsize=10)
+    a.set_title(f"(a) global response{style.status_note(result)}", fontsize=10)
     b.plot(ea, s["volumetric_strain"], color="k", lw=1.5, marker=".", ms=3, label=name,
            gid="curve")
     b.axhline(0.0, color="0.6", lw=0.6)
@@ -144,7 +140,7 @@ def convergence_figure(result: FemResult) -> Figure:
                 ax.scatter(ea[hit], y[hit], marker="x", s=40, color=CUT_COLOUR, zorder=3,
                            label=lab, gid="cuts")
     a.set_ylabel(ITERATIONS)
-    a.set_title(f"(a) Newton iterations{status_note(result)}", fontsize=10)
+    a.set_title(f"(a) Newton iterations{style.status_note(result)}", fontsize=10)
     b.set_ylabel(STEP_SIZE)
     b.set_title("(b) adaptive step size", fontsize=10)
     _finish_strain_axes(a, b)
@@ -179,49 +175,6 @@ def pattern_figure(result: FemResult) -> Figure:
     return fig
 
 
-def draw_band_line(ax, band: Band, outlines: np.ndarray) -> None:
-    """The band's line across the drawn specimen (dashed, gid ``band``), if there is a band."""
-    if not band.localised:
-        return
-    lo, hi = outlines.reshape(-1, 2).min(axis=0), outlines.reshape(-1, 2).max(axis=0)
-    a = np.deg2rad(band.inclination)
-    d = np.array([np.cos(a), np.sin(a)])
-    span = float(np.linalg.norm(hi - lo))
-    p = band.point[None, :] + np.linspace(-span, span, 200)[:, None] * d
-    keep = np.all((p >= lo) & (p <= hi), axis=1)
-    ax.plot(p[keep, 0], p[keep, 1], ls="--", color=BAND_COLOUR, lw=1.2, gid="band")
-
-
-def shared_norm(values: list[np.ndarray]) -> Normalize:
-    """One colour scale over the finite values of every array of ``values``."""
-    finite = np.concatenate([v[np.isfinite(v)] for v in values] + [np.zeros(0)])
-    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
-    if vmax <= vmin:
-        vmax = vmin + 1e-12
-    return Normalize(vmin=vmin, vmax=vmax)
-
-
-def draw_map(ax, result: FemResult, k: int, values: np.ndarray, norm: Normalize,
-             deformation_scale: float = 1.0) -> tuple[PolyCollection, np.ndarray]:
-    """Per-element ``values`` (ne,) on row k's deformed mesh into ``ax``, over the reference
-    mesh (dotted); returns the coloured collection and the deformed outlines (ne, 8, 2)."""
-    nodes, elements = result.mesh["nodes"], result.mesh["elements"]
-    ref = element_outlines(nodes, elements)
-    outlines = element_outlines(nodes, elements, result.fields["displacement"][k],
-                                deformation_scale)
-    ax.add_collection(PolyCollection(ref, facecolors="none", edgecolors="0.75",
-                                     linewidths=0.4, linestyles=":", gid="reference"))
-    coll = PolyCollection(outlines, array=values, cmap=CMAP, norm=norm, edgecolors="0.2",
-                          linewidths=0.3, gid="elements")
-    ax.add_collection(coll)
-    mesh_axes(ax, np.concatenate([outlines, ref]))
-    return coll, outlines
-
-
-def row_title(result: FemResult, k: int) -> str:
-    return f"step {k}, ε_a = {float(result.steps['axial_strain'][k]):.4g}"
-
-
 def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: float = 1.0) -> list:
     """Cumulative deviatoric strain (element means) on the deformed mesh, one panel per row,
     drawn into ``fig`` (a Figure or SubFigure: its suptitle and colour bar); returns the axes."""
@@ -246,7 +199,7 @@ def draw_fields(fig, result: FemResult, rows: list[int], deformation_scale: floa
     if deformation_scale != 1.0:
         title += f", displacement ×{deformation_scale:g}"
     width = fig.get_figwidth() if hasattr(fig, "get_figwidth") else 3.2 * len(rows)  # SubFigure
-    fig.suptitle(style.wrap(title + status_note(result), width), fontsize=10)
+    fig.suptitle(style.wrap(title + style.status_note(result), width), fontsize=10)
     fig.colorbar(coll, ax=axes, label=DEV_STRAIN, shrink=0.9)
     return axes
 
@@ -274,6 +227,9 @@ def plot_fem_biaxial(path: Path, steps: list[int] | None = None,
         items.append(("band.md", tables.markdown(rows, BAND_COLUMNS, BAND_HEADER,
                                                  BAND_FORMATS, ".4g") + BAND_NOTE))
         items.append(("band.csv", tables.csv(rows, BAND_COLUMNS)))
+    if sg_fields(result):        # a run made with fem.regularisation: second_gradient
+        items.append(("regularisation",
+                      second_gradient.fields_figure(result, float(deformation_scale))))
     return items
 
 

@@ -62,6 +62,12 @@ def status_tag(run) -> str:
     return "" if run.result.status == Status.COMPLETED else f" [{run.result.status}]"
 
 
+def status_note(result) -> str:
+    """`` [status]`` for a title of a result's figure (:class:`femdem_cli.io.fem_file.FemResult`),
+    empty for a completed run."""
+    return "" if result.status == Status.COMPLETED else f" [{result.status}]"
+
+
 def two_lines(label: str) -> str:
     """Put a label's parenthesised convention on its own line (long y labels get cut)."""
     head, sep, tail = label.rpartition(" (")

@@ -1,0 +1,193 @@
+"""Mesh convergence with and without ``fem.regularisation: {kind: second_gradient, D, r}``
+(fem/second_gradient.py, docs/regularisation.md), across the files of one ``plot``.
+
+``compare_regularisation_<stem>`` (:func:`figure`) and ``compare_regularisation.md`` / ``.csv``:
+the runs of one specimen on several meshes, with and without the second gradient, at least one
+with it (:func:`regularisation_groups`). The figure: the ε_d excess across the band
+(:func:`femdem_cli.analysis.bands.profile`: the binned profile whose FWHM ``bands.measure``
+gives as the band's width), over its maximum, against the distance from the band's middle in
+specimen units, one panel per regularisation (none, then each D, r), one curve per mesh (one
+colour per mesh on every panel), at the row nearest the strain all runs reached
+(:func:`femdem_cli.analysis.response.common_strain`); and that width against the element size h
+per regularisation, with the lines k·h (a band k elements wide) for reference. The table: per
+run, its mesh, h, D and r, the strain, the band's width, width / h and its inclination.
+
+*One specimen*: fem_biaxial runs whose nodes span the same rectangle (9 significant digits),
+whose stored ``material`` (the law, its weak spot included), ``loading`` (but for
+``max_axial_strain``: a longer run of the same test is the same specimen), pattern kind and
+labels and scheme are equal, and whose REVs (material ``dem``) come from one file
+(:mod:`femdem_cli.analysis.rev_source`); each mesh once per regularisation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import FormatStrFormatter
+
+from femdem_cli.analysis import run_bands
+from femdem_cli.analysis import second_gradient as sg
+from femdem_cli.analysis.response import common_strain, row_nearest
+from femdem_cli.analysis.rev_source import Pairing
+from femdem_cli.analysis.runs import FemRun, n_elements, stored_config
+from femdem_cli.plots import style, tables
+from femdem_cli.plots.meshes import mesh_name
+
+NONE_STYLE = ":"
+REG_STYLES = ("-", "--", "-.")
+REG_COLOURS = ("#1f77b4", "#2ca02c", "#d62728")   # the width panel's (D, r); "none" black
+REFERENCE_ELEMENTS = (1, 2, 4)       # the k·h lines of the width panel
+
+
+# ------------------------------------------------------------------------------ across files
+def _span(run: FemRun) -> tuple:
+    nodes = np.asarray(run.result.mesh["nodes"], float)
+    return tuple(float(f"{v:.9g}") for v in np.concatenate([nodes.min(0), nodes.max(0)]))
+
+
+def _canonical(section) -> str:
+    return json.dumps(section or {}, sort_keys=True, default=str)
+
+
+def specimen_key(run: FemRun) -> tuple:
+    """What one specimen's runs share (see the module)."""
+    cfg = stored_config(run.result)
+    loading = {k: v for k, v in (cfg.get("loading") or {}).items() if k != "max_axial_strain"}
+    return (_span(run), _canonical(cfg.get("material")), _canonical(loading), run.scheme,
+            run.pattern, tuple(run.roles))
+
+
+def setting(run: FemRun) -> tuple:
+    """() without the second gradient, (D, r) with it: the runs' order in a group."""
+    reg = sg.settings(run.result)
+    return () if reg is None else (reg["D"], reg["r"])
+
+
+def setting_name(key: tuple) -> str:
+    return "none" if not key else f"D = {key[0]:g}, r = {key[1]:g}"
+
+
+def _line(key: tuple, keys: list[tuple]) -> str:
+    """Dotted without the second gradient, one line style per (D, r) with it."""
+    regs = [k for k in keys if k]
+    return NONE_STYLE if not key else REG_STYLES[regs.index(key) % len(REG_STYLES)]
+
+
+def regularisation_groups(runs: list[FemRun],
+                          pairing: Pairing | None = None) -> list[list[FemRun]]:
+    """The runs of each specimen, one per (mesh, regularisation), in first-seen order, when
+    they are two or more and one has the second gradient; each group sorted unregularised
+    first, then by D, r, then coarsest mesh first."""
+    pairing = pairing or Pairing()
+    groups: list[list[FemRun]] = []
+    for r in runs:
+        key, mine = specimen_key(r), (n_elements(r), setting(r))
+        for g in groups:
+            if (specimen_key(g[0]) == key and all((n_elements(m), setting(m)) != mine for m in g)
+                    and pairing.same(g[0].source, r.source,
+                                     "one specimen with and without the second gradient")):
+                g.append(r)
+                break
+        else:
+            groups.append([r])
+    return [sorted(g, key=lambda r: (setting(r), n_elements(r), r.stem)) for g in groups
+            if len(g) > 1 and any(setting(r) for r in g)]
+
+
+def band_row(group: list[FemRun], r: FemRun) -> dict:
+    """The table's row of ``r`` at the row nearest the strain ``group`` reached."""
+    k = row_nearest(r, common_strain(group))
+    b = run_bands.measure_row(r.result, k)
+    h = run_bands.element_size(r.result)
+    key = setting(r)
+    return {"specimen": group[0].name, "run": r.name, "mesh": mesh_name(r), "h": h,
+            "regularisation": setting_name(key), "D": key[0] if key else math.nan,
+            "r": key[1] if key else math.nan, "status": r.result.status,
+            "axial_strain": float(r.result.steps["axial_strain"][k]), "localised": b.localised,
+            "width": b.width * h, "width_elements": b.width, "inclination_deg": b.inclination}
+
+
+COLUMNS = ("specimen", "run", "mesh", "h", "regularisation", "D", "r", "status",
+           "axial_strain", "localised", "width", "width_elements", "inclination_deg")
+HEADER = ("specimen", "run", "mesh", "element size h", "regularisation", "D", "r", "status",
+          "band at ε_a", "localised", "band width", "width / h", "inclination (°)")
+FORMATS = {"h": ".4g", "D": ".4g", "r": ".4g", "axial_strain": ".4g", "width": ".4g",
+           "width_elements": ".2f", "inclination_deg": ".1f"}
+NOTE = ("\nOne specimen on several meshes with and without the second gradient "
+        "(femdem_cli/plots/regularisation.py), each run at its row nearest the strain all of "
+        "them reached. Band width: FWHM of the ε_d excess across the band in specimen units "
+        "(femdem_cli/analysis/bands.py, bins h/2, at least h), the width `femdem plot` "
+        "reports; h: side of the mean element's square; an empty width: not localised there "
+        "(ε_d contrast below 2).\n")
+
+
+def _width_panel(ax, group: list[FemRun], rows: list[dict], keys: list[tuple]) -> None:
+    for j, key in enumerate(keys):
+        pts = sorted((row["h"], row["width"]) for r, row in zip(group, rows)
+                     if setting(r) == key and row["localised"])
+        if pts:
+            h, w = map(np.array, zip(*pts))
+            regs = [k for k in keys if k]
+            ax.plot(h, w, _line(key, keys), marker="s" if not key else "o",
+                    color="k" if not key else REG_COLOURS[regs.index(key) % len(REG_COLOURS)],
+                    label=setting_name(key), gid=f"width_{setting_name(key)}")
+    hs = np.array([row["h"] for row in rows])
+    span = np.array([hs.min() / 1.5, hs.max() * 1.5])
+    for k in REFERENCE_ELEMENTS:
+        ax.plot(span, k * span, color="0.6", lw=0.7, ls="--", gid=f"elements_{k}")
+        ax.annotate(f"{k} h", (span[-1], k * span[-1]), fontsize=7, color="0.4",
+                    ha="right", va="bottom")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):       # 0.125, not 1.25 × 10⁻¹
+        axis.set_major_formatter(FormatStrFormatter("%g"))
+        axis.set_minor_formatter(FormatStrFormatter("%g"))
+    ax.set_xlabel("element size h")
+    ax.set_ylabel("band width (FWHM, specimen units)")
+    ax.grid(alpha=0.3, which="both")
+    style.legend_inside(ax, fontsize=7, loc="upper left")
+
+
+def figure(group: list[FemRun]) -> Figure:
+    """The ε_d profiles across the band, one panel per regularisation, and the width
+    against h (see the module)."""
+    keys = sorted({setting(r) for r in group})
+    rows = [band_row(group, r) for r in group]
+    fig, axes = style.panels(len(keys) + 1, height=3.8)
+    sizes = sorted({n_elements(r) for r in group})
+    for j, (ax, key) in enumerate(zip(axes, keys)):
+        for r, row in zip(group, rows):
+            if setting(r) != key:
+                continue
+            k = row_nearest(r, common_strain(group))
+            p = run_bands.profile_row(r.result, k)
+            colour = style.FALLBACK[sizes.index(n_elements(r)) % len(style.FALLBACK)]
+            if p is None:
+                ax.plot([], [], color=colour, label=f"{mesh_name(r)}: no band", gid=r.stem)
+                continue
+            ax.plot(p.distance, p.excess / p.excess.max(), _line(key, keys), marker=".", ms=4, color=colour, gid=r.stem,
+                    label=f"{mesh_name(r)}: FWHM {p.width:.3g} = {p.width / row['h']:.2g} h")
+        ax.axhline(0.5, color="0.6", lw=0.7, ls=":")
+        ax.set_xlabel("distance from the band's middle (specimen units)")
+        ax.set_ylabel("ε_d excess / its maximum")
+        ax.grid(alpha=0.3)
+        ax.set_title(style.wrap(f"({chr(97 + j)}) across the band: {setting_name(key)}",
+                                3.6), fontsize=10)
+        style.legend_inside(ax, fontsize=7, loc="upper right")
+    _width_panel(axes[-1], group, rows, keys)
+    axes[-1].set_title(f"({chr(97 + len(keys))}) band width against h", fontsize=10)
+    fig.suptitle(style.wrap(f"{group[0].name}: band at ε_a ≈ {common_strain(group):.4g} "
+                            "(the strain all runs reached)", fig.get_figwidth()), fontsize=10)
+    return fig
+
+
+def regularisation_items(runs: list[FemRun],
+                         pairing: Pairing | None = None) -> list[tuple[str, Figure | str]]:
+    """``compare_regularisation_<stem>`` per specimen (its first run's stem) and the table."""
+    groups = regularisation_groups(runs, pairing)
+    rows = [band_row(g, r) for g in groups for r in g]
+    return tables.grouped_items("compare_regularisation", groups, figure, rows, COLUMNS,
+                                HEADER, FORMATS, NOTE)
