@@ -14,7 +14,14 @@ tables across them, after every per-file one, named without a stem: ``compare_fi
 strong/weak layouts), ``compare_fig9-12_<stem>`` (an
 inhomogeneous run with its homogeneous counterparts and its maps), ``compare_table6.md/.csv``
 and ``compare_schemes_<stem>`` / ``compare_schemes.md/.csv`` (one specimen run with both
-schemes; see that module for when each is drawn). A sweep.h5 gives ``<stem>_pareto``, ``_failures``,
+schemes), ``compare_meshes_<stem>`` / ``compare_meshes.md/.csv`` (one FEM×DEM specimen on
+several meshes), ``compare_revsets_<stem>`` / ``compare_revsets.md/.csv`` (REVs drawn from sets
+of different sizes) and ``compare_regularisation_<stem>`` / ``compare_regularisation.md/.csv``
+(one specimen on several meshes with and without ``fem.regularisation: second_gradient``: the
+ε_d profile across the band per mesh and the band's width against the element size,
+:mod:`.regularisation`); see :mod:`.compare` for when each is drawn. A fem_biaxial file of a
+second-gradient run also gets ``<stem>_regularisation`` (v, |τ| and |v − ∇u| on the mesh,
+:mod:`.second_gradient`). A sweep.h5 gives ``<stem>_pareto``, ``_failures``,
 ``_curves`` and ``_table.md/.csv`` (:mod:`.sweep`).
 
 ``<stem>`` is the file's stem, lengthened by its parent folders where two inputs share a stem

@@ -46,6 +46,11 @@ distinct name, as the per-file figures use it):
   mesh: the curves over the pure DEM tests of the REVs, each run's pattern and ε_d map, and each
   band with the mean DEM peak of the REVs it passes through against the specimen's
   (:mod:`.revsets`).
+* ``compare_regularisation_<stem>``, ``compare_regularisation.md`` / ``.csv``: one specimen (any
+  material) on several meshes with and without ``fem.regularisation: second_gradient``, one
+  run at least with it: the ε_d excess across the band per mesh, one panel per regularisation,
+  the band's width against the element size, and the table of the widths
+  (:mod:`.regularisation`).
 
 Costs come from :mod:`femdem_cli.analysis.costs` (the per-step rows, which survive an
 interrupted or resumed run, else the root ``*_total`` attributes). Nothing is drawn for inputs

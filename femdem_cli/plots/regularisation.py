@@ -42,7 +42,6 @@ REG_COLOURS = ("#1f77b4", "#2ca02c", "#d62728")   # the width panel's (D, r); "n
 REFERENCE_ELEMENTS = (1, 2, 4)       # the k·h lines of the width panel
 
 
-# ------------------------------------------------------------------------------ across files
 def _span(run: FemRun) -> tuple:
     nodes = np.asarray(run.result.mesh["nodes"], float)
     return tuple(float(f"{v:.9g}") for v in np.concatenate([nodes.min(0), nodes.max(0)]))
@@ -82,19 +81,19 @@ def regularisation_groups(runs: list[FemRun],
     they are two or more and one has the second gradient; each group sorted unregularised
     first, then by D, r, then coarsest mesh first."""
     pairing = pairing or Pairing()
-    groups: list[list[FemRun]] = []
-    for r in runs:
-        key, mine = specimen_key(r), (n_elements(r), setting(r))
+    keys = [(specimen_key(r), n_elements(r), setting(r)) for r in runs]   # each config read once
+    groups: list[list[int]] = []
+    for i, r in enumerate(runs):
         for g in groups:
-            if (specimen_key(g[0]) == key and all((n_elements(m), setting(m)) != mine for m in g)
-                    and pairing.same(g[0].source, r.source,
+            if (keys[g[0]][0] == keys[i][0] and all(keys[m][1:] != keys[i][1:] for m in g)
+                    and pairing.same(runs[g[0]].source, r.source,
                                      "one specimen with and without the second gradient")):
-                g.append(r)
+                g.append(i)
                 break
         else:
-            groups.append([r])
-    return [sorted(g, key=lambda r: (setting(r), n_elements(r), r.stem)) for g in groups
-            if len(g) > 1 and any(setting(r) for r in g)]
+            groups.append([i])
+    return [[runs[i] for i in sorted(g, key=lambda i: (keys[i][2], keys[i][1], runs[i].stem))]
+            for g in groups if len(g) > 1 and any(keys[i][2] for i in g)]
 
 
 def band_row(group: list[FemRun], r: FemRun) -> dict:
@@ -156,19 +155,20 @@ def figure(group: list[FemRun]) -> Figure:
     against h (see the module)."""
     keys = sorted({setting(r) for r in group})
     rows = [band_row(group, r) for r in group]
+    strain = common_strain(group)
     fig, axes = style.panels(len(keys) + 1, height=3.8)
     sizes = sorted({n_elements(r) for r in group})
     for j, (ax, key) in enumerate(zip(axes, keys)):
         for r, row in zip(group, rows):
             if setting(r) != key:
                 continue
-            k = row_nearest(r, common_strain(group))
-            p = run_bands.profile_row(r.result, k)
+            p = run_bands.profile_row(r.result, row_nearest(r, strain))
             colour = style.FALLBACK[sizes.index(n_elements(r)) % len(style.FALLBACK)]
             if p is None:
                 ax.plot([], [], color=colour, label=f"{mesh_name(r)}: no band", gid=r.stem)
                 continue
-            ax.plot(p.distance, p.excess / p.excess.max(), _line(key, keys), marker=".", ms=4, color=colour, gid=r.stem,
+            ax.plot(p.distance, p.excess / p.excess.max(), _line(key, keys), marker=".", ms=4,
+                    color=colour, gid=r.stem,
                     label=f"{mesh_name(r)}: FWHM {p.width:.3g} = {p.width / row['h']:.2g} h")
         ax.axhline(0.5, color="0.6", lw=0.7, ls=":")
         ax.set_xlabel("distance from the band's middle (specimen units)")
@@ -179,7 +179,7 @@ def figure(group: list[FemRun]) -> Figure:
         style.legend_inside(ax, fontsize=7, loc="upper right")
     _width_panel(axes[-1], group, rows, keys)
     axes[-1].set_title(f"({chr(97 + len(keys))}) band width against h", fontsize=10)
-    fig.suptitle(style.wrap(f"{group[0].name}: band at ε_a ≈ {common_strain(group):.4g} "
+    fig.suptitle(style.wrap(f"{group[0].name}: band at ε_a ≈ {strain:.4g} "
                             "(the strain all runs reached)", fig.get_figwidth()), fontsize=10)
     return fig
 

@@ -151,7 +151,7 @@ def test_a_regularised_file_gets_its_fields_figure(runs, tmp_path):
             want = element_means(sg.gauss_scalars(result, k)[name], ne)
             assert np.array_equal(maps[j * len(rows) + i].get_array(), want)
     last = sg.gauss_scalars(result, rows[-1])
-    # v follows ∇u: the penalty's misfit is a few % of v's shear (measured 2.8 %; r = 72 |H_s|)
+    # v follows ∇u: the penalty's misfit is a few % of v's shear (measured 4.2 %; r = 72 |H_s|)
     assert last["misfit"].max() < 0.1 * last["v_shear"].max()
     # v's shear is largest on the band measured from ε_d
     band = run_bands.measure_row(result, rows[-1])
