@@ -9,8 +9,10 @@ so a script or a test can measure a run without a figure.
 * :mod:`.response`: peak, residual, the rows nearest given strains, two runs' difference.
 * :mod:`.costs`: what a run cost (particle-steps, wall time, iterations, cuts), in all or to a
   strain.
-* :mod:`.bands`: the shear band of one row, from arrays (inclination, width, onset).
+* :mod:`.bands`: the shear band of one row, from arrays (inclination, width, onset, the profile
+  across it).
 * :mod:`.run_bands`: that band measured on the rows of a fem_biaxial result, with the weak REV.
+* :mod:`.second_gradient`: a second-gradient run's D, r and its v, |τ| and |v − ∇u| fields.
 * :mod:`.localisation`: the first loss of ellipticity (Rice's indicator).
 * :mod:`.rev_strength`: the pure DEM strength of a band's REVs, and the chance of a blind band
   being as weak.

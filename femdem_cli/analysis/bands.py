@@ -22,7 +22,11 @@ Definitions (decisions; the paper draws bands but does not measure them):
 * **inclination**: of that line from the horizontal, in degrees, signed: > 0 rising to the
   right, < 0 falling; |θ| is what the paper's 45° ± φ/2 discussion compares.
 * **width**: full width at half maximum of the ε_d excess across the line (points within the
-  band's length, binned by distance at h/2), in elements.
+  band's length, binned by distance at h/2), in elements; :func:`profile` returns that binned
+  profile (what ``femdem plot``'s regularisation comparison draws). The line it is taken about
+  is the Hough strip's: a band wider than the top decile of the points (a second-gradient band
+  on a fine mesh) fits the strip obliquely and measures up to 1.5 h wide of its FWHM
+  (tests/analysis/test_band_profile.py); narrower ones measure it to the bin.
 * **onset**: the first row whose increment of ε_d since the previous row has a top decile
   ``ONSET`` = 2 × the row's mean increment, and keeps it for the next two rows (one noisy row
   is not a band).
