@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import FormatStrFormatter
+from matplotlib.ticker import FixedLocator, FormatStrFormatter, LogLocator, NullLocator
 
 from femdem_cli.analysis import run_bands
 from femdem_cli.analysis import second_gradient as sg
@@ -141,12 +141,16 @@ def _width_panel(ax, group: list[FemRun], rows: list[dict], keys: list[tuple]) -
                     ha="right", va="bottom")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    for axis in (ax.xaxis, ax.yaxis):       # 0.125, not 1.25 × 10⁻¹
+    # h ticked at the meshes' element sizes, widths at 1, 2, 5 per decade: 0.125, not 1.25e-1
+    ax.xaxis.set_major_locator(FixedLocator(sorted(set(hs))))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_minor_locator(NullLocator())
+    for axis in (ax.xaxis, ax.yaxis):
         axis.set_major_formatter(FormatStrFormatter("%g"))
-        axis.set_minor_formatter(FormatStrFormatter("%g"))
     ax.set_xlabel("element size h")
     ax.set_ylabel("band width (FWHM, specimen units)")
-    ax.grid(alpha=0.3, which="both")
+    ax.grid(alpha=0.3)
     style.legend_inside(ax, fontsize=7, loc="upper left")
 
 
