@@ -46,6 +46,11 @@ distinct name, as the per-file figures use it):
   mesh: the curves over the pure DEM tests of the REVs, each run's pattern and ε_d map, and each
   band with the mean DEM peak of the REVs it passes through against the specimen's
   (:mod:`.revsets`).
+* ``compare_regularisation_<stem>``, ``compare_regularisation.md`` / ``.csv``: one specimen (any
+  material) on several meshes with and without ``fem.regularisation: second_gradient``, one
+  run at least with it: the ε_d excess across the band per mesh, one panel per regularisation,
+  the band's width against the element size, and the table of the widths
+  (:mod:`.regularisation`).
 
 Costs come from :mod:`femdem_cli.analysis.costs` (the per-step rows, which survive an
 interrupted or resumed run, else the root ``*_total`` attributes). Nothing is drawn for inputs
@@ -75,6 +80,7 @@ from femdem_cli.io.fem_file import FemResult
 from femdem_cli.plots import style, tables
 from femdem_cli.plots.fem_biaxial import chosen_steps, draw_elements, draw_fields, draw_pattern
 from femdem_cli.plots.meshes import mesh_items
+from femdem_cli.plots.regularisation import regularisation_items
 from femdem_cli.plots.revsets import revset_items
 from femdem_cli.plots.schemes import scheme_items
 
@@ -375,4 +381,4 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
                                                           TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
         items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
     return (items + scheme_items(fem, pairing) + mesh_items(fem, pairing)
-            + revset_items(fem, dem, pairing))
+            + revset_items(fem, dem, pairing) + regularisation_items(fem, pairing))
