@@ -15,7 +15,9 @@ run, its mesh, h, D and r, the strain, the band's width, width / h and its incli
 *One specimen*: fem_biaxial runs whose nodes span the same rectangle (9 significant digits),
 whose stored ``material`` (the law, its weak spot included), ``loading`` (but for
 ``max_axial_strain``: a longer run of the same test is the same specimen), pattern kind and
-labels and scheme are equal, and whose REVs (material ``dem``) come from one file
+labels and scheme are equal — for REVs laid out element by element (an imperfection, a map)
+the layout instead, as ``compare_meshes`` compares it (each fine element carries the label of
+the coarse element its centre lies in) — and whose REVs (material ``dem``) come from one file
 (:mod:`femdem_cli.analysis.rev_source`); each mesh once per regularisation.
 """
 
@@ -34,7 +36,7 @@ from femdem_cli.analysis.response import common_strain, row_nearest
 from femdem_cli.analysis.rev_source import Pairing
 from femdem_cli.analysis.runs import FemRun, n_elements, stored_config
 from femdem_cli.plots import style, tables
-from femdem_cli.plots.meshes import mesh_name
+from femdem_cli.plots.meshes import REDRAWN, mesh_name, same_layout
 
 NONE_STYLE = ":"
 REG_STYLES = ("-", "--", "-.")
@@ -52,11 +54,26 @@ def _canonical(section) -> str:
 
 
 def specimen_key(run: FemRun) -> tuple:
-    """What one specimen's runs share (see the module)."""
+    """What one specimen's runs share (see the module); an REV layout given element by element
+    is compared by :func:`same_pattern`."""
     cfg = stored_config(run.result)
     loading = {k: v for k, v in (cfg.get("loading") or {}).items() if k != "max_axial_strain"}
+    laid_out = run.material == "dem" and run.pattern not in REDRAWN
     return (_span(run), _canonical(cfg.get("material")), _canonical(loading), run.scheme,
-            run.pattern, tuple(run.roles))
+            () if laid_out else (run.pattern, tuple(run.roles)))
+
+
+def same_pattern(a: FemRun, b: FemRun) -> bool:
+    """REVs laid out alike: the same labels element by element on one mesh; on two, each fine
+    element carrying its coarse element's label (an imperfection on 5 x 10 and its map on
+    10 x 20 are one specimen: :func:`femdem_cli.plots.meshes.same_layout`)."""
+    if a.material != "dem" or a.pattern in REDRAWN:
+        return True          # compared by specimen_key
+    if n_elements(a) == n_elements(b):
+        return bool(np.array_equal(np.asarray(a.result.mesh["element_rev"]).astype(str),
+                                   np.asarray(b.result.mesh["element_rev"]).astype(str)))
+    fine, coarse = (a, b) if n_elements(a) > n_elements(b) else (b, a)
+    return same_layout(fine, coarse)
 
 
 def setting(run: FemRun) -> tuple:
@@ -86,6 +103,7 @@ def regularisation_groups(runs: list[FemRun],
     for i, r in enumerate(runs):
         for g in groups:
             if (keys[g[0]][0] == keys[i][0] and all(keys[m][1:] != keys[i][1:] for m in g)
+                    and same_pattern(runs[g[0]], r)
                     and pairing.same(runs[g[0]].source, r.source,
                                      "one specimen with and without the second gradient")):
                 g.append(i)

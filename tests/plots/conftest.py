@@ -104,7 +104,8 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
               loss: tuple[int, int] | None = None, status: str = "completed",
               scheme: str = "implicit", rows: int | None = None,
               initial_dem_steps: float = 0.0, width: float = FEM_W, nx: int = FEM_NX,
-              ny: int = FEM_NY, band_angle: float | None = None) -> Path:
+              ny: int = FEM_NY, band_angle: float | None = None,
+              regularisation: dict | None = None) -> Path:
     """A fem_biaxial.h5 written with FemWriter, without running anything: a 5 x 10 mesh whose
     element e carries ``labels[e]`` (a single string: every element), q/σ0 of
     :func:`synthetic_run`, an affine deformation, a deviatoric strain growing with ε_a (4× in
@@ -116,7 +117,8 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
     implicit run's first tangent); ``width``, ``nx``, ``ny``: the specimen's width and mesh;
     ``band_angle``: a band of 6× the deviatoric strain (above the weak elements' 4×) through
     the specimen's centre at that angle (degrees from the horizontal), the Gauss points within
-    one element of its line (more than a tenth of all: the top decile lies in it)."""
+    one element of its line (more than a tenth of all: the top decile lies in it);
+    ``regularisation``: the stored ``fem.regularisation`` (no gp_sg_* fields written)."""
     from femdem_cli.fem.mesh import gauss_point_coordinates, rectangle_mesh
     from femdem_cli.io.fem_file import FemWriter
 
@@ -129,6 +131,8 @@ def write_fem(path: Path, labels, *, name: str, pattern: str = "homogeneous",
               "mesh": {"width": width, "height": FEM_H, "nx": nx, "ny": ny},
               "fem": {"scheme": scheme, "max_iterations": 25, "min_step": 5.0e-5,
                       "max_step": 2.0e-3}}
+    if regularisation is not None:
+        config["fem"]["regularisation"] = regularisation
     import yaml
 
     w = FemWriter(path, yaml.safe_dump(config, sort_keys=False), nodes=mesh.nodes,

@@ -195,3 +195,33 @@ def test_files_of_different_specimens_are_not_grouped(runs):
     groups = reg_plots.regularisation_groups([run(4, True, "a"), run(4, True, "again"),
                                               run(8, True, "b")])
     assert [[r.stem for r in g] for g in groups] == [["a", "b"]]
+
+
+def test_rev_layouts_are_compared_element_by_element(tmp_path):
+    """FEM×DEM: an imperfection on 5 x 10 and the map that lays the same square out on 10 x 20
+    are one specimen (compare_meshes' rule), with or without the second gradient; a map with
+    the weak square elsewhere is another."""
+    from tests.plots.conftest import write_fem
+    from tests.plots.test_compare import _imperfection
+
+    sgk = {"kind": "second_gradient", "D": 0.3, "r": 1000.0}
+    same = [(2, 6), (3, 6), (2, 7), (3, 7)]
+    kw = dict(band_angle=-45.0, scheme="explicit")
+    files = {
+        "c": write_fem(tmp_path / "c.h5", _imperfection(5, 10, [(1, 3)]), name="c",
+                       pattern="imperfection", weak="CN-A", **kw),
+        "c_sg": write_fem(tmp_path / "c_sg.h5", _imperfection(5, 10, [(1, 3)]), name="c_sg",
+                          pattern="imperfection", weak="CN-A", regularisation=sgk, **kw),
+        "f_sg": write_fem(tmp_path / "f_sg.h5", _imperfection(10, 20, same), name="f_sg",
+                          pattern="map", nx=10, ny=20, regularisation=sgk, **kw),
+        "moved": write_fem(tmp_path / "m.h5", _imperfection(10, 20, [(x + 4, y) for x, y in same]),
+                           name="moved", pattern="map", nx=10, ny=20, regularisation=sgk, **kw),
+    }
+    runs = [fem_run(p, k) for k, p in files.items()]
+    groups = reg_plots.regularisation_groups(runs)
+    assert [[r.stem for r in g] for g in groups] == [["c", "c_sg", "f_sg"]]
+    # the moved square, alone with an unregularised run of its own layout, is its own study
+    moved_none = write_fem(tmp_path / "m0.h5", _imperfection(10, 20, [(x + 4, y) for x, y in same]),
+                           name="moved0", pattern="map", nx=10, ny=20, **kw)
+    groups = reg_plots.regularisation_groups(runs + [fem_run(moved_none, "moved0")])
+    assert [[r.stem for r in g] for g in groups] == [["c", "c_sg", "f_sg"], ["moved0", "moved"]]
