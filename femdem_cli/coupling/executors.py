@@ -245,10 +245,14 @@ class DaskExecutor(Executor):
         self.client, self.cluster = open_dask(address, cluster, len(self.parts))
         try:
             names = wait_for_dask_workers(self.client, len(self.parts))
-            futs = [self._submit(k, names[k % len(names)]) for k in range(len(self.parts))]
-            self.actors = [f.result() for f in futs]
-            who = self.client.who_has(futs)
-            self.placement = [sorted(who[f.key])[0] for f in futs]  # shard k's worker
+            where = [names[k % len(names)] for k in range(len(self.parts))]
+            futs = [self._submit(k, w) for k, w in enumerate(where)]
+            self.actors, self.placement = [None] * len(futs), list(where)  # shard k's worker
+            for k, f in enumerate(futs):
+                try:
+                    self.actors[k] = self._placed(f, where[k])
+                except OSError:      # its worker left during the start: on a survivor
+                    self._rebuild(k)
         except BaseException:
             self.close()
             raise

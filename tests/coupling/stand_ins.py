@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from femdem_cli.coupling.shard import RevShard
 from femdem_cli.dem.state import RevState
 from femdem_cli.fem.materials_elastic import isotropic_operator, lame
 
@@ -92,3 +93,16 @@ def descendants(pid: int | None = None) -> list[int]:
                 out.append(c)
             todo.append(c)
     return out
+
+
+class DiesOnce(RevShard):
+    """A REV shard whose first construction anywhere ends its worker's process (the marker
+    file named by FEMDEM_TEST_DIE_ONCE, made first, lets the next ones live)."""
+
+    def __init__(self, *args):
+        try:
+            Path(os.environ["FEMDEM_TEST_DIE_ONCE"]).open("x").close()
+        except FileExistsError:
+            super().__init__(*args)
+            return
+        os._exit(1)

@@ -20,6 +20,7 @@ from femdem_cli.coupling.executors import make_executor
 from femdem_cli.errors import InputError
 from femdem_cli.io.revs_file import load_revs
 
+from .stand_ins import DiesOnce
 from .test_executors import FAST, LABELS, exercise
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -27,7 +28,9 @@ DASK = [sys.executable, "-m", "dask"]   # `dask scheduler`, `dask worker` of thi
 
 
 def _start(args: list[str], log: Path) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1",
+    # tests/ too: the test doubles' module is ``coupling.stand_ins`` to pytest's import
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "tests")]),
+               NUMBA_NUM_THREADS="1",
                DASK_LOGGING__DISTRIBUTED="warning")
     return subprocess.Popen(args, cwd=ROOT, env=env, stdout=log.open("w"),
                             stderr=subprocess.STDOUT, start_new_session=True)
@@ -277,3 +280,37 @@ def test_a_shard_sent_to_a_worker_that_died_too_goes_to_a_survivor(revs, schedul
     for x, y in zip(ref, got):
         for k in x:
             assert np.array_equal(x[k], y[k]), k
+
+
+def test_a_worker_that_dies_while_its_shard_is_made_is_replaced(revs, scheduler, tmp_path,
+                                                                monkeypatch):
+    """A worker lost while the executor starts (its shard not yet standing): the shard goes to
+    a survivor and the answers are the serial ones (the start waited on it for ever)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from femdem_cli.coupling.executors import DaskExecutor
+
+    states, mat = revs
+    ref_ex = make_executor("serial", states, mat, FAST)
+    try:
+        ref = exercise(ref_ex, len(states))
+    finally:
+        ref_ex.close()
+    monkeypatch.setenv("FEMDEM_TEST_DIE_ONCE", str(tmp_path / "died"))
+    address, start_worker = scheduler
+    for i in range(3):
+        start_worker(f"w{i}")
+    pool = ThreadPoolExecutor(1)
+    try:
+        ex = pool.submit(DaskExecutor, states, mat, FAST, 2, address,
+                         shard_class=DiesOnce).result(timeout=120)   # no hang
+    finally:
+        pool.shutdown(wait=False)
+    try:
+        assert (tmp_path / "died").exists() and ex.recoveries == 1
+        got = exercise(ex, len(states))
+    finally:
+        ex.close()
+    for a, b in zip(ref, got):
+        for k in a:
+            assert np.array_equal(a[k], b[k]), k

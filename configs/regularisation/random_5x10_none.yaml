@@ -1,0 +1,18 @@
+# Measured: see docs/regularisation.md, "FEM×DEM".
+# Random CNG of the regularisation study (issue 28, claim 4): half the elements CN-A (the weak
+# REV of these 100-disk REVs: pure DEM peak 1.788 against CN-B's 1.970 at IN 1e-4), drawn with
+# the paper config's seed; the shipped explicit numerics
+# (configs/paper/explicit/fem_random_CNG.yaml) to 4 %.
+name: sg-random-CNG-5x10-none
+revs: results/regularisation/selected.h5
+pattern: {kind: random, labels: [CN-B, CN-A], weak_fraction: 0.5, seed: 2016}
+mesh: {width: 1.0, height: 2.0, nx: 5, ny: 10}
+material: {kind: dem}
+loading: {confining_pressure: 1.0, max_axial_strain: 0.04, platens: smooth}
+dem: {IN: 1.0e-4, f_dt: 0.1, integrator: verlet}
+fem:
+  scheme: explicit
+  explicit: {transit_strain: 2.0e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
+             row_every: 5.0e-4, kinetic_limit: 1.0}
+  checkpoint_every: 60
+executor: {kind: process, workers: 2}
