@@ -2,11 +2,14 @@
 # IMP of the regularisation study (issue 28): one CN-A element (the weak REV of these 100-disk
 # REVs: pure DEM peak 1.788 against CN-B's 1.970 at IN 1e-4) in a CN-B specimen, at the same
 # physical place on every mesh (x 0.2-0.4, y 0.6-0.8: element (1, 3) of 5 x 10), the shipped
-# explicit numerics (configs/paper/explicit/fem_imperfection.yaml) to 4 %.
-# Regularised: D 0.3 sets a band FWHM pi sqrt(D/|H|) of about 0.34 (3.4 elements of 10 x 20)
-# for the softening |H| ~ 26 sigma0 these REVs show in shear past their peak (their pure DEM
-# tests: tau = q/2 falls 0.095 while gamma grows 0.0036); r 1000 is 38 |H|, and against the
-# advice's bound for REVs (|H| <= 700/20 sigma0) it narrows a band by under 2 % (warned).
+# explicit numerics (configs/paper/explicit/fem_imperfection.yaml) but for the platens, to 4 %.
+# Regularised: D 0.3 gives a band FWHM pi sqrt(D/|H|) of 0.35 (3.5 elements of 10 x 20) for
+# |H| 24 sigma0, the shear tangent tau = q/2 over gamma = eps_1 - eps_3 of the weak REV's first
+# post-peak drop (its pure DEM test, 0.86-1.0 %: tau falls 0.095 while gamma grows 0.004);
+# from peak to residual its mean tangent is 4.7 (CN-B 10.9), and its stress-drop events are
+# steeper: these REVs have no single softening modulus, so the run measures the width D gives.
+# r 1000 is 42 |H|; against the advice's bound for REVs (|H| <= 700/20 sigma0) it narrows a
+# band by under 2 % (warned).
 name: sg-imp-5x10-D0.3
 revs: results/regularisation/selected.h5
 pattern: {kind: imperfection, labels: [CN-B, CN-A], element: [1, 3]}
@@ -16,8 +19,12 @@ loading: {confining_pressure: 1.0, max_axial_strain: 0.04, platens: smooth}
 dem: {IN: 1.0e-4, f_dt: 0.1, integrator: verlet}
 fem:
   scheme: explicit
+  # both platens moving, damping against their affine field: with the top platen alone the
+  # unregularised 5 x 10 specimen formed a cap under it (band fit 10 deg at 4 %), as in
+  # docs/explicit.md; these options are the softening study's (docs/regularisation.md)
   explicit: {transit_strain: 2.0e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
-             row_every: 5.0e-4, kinetic_limit: 1.0}
+             row_every: 5.0e-4, kinetic_limit: 1.0, platen_motion: both,
+             damping_frame: affine}
   checkpoint_every: 60
   regularisation: {kind: second_gradient, D: 0.3, r: 1000.0}
 executor: {kind: process, workers: 2}

@@ -81,15 +81,26 @@ def revs(selected):
     return [st for _, st, _, _ in loaded], loaded[0][2]
 
 
+def _serial(states, mat, calls, *args):
+    """``calls(executor, n, *args)`` on the serial executor: the answers every backend owes."""
+    ex = make_executor("serial", states, mat, FAST)
+    try:
+        return calls(ex, len(states), *args)
+    finally:
+        ex.close()
+
+
+def _same_answers(ref, got) -> None:
+    for a, b in zip(ref, got, strict=True):
+        for k in a:
+            assert np.array_equal(a[k], b[k]), k
+
+
 def test_workers_that_join_late_each_get_a_shard_and_the_bits_do_not_change(revs, scheduler):
     from threading import Timer
 
     states, mat = revs
-    ref_ex = make_executor("serial", states, mat, FAST)
-    try:
-        ref = exercise(ref_ex, len(states))
-    finally:
-        ref_ex.close()
+    ref = _serial(states, mat, exercise)
     address, start_worker = scheduler
     start_worker("w0")
     late = Timer(4.0, start_worker, args=("w1",))     # joins while the executor waits
@@ -107,9 +118,7 @@ def test_workers_that_join_late_each_get_a_shard_and_the_bits_do_not_change(revs
         got = exercise(ex, len(states))
     finally:
         ex.close()
-    for a, b in zip(ref, got):
-        for k in a:
-            assert np.array_equal(a[k], b[k]), k
+    _same_answers(ref, got)
 
 
 def test_too_few_workers_in_time_is_one_line_saying_how_many(revs, scheduler, monkeypatch):
@@ -165,11 +174,7 @@ def _killed_run(revs, scheduler, calls, before_kill=None):
     workers, where ``kill()`` SIGKILLs shard 1's worker (after ``before_kill(executor)``).
     Returns (serial answers, dask answers, the dask executor, worker names, the victim)."""
     states, mat = revs
-    ref_ex = make_executor("serial", states, mat, FAST)
-    try:
-        ref = calls(ref_ex, len(states), None)
-    finally:
-        ref_ex.close()
+    ref = _serial(states, mat, calls, None)
     address, start_worker = scheduler
     procs = {f"w{i}": start_worker(f"w{i}") for i in range(3)}
     ex = make_executor("dask", states, mat, FAST, 2, address=address)
@@ -189,9 +194,7 @@ def _killed_run(revs, scheduler, calls, before_kill=None):
         got = calls(ex, len(states), kill)
     finally:
         ex.close()
-    for x, y in zip(ref, got):
-        for k in x:
-            assert np.array_equal(x[k], y[k]), k
+    _same_answers(ref, got)
     return ex, names, victim
 
 
@@ -242,11 +245,7 @@ def test_a_shard_sent_to_a_worker_that_died_too_goes_to_a_survivor(revs, schedul
     from dask.distributed import Client
 
     states, mat = revs
-    ref_ex = make_executor("serial", states, mat, FAST)
-    try:
-        ref = _advances(ref_ex, len(states))
-    finally:
-        ref_ex.close()
+    ref = _serial(states, mat, _advances)
     address, start_worker = scheduler
     procs = {f"w{i}": start_worker(f"w{i}") for i in range(3)}
     ex = make_executor("dask", states, mat, FAST, 2, address=address)
@@ -277,9 +276,7 @@ def test_a_shard_sent_to_a_worker_that_died_too_goes_to_a_survivor(revs, schedul
         ex.close()
     assert sent == [spare, survivor] and ex.placement == [survivor, survivor]
     assert ex.recoveries == 1
-    for x, y in zip(ref, got):
-        for k in x:
-            assert np.array_equal(x[k], y[k]), k
+    _same_answers(ref, got)
 
 
 def test_a_worker_that_dies_while_its_shard_is_made_is_replaced(revs, scheduler, tmp_path,
@@ -291,11 +288,7 @@ def test_a_worker_that_dies_while_its_shard_is_made_is_replaced(revs, scheduler,
     from femdem_cli.coupling.executors import DaskExecutor
 
     states, mat = revs
-    ref_ex = make_executor("serial", states, mat, FAST)
-    try:
-        ref = exercise(ref_ex, len(states))
-    finally:
-        ref_ex.close()
+    ref = _serial(states, mat, exercise)
     monkeypatch.setenv("FEMDEM_TEST_DIE_ONCE", str(tmp_path / "died"))
     address, start_worker = scheduler
     for i in range(3):
@@ -311,6 +304,4 @@ def test_a_worker_that_dies_while_its_shard_is_made_is_replaced(revs, scheduler,
         got = exercise(ex, len(states))
     finally:
         ex.close()
-    for a, b in zip(ref, got):
-        for k in a:
-            assert np.array_equal(a[k], b[k]), k
+    _same_answers(ref, got)
