@@ -3,14 +3,14 @@
 # REVs: pure DEM peak 1.788 against CN-B's 1.970 at IN 1e-4) in a CN-B specimen, at the same
 # physical place on every mesh (x 0.2-0.4, y 0.6-0.8: element (1, 3) of 5 x 10), the shipped
 # explicit numerics (configs/paper/explicit/fem_imperfection.yaml) but for the platens, to 4 %.
-# Regularised: D 0.3 gives a band FWHM pi sqrt(D/|H|) of 0.35 (3.5 elements of 10 x 20) for
-# |H| 24 sigma0, the shear tangent tau = q/2 over gamma = eps_1 - eps_3 of the weak REV's first
-# post-peak drop (its pure DEM test, 0.86-1.0 %: tau falls 0.095 while gamma grows 0.004);
-# from peak to residual its mean tangent is 4.7 (CN-B 10.9), and its stress-drop events are
-# steeper: these REVs have no single softening modulus, so the run measures the width D gives.
-# r 1000 is 42 |H|; against the advice's bound for REVs (|H| <= 700/20 sigma0) it narrows a
-# band by under 2 % (warned).
-name: sg-imp-10x20-D0.3
+# Regularised: D 0.06 gives a band FWHM pi sqrt(D/|H|) of 0.16-0.34 (1.6-3.4 elements of
+# 10 x 20) for |H| 24-5 sigma0: the shear tangent tau = q/2 over gamma = eps_1 - eps_3 of the
+# weak REV's pure DEM test is 24 in its first post-peak drop (0.86-1.0 %) and 4.7 from peak to
+# residual on average (CN-B 10.9): these REVs have no single softening modulus, so the run
+# measures the width D gives. D 0.3 left the 5 x 10 specimen without a band (docs/
+# regularisation.md). r 1000 is 40-200 |H|; against the advice's bound for REVs
+# (|H| <= 700/20 sigma0) it narrows a band by under 2 % (warned).
+name: sg-imp-10x20-D0.06
 revs: results/regularisation/selected.h5
 pattern:
   kind: map
@@ -48,5 +48,5 @@ fem:
              row_every: 5.0e-4, kinetic_limit: 1.0, platen_motion: both,
              damping_frame: affine}
   checkpoint_every: 60
-  regularisation: {kind: second_gradient, D: 0.3, r: 1000.0}
+  regularisation: {kind: second_gradient, D: 0.06, r: 1000.0}
 executor: {kind: process, workers: 2}

@@ -381,4 +381,4 @@ def compare_items(inputs: list[tuple[Path, str, str]], steps=None, strains=None,
                                                           TABLE6_FORMATS, ".4g") + TABLE6_NOTE))
         items.append(("compare_table6.csv", tables.csv(rows, TABLE6_COLUMNS)))
     return (items + scheme_items(fem, pairing) + mesh_items(fem, pairing)
-            + revset_items(fem, dem, pairing) + regularisation_items(fem, pairing))
+            + revset_items(fem, dem, pairing) + regularisation_items(fem, pairing, strains))

@@ -114,9 +114,17 @@ def regularisation_groups(runs: list[FemRun],
             for g in groups if len(g) > 1 and any(keys[i][2] for i in g)]
 
 
-def band_row(group: list[FemRun], r: FemRun) -> dict:
-    """The table's row of ``r`` at the row nearest the strain ``group`` reached."""
-    k = row_nearest(r, common_strain(group))
+def group_strain(group: list[FemRun], strains=None) -> float:
+    """The strain the group is compared at: the first of ``strains`` (``plot --strain``) when
+    given, else the one all its runs reached (and never beyond it)."""
+    common = common_strain(group)
+    return min(float(strains[0]), common) if strains else common
+
+
+def band_row(group: list[FemRun], r: FemRun, strain: float | None = None) -> dict:
+    """The table's row of ``r`` at its row nearest ``strain`` (default: the strain ``group``
+    reached)."""
+    k = row_nearest(r, common_strain(group) if strain is None else strain)
     b = run_bands.measure_row(r.result, k)
     h = run_bands.element_size(r.result)
     key = setting(r)
@@ -135,7 +143,7 @@ FORMATS = {"h": ".4g", "D": ".4g", "r": ".4g", "axial_strain": ".4g", "width": "
            "width_elements": ".2f", "inclination_deg": ".1f"}
 NOTE = ("\nOne specimen on several meshes with and without the second gradient "
         "(femdem_cli/plots/regularisation.py), each run at its row nearest the strain all of "
-        "them reached. Band width: FWHM of the ε_d excess across the band in specimen units "
+        "them reached, or the first `plot --strain` below it. Band width: FWHM of the ε_d excess across the band in specimen units "
         "(femdem_cli/analysis/bands.py, bins h/2, at least h), the width `femdem plot` "
         "reports; h: side of the mean element's square; an empty width: not localised there "
         "(ε_d contrast below 2).\n")
@@ -172,12 +180,12 @@ def _width_panel(ax, group: list[FemRun], rows: list[dict], keys: list[tuple]) -
     style.legend_inside(ax, fontsize=7, loc="upper left")
 
 
-def figure(group: list[FemRun]) -> Figure:
+def figure(group: list[FemRun], strain: float | None = None) -> Figure:
     """The ε_d profiles across the band, one panel per regularisation, and the width
-    against h (see the module)."""
+    against h (see the module), at ``strain`` (default: the strain all runs reached)."""
     keys = sorted({setting(r) for r in group})
-    rows = [band_row(group, r) for r in group]
-    strain = common_strain(group)
+    strain = common_strain(group) if strain is None else strain
+    rows = [band_row(group, r, strain) for r in group]
     fig, axes = style.panels(len(keys) + 1, height=3.8)
     sizes = sorted({n_elements(r) for r in group})
     for j, (ax, key) in enumerate(zip(axes, keys)):
@@ -201,15 +209,20 @@ def figure(group: list[FemRun]) -> Figure:
         style.legend_inside(ax, fontsize=7, loc="upper right")
     _width_panel(axes[-1], group, rows, keys)
     axes[-1].set_title(f"({chr(97 + len(keys))}) band width against h", fontsize=10)
-    fig.suptitle(style.wrap(f"{group[0].name}: band at ε_a ≈ {strain:.4g} "
-                            "(the strain all runs reached)", fig.get_figwidth()), fontsize=10)
+    why = ("the strain all runs reached" if strain == common_strain(group)
+           else "the strain asked for")
+    fig.suptitle(style.wrap(f"{group[0].name}: band at ε_a ≈ {strain:.4g} ({why})",
+                            fig.get_figwidth()), fontsize=10)
     return fig
 
 
-def regularisation_items(runs: list[FemRun],
-                         pairing: Pairing | None = None) -> list[tuple[str, Figure | str]]:
-    """``compare_regularisation_<stem>`` per specimen (its first run's stem) and the table."""
+def regularisation_items(runs: list[FemRun], pairing: Pairing | None = None,
+                         strains=None) -> list[tuple[str, Figure | str]]:
+    """``compare_regularisation_<stem>`` per specimen (its first run's stem) and the table,
+    at :func:`group_strain`."""
     groups = regularisation_groups(runs, pairing)
-    rows = [band_row(g, r) for g in groups for r in g]
-    return tables.grouped_items("compare_regularisation", groups, figure, rows, COLUMNS,
-                                HEADER, FORMATS, NOTE)
+    at = {id(g): group_strain(g, strains) for g in groups}
+    rows = [band_row(g, r, at[id(g)]) for g in groups for r in g]
+    return tables.grouped_items("compare_regularisation", groups,
+                                lambda g: figure(g, at[id(g)]), rows, COLUMNS, HEADER, FORMATS,
+                                NOTE)

@@ -225,3 +225,21 @@ def test_rev_layouts_are_compared_element_by_element(tmp_path):
                            name="moved0", pattern="map", nx=10, ny=20, **kw)
     groups = reg_plots.regularisation_groups(runs + [fem_run(moved_none, "moved0")])
     assert [[r.stem for r in g] for g in groups] == [["c", "c_sg", "f_sg"], ["moved0", "moved"]]
+
+
+def test_a_strain_asked_for_moves_the_comparison_there_and_never_beyond(runs, tmp_path):
+    """``plot --strain e``: the table's rows at each run's row nearest e (below the strain all
+    reached); a strain beyond it is compared at that strain."""
+    group = [fem_run(runs[(nx, reg)], f"s{nx}{reg}") for reg in (False, True) for nx in MESHES]
+    common = common_strain(group)
+    early = 0.6 * common
+    assert reg_plots.group_strain(group, [early]) == early
+    assert reg_plots.group_strain(group, [2.0 * common]) == common
+    assert reg_plots.group_strain(group, None) == common
+    plot_files(list(runs.values()), tmp_path, strains=[early])
+    rows = _csv(tmp_path / "compare_regularisation.csv")
+    for r, row in zip(group, rows):
+        k = row_nearest(r, early)
+        assert float(row["axial_strain"]) == pytest.approx(
+            float(r.result.steps["axial_strain"][k]), rel=1e-9)
+        assert float(row["axial_strain"]) < 0.8 * common
