@@ -1,4 +1,5 @@
 # Measured: see docs/regularisation.md, "FEM×DEM".
+# Scale: 200 Gauss points of 100-disk REVs to 4 %: measured 6.61e9 particle-steps (1.27 x the floor), 30 204 macro steps, 403 s on 2 cores shared with another run.
 # IMP of the regularisation study (issue 28): one CN-A element (the weak REV of these 100-disk
 # REVs: pure DEM peak 1.788 against CN-B's 1.970 at IN 1e-4) in a CN-B specimen, at the same
 # physical place on every mesh (x 0.2-0.4, y 0.6-0.8: element (1, 3) of 5 x 10), the shipped

@@ -1,4 +1,5 @@
 # Measured: see docs/regularisation.md, "FEM×DEM".
+# Scale: 200 Gauss points of 100-disk REVs to 4 %: measured 6.96e9 particle-steps (1.30 x the floor), 30 303 macro steps, 211 s on 2 cores.
 # Random CNG of the regularisation study (issue 28, claim 4): half the elements CN-A (the weak
 # REV of these 100-disk REVs: pure DEM peak 1.788 against CN-B's 1.970 at IN 1e-4), drawn with
 # the paper config's seed; the shipped explicit numerics

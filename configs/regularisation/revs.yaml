@@ -2,6 +2,7 @@
 # population (configs/demo.yaml, generate), so the study runs in tens of minutes on 2 cores
 # where 400-disk REVs take hours on 10 x 20 (issue 28: "do the whole FEM×DEM study with
 # 100-disk REVs on every mesh and say so").
+# Scale: 8 REVs of 100 disks, 4.5 s on 2 cores (with select and dem_biaxial.yaml: 11 s).
 count: 8
 n_particles: 100
 seed: 2016

@@ -287,7 +287,7 @@ class DaskExecutor(Executor):
             try:
                 actor = self._placed(self._submit(k, worker), worker)
                 for op, args in self._log[k]:
-                    self._result(getattr(actor, op)(*args))
+                    self._result(getattr(actor, op)(*args), worker)
             except ClusterLost:
                 raise
             except Exception:
@@ -326,15 +326,19 @@ class DaskExecutor(Executor):
         elif op in ("commit", "advance"):   # advance: the explicit scheme's in-place call
             log.append((op, args))
 
-    def _result(self, fut, poll_s: float = 1.0):
+    def _result(self, fut, worker: str | None = None, poll_s: float = 1.0):
         """An actor call's result, the scheduler checked every ``poll_s`` meanwhile (a call
-        to a worker that lost its scheduler waits for the client's 30 s reconnection)."""
+        to a worker that lost its scheduler waits for the client's 30 s reconnection), and
+        ``worker``, the shard's, still in its list (a call in flight to a killed worker can
+        wait out the 30 s connect timeout before it fails)."""
         while True:
             try:
                 return fut.result(timeout=poll_s)
             except TimeoutError:
                 if self.client.status != "running":
                     workers_of(self.client)   # ClusterLost
+                if worker is not None and worker not in self._alive():
+                    raise OSError(f"dask: worker {worker} left during a call") from None
 
     def _call(self, op, args):
         if self.client.status != "running":   # the scheduler is gone: fail, never hang
@@ -350,7 +354,7 @@ class DaskExecutor(Executor):
             try:
                 if isinstance(f, Exception):
                     raise f
-                r = self._result(f)
+                r = self._result(f, self.placement[k])
             except ClusterLost:
                 raise
             except Exception:

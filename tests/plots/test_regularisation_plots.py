@@ -26,6 +26,9 @@ from femdem_cli.plots import second_gradient as sg_plots
 from femdem_cli.plots.fem_biaxial import plot_fem_biaxial
 from femdem_cli.plots.mesh_maps import element_means
 
+# one test process makes the module's four runs once (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("regularisation_plots")
+
 D, R = 0.06, 1000.0      # the study's: FWHM π √(D/|H_s|) = 0.21, r = 72 |H_s|
 MESHES = (4, 8)
 BEFORE = ["response", "convergence", "pattern", "fields", "localisation", "band.md", "band.csv"]
