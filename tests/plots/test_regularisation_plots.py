@@ -22,6 +22,7 @@ from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.io.fem_file import read_fem
 from femdem_cli.plots import plot_files
 from femdem_cli.plots import regularisation as reg_plots
+from femdem_cli.plots.compare import compare_items
 from femdem_cli.plots import second_gradient as sg_plots
 from femdem_cli.plots.fem_biaxial import plot_fem_biaxial
 from femdem_cli.plots.mesh_maps import element_means
@@ -230,7 +231,7 @@ def test_rev_layouts_are_compared_element_by_element(tmp_path):
     assert [[r.stem for r in g] for g in groups] == [["c", "c_sg", "f_sg"], ["moved0", "moved"]]
 
 
-def test_a_strain_asked_for_moves_the_comparison_there_and_never_beyond(runs, tmp_path):
+def test_a_strain_asked_for_moves_the_comparison_there_and_never_beyond(runs):
     """``plot --strain e``: the table's rows at each run's row nearest e (below the strain all
     reached); a strain beyond it is compared at that strain."""
     group = [fem_run(runs[(nx, reg)], f"s{nx}{reg}") for reg in (False, True) for nx in MESHES]
@@ -239,8 +240,10 @@ def test_a_strain_asked_for_moves_the_comparison_there_and_never_beyond(runs, tm
     assert reg_plots.group_strain(group, [early]) == early
     assert reg_plots.group_strain(group, [2.0 * common]) == common
     assert reg_plots.group_strain(group, None) == common
-    plot_files(list(runs.values()), tmp_path, strains=[early])
-    rows = _csv(tmp_path / "compare_regularisation.csv")
+    # through the comparisons `plot --strain` reaches (without the per-file figures)
+    items = dict(compare_items([(p, "fem_biaxial", p.stem) for p in runs.values()],
+                               strains=[early]))
+    rows = list(csv.DictReader(io.StringIO(items["compare_regularisation.csv"])))
     for r, row in zip(group, rows):
         k = row_nearest(r, early)
         assert float(row["axial_strain"]) == pytest.approx(
