@@ -143,16 +143,22 @@ class Interrupting(LinearElastic):
             raise KeyboardInterrupt
         return super().evaluate(state, h)
 
+def run_and_cut(cfg, folder: Path) -> tuple[Path, Path]:
+    """(ref.h5: ``cfg`` run whole, cut.h5: the same run stopped by a Ctrl-C in its tenth law
+    call), both in ``folder``."""
+    ref, out = folder / "ref.h5", folder / "cut.h5"
+    run_fem_biaxial(cfg, ref)
+    with pytest.raises(KeyboardInterrupt):
+        run_fem_biaxial(cfg, out, law=Interrupting(400.0, 0.2, 9))
+    assert read_fem(out).status == "interrupted"
+    return ref, out
+
+
 
 def test_resume_after_interruption_equals_uninterrupted(tmp_path):
     cfg = load_config(SMOKE, FemBiaxialConfig, ["fem.tangent.method=perturbation_averaged",
                                                 "fem.tangent.n_steps=3"])
-    ref = tmp_path / "ref.h5"
-    run_fem_biaxial(cfg, ref)
-    out = tmp_path / "cut.h5"
-    with pytest.raises(KeyboardInterrupt):
-        run_fem_biaxial(cfg, out, law=Interrupting(400.0, 0.2, 9))
-    assert read_fem(out).status == "interrupted"
+    ref, out = run_and_cut(cfg, tmp_path)
     # where the work runs is no part of what may be resumed (config.base.resume_key): the run
     # started serial continues on threads, and `sweep --resume -j 4` continues its fem run
     elsewhere = load_config(SMOKE, FemBiaxialConfig, ["fem.tangent.method=perturbation_averaged",

@@ -16,7 +16,7 @@ from femdem_cli.io.fem_file import OPTIONAL_FIELD_KEYS, read_fem
 from femdem_cli.io.xdmf import xdmf_paths
 
 from tests.fem.conftest import same_results
-from tests.fem.test_cli_fem import Interrupting, invoke, write_cfg
+from tests.fem.test_cli_fem import invoke, run_and_cut, write_cfg
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke" / "fe_elastic.yaml"
@@ -63,12 +63,7 @@ def test_explicit_budget_stop_resumes_bitwise_with_the_second_gradient(tmp_path)
 
 def test_implicit_interrupted_run_resumes_bitwise_with_the_second_gradient(tmp_path):
     cfg = config(tmp_path)
-    ref = tmp_path / "ref.h5"
-    run_fem_biaxial(cfg, ref)
-    out = tmp_path / "cut.h5"
-    with pytest.raises(KeyboardInterrupt):
-        run_fem_biaxial(cfg, out, law=Interrupting(400.0, 0.2, 9))
-    assert read_fem(out).status == "interrupted"
+    ref, out = run_and_cut(cfg, tmp_path)
     # on threads: where the work runs changes no bit (the regularisation is FE-side)
     elsewhere = config(tmp_path, "t.yaml")
     elsewhere.executor.kind, elsewhere.executor.workers = "threads", 3
