@@ -168,14 +168,14 @@ def open_dask(address: str | None, cluster: dict | None, workers: int):
     # user: the run's one line says what failed (ClusterLost)
     quiet_logs()
     if address:
-        return Client(address), None
+        return _quiet_all_exit(Client(address)), None
     kind, opts = _check_cluster(cluster or {})
     if kind == "slurm":
         from dask_jobqueue import SLURMCluster  # optional dependency
 
         c = SLURMCluster(**opts)
         c.scale(workers)
-        return Client(c), c
+        return _quiet_all_exit(Client(c)), c
     # a cancelled task (Ctrl-C) is expected here, not worth a warning per worker on stderr;
     # nor a worker's "failed to communicate with scheduler during heartbeat" (ERROR, with a
     # 30-line traceback) when a Ctrl-C to the process group ends the scheduler first (seen in
@@ -185,11 +185,27 @@ def open_dask(address: str | None, cluster: dict | None, workers: int):
     # 12 log lines where the run says one)
     logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
     c = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, **opts)
-    client = Client(c)
+    client = _quiet_all_exit(Client(c))
     # the worker processes die with us (a SIGKILLed parent included); their nannies are
     # objects of this process, not processes of their own
     client.run(worker_init)
     return client, c
+
+
+def _quiet_all_exit(client):
+    """``client`` with its event loop dropping dask's own AllExit (a control-flow exception of
+    its gather) when the task that raised it was never awaited: a result fetch given up after
+    its timeout (pmap's watched wait) leaves one, and asyncio logged it as "Task exception was
+    never retrieved" with a traceback, on a run whose one line says what happened. Every
+    other unhandled exception goes to asyncio's default handler, as before."""
+    loop = client.loop.asyncio_loop
+
+    def handler(lp, context):
+        if type(context.get("exception")).__name__ != "AllExit":
+            lp.default_exception_handler(context)
+
+    loop.set_exception_handler(handler)
+    return client
 
 
 DASK_WAIT_S = 300.0     # default wait for the workers asked for; FEMDEM_DASK_WAIT overrides

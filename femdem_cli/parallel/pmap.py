@@ -47,8 +47,8 @@ def pmap(fn: Callable, items: Sequence[Any], kind: str = "serial", workers: int 
                 try:
                     futs = {client.submit(fn, it, pure=False): i for i, it in enumerate(items)}
                     try:
-                        for fut in _as_completed(client, futs):
-                            done(futs[fut], fut.result(), advance)
+                        for fut, r in _as_completed(client, futs):
+                            done(futs[fut], r, advance)
                     except ClusterLost:
                         raise
                     except Exception as exc:  # futures cancelled: the scheduler is gone
@@ -78,8 +78,9 @@ def pmap(fn: Callable, items: Sequence[Any], kind: str = "serial", workers: int 
 
 
 def _as_completed(client, futs):
-    """The futures as they finish, the cluster watched meanwhile (``WorkerWatch``): a
-    scheduler gone or every worker gone is a ClusterLost, not a wait for ever."""
+    """(future, result) as the futures finish, the cluster watched meanwhile
+    (``WorkerWatch``): a scheduler gone or every worker gone is a ClusterLost, not a wait for
+    ever."""
     from dask.distributed import wait
 
     watch = WorkerWatch(client)
@@ -90,4 +91,18 @@ def _as_completed(client, futs):
         except TimeoutError:  # distributed's TimeoutError is the builtin one
             watch.check()
             continue
-        yield from finished
+        for fut in finished:
+            yield fut, _result(fut, watch)
+
+
+def _result(fut, watch):
+    """A finished future's result, watched too: a result held by a worker that dies before it
+    is fetched is lost, and the scheduler computes it again, on a worker that may never come
+    (a bare ``result()`` waited there for ever: seen in CI, every worker killed)."""
+    while True:
+        try:
+            return fut.result(timeout=watch.period_s)
+        except TimeoutError:
+            if fut.done():  # the task's own TimeoutError
+                raise
+            watch.check()

@@ -248,6 +248,47 @@ def test_losing_every_worker_says_what_it_waits_for_then_exit_1(tmp_path, smoke_
     assert a["status"] == "error" and "every worker" in a["status_cause"]
 
 
+def test_a_result_lost_with_its_workers_before_it_is_fetched_is_not_waited_for(cluster,
+                                                                              monkeypatch):
+    """A task finishes, then every worker dies before its result is fetched: the scheduler
+    would compute it again on a worker that never comes, and a bare ``result()`` waited for
+    ever (1 CI run in 3). The race made certain: the kill falls between the two."""
+    import operator
+
+    from dask.distributed import Client, wait
+
+    from femdem_cli.parallel.dask_client import ClusterLost, _quiet_all_exit, quiet_logs
+    from femdem_cli.parallel.pmap import _as_completed
+
+    address, _, workers = cluster
+    monkeypatch.setenv("FEMDEM_DASK_WAIT", "2")
+    quiet_logs()
+    client = _quiet_all_exit(Client(address))
+    try:
+        client.wait_for_workers(2, timeout=60)
+        fut = client.submit(operator.add, 1, 2, pure=False)
+        wait([fut], timeout=60)
+        assert fut.status == "finished"
+        for w in workers:
+            os.killpg(w.pid, signal.SIGKILL)
+        got: list = []
+
+        def fetch():
+            try:
+                got.append(list(_as_completed(client, {fut: 0})))
+            except ClusterLost as exc:
+                got.append(exc)
+
+        t = threading.Thread(target=fetch, daemon=True)
+        t.start()
+        t.join(timeout=60)
+        assert not t.is_alive(), "still waiting for a result whose workers are gone"
+        # the result may have reached us before the kill took effect: then it is the right one
+        assert isinstance(got[0], ClusterLost) or got[0] == [(fut, 3)], got
+    finally:
+        client.close(timeout=10)
+
+
 # ---- item 4: memory by the input, for every command that allocates by it --------------------
 
 @pytest.mark.parametrize("case", ["generate-revs", "dem-biaxial-samples", "dem-biaxial-revs",
