@@ -18,15 +18,16 @@ Definitions (decisions; the paper draws bands but does not measure them):
   as the band (measured on 5 × 10 CN-A), a boundary layer that would pull the line towards the
   horizontal. One line is fitted: a band reflected at a platen, an X of two bands or a wedge
   under the platen gives its dominant branch (5 × 10 CN-A at 8 %: −18°, where the strain has
-  spread over the top three rows; −37° to −47° from 3 to 6 %).
+  spread over the top three rows; −37° to −47° from 3 to 6 %; measured before the centreline
+  left out the bins a side cuts, 2026-12-24).
 * **inclination**: of that line from the horizontal, in degrees, signed: > 0 rising to the
   right, < 0 falling; |θ| is what the paper's 45° ± φ/2 discussion compares.
 * **width**: full width at half maximum of the ε_d excess across the line (points within the
   band's length, binned by distance at h/2), in elements; :func:`profile` returns that binned
-  profile (what ``femdem plot``'s regularisation comparison draws). The line it is taken about
-  is the Hough strip's: a band wider than the top decile of the points (a second-gradient band
-  on a fine mesh) fits the strip obliquely and measures up to 1.5 h wide of its FWHM
-  (tests/analysis/test_band_profile.py); narrower ones measure it to the bin.
+  profile (what ``femdem plot``'s regularisation comparison draws). It is taken about the
+  centreline: about the Hough strip a band wider than the top decile of the points (a
+  second-gradient band on a fine mesh) is cut obliquely and read up to 1.5 h too wide
+  (tests/analysis/test_band_profile.py).
 * **onset**: the first row whose increment of ε_d since the previous row has a top decile
   ``ONSET`` = 2 × the row's mean increment, and keeps it for the next two rows (one noisy row
   is not a band).
@@ -95,20 +96,47 @@ def measure(x: np.ndarray, dev: np.ndarray, h: float) -> Band:
     top = band_points(dev)
     if not c >= LOCALISED:
         return Band(False, c, np.nan, np.nan, np.zeros(len(dev), bool), np.full(2, np.nan))
-    strip = _strip(x, dev, h, top)
-    a, point = _centreline(x[strip.fit], strip.excess[strip.fit], strip.angle, strip.offset,
-                           strip.width, h)
-    theta = float(np.degrees(a))
+    line = _line(x, dev, h, top)
+    theta = float(np.degrees(line.angle))
     theta = theta - 180.0 if theta > 90.0 else theta
+    dist = (x - line.point) @ np.array([-np.sin(line.angle), np.cos(line.angle)])
+    on_line = top & (np.abs(dist) <= 0.5 * line.width + 0.5 * h)
+    return Band(True, c, theta, line.width / h, on_line, line.point)
+
+
+@dataclass(frozen=True)
+class _Line:
+    angle: float             # the band's direction (radians from the horizontal)
+    point: np.ndarray        # (2,) a point of its centreline
+    width: float             # its FWHM about that line, specimen units (at least h)
+    dist: np.ndarray         # (m,) distances from the line of the points the width is
+    across: np.ndarray       # (m,) measured on, and their excess
+
+
+def _line(x: np.ndarray, dev: np.ndarray, h: float, top: np.ndarray) -> _Line:
+    """The band's centreline (the strip search, turned onto the band's centres) and the
+    profile across it that the width is the FWHM of. Across the Hough strip itself a band
+    wider than the top decile reads wide: the strip fits it obliquely (up to 1.5 h too wide
+    at 6 elements, tests/analysis/test_band_profile.py); across the centreline it does not."""
+    strip = _strip(x, dev, h, top)
+    box = x[strip.interior].min(axis=0), x[strip.interior].max(axis=0)
+    a, point = _centreline(x[strip.interior], strip.excess[strip.interior], strip.angle, strip.offset,
+                           strip.width, h, box)
     dist = (x - point) @ np.array([-np.sin(a), np.cos(a)])
-    on_line = top & (np.abs(dist) <= 0.5 * strip.width + 0.5 * h)
-    return Band(True, c, theta, strip.width / h, on_line, point)
+    along = x @ np.array([np.cos(a), np.sin(a)])
+    span = along[strip.fit & (np.abs(dist) <= strip.width)]
+    if len(span) == 0:     # the turn moved the line off every band point: keep the strip's
+        return _Line(a, point, strip.width, strip.dist, strip.across)
+    inside = strip.interior & (along >= span.min()) & (along <= span.max())
+    width = max(_fwhm(dist[inside], strip.excess[inside], h), h)
+    return _Line(a, point, width, dist[inside], strip.excess[inside])
 
 
 @dataclass(frozen=True)
 class _Strip:
     excess: np.ndarray       # (ng,) ε_d over its median, clipped at 0
     fit: np.ndarray          # (ng,) bool: the band points the line is fitted to
+    interior: np.ndarray     # (ng,) bool: the points the width may be measured on
     angle: float             # the strip's direction (radians from the horizontal)
     offset: float            # its middle's offset along the normal
     width: float             # the band's width, specimen units (at least h)
@@ -118,7 +146,7 @@ class _Strip:
 
 def _strip(x: np.ndarray, dev: np.ndarray, h: float, top: np.ndarray) -> _Strip:
     """The strip search of :func:`measure` (the module's "band's line", before the centreline)
-    and the profile across it that the width is the FWHM of."""
+    and the profile across the strip."""
     excess = np.clip(dev - float(np.median(dev)), 0.0, None)
     y = x[:, 1]
     interior = (y < y.max() - 0.6 * h) & (y > y.min() + 0.6 * h)     # not the platens' rows
@@ -134,24 +162,37 @@ def _strip(x: np.ndarray, dev: np.ndarray, h: float, top: np.ndarray) -> _Strip:
         span = along[fit & (np.abs(dist) <= width)]
         inside = interior & (along >= span.min()) & (along <= span.max())
         width = max(_fwhm(dist[inside], excess[inside], h), h)
-    return _Strip(excess, fit, a, off, width, dist[inside], excess[inside])
+    return _Strip(excess, fit, interior, a, off, width, dist[inside], excess[inside])
 
 
-def _centreline(x, excess, a, off, width, h) -> tuple[float, np.ndarray]:
+def _centreline(x, excess, a, off, width, h, box) -> tuple[float, np.ndarray]:
     """The strip's angle corrected by a line through the band's centres: the excess-weighted
-    mean distance in bins one element long along the strip (the end bins dropped, where a
-    side cuts the band). The strip search alone is ambiguous by about a Gauss-point spacing
-    over the band's length; the centres are not. Returns (angle, a point of the line)."""
+    mean distance of the points within ``width`` of the strip's middle, in bins one element long
+    along it, only those across which that window lies inside ``box`` ((lo (2,), hi (2,)),
+    the points measured on; if fewer than 5, those whose window's middle half does): where a
+    side cuts the band its centre is pulled off the line (bands 4–6 elements wide on 10 × 20
+    were fitted 4°–10° steep with the end bins alone dropped). All the points, not the top
+    decile: in a band wider than it the top decile is a random few of the band's points.
+    The strip search alone is ambiguous by about a Gauss-point spacing over the band's
+    length; the centres are not. Returns (angle, a point of the line)."""
     normal = np.array([-np.sin(a), np.cos(a)])
+    direction = np.array([np.cos(a), np.sin(a)])
     dist = x @ normal - off
-    along = x @ np.array([np.cos(a), np.sin(a)])
+    along = x @ direction
     near = np.abs(dist) <= width
-    b = np.floor((along[near] - along[near].min()) / h).astype(int)
+    start = along[near].min()
+    b = np.floor((along[near] - start) / h).astype(int)
     w = excess[near]
     tot = np.bincount(b, weights=w)
-    ok = tot > 0
-    ok[[0, -1]] = False
-    direction = np.array([np.cos(a), np.sin(a)])
+    mid = off * normal + (start + (np.arange(len(tot)) + 0.5) * h)[:, None] * direction
+    for reach in (width, 0.5 * width, 0.0):   # the whole window inside; else its middle
+        ends = [mid + side * reach * normal for side in (-1.0, 1.0)]
+        whole = np.all([(e >= box[0] - 1e-12).all(1) & (e <= box[1] + 1e-12).all(1)
+                        for e in ends], axis=0)
+        ok = (tot > 0) & whole
+        ok[[0, -1]] = False
+        if ok.sum() >= 5:
+            break
     if ok.sum() < 3:
         return a, off * normal + float(np.mean(along[near])) * direction
     centres = np.bincount(b, weights=w * dist[near])[ok] / tot[ok]
@@ -207,15 +248,14 @@ def profile(x: np.ndarray, dev: np.ndarray, h: float) -> Profile | None:
     None where the row is not localised. The points are those whose FWHM :func:`measure`
     gives as the band's width (within the band's length, the platens' rows left out), binned
     as it bins them. Distances are from the middle of the half-maximum run of bins (the
-    band's middle as the profile shows it; the Hough strip's middle, which the bins are laid
-    from, lies within an element of it, and the line the maps draw, turned onto the band's
-    centres, too)."""
+    band's middle as the profile shows it; the centreline the bins are laid from, the line
+    the maps draw, lies within an element of it)."""
     x = np.asarray(x, dtype=float)
     dev = np.asarray(dev, dtype=float)
     if not contrast(dev) >= LOCALISED:
         return None
-    strip = _strip(x, dev, h, band_points(dev))
-    b0, prof = _binned(strip.dist, strip.across, h)
+    line = _line(x, dev, h, band_points(dev))
+    b0, prof = _binned(line.dist, line.across, h)
     lo, hi = _half_max(prof)
     bw = 0.5 * h
     centres = (np.arange(len(prof)) + b0 + 0.5) * bw

@@ -55,19 +55,24 @@ def test_the_profile_of_a_gaussian_band_has_its_closed_form_fwhm(elements, angle
     assert p.excess.max() <= PEAK * (1 - m)
 
 
-def test_a_band_wider_than_its_top_decile_measures_no_narrower():
-    """A band 6 elements wide holds more than the top decile of a 1 × 2 specimen's points
+@pytest.mark.parametrize("elements", [6, 8])
+@pytest.mark.parametrize("shift", [0.0, 0.3 * H, 0.55 * H])
+def test_a_band_wider_than_its_top_decile_measures_its_fwhm_about_its_centreline(elements,
+                                                                                  shift):
+    """A band 6 or 8 elements wide holds more than the top decile of a 1 × 2 specimen's points
     (0.1 × 2 / 1.3 of length ≈ 0.15 < 0.3 across): the Hough strip as wide as the band then
-    fits the top decile over a range of angles (measured 6° off the band here), and the width,
-    taken about that strip, is the Gaussian seen obliquely: never narrower than the binning
-    allows, wider by 0.3 h to 1.5 h measured (about the band's own centreline, the same
-    points give its FWHM to the bin). The second gradient's bands are that wide on fine
-    meshes (docs/regularisation.md)."""
+    fits the top decile over a range of angles (measured 6° off the band), and across that
+    strip the Gaussian is cut obliquely: 0.2 h to 1.6 h too wide, as the width was measured
+    before. Across the centreline it is the bin's error of the narrow bands (measured: at most
+    0.47 h). The second gradient's bands are that wide on fine meshes
+    (docs/regularisation.md)."""
     for angle in (40.0, -55.0, 30.0, 62.0):
-        dev = gaussian_band(angle, 6 * H)
+        dev = gaussian_band(angle, elements * H, shift)
         p = bands.profile(X, dev, H)
-        assert p.span > expected(dev, 6 * H)[0] - H
-        assert p.width == pytest.approx(bands.measure(X, dev, H).width * H, rel=1e-12)
+        assert abs(p.span - expected(dev, elements * H)[0]) < H, angle
+        b = bands.measure(X, dev, H)
+        assert p.width == pytest.approx(b.width * H, rel=1e-12)
+        assert abs(b.inclination - angle) < 1.0     # measured: at most 0.62°
 
 
 def test_a_one_element_band_is_floored_at_h_as_measure_floors_it():

@@ -29,15 +29,23 @@ def test_inclination_and_width_of_a_straight_band(angle):
     x = grid()
     b = bands.measure(x, band_field(x, angle, 3 * H, noise=0.05), H)
     assert b.localised
-    assert b.inclination == pytest.approx(angle, abs=3.0)     # 3°: one Gauss-point spacing over the band
+    # measured at most 0.7° over these angles and two more, 8 noise seeds each (4.5° while
+    # the centreline was fitted to the top decile alone, a random few of a band's points)
+    assert b.inclination == pytest.approx(angle, abs=1.5)
     assert b.width == pytest.approx(3.0, abs=0.75)             # bins of half an element, ±1 bin + edge
 
 
-def test_a_wider_band_measures_wider():
+@pytest.mark.parametrize("angle", [50.0, -40.0, 35.0])
+def test_a_wider_band_measures_wider_at_its_angle(angle):
+    """Top hats 2, 4 and 6 elements wide on 10 × 20 (the widest 60 % of the specimen): each
+    width to the bin, each angle within 2.5° (measured at most 2.2°). Before the centreline
+    left out the bins where a side cuts the band, these were fitted 4°-10° steep and the
+    6-element one read 5.5."""
     x = grid()
-    w3 = bands.measure(x, band_field(x, 50.0, 3 * H), H).width
-    w6 = bands.measure(x, band_field(x, 50.0, 6 * H), H).width
-    assert w6 > w3 + 2.0
+    for w in (2, 4, 6):
+        b = bands.measure(x, band_field(x, angle, w * H), H)
+        assert b.width == pytest.approx(w, abs=0.5), w
+        assert b.inclination == pytest.approx(angle, abs=2.5), w
 
 
 def test_scatter_without_a_band_is_not_localised():
