@@ -120,7 +120,8 @@ def _line(x: np.ndarray, dev: np.ndarray, h: float, top: np.ndarray) -> _Line:
     at 6 elements, tests/analysis/test_band_profile.py); across the centreline it does not."""
     strip = _strip(x, dev, h, top)
     box = x[strip.interior].min(axis=0), x[strip.interior].max(axis=0)
-    a, point = _centreline(x[strip.interior], strip.excess[strip.interior], strip.angle, strip.offset,
+    inner = strip.interior
+    a, point = _centreline(x[inner], strip.excess[inner], strip.angle, strip.offset,
                            strip.width, h, box)
     dist = (x - point) @ np.array([-np.sin(a), np.cos(a)])
     along = x @ np.array([np.cos(a), np.sin(a)])
