@@ -175,6 +175,17 @@ def raise_stopped() -> None:
     _raise(signal.SIGTERM if _stop_flag()[0] == signal.SIGTERM else signal.SIGINT)
 
 
+def check() -> None:
+    """Raise the stop in a loop that goes on after its signal: the first SIGINT/SIGTERM's
+    exception can be lost where Python cannot raise (a ``__del__`` or weakref callback that
+    the handler ran inside: printed to ``sys.unraisablehook`` and dropped), and the signals
+    after it are absorbed, so a run of a continuum law (no DEM kernel to see :data:`STOP`)
+    went on to its end. A loop calls this once an iteration; the DEM kernels' ``STOPPED``
+    is the same check. Nothing before :func:`install` (the watcher sets the flag)."""
+    if _stop_flag()[0]:
+        raise_stopped()
+
+
 @contextlib.contextmanager
 def deferred():
     """Hold SIGINT/SIGTERM until the block is done, then act on the last one received (after

@@ -14,6 +14,7 @@ from typing import Callable
 
 import numpy as np
 
+from femdem_cli import interrupts
 from femdem_cli.fem import measures
 from femdem_cli.fem.assembly import Assembler
 from femdem_cli.fem.boundary import biaxial_bc
@@ -151,6 +152,7 @@ class BiaxialSimulation:
         while self.top_displacement < target - tol:
             t0, (cost0, neq0), cuts, tm, tf = time.perf_counter(), self._cost(), 0, 0.0, 0.0
             while True:
+                interrupts.check()
                 delta = self.controller.propose(target - self.top_displacement)
                 res = self.attempt(delta)
                 tm += res.material_time

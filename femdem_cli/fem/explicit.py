@@ -69,6 +69,7 @@ from typing import Callable, Mapping, NamedTuple
 
 import numpy as np
 
+from femdem_cli import interrupts
 from femdem_cli.fem import element_q8 as q8
 from femdem_cli.fem import explicit_kernels as kern
 from femdem_cli.fem import measures
@@ -452,6 +453,7 @@ class ExplicitSimulation:
         fr = frame(p, self.state.u, self.state.law_state["stress"])
         mark = bound_mark(p, self.state.u)
         while self.top_displacement < target - 1e-12 * H:
+            interrupts.check()
             s = self.state
             if s.macro_step >= p.opt.max_macro_steps:
                 # a budget, not a failure: the runner keeps the rows of the last checkpoint
