@@ -36,7 +36,7 @@ from femdem_cli.coupling.worker import serve
 from femdem_cli.dem.rev import PointParams
 from femdem_cli.dem.state import DemParams, RevState
 from femdem_cli.parallel.dask_client import (ClusterLost, close_dask, open_dask,
-                                             wait_for_dask_workers, workers_of)
+                                             wait_for_dask_workers, watched_result, workers_of)
 
 EXECUTOR_KINDS = ("serial", "threads", "process", "dask")  # executor.kind
 
@@ -303,13 +303,12 @@ class DaskExecutor(Executor):
         stands fails the wait (a task pinned to a worker the scheduler lost waits for it
         for ever: two workers SIGKILLed together, the second still listed when the first's
         shard was sent to it, hung a run)."""
-        while True:
-            try:
-                return fut.result(timeout=poll_s)
-            except TimeoutError:
-                if worker not in self._alive():   # ClusterLost when the scheduler is gone
-                    fut.cancel()
-                    raise OSError(f"dask: worker {worker} left before its shard stood") from None
+        def check() -> None:
+            if worker not in self._alive():   # ClusterLost when the scheduler is gone
+                fut.cancel()
+                raise OSError(f"dask: worker {worker} left before its shard stood") from None
+
+        return watched_result(fut, check, poll_s)
 
     def _record(self, k: int, op: str, args: tuple, result) -> None:
         log = self._log[k]
@@ -331,14 +330,13 @@ class DaskExecutor(Executor):
         to a worker that lost its scheduler waits for the client's 30 s reconnection), and
         ``worker``, the shard's, still in its list (a call in flight to a killed worker can
         wait out the 30 s connect timeout before it fails)."""
-        while True:
-            try:
-                return fut.result(timeout=poll_s)
-            except TimeoutError:
-                if self.client.status != "running":
-                    workers_of(self.client)   # ClusterLost
-                if worker is not None and worker not in self._alive():
-                    raise OSError(f"dask: worker {worker} left during a call") from None
+        def check() -> None:
+            if self.client.status != "running":
+                workers_of(self.client)   # ClusterLost
+            if worker is not None and worker not in self._alive():
+                raise OSError(f"dask: worker {worker} left during a call") from None
+
+        return watched_result(fut, check, poll_s)
 
     def _call(self, op, args):
         if self.client.status != "running":   # the scheduler is gone: fail, never hang

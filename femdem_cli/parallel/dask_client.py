@@ -304,6 +304,21 @@ def wait_for_dask_workers(client, n: int, timeout: float | None = None,
                      f"wait longer ({DASK_WAIT_ENV}=seconds) or ask for fewer")
 
 
+def watched_result(fut, check, period_s: float = 1.0):
+    """A dask future's (or actor call's) result, ``check()`` run every ``period_s`` while it
+    is not there: ``check`` raises to give up (a scheduler gone, a worker lost). A bare
+    ``result()`` can wait for ever: for a result lost with its worker (the scheduler computes
+    it again, on a worker that may never come), for a call to a killed worker (the 30 s
+    connect timeout). A task's own TimeoutError is re-raised."""
+    while True:
+        try:
+            return fut.result(timeout=period_s)
+        except TimeoutError:
+            if fut.done():
+                raise
+            check()
+
+
 class WorkerWatch:
     """What a run on dask checks while it waits for results: its scheduler answers, and it
     has a worker; with none, it waits (saying so) for one to join, then fails the run."""

@@ -12,7 +12,7 @@ import concurrent.futures as cf
 from typing import Any, Callable, Sequence
 
 from femdem_cli.parallel.dask_client import (ClusterLost, WorkerWatch, close_dask, open_dask,
-                                             reraise_interrupt, workers_of)
+                                             reraise_interrupt, watched_result, workers_of)
 from femdem_cli.parallel.process_pool import start_pool, stop_pool
 from femdem_cli.progress import SILENT, Reporter
 
@@ -92,17 +92,6 @@ def _as_completed(client, futs):
             watch.check()
             continue
         for fut in finished:
-            yield fut, _result(fut, watch)
-
-
-def _result(fut, watch):
-    """A finished future's result, watched too: a result held by a worker that dies before it
-    is fetched is lost, and the scheduler computes it again, on a worker that may never come
-    (a bare ``result()`` waited there for ever: seen in CI, every worker killed)."""
-    while True:
-        try:
-            return fut.result(timeout=watch.period_s)
-        except TimeoutError:
-            if fut.done():  # the task's own TimeoutError
-                raise
-            watch.check()
+            # watched too: a result whose worker dies before it is fetched is lost (seen in
+            # CI, every worker killed: a bare result() waited for ever)
+            yield fut, watched_result(fut, watch.check, watch.period_s)

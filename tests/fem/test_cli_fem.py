@@ -143,6 +143,7 @@ class Interrupting(LinearElastic):
             raise KeyboardInterrupt
         return super().evaluate(state, h)
 
+
 def run_and_cut(cfg, folder: Path) -> tuple[Path, Path]:
     """(ref.h5: ``cfg`` run whole, cut.h5: the same run stopped by a Ctrl-C in its tenth law
     call), both in ``folder``."""
@@ -152,7 +153,6 @@ def run_and_cut(cfg, folder: Path) -> tuple[Path, Path]:
         run_fem_biaxial(cfg, out, law=Interrupting(400.0, 0.2, 9))
     assert read_fem(out).status == "interrupted"
     return ref, out
-
 
 
 def test_resume_after_interruption_equals_uninterrupted(tmp_path):
