@@ -309,12 +309,16 @@ def watched_result(fut, check, period_s: float = 1.0):
     is not there: ``check`` raises to give up (a scheduler gone, a worker lost). A bare
     ``result()`` can wait for ever: for a result lost with its worker (the scheduler computes
     it again, on a worker that may never come), for a call to a killed worker (the 30 s
-    connect timeout). A task's own TimeoutError is re-raised."""
+    connect timeout). A task's own TimeoutError is re-raised: it comes back at once, where
+    the wait's own takes ``period_s`` (``fut.done()`` after the wait cannot tell them apart: a
+    result that arrived as the wait ran out read as the task's error, and a shard was rebuilt
+    for nothing, seen in CI)."""
     while True:
+        start = time.monotonic()
         try:
             return fut.result(timeout=period_s)
         except TimeoutError:
-            if fut.done():
+            if fut.done() and time.monotonic() - start < 0.5 * period_s:
                 raise
             check()
 

@@ -289,6 +289,40 @@ def test_a_result_lost_with_its_workers_before_it_is_fetched_is_not_waited_for(c
         client.close(timeout=10)
 
 
+def test_a_watched_wait_tells_the_tasks_own_timeout_from_its_own():
+    """watched_result: a result that arrives just as a wait runs out is waited for again (it
+    was read as the task's TimeoutError, and a shard rebuilt for nothing: a CI failure,
+    recoveries 2 for 1); a TimeoutError the task itself raised comes back at once and is
+    raised, not polled for ever."""
+    from femdem_cli.parallel.dask_client import watched_result
+
+    class Late:              # done the moment its first wait times out
+        calls = 0
+
+        def done(self):
+            return self.calls > 0
+
+        def result(self, timeout):
+            self.calls += 1
+            if self.calls == 1:
+                time.sleep(timeout)
+                raise TimeoutError
+            return 42
+
+    class Own:               # the task raised TimeoutError itself
+        def done(self):
+            return True
+
+        def result(self, timeout):
+            raise TimeoutError("the task's own")
+
+    checks: list = []
+    assert watched_result(Late(), lambda: checks.append(1), 0.2) == 42 and checks == [1]
+    with pytest.raises(TimeoutError, match="the task's own"):
+        watched_result(Own(), lambda: checks.append(2), 0.2)
+    assert checks == [1]
+
+
 # ---- item 4: memory by the input, for every command that allocates by it --------------------
 
 @pytest.mark.parametrize("case", ["generate-revs", "dem-biaxial-samples", "dem-biaxial-revs",
