@@ -153,8 +153,8 @@ class TangentConfig(StrictModel):
 
 
 class LazyConfig(StrictModel):
-    """Lazy REVs (``coupling/lazy.py``): which Gauss points may take their stress from their
-    REV's elastic operator instead of a DEM call."""
+    """Lazy REVs (``coupling/lazy.py``): which Gauss points may take their stress from a
+    predictor of their REV's response instead of a DEM call."""
     threshold: Annotated[float, Field(gt=0, le=0.01, allow_inf_nan=False, description=(
         "accumulated strain since a point's last DEM call (largest principal |strain|) that "
         "sends it to the DEM"))] = 1.0e-4
@@ -171,6 +171,12 @@ class LazyConfig(StrictModel):
         "a point's predictor operator is recomputed once its REV has been strained by the "
         "DEM through this much since (a condensation costs thousands of DEM steps)"))] = 1.0e-3
     seed: Annotated[int, Field(ge=0)] = 0
+    predictor: Literal["elastic", "secant"] = Field("elastic", description=(
+        "elastic: the REV's condensed operator, and only points below their highest stress "
+        "ratio stay lazy (unloading); secant: that operator corrected after every DEM call to "
+        "the response the REV gave (a rank-one update), and every point stays lazy below "
+        "threshold, loading ones too (ratio_margin and operator_strain unused; measured "
+        "costlier and less accurate than elastic: docs/explicit.md)"))
 
 
 class ExplicitConfig(StrictModel):

@@ -24,13 +24,20 @@ as much as thousands of DEM steps (measured 31 ms for a 400-disk REV, 5 000 of i
 the affine operator 0.5 ms, but it ignores the grains' relaxation), so it is computed a few
 times per point over a run, not at every episode (``lazy_operators`` per row counts them).
 
+``predictor: secant`` (an option, measured worse: docs/explicit.md): the same operator, corrected
+after each DEM call of a point by the rank-one (Broyden) update that makes it return the stress
+change its REV just gave for the call's increment (``broyden``; along the loading direction the
+REV's plastic secant, across it still elastic), and every point stays lazy below ``threshold``,
+loading ones too — the DEM calls sub-cycled over several macro steps. Its operators are never
+recomputed (the updates keep them current); ``ratio_margin`` and ``operator_strain`` are unused.
+
 A point runs the DEM (and is strained through its whole accumulated increment in one call, at
 the rate of ``dem.IN`` as every call) when
 
 * its accumulated strain (the largest principal |ε| of sym(a)) reaches ``threshold``, or
-* its stress ratio q/p is within ``ratio_margin`` of the highest it reached at a DEM call (a
-  loading point is plastic: the elastic predictor would be wrong; every point before the peak
-  is one, so the run is unchanged there), or
+* (elastic predictor) its stress ratio q/p is within ``ratio_margin`` of the highest it
+  reached at a DEM call (a loading point is plastic: the elastic predictor would be wrong;
+  every point before the peak is one, so the run is unchanged there), or
 * it is drawn for a check.
 
 Error control: at the start of every ``check_every``-th row a random share ``check_share`` of
@@ -68,6 +75,7 @@ class LazyOptions:
     tolerance: float = 0.02
     operator_strain: float = 1.0e-3
     seed: int = 0
+    predictor: str = "elastic"
 
 
 def compose(h: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -97,6 +105,15 @@ def predict(dem: State, c_r: np.ndarray, a: np.ndarray) -> np.ndarray:
     h_r, rot = to_rev_frame(a, dem["rotation"])
     sig_r = dem["stress_rev"] + (c_r @ h_r.reshape(-1, 4, 1)).reshape(-1, 2, 2)
     return to_global(sig_r, rot)
+
+
+def broyden(c_r: np.ndarray, h_r: np.ndarray, dsig_r: np.ndarray) -> np.ndarray:
+    """c_r (m, 4, 4) corrected by the rank-one (Broyden) update that makes it return the
+    stress increments dsig_r (m, 2, 2) for the stretches h_r (m, 2, 2), unchanged across
+    them: C + (Δσ − C h) ⊗ h / (h : h), all in the REV frame."""
+    h = h_r.reshape(-1, 4)
+    miss = dsig_r.reshape(-1, 4) - (c_r @ h[:, :, None])[:, :, 0]
+    return c_r + miss[:, :, None] * h[:, None, :] / np.sum(h * h, axis=1)[:, None, None]
 
 
 def _pick(state: State, idx: np.ndarray) -> dict:
@@ -160,8 +177,10 @@ class LazyLaw:
         a = compose(h, state["pending"])
         rows = int(state["rows"]) + (1 if refresh else 0)
         thr = float(state["threshold"])
-        lazy = ((major_strain(a) < thr)
-                & (stress_ratio(state["stress"]) < (1.0 - o.ratio_margin) * state["eta_max"]))
+        secant = o.predictor == "secant"
+        lazy = major_strain(a) < thr
+        if not secant:
+            lazy &= stress_ratio(state["stress"]) < (1.0 - o.ratio_margin) * state["eta_max"]
         c_r, c_ok, op_strain = state["c_r"], state["c_ok"], state["op_strain"]
         need = lazy & ~c_ok
         if need.any():
@@ -194,9 +213,14 @@ class LazyLaw:
                 thr *= 0.5
         eta = stress_ratio(dem["stress"])
         op_strain = np.where(active, op_strain + major_strain(a), op_strain)
+        if secant:
+            c_r = self._learn(state["dem"], dem, a, active & c_ok & (major_strain(a) >= 0.5 * thr),
+                              c_r)
+        else:
+            c_ok = c_ok & ~(op_strain > o.operator_strain)
         new = {"stress": stress, "cn": np.where(active, dem["cn"], state["cn"]), "dem": dem,
                "pending": np.where(active[:, None, None], 0.0, a), "c_r": c_r,
-               "c_ok": c_ok & ~(op_strain > o.operator_strain), "op_strain": op_strain,
+               "c_ok": c_ok, "op_strain": op_strain,
                "eta_max": np.where(active, np.maximum(state["eta_max"], eta), state["eta_max"]),
                "rebuild": owed & ~active, "threshold": np.array(thr),
                "rows": np.array(rows, np.int64)}
@@ -205,6 +229,20 @@ class LazyLaw:
         if measure:
             stats["cn"] = new["cn"]
         return Trial(state, h, stress, new, tr.failed, stats)
+
+    @staticmethod
+    def _learn(before: State, after: State, a: np.ndarray, upd: np.ndarray,
+               c_r: np.ndarray) -> np.ndarray:
+        """The secant predictor's operators after a DEM call: those of the points ``upd``
+        (n,) corrected (``broyden``) to the response their REVs just gave to the increment a."""
+        if not upd.any():
+            return c_r
+        i = np.nonzero(upd)[0]
+        h_r, _ = to_rev_frame(a[i], np.asarray(before["rotation"])[i])
+        dsig = np.asarray(after["stress_rev"])[i] - np.asarray(before["stress_rev"])[i]
+        out = np.array(c_r)
+        out[i] = broyden(c_r[i], h_r, dsig)
+        return out
 
     # -- per-row figures -------------------------------------------------------------------
     @staticmethod

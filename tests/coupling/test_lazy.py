@@ -12,7 +12,8 @@ import yaml
 
 from femdem_cli.config.base import load_config
 from femdem_cli.config.fem_biaxial import FemBiaxialConfig
-from femdem_cli.coupling.lazy import compose, major_strain, predict, stress_ratio
+from femdem_cli.coupling.frames import to_rev_frame
+from femdem_cli.coupling.lazy import broyden, compose, major_strain, predict, stress_ratio
 from femdem_cli.errors import InputError
 from femdem_cli.experiments.fem_biaxial import run_fem_biaxial
 from femdem_cli.io.fem_file import read_fem
@@ -80,6 +81,53 @@ def test_the_predictor_explains_an_unloading_increment(selected):
     assert miss < change / 3
 
 
+def test_broyden_returns_the_response_it_was_given_and_nothing_else():
+    rng = np.random.default_rng(1)
+    c = rng.standard_normal((3, 4, 4))
+    h, dsig, other = rng.standard_normal((3, 3, 2, 2))
+    other -= (np.sum(other * h, axis=(1, 2)) / np.sum(h * h, axis=(1, 2)))[:, None, None] * h
+    s = broyden(c, h, dsig)
+    assert np.allclose((s @ h.reshape(3, 4, 1)).reshape(3, 2, 2), dsig, rtol=0, atol=1e-12)
+    assert np.allclose(s @ other.reshape(3, 4, 1), c @ other.reshape(3, 4, 1), rtol=0,
+                       atol=1e-12)
+
+
+def test_the_secant_predictor_follows_a_loading_rev(selected):
+    """A loading REV is plastic: the condensed (elastic) operator overshoots its next loading
+    increment, the operator corrected by the REV's answer to the one before does not. On the
+    40-disk smoke REV after 40 loading calls, a call of 10 of them changes the stress by 0.17 p;
+    measured misses 0.135 p (elastic) and 0.011 p (secant; after 200 calls 0.021 and 0.006)."""
+    from femdem_cli.coupling.executors import make_executor
+    from femdem_cli.coupling.rev_law import DemLaw
+    from femdem_cli.dem.rev import PointParams
+    from femdem_cli.io.revs_file import load_revs
+
+    (_, st, mat, attrs), = load_revs(selected, ["CN-A"])
+    mat = mat.with_(integrator="verlet")
+    law = DemLaw({"A": st}, {"A": np.asarray(attrs["stress"])}, {"A": 1.0},
+                 lambda states: make_executor("serial", states, mat, PointParams(IN=1e-3), 1))
+    try:
+        s = law.initial_state(np.array(["A"], dtype=object), 1.0)
+        load = np.diag([0.5e-4, -1e-4])[None]
+        for k in range(40):
+            s = law.advance(s, load, refresh=k == 0).state
+        elastic = law.executor.operator("committed", True)
+        a = 10.0 * load
+        s1 = law.advance(s, a).state
+        h_r, _ = to_rev_frame(a, s["rotation"])
+        secant = broyden(elastic, h_r, s1["stress_rev"] - s["stress_rev"])
+        got = law.advance(s1, a).stress[0]
+    finally:
+        law.close()
+    p = -0.5 * np.trace(got)
+    change = np.linalg.norm(got - s1["stress"][0]) / p
+    miss = {k: np.linalg.norm(got - predict(s1, c, a)[0]) / p
+            for k, c in (("elastic", elastic), ("secant", secant))}
+    assert change > 0.1
+    assert miss["elastic"] > change / 2          # plastic: the elastic operator is far off
+    assert miss["secant"] < miss["elastic"] / 4 and miss["secant"] < change / 5
+
+
 def test_a_threshold_no_point_stays_under_is_the_plain_run(tmp_path, selected):
     """threshold 1e-12: every point runs the DEM at every call, through the lazy law's own
     path (the accumulated increment, per-point rebuilds, the active mask): bitwise the plain
@@ -116,6 +164,22 @@ def test_lazy_points_save_dem_work_and_are_checked(eager, tmp_path, selected):
     plain = tmp_path / "plain.h5"
     run_fem_biaxial(config(tmp_path, selected), plain)
     assert s["dem_steps"].sum() < read_fem(plain).steps["dem_steps"].sum()
+
+
+def test_secant_lazy_points_include_loading_ones(tmp_path, selected):
+    """predictor: secant lets loading points stay lazy: the smoke run hardens to its end, every
+    point loads, and the elastic rule keeps none lazy from its fourth row; with the secant one
+    over half the point calls of every row are lazy (measured 0.52–0.94), and the checks find
+    the predictor within the 40-disk REV's own fluctuation (~0.04 p; measured 0.016 p)."""
+    out = tmp_path / "secant.h5"
+    run_fem_biaxial(config(tmp_path, selected, **{
+        "fem.explicit.lazy": {"predictor": "secant", "check_every": 2}}), out)
+    r = read_fem(out)
+    s = r.steps
+    assert r.status == "completed"
+    pre = np.arange(len(s["q_over_p"])) <= np.argmax(s["q_over_p"])
+    assert np.all(s["lazy_share"][1:][pre[1:]] > 0.5)
+    assert np.nansum(s["lazy_checks"]) > 0 and np.nanmax(s["lazy_error_max"]) < 0.04
 
 
 def test_a_lazy_run_resumes_bitwise_on_another_backend(tmp_path, selected, eager, monkeypatch):
