@@ -114,3 +114,21 @@ def test_a_sweeps_operational_keys_anywhere_are_left_out_and_its_own_keys_named(
     text = dump_config(sweep(60.0, True, 0.01))
     assert differences(text, sweep(0.0, False, 0.01)) == []
     assert differences(text, sweep(0.0, False, 0.02)) == ["runs.0.set.fem.ED"]
+
+
+def test_an_option_newer_than_the_file_at_its_default_is_no_difference():
+    """A file written before an option existed holds no such key: resumed with the option at
+    its default (which computes what the older version did) it continues; with the option set
+    otherwise, or with a key the file does hold changed, it is refused."""
+    from femdem_cli.config.resume import differences
+
+    explicit = ROOT / "configs" / "smoke" / "fem_explicit.yaml"
+    cfg = load_config(explicit, FemBiaxialConfig)
+    data = yaml.safe_load(dump_config(cfg))
+    del data["fem"]["explicit"]["rev_stress"]             # the file predates the option
+    old = yaml.safe_dump(data)
+    assert differences(old, cfg) == []
+    other = load_config(explicit, FemBiaxialConfig, ["fem.explicit.rev_stress=rate_free"])
+    assert differences(old, other) == ["fem.explicit.rev_stress"]
+    moved = load_config(explicit, FemBiaxialConfig, ["fem.explicit.damping=0.5"])
+    assert differences(old, moved) == ["fem.explicit.damping"]

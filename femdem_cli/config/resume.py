@@ -18,11 +18,16 @@ Left out of the comparison:
   ``s.h5`` or ``/abs/s.h5``, or copied elsewhere, are the same input. A result written before
   hashes were recorded still compares the paths (nothing else says what it read).
 
+A key the stored config does not hold at all, set now to its default, is no difference: a
+later version's option, whose default computes what the version that wrote the file computed
+(every new option is added so: the shipped results stay bitwise), so a run outlives an upgrade.
+
 A refusal names the keys that differ (:func:`refusal`), dotted as ``--set`` takes them.
 """
 
 from __future__ import annotations
 
+import typing
 from typing import Any
 
 import yaml
@@ -78,14 +83,49 @@ def compared(cfg: BaseModel | str, inputs_by_content: bool = False) -> dict[str,
             if not _operational(k) and not (inputs_by_content and len(k) == 1 and k[0] in INPUTS)}
 
 
+def _model_in(annotation) -> type | None:
+    """The pydantic model class an annotation holds (itself, or inside Optional/Union)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _at_default(cfg: BaseModel, key: str, value: Any) -> bool:
+    """Whether ``value`` (json mode) is the default of the field at dotted ``key`` of cfg's
+    model; False where the key names no field with a default (a sweep's dotted sets, a list)."""
+    cls: type | None = type(cfg)
+    parts = key.split(".")
+    for i, part in enumerate(parts):
+        field = getattr(cls, "model_fields", {}).get(part)
+        if field is None:
+            return False
+        if i == len(parts) - 1:
+            if field.is_required():
+                return False
+            default = field.get_default(call_default_factory=True)
+            if isinstance(default, BaseModel):
+                default = default.model_dump(mode="json")
+            elif isinstance(default, tuple):
+                default = list(default)
+            return default == value
+        cls = _model_in(field.annotation)
+    return False
+
+
 def differences(stored: str, cfg: BaseModel, inputs_by_content: bool = False) -> list[str] | None:
     """The dotted keys whose values differ between a stored config (YAML text) and ``cfg``,
-    sorted; None when the stored text is no YAML mapping."""
+    sorted (a key the stored one lacks, at its default now, is none: the module); None when
+    the stored text is no YAML mapping."""
     old, new = compared(stored, inputs_by_content), compared(cfg, inputs_by_content)
     if old is None:
         return None
     return sorted(k for k in old.keys() | new.keys()
-                  if k not in old or k not in new or old[k] != new[k])
+                  if (k not in old and not _at_default(cfg, k, new[k])) or k not in new
+                  or (k in old and old[k] != new[k]))
 
 
 def _shown(data: dict, key: str) -> str:
