@@ -3,8 +3,8 @@ second-gradient band's width π √(D/|H|) (docs/regularisation.md, docs/scale.m
 
 An REV has no single softening modulus: its shear stress τ = q/2 falls from the peak in
 stress-drop events toward a residual plateau. Two secants of τ against the shear strain
-γ = ε₁ − ε₃ = 2 ε_a + ε_v (ε_a compressive positive, ε_v dilation positive: the dem_biaxial
-file's curves) bound what a band meets (decision, measured against FEM×DEM widths in
+γ = ε₁ − ε₃ = 2 ε_a + ε_v (ε_a compressive positive, ε_v dilation positive: the
+dem_biaxial file's curves) bound what a band meets (decision, measured against FEM×DEM widths in
 docs/regularisation.md):
 
 * **steep**: from the peak to where τ first falls half-way to its residual — the softening a

@@ -236,11 +236,19 @@ class RegularisationConfig(StrictModel):
     r: Optional[Annotated[float, Field(gt=0, allow_inf_nan=False, description=(
         "penalty modulus (stress) of |v - grad u|^2; docs/regularisation.md gives the "
         "measured bound (r >= 10 x the material's largest modulus)"))]] = None
+    softening: Optional[Annotated[List[PosFloat], Field(min_length=2, max_length=2, description=(
+        "[steep, mild]: the REVs' softening moduli |H| (sigma0 units) from their pure DEM "
+        "tests, as `femdem plot` tabulates them for a dem_biaxial file (analysis/softening.py): "
+        "the scale advice's band width pi sqrt(D/|H|) at its narrowest (steep) and widest "
+        "(mild); without, a guess (modulus / 20)"))]] = None
 
     @model_validator(mode="after")
     def _params(self):
+        if self.softening is not None and self.softening[0] < self.softening[1]:
+            raise ValueError("fem.regularisation.softening: [steep, mild] needs steep >= mild "
+                             f"(got {self.softening[0]:g} < {self.softening[1]:g})")
         if self.kind == "none":
-            for key in ("D", "r"):
+            for key in ("D", "r", "softening"):
                 if getattr(self, key) is not None:
                     raise ValueError(f"fem.regularisation.{key} applies to kind "
                                      "second_gradient only")
@@ -323,6 +331,10 @@ class FemBiaxialConfig(StrictModel):
                                                    or self.material.kind != "dem"):
             raise ValueError("fem.explicit.lazy: lazy REVs apply to the explicit scheme with "
                              "material.kind dem only")
+        if self.fem.regularisation.softening is not None \
+                and self.material.kind == "softening_plasticity":
+            raise ValueError("fem.regularisation.softening: the softening law gives its own "
+                             "|H| (G S/(3G - S)); leave it out")
         return self
 
     @field_validator("material")

@@ -27,7 +27,10 @@ answer, or that its answer cannot resolve. Each threshold is a measurement (docs
   is still a well-posed (micromorphic) model, only not the second-gradient one.
 * ``fem.regularisation.D``: the band's FWHM π √(D/|H|) must span BAND_ELEMENTS (2) elements
   (measured: two widen it by 10 %, one leaves a diffuse X on 5 × 10) and fit in the specimen's
-  width (no band otherwise): :func:`band_width_warning`.
+  width (no band otherwise): :func:`band_width_warning`. With ``fem.regularisation.softening``
+  [steep, mild] (the REVs' moduli from their pure DEM tests, ``analysis/softening.py``) the
+  first uses the steep |H| (a band forms at its narrowest), the second the mild one (it widens
+  as the REVs flatten); the penalty's warning the steep one.
 """
 
 from __future__ import annotations
@@ -108,14 +111,19 @@ def sampling_warning(sample_every: float, strain_per_step: float) -> str | None:
             f"more points than sample_every = {strain_per_step:.3g} would give")
 
 
-def _softening_tangent(cfg) -> tuple[float, str]:
-    """(|H|, what it is) for the regularisation's warnings: the softening law's shear tangent,
-    or a modulus over SOFT_SHARE for a law whose softening the config does not give."""
+def _softening_tangent(cfg, which: str = "steep") -> tuple[float, str]:
+    """(|H|, what it is) for the regularisation's warnings: the softening law's shear tangent;
+    for another law the config's ``fem.regularisation.softening`` [steep, mild] (``which``),
+    the REVs' measured moduli; else a modulus over SOFT_SHARE."""
     m = cfg.material
+    given = cfg.fem.regularisation.softening
     if m.kind == "softening_plasticity":
         g = m.E / (2.0 * (1.0 + m.nu))
         h = g * m.softening_modulus / (3.0 * g - m.softening_modulus)
         what = f"the softening law's shear tangent |H| = G S/(3G - S) = {h:.4g}"
+    elif given is not None:
+        h = given[0] if which == "steep" else given[1]
+        what = f"fem.regularisation.softening's {which} |H| = {h:g}"
     else:
         if m.kind == "dem":
             modulus = E_MIN * cfg.loading.confining_pressure
@@ -152,7 +160,7 @@ def band_width_warning(cfg) -> str | None:
     reg = cfg.fem.regularisation
     if reg.kind == "none":
         return None
-    h, what = _softening_tangent(cfg)
+    h, what = _softening_tangent(cfg, "steep")
     fwhm = math.pi * math.sqrt(reg.D / h)
     mc = cfg.mesh
     size = max(mc.width / mc.nx, mc.height / mc.ny)
@@ -161,6 +169,8 @@ def band_width_warning(cfg) -> str | None:
                 f"(pi sqrt(D/|H|), |H| from {what}), under {BAND_ELEMENTS:g} elements of "
                 f"this mesh ({size:.3g} each): the mesh, not D, sets it; refine the mesh or "
                 "raise D (docs/regularisation.md)")
+    h, what = _softening_tangent(cfg, "mild")
+    fwhm = math.pi * math.sqrt(reg.D / h)
     if fwhm > mc.width:
         return (f"fem.regularisation.D = {reg.D:g} gives a band of width about {fwhm:.3g} "
                 f"(pi sqrt(D/|H|), |H| from {what}), wider than the specimen ({mc.width:g}): "

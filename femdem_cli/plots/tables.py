@@ -1,4 +1,5 @@
-"""Markdown and CSV tables of stored results (no computation beyond ranking stored numbers)."""
+"""Markdown and CSV tables of stored results (no computation beyond ranking stored numbers and
+reading the softening moduli off stored curves)."""
 
 from __future__ import annotations
 
@@ -6,12 +7,14 @@ import csv as _csv
 import io
 import math
 
+from femdem_cli.analysis.softening import shear_softening
 from femdem_cli.plots import style
 
-BIAXIAL_COLUMNS = ("label", "group", "peak_q", "strain_at_peak", "residual_q", "rank",
-                   "group_rank", "status")
-BIAXIAL_HEADER = ("REV", "group", "peak q/σ0", "ε_a at peak", "residual q/σ0", "rank",
-                  "rank in group", "status")
+BIAXIAL_COLUMNS = ("label", "group", "peak_q", "strain_at_peak", "residual_q", "H_steep",
+                   "H_mild", "rank", "group_rank", "status")
+BIAXIAL_HEADER = ("REV", "group", "peak q/σ0", "ε_a at peak", "residual q/σ0",
+                  "softening modulus steep", "softening modulus mild", "rank", "rank in group",
+                  "status")
 
 
 def _num(run: dict, key: str) -> float:
@@ -22,9 +25,11 @@ def _num(run: dict, key: str) -> float:
 def biaxial_rows(runs: list[dict], ranking: dict | None = None) -> list[dict]:
     """One row per run: stored peak, strain at peak, residual and rank.
 
-    ``rank`` is the stored one (or, where a run has none, ``strong``/``weak`` from the file's
-    root ranking); ``group_rank`` ranks each pair of the paper's Table V (PF, CN, RS groups)
-    by stored peak: the stronger is ``strong``.
+    ``H_steep``/``H_mild``: the softening moduli (``analysis/softening.py``) from its stored
+    curves (σ0 units: what ``fem.regularisation.softening`` takes). ``rank`` is the stored one
+    (or, where a run has none, ``strong``/``weak`` from the file's root ranking);
+    ``group_rank`` ranks each pair of the paper's Table V (PF, CN, RS groups) by stored peak:
+    the stronger is ``strong``.
     """
     ranking = ranking or {}
     rows = []
@@ -33,10 +38,12 @@ def biaxial_rows(runs: list[dict], ranking: dict | None = None) -> list[dict]:
         rank = str(r.get("rank") or "")
         if not rank:
             rank = next((k for k in ("strong", "weak") if ranking.get(k) == label), "")
+        steep, mild = shear_softening(r["axial_strain"], r["volumetric_strain"],
+                                      r["q_over_p"], _num(r, "residual_q"))
         rows.append({"label": label, "group": style.group_of(label),
                      "peak_q": _num(r, "peak_q"), "strain_at_peak": _num(r, "strain_at_peak"),
-                     "residual_q": _num(r, "residual_q"), "rank": rank, "group_rank": "",
-                     "status": str(r.get("status", ""))})
+                     "residual_q": _num(r, "residual_q"), "H_steep": steep, "H_mild": mild,
+                     "rank": rank, "group_rank": "", "status": str(r.get("status", ""))})
     for g in style.GROUPS:
         pair = [row for row in rows if row["group"] == g and not math.isnan(row["peak_q"])]
         if len(pair) == 2:

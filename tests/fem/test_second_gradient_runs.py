@@ -190,3 +190,29 @@ def test_a_band_the_mesh_cannot_resolve_or_the_specimen_cannot_hold_is_warned(tm
     assert band_width_warning(cfg(20, 40, 0.06)) is None
     assert "wider than the specimen" in band_width_warning(cfg(20, 40, 10.0))
     assert band_width_warning(config(tmp_path, reg=None)) is None
+
+
+def test_the_revs_measured_softening_moduli_set_the_band_warnings(tmp_path):
+    """fem.regularisation.softening [steep, mild], the REVs' moduli from their pure DEM tests
+    (the regularisation study's 100-disk CN-A/CN-B: 9.4 and 2.1): D 0.06 gives 0.25 at the
+    steep one, under two elements of 5 × 10 but not of 10 × 20 (measured: 2 and 3 elements);
+    D 0.3 gives 1.19 at the mild one, wider than the specimen (measured: no band from 2 %),
+    where the steep one alone (0.56) would not have warned."""
+    from femdem_cli.experiments.advice import band_width_warning
+
+    base = config(tmp_path).model_dump(mode="json")
+
+    def cfg(nx, ny, D, softening=(9.4, 2.1)):
+        return FemBiaxialConfig.model_validate({
+            **base, "mesh": {**base["mesh"], "nx": nx, "ny": ny},
+            "fem": {**base["fem"], "regularisation": {
+                **REG, "D": D, "r": 1000.0, "softening": list(softening)}}})
+
+    coarse = band_width_warning(cfg(5, 10, 0.06))
+    assert "under 2 elements" in coarse and "steep |H| = 9.4" in coarse
+    assert band_width_warning(cfg(10, 20, 0.06)) is None
+    wide = band_width_warning(cfg(5, 10, 0.3))
+    assert "wider than the specimen" in wide and "mild |H| = 2.1" in wide
+    assert band_width_warning(cfg(5, 10, 0.3, (9.4, 9.4))) is None
+    with pytest.raises(ValueError, match="steep >= mild"):
+        cfg(5, 10, 0.06, (2.1, 9.4))

@@ -6,6 +6,7 @@ import h5py
 import numpy as np
 import pytest
 
+from femdem_cli.analysis.softening import shear_softening
 from femdem_cli.io.dem_biaxial_file import read_runs
 from femdem_cli.plots import plot_files
 from femdem_cli.plots import style
@@ -84,6 +85,13 @@ def test_table_values_are_the_stored_attributes(biaxial_file, peaks):
         assert float(row["peak q/σ0"]) == pytest.approx(a["peak_q"], abs=5e-5)
         assert float(row["ε_a at peak"]) == pytest.approx(a["strain_at_peak"], abs=5e-5)
         assert float(row["residual q/σ0"]) == pytest.approx(a["residual_q"], abs=5e-5)
+        # the softening moduli: read off the stored curves (tests/analysis/test_softening.py)
+        run = next(r for r in read_runs(path) if r["label"] == lab)
+        for col, want in zip(("softening modulus steep", "softening modulus mild"), shear_softening(
+                run["axial_strain"], run["volumetric_strain"], run["q_over_p"],
+                a["residual_q"])):
+            assert (row[col] == "—") if np.isnan(want) else \
+                float(row[col]) == pytest.approx(want, rel=1e-3, abs=5e-5)
     assert md[strong]["rank"] == "strong" and md[weak]["rank"] == "weak"
     assert {row["status"] for row in md.values()} == {"completed"}
     # paper Table V: within each pair, the higher peak is the strong REV
