@@ -49,11 +49,9 @@ def test_major_strain_and_stress_ratio():
     assert np.allclose(stress_ratio(sig), [0.5, 0.0])         # q = 1, p = 2; isotropic
 
 
-def test_the_predictor_explains_an_unloading_increment(selected):
-    """An REV loaded in compression, then unloaded by an increment 5x the loading step: the
-    DEM's stress change is 0.23 p on the 40-disk smoke REV; the condensed operator's prediction
-    leaves under a third of it (measured 0.053 p: what remains is the REV's own stress
-    fluctuation, which stays ~0.04 p whatever the increment)."""
+def loaded_rev(selected):
+    """(law, state, step): the smoke CN-A REV as a one-point DemLaw, loaded by 40 explicit
+    calls of the step (axial compression 1e-4, lateral extension 0.5e-4) at IN 1e-3."""
     from femdem_cli.coupling.executors import make_executor
     from femdem_cli.coupling.rev_law import DemLaw
     from femdem_cli.dem.rev import PointParams
@@ -63,11 +61,20 @@ def test_the_predictor_explains_an_unloading_increment(selected):
     mat = mat.with_(integrator="verlet")
     law = DemLaw({"A": st}, {"A": np.asarray(attrs["stress"])}, {"A": 1.0},
                  lambda states: make_executor("serial", states, mat, PointParams(IN=1e-3), 1))
+    s = law.initial_state(np.array(["A"], dtype=object), 1.0)
+    load = np.diag([0.5e-4, -1e-4])[None]
+    for k in range(40):
+        s = law.advance(s, load, refresh=k == 0).state
+    return law, s, load
+
+
+def test_the_predictor_explains_an_unloading_increment(selected):
+    """An REV loaded in compression, then unloaded by an increment 5x the loading step: the
+    DEM's stress change is 0.23 p on the 40-disk smoke REV; the condensed operator's prediction
+    leaves under a third of it (measured 0.053 p: what remains is the REV's own stress
+    fluctuation, which stays ~0.04 p whatever the increment)."""
+    law, s, load = loaded_rev(selected)
     try:
-        s = law.initial_state(np.array(["A"], dtype=object), 1.0)
-        load = np.diag([0.5e-4, -1e-4])[None]
-        for k in range(40):
-            s = law.advance(s, load, refresh=k == 0).state
         c_r = law.executor.operator("committed", True)
         a = -5.0 * load
         pred = predict(s, c_r, a)
@@ -97,20 +104,8 @@ def test_the_secant_predictor_follows_a_loading_rev(selected):
     increment, the operator corrected by the REV's answer to the one before does not. On the
     40-disk smoke REV after 40 loading calls, a call of 10 of them changes the stress by 0.17 p;
     measured misses 0.135 p (elastic) and 0.011 p (secant; after 200 calls 0.021 and 0.006)."""
-    from femdem_cli.coupling.executors import make_executor
-    from femdem_cli.coupling.rev_law import DemLaw
-    from femdem_cli.dem.rev import PointParams
-    from femdem_cli.io.revs_file import load_revs
-
-    (_, st, mat, attrs), = load_revs(selected, ["CN-A"])
-    mat = mat.with_(integrator="verlet")
-    law = DemLaw({"A": st}, {"A": np.asarray(attrs["stress"])}, {"A": 1.0},
-                 lambda states: make_executor("serial", states, mat, PointParams(IN=1e-3), 1))
+    law, s, load = loaded_rev(selected)
     try:
-        s = law.initial_state(np.array(["A"], dtype=object), 1.0)
-        load = np.diag([0.5e-4, -1e-4])[None]
-        for k in range(40):
-            s = law.advance(s, load, refresh=k == 0).state
         elastic = law.executor.operator("committed", True)
         a = 10.0 * load
         s1 = law.advance(s, a).state
