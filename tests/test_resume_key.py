@@ -132,3 +132,19 @@ def test_an_option_newer_than_the_file_at_its_default_is_no_difference():
     assert differences(old, other) == ["fem.explicit.rev_stress"]
     moved = load_config(explicit, FemBiaxialConfig, ["fem.explicit.damping=0.5"])
     assert differences(old, moved) == ["fem.explicit.damping"]
+
+
+def test_a_group_of_options_newer_than_the_file_counts_as_a_whole():
+    """A file predating a whole optional group (lazy REVs, off by default): resumed with the
+    group off it continues; with the group on, even at its members' defaults, it is refused —
+    the group's default is off, not its members' values."""
+    from femdem_cli.config.resume import differences
+
+    explicit = ROOT / "configs" / "smoke" / "fem_explicit.yaml"
+    cfg = load_config(explicit, FemBiaxialConfig)
+    data = yaml.safe_load(dump_config(cfg))
+    del data["fem"]["explicit"]["lazy"]
+    old = yaml.safe_dump(data)
+    assert differences(old, cfg) == []
+    lazy = load_config(explicit, FemBiaxialConfig, ["fem.explicit.lazy={}"])
+    assert "fem.explicit.lazy.threshold" in differences(old, lazy)

@@ -94,26 +94,43 @@ def _model_in(annotation) -> type | None:
     return None
 
 
-def _at_default(cfg: BaseModel, key: str, value: Any) -> bool:
-    """Whether ``value`` (json mode) is the default of the field at dotted ``key`` of cfg's
-    model; False where the key names no field with a default (a sweep's dotted sets, a list)."""
+def _default_of(cfg: BaseModel, parts: list[str]) -> tuple[bool, Any]:
+    """(True, the default in json mode) of the field at the key path ``parts`` of cfg's model;
+    (False, None) where the path names no field with a default (a sweep's dotted sets, a
+    list)."""
     cls: type | None = type(cfg)
-    parts = key.split(".")
     for i, part in enumerate(parts):
         field = getattr(cls, "model_fields", {}).get(part)
         if field is None:
-            return False
+            return False, None
         if i == len(parts) - 1:
             if field.is_required():
-                return False
+                return False, None
             default = field.get_default(call_default_factory=True)
             if isinstance(default, BaseModel):
                 default = default.model_dump(mode="json")
             elif isinstance(default, tuple):
                 default = list(default)
-            return default == value
+            return True, default
         cls = _model_in(field.annotation)
-    return False
+    return False, None
+
+
+def _newer_at_default(cfg: BaseModel, key: str, old_keys) -> bool:
+    """Whether the dotted ``key``, absent from a stored config whose keys are ``old_keys``,
+    belongs to an option the stored config predates that ``cfg`` leaves at its default: the
+    outermost part of its path the stored config lacks (an option, or a whole group of them)
+    holds its default in cfg."""
+    parts = key.split(".")
+    held = {tuple(k.split(".")[:j]) for k in old_keys for j in range(1, k.count(".") + 2)}
+    j = next(j for j in range(1, len(parts) + 1) if tuple(parts[:j]) not in held)
+    known, default = _default_of(cfg, parts[:j])
+    if not known:
+        return False
+    value: Any = cfg.model_dump(mode="json")
+    for part in parts[:j]:
+        value = value.get(part) if isinstance(value, dict) else None
+    return default == value
 
 
 def differences(stored: str, cfg: BaseModel, inputs_by_content: bool = False) -> list[str] | None:
@@ -124,7 +141,7 @@ def differences(stored: str, cfg: BaseModel, inputs_by_content: bool = False) ->
     if old is None:
         return None
     return sorted(k for k in old.keys() | new.keys()
-                  if (k not in old and not _at_default(cfg, k, new[k])) or k not in new
+                  if (k not in old and not _newer_at_default(cfg, k, old)) or k not in new
                   or (k in old and old[k] != new[k]))
 
 
