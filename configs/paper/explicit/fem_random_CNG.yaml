@@ -1,4 +1,5 @@
-# Measured: completed to 8 % on 2026-12-18 (one row above the out-of-balance threshold, at 7 %): 34 851 macro steps, 9.49e10 particle-steps (2.26 x the floor), 1 762 s on 2 cores (points dealt to the workers); peak q/sigma0 1.689 at 1.70 %, residual 0.921; the band rises to the right (+35 to +45 deg) through the CN-A elements (docs/reproduction.md)
+# Measured (both platens, damping against their affine field: this config's loading since 2026-12-25): to 4 % on 2026-12-25: 20 385 macro steps, 3.22e10 particle-steps (1.61 x the floor), 1 172 s on one core beside two other runs; peak q/sigma0 1.633 at 1.75 %; 75-95 % of the top decile of strain in the weak elements from 1 % to 2 %, a band from 3 % (-48 deg, 60-70 % weak) (docs/explicit.md, "Paper scale")
+# Measured with the top platen alone (the loading before 2026-12-25): completed to 8 % on 2026-12-18 (one row above the out-of-balance threshold, at 7 %): 34 851 macro steps, 9.49e10 particle-steps (2.26 x the floor), 1 762 s on 2 cores (points dealt to the workers); peak q/sigma0 1.689 at 1.70 %, residual 0.921; the band rises to the right (+35 to +45 deg) through the CN-A elements (docs/reproduction.md)
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
@@ -20,7 +21,12 @@ loading: {confining_pressure: 1.0, max_axial_strain: 0.08, platens: smooth}
 dem: {IN: 1.0e-4, f_dt: 0.1, integrator: verlet}   # no relaxation: LE and min_iterations do not apply
 fem:
   scheme: explicit   # SPEC §7b: central differences, each REV strained once along its path
+  # both platens toward each other, the damping against their affine field: the loading under
+  # which the band's start obeys the REVs, not the moving platen (docs/explicit.md, "Paper
+  # scale"); `--set fem.explicit.platen_motion=top --set fem.explicit.damping_frame=absolute`
+  # gives the loading of before 2026-12-25
   explicit: {transit_strain: 2.0e-4, ramp_transits: 10, damping: 0.7, safety: 0.5,
-             row_every: 5.0e-4, kinetic_limit: 1.0}
+             row_every: 5.0e-4, kinetic_limit: 1.0, platen_motion: both,
+             damping_frame: affine}
   checkpoint_every: 60
 executor: {kind: process, workers: 2}
