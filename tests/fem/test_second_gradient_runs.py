@@ -216,3 +216,8 @@ def test_the_revs_measured_softening_moduli_set_the_band_warnings(tmp_path):
     assert band_width_warning(cfg(5, 10, 0.3, (9.4, 9.4))) is None
     with pytest.raises(ValueError, match="steep >= mild"):
         cfg(5, 10, 0.06, (2.1, 9.4))
+    soft = {"kind": "softening_plasticity", "E": 1000.0, "nu": 0.3, "yield_stress": 2.0,
+            "softening_modulus": 40.0, "residual_yield_stress": 1.0}
+    with pytest.raises(ValueError, match="gives its own"):      # the law's H is known
+        FemBiaxialConfig.model_validate({**cfg(5, 10, 0.06).model_dump(mode="json"),
+                                         "material": soft})
