@@ -1,8 +1,9 @@
 # Measured: see docs/regularisation.md, "FEM×DEM".
 # Scale: 3 200 Gauss points of 100-disk REVs to 4 %: not run to the end here. Measured: to 1.05 %
 # in 50 min on one core (two runs at once, 3 000 s; 0.09-0.15 s a macro step, 30 us a Gauss
-# point's REV call, as on 10 x 20), stopped and resumable; twice 10 x 20's macro steps to 4 %
-# (42 k) projects 1.2 h on 2 quiet cores: a cluster run, --resume-able.
+# point's REV call, as on 10 x 20), then to 2.05 % in 50 more min (resumed, one core beside other
+# runs), stopped and resumable; twice 10 x 20's macro steps to 4 % (42 k) projects 1.2 h on 2
+# quiet cores: a cluster run, --resume-able.
 # IMP of the regularisation study (issue 28): one CN-A element (the weak REV of these 100-disk
 # REVs: pure DEM peak 1.788 against CN-B's 1.970 at IN 1e-4) in a CN-B specimen, at the same
 # physical place on every mesh (x 0.2-0.4, y 0.6-0.8: element (1, 3) of 5 x 10), the shipped

@@ -116,18 +116,17 @@ def _default_of(cfg: BaseModel, parts: list[str]) -> tuple[bool, Any]:
     return False, None
 
 
-def _newer_at_default(cfg: BaseModel, key: str, old_keys) -> bool:
-    """Whether the dotted ``key``, absent from a stored config whose keys are ``old_keys``,
-    belongs to an option the stored config predates that ``cfg`` leaves at its default: the
-    outermost part of its path the stored config lacks (an option, or a whole group of them)
-    holds its default in cfg."""
+def _newer_at_default(cfg: BaseModel, dumped: dict, key: str, held: set) -> bool:
+    """Whether the dotted ``key``, absent from a stored config whose key paths and their
+    prefixes are ``held``, belongs to an option the stored config predates that ``cfg``
+    (``dumped``: its json-mode dump) leaves at its default: the outermost part of its path the
+    stored config lacks (an option, or a whole group of them) holds its default in cfg."""
     parts = key.split(".")
-    held = {tuple(k.split(".")[:j]) for k in old_keys for j in range(1, k.count(".") + 2)}
     j = next(j for j in range(1, len(parts) + 1) if tuple(parts[:j]) not in held)
     known, default = _default_of(cfg, parts[:j])
     if not known:
         return False
-    value: Any = cfg.model_dump(mode="json")
+    value: Any = dumped
     for part in parts[:j]:
         value = value.get(part) if isinstance(value, dict) else None
     return default == value
@@ -140,9 +139,11 @@ def differences(stored: str, cfg: BaseModel, inputs_by_content: bool = False) ->
     old, new = compared(stored, inputs_by_content), compared(cfg, inputs_by_content)
     if old is None:
         return None
+    held = {tuple(k.split(".")[:j]) for k in old for j in range(1, k.count(".") + 2)}
+    dumped = cfg.model_dump(mode="json")
     return sorted(k for k in old.keys() | new.keys()
-                  if (k not in old and not _newer_at_default(cfg, k, old)) or k not in new
-                  or (k in old and old[k] != new[k]))
+                  if (k not in old and not _newer_at_default(cfg, dumped, k, held))
+                  or k not in new or (k in old and old[k] != new[k]))
 
 
 def _shown(data: dict, key: str) -> str:
