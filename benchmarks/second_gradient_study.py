@@ -50,6 +50,18 @@ H_S = -G * S / (3 * G - S)          # shear tangent of the J2 law on loading
 D, R = 0.06, 1000.0
 STRAIN = 0.01
 TRANSIT = 2e-4
+# the implicit series' constants (docs/regularisation.md): a milder softening that the exact
+# Newton follows past the peak on every mesh (with S = 40 it stops at its minimum step on
+# 10 × 20 at 0.77 %, where the band's branches compete)
+IMPLICIT_SERIES = {"S": 20.0, "D": 0.04, "WEAK": {"at": [0.5, 1.0], "factor": 0.95},
+                   "STRAIN": 0.008}
+
+
+def use_implicit_series() -> None:
+    """Switch the module's constants to the implicit series' (before any run or report)."""
+    g = globals()
+    g.update({k: (dict(v) if isinstance(v, dict) else v) for k, v in IMPLICIT_SERIES.items()})
+    g["H_S"] = -G * S / (3 * G - S)
 
 
 def config(nx: int, reg: bool, r: float = R, d: float = D,
@@ -270,18 +282,24 @@ def main(argv=None):
     ap.add_argument("--meshes", type=int, nargs="+", default=[5, 10, 20, 40])
     ap.add_argument("--reg", choices=("both", "sg", "none"), default="both")
     ap.add_argument("--r", type=float, default=R)
-    ap.add_argument("--D", type=float, default=D)
+    ap.add_argument("--D", type=float, default=None, help=f"default {D:g}")
     ap.add_argument("--scheme", choices=("implicit", "explicit"), default="implicit")
     ap.add_argument("--transit", type=float, default=None,
                     help=f"explicit transit strain (default {TRANSIT:g})")
+    ap.add_argument("--implicit-series", action="store_true",
+                    help="the implicit series' law, D, weak spot and strain (S = 20, D = 0.04, "
+                         "0.95 at (0.5, 1.0), to 0.8 %%); give it to report too")
     a = ap.parse_args(argv)
+    if a.implicit_series:
+        use_implicit_series()
     a.out.mkdir(parents=True, exist_ok=True)
     if a.what == "report":
         report(a.out)
         return
     for nx in a.meshes:
         for reg in ((True, False) if a.reg == "both" else (a.reg == "sg",)):
-            print(run_one(nx, reg, a.out, a.r, a.D, a.scheme, a.transit), flush=True)
+            print(run_one(nx, reg, a.out, a.r, D if a.D is None else a.D, a.scheme, a.transit),
+                  flush=True)
 
 
 if __name__ == "__main__":

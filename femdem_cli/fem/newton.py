@@ -206,8 +206,7 @@ def _linear_solve(asm: Assembler, ke: np.ndarray, rhs: np.ndarray, sg) -> np.nda
     k = asm.free_matrix(ke)
     if sg is None:
         return spla.splu(k).solve(rhs)
-    full = np.concatenate([rhs, np.zeros(sg.n_v)])
-    return spla.splu(sg.block_matrix(k, asm.free)).solve(full)[:len(rhs)]
+    return sg.block_solve(k, asm.free, rhs)
 
 
 def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: State,
@@ -217,7 +216,7 @@ def solve_step(asm: Assembler, bc: BiaxialBC, law: GaussPointLaw, committed: Sta
 
     ``sg``: a ``second_gradient.SecondGradient`` (None: none), with ``u_n`` (nn, 2) the total
     displacement at the step's start. Its force r C u − Bᵀ v(u) joins the residual, and each
-    linear solve takes u and v together (``SecondGradient.block_matrix``): the exact Newton
+    linear solve takes u and v together (``SecondGradient.block_solve``): the exact Newton
     correction of the condensed problem, the added terms being quadratic."""
     mesh = asm.mesh
     ne, nn = mesh.n_elements, mesh.n_nodes

@@ -23,7 +23,7 @@ stress, the follower pressure — stays updated-Lagrangian and large-strain)::
   states are untouched; only strain gradients cost energy.
 * The condensed operator K = r C − Bᵀ A⁻¹ B (per displacement component) is symmetric positive
   semi-definite and dense: it is never formed. The implicit scheme solves u and v together
-  (:meth:`SecondGradient.block_matrix`); the explicit one takes its largest eigenvalue over
+  (:meth:`SecondGradient.block_solve`, in a nested-dissection order); the explicit one takes its largest eigenvalue over
   the lumped mass once (:meth:`SecondGradient.max_eigenvalue`, Lanczos with a fixed start, so
   that it is bitwise the same in a resumed run) for the stable time step.
 
@@ -43,6 +43,7 @@ import scipy.sparse.linalg as spla
 
 from femdem_cli.fem import element_q8 as q8
 from femdem_cli.fem.mesh import RectangleMesh
+from femdem_cli.fem.ordering import element_graph, nested_dissection
 from femdem_cli.fem.quadrature import gauss_square
 
 Q4_REF = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
@@ -177,9 +178,38 @@ class SecondGradient:
         if self._blocks is None or self._blocks[0] != key:
             b = self.coupling_matrix()[:, free]
             self._blocks = (key, b, self.penalty_matrix()[free][:, free],
-                            sp.kron(sp.eye(4), self.A))
-        _, b, rc, a4 = self._blocks
+                            sp.kron(sp.eye(4), self.A), self.block_ordering(free))
+        _, b, rc, a4, _ = self._blocks
         return sp.bmat([[k_ff + rc, -b.T], [-b, a4]]).tocsc()
+
+    def block_ordering(self, free: np.ndarray) -> np.ndarray:
+        """Nested-dissection order (n_f + n_v,) of the block system's unknowns (u_f, then v
+        component-major): from the mesh alone, so every factorisation of a run (and of its
+        resumption) eliminates in the same order."""
+        el, nf, nq = self.mesh.elements, len(free), len(self.ops.corners)
+        pos = np.full(self.mesh.n_dofs, -1)
+        pos[free] = np.arange(nf)
+        u_dofs = pos[(2 * el[:, :, None] + np.arange(2)).reshape(len(el), -1)]
+        v_dofs = nf + (np.arange(4)[None, :, None] * nq + self.ops.el_q[:, None, :])
+        dofs = np.concatenate([u_dofs, v_dofs.reshape(len(el), -1)], axis=1)
+        xy = np.concatenate([self.mesh.nodes[np.asarray(free) // 2],
+                             np.tile(self.mesh.nodes[self.ops.corners], (4, 1))])
+        return nested_dissection(element_graph(dofs, nf + self.n_v), xy)
+
+    def block_solve(self, k_ff: sp.spmatrix, free: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """(K_ff + K_sg,ff)⁻¹ rhs (n_f,) through the block system, factorised in
+        :meth:`block_ordering`'s order. Symmetric mode keeps SuperLU's pivots on the diagonal
+        while they are large enough (the system is symmetric; indefinite past a peak, where a
+        small pivot is still exchanged), so the order it is given is the order it eliminates
+        in: L + U are 9 × the matrix on 40 × 80, against 28 × with COLAMD."""
+        m = self.block_matrix(k_ff, free)
+        p = self._blocks[4]
+        full = np.concatenate([rhs, np.zeros(self.n_v)])
+        lu = spla.splu(m[p][:, p].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.01,
+                       options={"SymmetricMode": True})
+        x = np.empty_like(full)
+        x[p] = lu.solve(full[p])
+        return x[:len(rhs)]
 
     # -- the explicit scheme's time step ----------------------------------------------------
     def condensed_matvec(self, u: np.ndarray) -> np.ndarray:
