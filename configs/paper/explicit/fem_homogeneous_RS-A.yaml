@@ -1,4 +1,5 @@
 # Measured: completed to 8 % on 2026-12-18: 33 128 macro steps, 9.32e10 particle-steps (2.22 x the floor), 1 593 s on 2 cores (points dealt, nearly quiet); peak q/sigma0 2.038 at 1.35 %, residual 1.107; one band at -49 deg from 1.4 % (docs/reproduction.md)
+# Measured with both platens and the damping against their affine field (`--set fem.explicit.platen_motion=both --set fem.explicit.damping_frame=affine`): completed to 8 % on 2026-12-25: 44 056 macro steps, 9.06e10 particle-steps (2.33 x the floor), 3 953 s on one core beside two or three other runs; peak q/sigma0 2.027 at 1.35 %, residual 1.149; one band at -48 to -47 deg from 1.4 %, one element (docs/explicit.md, "Paper scale")
 # The same run with the explicit scheme (fem.scheme: explicit, SPEC §7b): the specimen
 # advanced by central differences, each Gauss point's REV strained once along its own
 # path at IN 1e-4.
