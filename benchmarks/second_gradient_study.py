@@ -289,9 +289,14 @@ def main(argv=None):
     ap.add_argument("--implicit-series", action="store_true",
                     help="the implicit series' law, D, weak spot and strain (S = 20, D = 0.04, "
                          "0.95 at (0.5, 1.0), to 0.8 %%); give it to report too")
+    ap.add_argument("--weak-size", type=float, nargs=2, default=None, metavar=("W", "H"),
+                    help="weaken a region of this size about the weak spot (material.weak.size) "
+                         "instead of the one element holding it; give it to report too")
     a = ap.parse_args(argv)
     if a.implicit_series:
         use_implicit_series()
+    if a.weak_size:
+        WEAK["size"] = list(a.weak_size)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.what == "report":
         report(a.out)

@@ -64,13 +64,20 @@ class PatternConfig(StrictModel):
 
 
 class WeakSpotConfig(StrictModel):
-    """One weakened element: the one containing the point ``at`` (mesh units, origin at the
+    """A weakened element: the one containing the point ``at`` (mesh units, origin at the
     bottom-left corner; a point on an edge between elements belongs to the element above /
-    to the right), so that it sits at the same physical place on every mesh."""
+    to the right), so that it sits at the same physical place on every mesh; or a region of
+    elements about it (``size``)."""
     at: Annotated[List[Annotated[float, Field(allow_inf_nan=False)]],
                   Field(min_length=2, max_length=2)]
     factor: Annotated[float, Field(gt=0, le=1, description=(
         "the element's yield curve (initial, softening and residual) times this"))]
+    size: Optional[Annotated[List[Annotated[float, Field(gt=0, allow_inf_nan=False)]],
+                             Field(min_length=2, max_length=2)]] = Field(None, description=(
+        "[width, height] (mesh units) of a weakened region centred at `at`: every element "
+        "whose centre lies strictly inside it, and the one containing `at`; absent: that "
+        "element alone. A region of one physical size is the same imperfection on every mesh "
+        "(one element shrinks with the mesh, and a regularised band is wider than it)"))
 
 
 _SOFTENING_KEYS = ("yield_stress", "softening_modulus", "residual_yield_stress")

@@ -74,12 +74,21 @@ def make_law(cfg: FemBiaxialConfig, labels: np.ndarray) -> GaussPointLaw:
 
 def yield_factors(cfg: FemBiaxialConfig) -> np.ndarray:
     """(ng,) the yield factor of each Gauss point: ``material.weak.factor`` in the element
-    containing ``material.weak.at``, 1 elsewhere."""
+    containing ``material.weak.at`` (and, given ``size``, in every element whose centre lies
+    strictly inside the region of that size about it), 1 elsewhere."""
     mc, weak = cfg.mesh, cfg.material.weak
     mesh = rectangle_mesh(mc.width, mc.height, mc.nx, mc.ny)
     factor = np.ones(mesh.n_elements)
     if weak is not None:
         factor[element_at(mesh, *weak.at)] = weak.factor
+        if weak.size is not None:
+            centre = mesh.nodes[mesh.elements[:, :4]].mean(axis=1)            # (ne, 2)
+            # strictly inside (1e-9 of the specimen absorbs roundoff): a region one element
+            # of a coarse mesh across, about that element's edge, is the element holding `at`
+            tol = 1e-9 * max(mc.width, mc.height)
+            inside = np.all(np.abs(centre - np.asarray(weak.at)) < 0.5 * np.asarray(weak.size)
+                            - tol, axis=1)
+            factor[inside] = weak.factor
     return factor[element_of_gauss_point(mesh)]
 
 

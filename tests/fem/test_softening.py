@@ -313,6 +313,7 @@ def config(tmp_path, material: dict, **top) -> FemBiaxialConfig:
     ({"yield_stress": None}, "material.yield_stress"),
     ({"weak": {"at": [1.5, 1.0], "factor": 0.5}}, "material.weak.at"),
     ({"weak": {"at": [0.5, 1.0], "factor": 1.5}}, "material.weak.factor"),
+    ({"weak": {"at": [0.5, 1.0], "factor": 0.9, "size": [0.2, 0.0]}}, "material.weak.size"),
 ])
 def test_config_errors_name_the_key(tmp_path, change, key):
     mat = {k: v for k, v in {**SOFT, **change}.items() if v is not None}
@@ -342,6 +343,26 @@ def test_weak_spot_sits_at_the_same_place_on_every_mesh(tmp_path):
     assert np.array_equal(np.nonzero(f != 1.0)[0], 4 * e + np.arange(4))
     assert np.all(f[f != 1.0] == 0.9)
     assert np.array_equal(make_law(cfg, np.full(8, "soft")).yield_factor, f)
+
+
+def test_a_weak_region_covers_the_same_area_on_every_mesh(tmp_path):
+    """size: the elements whose centres lie strictly inside the region, so a region of 0.2 × 0.2 about the
+    specimen's centre is one element of 5 × 10, 4 of 10 × 20, 16 of 20 × 40 and 64 of 40 × 80
+    (0.04 of the specimen on each), and the element containing `at` even when the region is
+    smaller than an element."""
+    for nx, n_weak in ((5, 1), (10, 4), (20, 16), (40, 64)):
+        cfg = config(tmp_path, {**SOFT, "weak": {"at": [0.5, 1.0], "factor": 0.9,
+                                                 "size": [0.2, 0.2]}},
+                     mesh={"width": 1.0, "height": 2.0, "nx": nx, "ny": 2 * nx})
+        f = yield_factors(cfg).reshape(-1, 4)[:, 0]
+        m = rectangle_mesh(1.0, 2.0, nx, 2 * nx)
+        centre = m.nodes[m.elements[:, :4]].mean(axis=1)[f < 1]
+        assert np.count_nonzero(f < 1) == n_weak
+        assert np.all(np.abs(centre - [0.5, 1.0]) < 0.1 + 1e-12)
+    cfg = config(tmp_path, {**SOFT, "weak": {"at": [0.51, 1.01], "factor": 0.9,
+                                             "size": [0.01, 0.01]}})
+    one = config(tmp_path, {**SOFT, "weak": {"at": [0.51, 1.01], "factor": 0.9}})
+    assert np.array_equal(yield_factors(cfg), yield_factors(one))
 
 
 @pytest.mark.parametrize("scheme", ["implicit", "explicit"])
