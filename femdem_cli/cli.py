@@ -10,12 +10,24 @@ from __future__ import annotations
 
 import sys
 
-from femdem_cli import interrupts
-
 # a spawned worker process imports this module too (as its parent's __main__): its signals
 # are its parent's business (parallel/process_pool.worker_init)
-if "--multiprocessing-fork" not in sys.argv:
-    interrupts.install()
+try:  # the handlers' own imports (socket, threading: milliseconds): a signal in them, before
+    # any handler is installed, is one line too (nothing has been written yet)
+    from femdem_cli import interrupts
+
+    if "--multiprocessing-fork" not in sys.argv:
+        interrupts.install()
+except KeyboardInterrupt as _exc:
+    if "--multiprocessing-fork" in sys.argv:
+        raise
+    import os
+    import signal
+
+    for _s in (signal.SIGINT, signal.SIGTERM):   # the rest of a storm: no second traceback
+        signal.signal(_s, signal.SIG_IGN)
+    print("interrupted", file=sys.stderr, flush=True)
+    os._exit(143 if type(_exc).__name__ == "Terminated" else 130)
 
 COMMANDS = ("generate_revs", "select", "show_config", "demo", "bench", "dem_biaxial",
             "fem_biaxial", "sweep", "plot")

@@ -14,6 +14,8 @@ from __future__ import annotations
 import os
 import random
 import signal
+import subprocess
+import sys
 import time
 
 import h5py
@@ -23,7 +25,7 @@ import pytest
 from femdem_cli.io.fem_file import read_fem
 
 from tests.faults.conftest import GEN, SMOKE, sets
-from tests.faults.helpers import femdem, here, read_until
+from tests.faults.helpers import ROOT, env, femdem, here, read_until
 from tests.faults.helpers import one_line as helpers_one_line
 
 # about 60 implicit steps of 10-30 ms each, the file written after every one
@@ -163,3 +165,35 @@ def test_a_signal_whose_exception_was_lost_still_stops_the_command(cli, tmp_path
     assert r.exit_code == 143 and "interrupted" in r.output and not out.exists()
     r = cli("show-config", SMOKE / "revs.yaml")
     assert r.exit_code == 0, r.output
+
+
+SLOW_SOCKET = """\
+import importlib.util, sys, sysconfig, time
+time.sleep(1.0)   # the moment the test's SIGINT lands in
+spec = importlib.util.spec_from_file_location("socket", sysconfig.get_paths()["stdlib"] + "/socket.py")
+mod = importlib.util.module_from_spec(spec)
+sys.modules["socket"] = mod
+spec.loader.exec_module(mod)
+"""
+
+
+def test_a_signal_in_the_signal_handlers_own_imports_is_one_line(tmp_path):
+    """The handlers' module imports socket and threading before it can install anything; a
+    SIGINT there (made certain here by a socket module that takes a second to import) is
+    ``interrupted``, exit 130, not a KeyboardInterrupt traceback and death by the signal
+    (rc -2: what a CI run's millisecond storm once hit)."""
+    (tmp_path / "socket.py").write_text(SLOW_SOCKET)
+    e = env()
+    e["PYTHONPATH"] = os.pathsep.join([str(tmp_path), *filter(None, [e.get("PYTHONPATH")])])
+    p = subprocess.Popen([sys.executable, "-m", "femdem_cli.cli", "show-config",
+                          str(SMOKE / "fe_elastic.yaml")], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=e, cwd=ROOT,
+                         start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(0.5)
+    os.kill(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, (p.returncode, err)
+    assert one_line(err) == "interrupted"
+    assert out == ""
+
