@@ -6,8 +6,10 @@ the peak.
 Each cost is the explicit call's own rule (``dem/resident.py``: a call of strain increment
 Δh takes the major compressive strain of sym(Δh), or its major extension over the
 allowance, over rate × dt DEM steps), summed over the Gauss points with their REV's grains.
-So DEM work / row path > 1 is back-and-forth between consecutive rows (shorter than a row, a
-few hundred macro steps), row path / net > 1 back-and-forth across rows. The REVs come from
+So DEM work / row path > 1 is wandering (changes of direction, reversals) between
+consecutive rows, row path / net > 1 wandering across rows; the path sampled every 1, 2, 4, …
+rows says at which time scale it shortens (a run written with a small ``row_every`` resolves
+a few macro steps). The REVs come from
 the run's own ``revs`` file.
 
     python benchmarks/path_cost.py RESULT.h5 [RESULT.h5 ...]
@@ -55,13 +57,24 @@ def path_cost(path: Path) -> dict:
     h = np.einsum("reai,egaj->regij", u[:, mesh.elements], geo.grad_n).reshape(len(u), -1, 2, 2)
     spent = np.asarray(r.steps["dem_steps"], float)   # per row (row 0: the initial state)
     peak = int(np.argmax(r.steps["q_over_p"]))
+    macro = np.asarray(r.steps["macro_steps"], float)
     out = {}
     for part, (lo, hi) in (("to_peak", (0, peak)), ("past_peak", (peak, len(u) - 1))):
         work = float(spent[lo + 1:hi + 1].sum())
         row_path = float((increment_cost(np.diff(h[lo:hi + 1], axis=0)) * weight).sum())
         net = float((increment_cost(h[hi] - h[lo]) * weight).sum())
+        # the path sampled every w rows: how it shortens with the window tells the time
+        # scale of the wandering (w in macro steps: the rows' mean macro steps × w)
+        per_row = float(macro[lo + 1:hi + 1].mean()) if hi > lo else np.nan
+        windows = {}
+        w = 1
+        while hi - lo >= 2 * w:
+            k = np.r_[np.arange(lo, hi, w), hi]     # the last window ends at hi
+            windows[round(w * per_row, 1)] = float(
+                (increment_cost(np.diff(h[k], axis=0)) * weight).sum()) / net
+            w *= 2
         out[part] = {"work_over_row_path": work / row_path, "row_path_over_net": row_path / net,
-                     "work_over_net": work / net}
+                     "work_over_net": work / net, "path_over_net_by_window": windows}
     return out
 
 
@@ -71,6 +84,8 @@ def main(argv=None) -> None:
             print(f"{Path(p).name} {part}: DEM work / row path {v['work_over_row_path']:.3f}, "
                   f"row path / net {v['row_path_over_net']:.3f}, DEM work / net "
                   f"{v['work_over_net']:.3f}")
+            print("   path / net sampled every N macro steps: " + ", ".join(
+                f"{n:g}: {x:.3f}" for n, x in v["path_over_net_by_window"].items()))
 
 
 if __name__ == "__main__":
