@@ -72,26 +72,43 @@ def floor_particle_steps(revs: dict[str, RevState], mat: DemParams, labels: np.n
     return float(total)
 
 
-def net_floor_particle_steps(revs: dict[str, RevState], mat: DemParams, mesh, labels,
-                             u: np.ndarray, IN: float) -> float:
-    """Σ over Gauss points of grains × the DEM steps of their *net* strain at displacement u
-    (nn, 2), by the explicit call's own rule (``resident._ceil_steps``: the major compressive
-    strain of sym(h), or the major extension over the allowance) in one go: the least DEM work
-    that strains every REV to where the run left it, whatever path it took."""
-    from femdem_cli.dem.resident import EXTENSION_ALLOWANCE
+def displacement_gradients(mesh, u: np.ndarray) -> np.ndarray:
+    """h = ∂u/∂X (..., ng, 2, 2) at the Gauss points of displacements u (..., nn, 2)."""
     from femdem_cli.fem.assembly import step_geometry
 
     geo = step_geometry(mesh.nodes, mesh.elements)
-    h = np.einsum("eai,egaj->egij", u[mesh.elements], geo.grad_n).reshape(-1, 2, 2)
-    lam = np.linalg.eigvalsh(0.5 * (h + np.swapaxes(h, 1, 2)))
-    big = np.maximum(np.maximum(-lam[:, 0], lam[:, 1] / EXTENSION_ALLOWANCE), 0.0)
+    h = np.einsum("...eai,egaj->...egij", u[..., mesh.elements, :], geo.grad_n)
+    return h.reshape(*u.shape[:-2], -1, 2, 2)
+
+
+def call_strain(h: np.ndarray) -> np.ndarray:
+    """The strain (...,) an explicit REV call of increment h (..., 2, 2) is paced by
+    (``resident._ceil_steps``, before its ceiling): the major compressive strain of sym(h), or
+    the major extension over the allowance when that is larger."""
+    from femdem_cli.dem.resident import EXTENSION_ALLOWANCE
+
+    lam = np.linalg.eigvalsh(0.5 * (h + np.swapaxes(h, -1, -2)))
+    return np.maximum(np.maximum(-lam[..., 0], lam[..., 1] / EXTENSION_ALLOWANCE), 0.0)
+
+
+def particle_steps_per_strain(revs: dict[str, RevState], mat: DemParams, mesh, labels,
+                              IN: float) -> np.ndarray:
+    """(ng,) grains / (rate dt) of each Gauss point's REV: its DEM work per unit strain."""
     gp_labels = np.asarray(labels, dtype=object)[element_of_gauss_point(mesh)]
-    total = 0.0
+    w = np.zeros(len(gp_labels))
     for name, st in revs.items():
         rate = inertial_rate(IN, st.mean_diameter(), mat.density, mat.pressure)
-        at = gp_labels == name
-        total += st.n * float(np.sum(big[at])) / (rate * time_step(st.radius, mat))
-    return total
+        w[gp_labels == name] = st.n / (rate * time_step(st.radius, mat))
+    return w
+
+
+def net_floor_particle_steps(revs: dict[str, RevState], mat: DemParams, mesh, labels,
+                             u: np.ndarray, IN: float) -> float:
+    """Σ over Gauss points of grains × the DEM steps of their *net* strain at displacement u
+    (nn, 2), by the explicit call's own rule (:func:`call_strain`) in one go: the least DEM
+    work that strains every REV to where the run left it, whatever path it took."""
+    return float(np.sum(call_strain(displacement_gradients(mesh, u))
+                        * particle_steps_per_strain(revs, mat, mesh, labels, IN)))
 
 
 def localised_run(revs: dict[str, RevState], mat: DemParams, lazy: LazyOptions | None,

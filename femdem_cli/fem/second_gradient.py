@@ -23,9 +23,10 @@ stress, the follower pressure — stays updated-Lagrangian and large-strain)::
   states are untouched; only strain gradients cost energy.
 * The condensed operator K = r C − Bᵀ A⁻¹ B (per displacement component) is symmetric positive
   semi-definite and dense: it is never formed. The implicit scheme solves u and v together
-  (:meth:`SecondGradient.block_solve`, in a nested-dissection order); the explicit one takes its largest eigenvalue over
-  the lumped mass once (:meth:`SecondGradient.max_eigenvalue`, Lanczos with a fixed start, so
-  that it is bitwise the same in a resumed run) for the stable time step.
+  (:meth:`SecondGradient.block_solve`, in a nested-dissection order); the explicit one takes
+  its largest eigenvalue over the lumped mass once (:meth:`SecondGradient.max_eigenvalue`,
+  Lanczos with a fixed start, so that it is bitwise the same in a resumed run) for the stable
+  time step.
 
 Quadrature: 3 × 3 Gauss, exact for every matrix here on affine (rectangular) elements: C's
 integrand ∂N_u ∂N_u is of degree 4 in each variable, G's degree 3, M's 2.

@@ -72,4 +72,5 @@ def test_the_block_solve_is_the_condensed_solution_and_fills_less_than_colamd():
     nd = spla.splu(m[p][:, p].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.01,
                    options={"SymmetricMode": True})
     colamd = spla.splu(m)
+    # measured 0.58 here (0.32 on 40 × 80, where the dissection's advantage grows)
     assert nd.L.nnz + nd.U.nnz < 0.8 * (colamd.L.nnz + colamd.U.nnz)
